@@ -1,0 +1,35 @@
+#!/usr/bin/env bash
+# Installs the Debian 12 packages fgmcal needs to build, test and run.
+# Idempotent: packages already present are left alone; apt-get update runs
+# once, and only when something is missing. Run as root.
+set -euo pipefail
+
+packages=(
+  cmake g++ make pkg-config python3
+  libeigen3-dev libceres-dev
+  libzmq3-dev cppzmq-dev
+  nlohmann-json3-dev
+  libsqlite3-dev sqlite3
+  libspdlog-dev libfmt-dev
+  libgtest-dev libgmock-dev libbenchmark-dev
+  liberfa-dev
+  libcli11-dev
+  libgeographiclib-dev   # benchmark peer only
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+
+if [ "${#missing[@]}" -gt 0 ]; then
+  if [ "$(id -u)" -ne 0 ]; then
+    echo "setup: missing packages (${missing[*]}); run as root to install them" >&2
+    exit 1
+  fi
+  echo "setup: installing ${missing[*]}"
+  apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+else
+  echo "setup: all Debian packages present"
+fi

@@ -1,0 +1,81 @@
+#include "fgmcal/core/frames.hpp"
+
+#include <erfa.h>
+#include <erfam.h>
+
+#include <cmath>
+#include <stdexcept>
+
+namespace fgmcal::frames {
+
+Spherical spherical_from_cartesian(const Vec3& x) {
+  const double rho = std::hypot(x.x(), x.y());
+  return {x.norm(), std::atan2(rho, x.z()), std::atan2(x.y(), x.x())};
+}
+
+Vec3 cartesian_from_spherical(const Spherical& s) {
+  const double st = std::sin(s.theta);
+  return {s.r * st * std::cos(s.phi), s.r * st * std::sin(s.phi), s.r * std::cos(s.theta)};
+}
+
+Mat3 dcm_nec_from_itrf(const Spherical& s) {
+  const double st = std::sin(s.theta), ct = std::cos(s.theta);
+  const double sp = std::sin(s.phi), cp = std::cos(s.phi);
+  Mat3 m;
+  // θ̂ = (cosθ cosφ, cosθ sinφ, −sinθ); φ̂ = (−sinφ, cosφ, 0); r̂ = (sinθ cosφ, sinθ sinφ, cosθ).
+  m.row(0) << -ct * cp, -ct * sp, st;   // N = −θ̂
+  m.row(1) << -sp, cp, 0.0;             // E = φ̂
+  m.row(2) << -st * cp, -st * sp, -ct;  // C = −r̂
+  return m;
+}
+
+Mat3 dcm_itrf_from_crf(const time::TaiTime& t, const time::EopValue& eop) {
+  return dcm_itrf_from_crf(t.tt_jd(), t.ut1_jd(eop.dut1_s), eop.xp_rad, eop.yp_rad);
+}
+
+Mat3 dcm_itrf_from_crf(const time::JulianDate& tt, const time::JulianDate& ut1, double xp_rad, double yp_rad) {
+  double rc2t[3][3];
+  eraC2t06a(tt.jd1, tt.jd2, ut1.jd1, ut1.jd2, xp_rad, yp_rad, rc2t);
+  Mat3 m;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m(i, j) = rc2t[i][j];
+  return m;
+}
+
+Vec3 cartesian_from_geodetic(const Geodetic& g) {
+  double xyz[3];
+  if (eraGd2gc(ERFA_WGS84, g.lon, g.lat, g.height, xyz) != 0) {
+    throw std::invalid_argument("geodetic position out of range");
+  }
+  return {xyz[0], xyz[1], xyz[2]};
+}
+
+Geodetic geodetic_from_cartesian(const Vec3& x_m) {
+  double xyz[3] = {x_m.x(), x_m.y(), x_m.z()};
+  Geodetic g;
+  if (eraGc2gd(ERFA_WGS84, xyz, &g.lon, &g.lat, &g.height) != 0) {
+    throw std::invalid_argument("Cartesian position cannot be converted to geodetic");
+  }
+  return g;
+}
+
+double geodetic_minus_geocentric_latitude(const Geodetic& g) {
+  const Vec3 x = cartesian_from_geodetic(g);
+  const double lat_c = std::atan2(x.z(), std::hypot(x.x(), x.y()));
+  return g.lat - lat_c;
+}
+
+Vec3 geodetic_ned_from_geocentric_nec(const Vec3& b_nec, double psi) {
+  // The geodetic vertical is the geocentric one tilted by ψ towards north:
+  // up_gd = cosψ r̂ + sinψ N̂, hence north_gd = cosψ N̂ + sinψ Ĉ and
+  // down_gd = cosψ Ĉ − sinψ N̂ (WMM technical report, eq. 17).
+  const double c = std::cos(psi), s = std::sin(psi);
+  return {c * b_nec.x() + s * b_nec.z(), b_nec.y(), -s * b_nec.x() + c * b_nec.z()};
+}
+
+Vec3 geocentric_nec_from_geodetic_ned(const Vec3& b_ned, double psi) {
+  const double c = std::cos(psi), s = std::sin(psi);
+  return {c * b_ned.x() - s * b_ned.z(), b_ned.y(), s * b_ned.x() + c * b_ned.z()};
+}
+
+}  // namespace fgmcal::frames

@@ -1,0 +1,12 @@
+# fgmcal::geomag — spherical-harmonic field models: readers, synthesis, spectra.
+add_library(fgmcal_geomag
+  src/coefficients.cpp
+  src/time_dependence.cpp
+  src/readers.cpp
+  src/synthesis.cpp
+  src/field_model.cpp
+)
+add_library(fgmcal::geomag ALIAS fgmcal_geomag)
+target_include_directories(fgmcal_geomag PUBLIC include)
+target_link_libraries(fgmcal_geomag PUBLIC fgmcal::core PRIVATE Eigen3::Eigen fgmcal::warnings)
+target_compile_options(fgmcal_geomag PRIVATE $<$<CONFIG:Release>:-O3>)

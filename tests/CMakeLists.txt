@@ -1,0 +1,24 @@
+# Test tiers (ctest -L): unit (no files, no sockets), functional (files,
+# one process or service), system (the whole pipeline).
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+function(fgmcal_test name label)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main fgmcal::warnings ${FGMCAL_TEST_LIBS})
+  target_compile_definitions(${name} PRIVATE
+    FGMCAL_SHARED_DATA_DIR="${FGMCAL_SHARED_DIR}/data"
+    FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    FGMCAL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+set(FGMCAL_TEST_LIBS fgmcal::core fgmcal::geomag)
+fgmcal_test(test_core_unit unit
+  unit/test_time.cpp unit/test_rotation.cpp unit/test_frames.cpp)
+fgmcal_test(test_geomag_unit unit
+  unit/test_synthesis.cpp unit/test_time_dependence.cpp)
+fgmcal_test(test_geomag_reference functional
+  functional/test_geomag_reference.cpp functional/test_model_files.cpp)
+fgmcal_test(test_cli_field functional functional/test_cli_field.cpp)
+add_dependencies(test_cli_field fgmcal)

@@ -1,0 +1,4 @@
+add_subdirectory(fgmcal)
+if(FGMCAL_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,11 @@
+# `fgmcal`: the command-line tools (one binary, one subcommand per capability).
+add_executable(fgmcal
+  main.cpp
+  cmd_field.cpp
+  cmd_orbit.cpp
+  paths.cpp
+)
+target_link_libraries(fgmcal PRIVATE fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
+target_compile_definitions(fgmcal PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+  FGMCAL_INSTALL_DATADIR="${CMAKE_INSTALL_PREFIX}/share/fgmcal")
+install(TARGETS fgmcal RUNTIME DESTINATION bin)

@@ -1,0 +1,23 @@
+// fgmcal — command-line tools of the FGM calibration ground segment.
+#include <CLI/CLI.hpp>
+#include <cstdio>
+#include <exception>
+
+#include "commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"fgmcal: in-flight calibration of a satellite fluxgate magnetometer"};
+  app.require_subcommand(1);
+  fgmcal::cli::register_field(app);
+  fgmcal::cli::register_spectrum(app);
+  fgmcal::cli::register_orbit_field(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "fgmcal: error: %s\n", e.what());
+    return 1;
+  }
+  return 0;
+}
