@@ -1,0 +1,8 @@
+# Benchmarks (timed CLIs printing the figures the issues ask for).
+list(APPEND CMAKE_MODULE_PATH /usr/share/cmake/geographiclib)
+find_package(GeographicLib REQUIRED)
+
+add_executable(bench-synthesis bench_synthesis.cpp)
+target_include_directories(bench-synthesis PRIVATE ${GeographicLib_INCLUDE_DIRS})
+target_link_libraries(bench-synthesis PRIVATE fgmcal::geomag fgmcal::core ${GeographicLib_LIBRARIES} fgmcal::warnings)
+target_compile_definitions(bench-synthesis PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
