@@ -1,2 +1,5 @@
 add_subdirectory(core)
 add_subdirectory(geomag)
+add_subdirectory(telemetry)
+add_subdirectory(auxdata)
+add_subdirectory(sim)

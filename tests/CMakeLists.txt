@@ -21,4 +21,7 @@ fgmcal_test(test_geomag_unit unit
 fgmcal_test(test_geomag_reference functional
   functional/test_geomag_reference.cpp functional/test_model_files.cpp)
 fgmcal_test(test_cli_field functional functional/test_cli_field.cpp)
+set(FGMCAL_TEST_LIBS fgmcal::telemetry fgmcal::auxdata fgmcal::sim)
+fgmcal_test(test_telemetry_unit unit unit/test_packets.cpp)
+fgmcal_test(test_auxdata functional functional/test_indices.cpp functional/test_preflight_swarm.cpp)
 add_dependencies(test_cli_field fgmcal)

@@ -80,3 +80,42 @@ TEST(Frames, GeodeticNecRotationIsItsOwnInverse) {
   // Northern hemisphere (ψ > 0): the geodetic north axis leans towards geocentric down.
   EXPECT_GT(geodetic_ned_from_geocentric_nec(Vec3(0, 0, 1), psi).x(), 0.0);
 }
+
+TEST(Frames, CachedCrfToItrfMatchesErfa) {
+  CrfToItrf c2t;
+  auto t = fgmcal::time::TaiTime::parse_iso_utc("2023-11-20T00:00:00");
+  const fgmcal::time::EopValue eop{0.1, 1e-6, 2e-6};
+  double worst = 0.0;
+  for (int i = 0; i < 3000; ++i) {
+    const auto ti = t.plus_seconds(i * 7.3);
+    worst = std::max(worst, (c2t(ti, eop) - dcm_itrf_from_crf(ti, eop)).cwiseAbs().maxCoeff());
+  }
+  // Precession-nutation is smooth over 10 min: linear interpolation errs by
+  // ~(Δt²/8)·|C̈| ≈ 1e-12; the bound is 1e-11 rad (0.002 mas).
+  EXPECT_LT(worst, 1e-11);
+}
+
+TEST(Frames, SunDirectionAtTheEquinoxAndSolstice) {
+  // At the March equinox (2024-03-20T03:06 UTC) the Sun is at the true
+  // equinox of date, which precession has moved along the ecliptic by
+  // ψ = 50.29"/yr × 24.2 yr = 0.338° since J2000: in the CRF it sits at
+  // δ = −ψ sin ε = −0.134° (±0.01° for the Sun's motion over the minute
+  // and nutation). At the June solstice δ = ε = 23.44° on the true equator,
+  // within 0.2° in the CRF.
+  const Vec3 e = sun_direction_crf(fgmcal::time::TaiTime::parse_iso_utc("2024-03-20T03:06:00"));
+  EXPECT_GT(e.x(), 0.9999);
+  EXPECT_NEAR(std::asin(e.z()) / kDegToRad, -0.134, 0.01);
+  const Vec3 s = sun_direction_crf(fgmcal::time::TaiTime::parse_iso_utc("2024-06-20T20:51:00"));
+  EXPECT_NEAR(std::asin(s.z()) / kDegToRad, 23.44, 0.2);
+}
+
+TEST(Frames, CachedSunDirectionMatchesErfa) {
+  SunDirection sun;
+  const auto t = fgmcal::time::TaiTime::parse_iso_utc("2024-01-10T00:00:00");
+  double worst = 0.0;
+  for (int i = 0; i < 500; ++i) {
+    const auto ti = t.plus_seconds(i * 97.0);
+    worst = std::max(worst, (sun(ti) - sun_direction_crf(ti)).norm());
+  }
+  EXPECT_LT(worst, 1e-7);  // chord-vs-arc error of 0.04° steps: (7e-4)²/8 ≈ 6e-8 rad
+}

@@ -12,6 +12,8 @@ namespace fgmcal::cli {
 void register_field(CLI::App& app);
 void register_spectrum(CLI::App& app);
 void register_orbit_field(CLI::App& app);
+void register_simulate(CLI::App& app);
+void register_inspect(CLI::App& app);
 
 /// Folder of the shipped model files: $FGMCAL_DATA_DIR/models, else the
 /// source tree's config/models, else the installed share/fgmcal/models.

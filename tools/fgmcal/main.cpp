@@ -11,6 +11,8 @@ int main(int argc, char** argv) {
   fgmcal::cli::register_field(app);
   fgmcal::cli::register_spectrum(app);
   fgmcal::cli::register_orbit_field(app);
+  fgmcal::cli::register_simulate(app);
+  fgmcal::cli::register_inspect(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

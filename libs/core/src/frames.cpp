@@ -42,6 +42,67 @@ Mat3 dcm_itrf_from_crf(const time::JulianDate& tt, const time::JulianDate& ut1, 
   return m;
 }
 
+Mat3 CrfToItrf::operator()(const time::TaiTime& t, const time::EopValue& eop) {
+  const double secs = t.seconds_since_1958();
+  const auto slot = static_cast<std::int64_t>(std::floor(secs / step_s_));
+  auto c2i_at = [](double tai_seconds) {
+    const auto whole = static_cast<std::int64_t>(std::floor(tai_seconds));
+    const time::JulianDate tt = time::TaiTime::from_seconds(whole, tai_seconds - static_cast<double>(whole)).tt_jd();
+    double m[3][3];
+    eraC2i06a(tt.jd1, tt.jd2, m);
+    Mat3 r;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j) r(i, j) = m[i][j];
+    return r;
+  };
+  if (slot != slot_) {
+    if (slot == slot_ + 1) {
+      c2i_a_ = c2i_b_;
+    } else {
+      c2i_a_ = c2i_at(static_cast<double>(slot) * step_s_);
+    }
+    c2i_b_ = c2i_at(static_cast<double>(slot + 1) * step_s_);
+    slot_ = slot;
+  }
+  const double w = (secs - static_cast<double>(slot) * step_s_) / step_s_;
+  const Mat3 c2i = c2i_a_ + w * (c2i_b_ - c2i_a_);
+  const time::JulianDate tt = t.tt_jd();
+  const time::JulianDate ut1 = t.ut1_jd(eop.dut1_s);
+  const double era = eraEra00(ut1.jd1, ut1.jd2);
+  double rpom[3][3], c2i_arr[3][3], rc2t[3][3];
+  eraPom00(eop.xp_rad, eop.yp_rad, eraSp00(tt.jd1, tt.jd2), rpom);
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) c2i_arr[i][j] = c2i(i, j);
+  eraC2tcio(c2i_arr, era, rpom, rc2t);
+  Mat3 m;
+  for (int i = 0; i < 3; ++i)
+    for (int j = 0; j < 3; ++j) m(i, j) = rc2t[i][j];
+  return m;
+}
+
+Vec3 sun_direction_crf(const time::TaiTime& t) {
+  const time::JulianDate tdb = t.tt_jd();  // TDB − TT < 2 ms: irrelevant for a direction
+  double pvh[2][3], pvb[2][3];
+  eraEpv00(tdb.jd1, tdb.jd2, pvh, pvb);
+  return -Vec3(pvh[0][0], pvh[0][1], pvh[0][2]).normalized();
+}
+
+Vec3 SunDirection::operator()(const time::TaiTime& t) {
+  const double secs = t.seconds_since_1958();
+  const auto slot = static_cast<std::int64_t>(std::floor(secs / step_s_));
+  auto at = [](double s) {
+    const auto whole = static_cast<std::int64_t>(std::floor(s));
+    return sun_direction_crf(time::TaiTime::from_seconds(whole, s - static_cast<double>(whole)));
+  };
+  if (slot != slot_) {
+    a_ = slot == slot_ + 1 ? b_ : at(static_cast<double>(slot) * step_s_);
+    b_ = at(static_cast<double>(slot + 1) * step_s_);
+    slot_ = slot;
+  }
+  const double w = (secs - static_cast<double>(slot) * step_s_) / step_s_;
+  return (a_ + w * (b_ - a_)).normalized();
+}
+
 Vec3 cartesian_from_geodetic(const Geodetic& g) {
   double xyz[3];
   if (eraGd2gc(ERFA_WGS84, g.lon, g.lat, g.height, xyz) != 0) {

@@ -3,6 +3,7 @@
 
 #include <erfa.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdio>
@@ -286,6 +287,18 @@ double mjd2000_from_date(int year, int month, int day) {
     throw std::invalid_argument("invalid calendar date");
   }
   return (djm0 + djm) - kJd2000Midnight;
+}
+
+UtcCalendar calendar_from_mjd2000(double mjd2000) {
+  int iy = 0, im = 0, id = 0;
+  double fd = 0.0;
+  if (eraJd2cal(kJd2000Midnight, mjd2000, &iy, &im, &id, &fd) != 0) {
+    throw std::out_of_range("MJD2000 outside ERFA's calendar range");
+  }
+  const double sod = fd * 86400.0;
+  const int h = std::min(23, static_cast<int>(sod / 3600.0));
+  const int m = std::min(59, static_cast<int>((sod - h * 3600.0) / 60.0));
+  return {iy, im, id, h, m, sod - h * 3600.0 - m * 60.0};
 }
 
 int days_in_year(int year) {

@@ -7,6 +7,8 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <climits>
+#include <cstdint>
 
 #include "fgmcal/core/eop.hpp"
 #include "fgmcal/core/time.hpp"
@@ -38,6 +40,38 @@ Mat3 dcm_nec_from_itrf(const Spherical& s);
 Mat3 dcm_itrf_from_crf(const time::TaiTime& t, const time::EopValue& eop = {});
 /// The same from explicit TT and UT1 two-part Julian dates and polar motion [rad].
 Mat3 dcm_itrf_from_crf(const time::JulianDate& tt, const time::JulianDate& ut1, double xp_rad, double yp_rad);
+
+/// dcm_ITRF_CRF for long series of close instants: the celestial-to-
+/// intermediate matrix (precession-nutation, eraC2i06a) is computed on a
+/// grid of `step_s` and interpolated linearly, the Earth rotation angle
+/// (eraEra00) and polar motion exactly at each instant. With the default
+/// 600 s grid the difference from eraC2t06a stays below 1e-11 rad.
+class CrfToItrf {
+ public:
+  explicit CrfToItrf(double step_s = 600.0) : step_s_(step_s) {}
+  Mat3 operator()(const time::TaiTime& t, const time::EopValue& eop = {});
+
+ private:
+  double step_s_;
+  std::int64_t slot_ = INT64_MIN;
+  Mat3 c2i_a_, c2i_b_;
+};
+
+/// Unit vector from the Earth to the Sun in the CRF (ERFA eraEpv00, geocentric, no aberration).
+Vec3 sun_direction_crf(const time::TaiTime& t);
+
+/// sun_direction_crf for long series: computed on a grid of `step_s` and
+/// interpolated (the Sun moves 0.04° in 10 min; the error is below 1e-7 rad).
+class SunDirection {
+ public:
+  explicit SunDirection(double step_s = 600.0) : step_s_(step_s) {}
+  Vec3 operator()(const time::TaiTime& t);
+
+ private:
+  double step_s_;
+  std::int64_t slot_ = INT64_MIN;
+  Vec3 a_, b_;
+};
 
 /// WGS84 geodetic position.
 struct Geodetic {

@@ -100,6 +100,8 @@ double mjd2000_from_decimal_year_calendar(double decimal_year);
 double decimal_year_365_25_from_mjd2000(double mjd2000);
 double mjd2000_from_decimal_year_365_25(double decimal_year);
 
+/// Calendar date (and time of day, in days of 86400 s) of an MJD2000.
+UtcCalendar calendar_from_mjd2000(double mjd2000);
 /// MJD2000 of 00:00 UTC on a calendar date (proleptic Gregorian).
 double mjd2000_from_date(int year, int month, int day);
 /// Days in a calendar year (365 or 366).

@@ -1,0 +1,135 @@
+// Streaming telemetry reader: packets out of a byte stream that may be
+// corrupt, truncated, duplicated, out of order or incomplete (ICD §3).
+//
+// Bytes are fed in chunks of any size (a file read piecewise, a socket);
+// the reader never holds more than a reorder window of packets.
+//  * Resynchronisation: where no valid packet starts, the reader moves one
+//    octet on until one does. A stretch of octets between valid packets is
+//    one rejected (corrupt) packet, counted under `crc`; a packet whose CRC
+//    is right but whose APID, length or payload version is wrong is counted
+//    under that reason and skipped whole; a packet cut by the end of a
+//    source is `truncated`.
+//  * Duplicates (same APID and time tag) are dropped and counted.
+//  * Packets are released in time order once they are older than the
+//    newest time seen minus the reorder window; a packet arriving after its
+//    APID has moved past it is still delivered ("late"), never lost.
+//  * Gaps per APID: a break in the 14-bit sequence count, or a time step
+//    above `max_interval_s`, among the CRC-valid packets.
+//  * Packets with NaN or infinite payload values are counted under
+//    `non_finite` and not delivered.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "fgmcal/telemetry/packets.hpp"
+
+namespace fgmcal::telemetry {
+
+struct ReaderOptions {
+  double reorder_window_s = 5.0;  ///< how far back in time packets are re-ordered
+  double max_interval_s = 10.0;   ///< a time step above this is a gap even with a continuous count
+  std::size_t max_gap_records = 10000;
+};
+
+struct Gap {
+  Apid apid;
+  time::TaiTime after;   ///< last packet before the gap
+  time::TaiTime before;  ///< first packet after it
+  std::uint32_t missing_packets;  ///< from the sequence count (mod 16384)
+};
+
+struct ApidStats {
+  std::uint64_t valid = 0;       ///< delivered packets
+  std::uint64_t duplicates = 0;  ///< dropped as duplicates
+  std::uint64_t gaps = 0;
+  std::uint64_t missing_packets = 0;
+  std::uint64_t late = 0;             ///< delivered out of time order (beyond the window)
+  std::uint64_t status_invalid = 0;   ///< delivered with status bit 0 clear
+  std::optional<time::TaiTime> first, last;
+};
+
+struct RejectStats {
+  std::uint64_t crc = 0, length = 0, version = 0, apid = 0, truncated = 0, non_finite = 0;
+  std::uint64_t skipped_octets = 0;  ///< octets outside any accepted or counted packet
+  [[nodiscard]] std::uint64_t total() const { return crc + length + version + apid + truncated + non_finite; }
+};
+
+struct ReaderStats {
+  std::uint64_t bytes = 0;
+  std::array<ApidStats, 6> apids{};  ///< in the order of kAllApids
+  RejectStats rejected;
+  std::vector<Gap> gaps;  ///< the first max_gap_records gaps
+  [[nodiscard]] const ApidStats& of(Apid a) const { return apids[apid_index(a)]; }
+};
+
+/// A rejected stretch, for logging: where it was and why.
+struct RejectEvent {
+  std::string source;
+  std::uint64_t offset;  ///< octet offset in the source
+  DecodeStatus reason;   ///< ok is used for non_finite payloads
+  std::optional<Apid> apid;
+};
+
+class PacketReader {
+ public:
+  using Sink = std::function<void(const Packet&)>;
+  using RejectSink = std::function<void(const RejectEvent&)>;
+
+  explicit PacketReader(ReaderOptions options = {}, Sink sink = {}, RejectSink on_reject = {});
+
+  /// Feeds the next bytes of `source` (bytes of one source are fed in order).
+  void feed(std::span<const std::uint8_t> bytes, const std::string& source = "stream");
+  /// The current source ended: a partial packet left over is truncated.
+  void end_source();
+  /// Releases every buffered packet (end of input).
+  void flush();
+
+  [[nodiscard]] const ReaderStats& stats() const { return stats_; }
+
+ private:
+  void scan(bool final);
+  void accept(const Packet& p);
+  void release_older_than(std::int64_t ticks);
+  void emit(std::size_t apid_idx);
+  void reject(DecodeStatus why, std::uint64_t offset, std::optional<Apid> apid);
+
+  ReaderOptions opt_;
+  Sink sink_;
+  RejectSink on_reject_;
+  ReaderStats stats_;
+  std::string source_;
+  std::uint64_t source_offset_ = 0;  // offset of buf_[0] in the source
+  std::vector<std::uint8_t> buf_;
+  std::size_t pos_ = 0;
+  bool in_junk_ = false;
+
+  struct Pending {
+    std::int64_t ticks;  // CUC time in 2^-16 s
+    Packet packet;
+  };
+  struct PerApid {
+    std::vector<Pending> pending;  // sorted by ticks, front at index head
+    std::size_t head = 0;
+    std::optional<std::int64_t> last_released;
+    std::uint16_t last_seq = 0;
+    bool seq_started = false;
+    std::array<std::int64_t, 64> recent{};  // ring of released time tags (duplicate check)
+    std::size_t recent_n = 0;
+  };
+  std::array<PerApid, 6> per_;
+  std::int64_t newest_ticks_ = INT64_MIN;
+};
+
+/// Feeds whole files (or every file of a folder, sorted by name) through a
+/// reader in chunks; throws std::runtime_error naming a file that cannot be read.
+void read_paths(const std::vector<std::string>& paths, PacketReader& reader);
+/// The files named by `paths`: files as given, folders expanded (sorted).
+std::vector<std::string> expand_paths(const std::vector<std::string>& paths);
+
+}  // namespace fgmcal::telemetry

@@ -1,0 +1,262 @@
+#include "fgmcal/telemetry/packets.hpp"
+
+#include <bit>
+#include <cmath>
+#include <cstring>
+#include <stdexcept>
+
+namespace fgmcal::telemetry {
+namespace {
+
+// Byte-wise table of the CRC polynomial 0x1021 (MSB first).
+constexpr std::array<std::uint16_t, 256> make_crc_table() {
+  std::array<std::uint16_t, 256> t{};
+  for (int i = 0; i < 256; ++i) {
+    std::uint16_t c = static_cast<std::uint16_t>(i << 8);
+    for (int k = 0; k < 8; ++k) c = (c & 0x8000) ? static_cast<std::uint16_t>((c << 1) ^ 0x1021) : static_cast<std::uint16_t>(c << 1);
+    t[i] = c;
+  }
+  return t;
+}
+constexpr auto kCrcTable = make_crc_table();
+
+// Big-endian writers and readers.
+void put16(std::vector<std::uint8_t>& o, std::uint16_t v) {
+  o.push_back(static_cast<std::uint8_t>(v >> 8));
+  o.push_back(static_cast<std::uint8_t>(v));
+}
+void put32(std::vector<std::uint8_t>& o, std::uint32_t v) {
+  for (int s = 24; s >= 0; s -= 8) o.push_back(static_cast<std::uint8_t>(v >> s));
+}
+void put64(std::vector<std::uint8_t>& o, std::uint64_t v) {
+  for (int s = 56; s >= 0; s -= 8) o.push_back(static_cast<std::uint8_t>(v >> s));
+}
+void putf64(std::vector<std::uint8_t>& o, double v) { put64(o, std::bit_cast<std::uint64_t>(v)); }
+void putf32(std::vector<std::uint8_t>& o, float v) { put32(o, std::bit_cast<std::uint32_t>(v)); }
+
+std::uint16_t get16(const std::uint8_t* p) { return static_cast<std::uint16_t>((p[0] << 8) | p[1]); }
+std::uint32_t get32(const std::uint8_t* p) {
+  return (std::uint32_t{p[0]} << 24) | (std::uint32_t{p[1]} << 16) | (std::uint32_t{p[2]} << 8) | p[3];
+}
+std::uint64_t get64(const std::uint8_t* p) { return (std::uint64_t{get32(p)} << 32) | get32(p + 4); }
+double getf64(const std::uint8_t* p) { return std::bit_cast<double>(get64(p)); }
+float getf32(const std::uint8_t* p) { return std::bit_cast<float>(get32(p)); }
+
+}  // namespace
+
+std::string_view apid_name(Apid a) {
+  switch (a) {
+    case Apid::fgm: return "FGM";
+    case Apid::cdsm: return "CDSM";
+    case Apid::asc: return "ASC";
+    case Apid::gps: return "GPS";
+    case Apid::vfm: return "VFM";
+    case Apid::hk: return "HK";
+  }
+  return "?";
+}
+
+std::optional<Apid> apid_from_code(std::uint16_t code) {
+  for (Apid a : kAllApids)
+    if (static_cast<std::uint16_t>(a) == code) return a;
+  return std::nullopt;
+}
+
+std::optional<Apid> apid_from_name(std::string_view name) {
+  for (Apid a : kAllApids)
+    if (apid_name(a) == name) return a;
+  return std::nullopt;
+}
+
+int apid_index(Apid a) {
+  for (int i = 0; i < static_cast<int>(kAllApids.size()); ++i)
+    if (kAllApids[i] == a) return i;
+  return -1;
+}
+
+std::size_t payload_octets(Apid a) {
+  switch (a) {
+    case Apid::fgm: return 3 * 8 + 2 * 4 + 2;  // 34
+    case Apid::cdsm: return 8 + 2;             // 10
+    case Apid::asc: return 4 * 8 + 2;          // 34
+    case Apid::gps: return 6 * 8 + 2;          // 50
+    case Apid::vfm: return 3 * 8 + 2;          // 26
+    case Apid::hk: return 5 * 4 + 2;           // 22
+  }
+  return 0;
+}
+
+Apid apid_of(const Payload& p) {
+  static constexpr Apid order[] = {Apid::fgm, Apid::cdsm, Apid::asc, Apid::gps, Apid::vfm, Apid::hk};
+  return order[p.index()];
+}
+
+std::uint16_t Packet::status() const {
+  return std::visit([](const auto& v) { return v.status; }, payload);
+}
+
+bool Packet::has_non_finite() const {
+  return std::visit(
+      [](const auto& v) {
+        using T = std::decay_t<decltype(v)>;
+        auto bad = [](double x) { return !std::isfinite(x); };
+        if constexpr (std::is_same_v<T, FgmPayload>) {
+          return bad(v.f_raw_nT[0]) || bad(v.f_raw_nT[1]) || bad(v.f_raw_nT[2]) || bad(v.t_sensor_degC) ||
+                 bad(v.t_electronics_degC);
+        } else if constexpr (std::is_same_v<T, CdsmPayload>) {
+          return bad(v.f_nT);
+        } else if constexpr (std::is_same_v<T, AscPayload>) {
+          return bad(v.q_crf_to_asc[0]) || bad(v.q_crf_to_asc[1]) || bad(v.q_crf_to_asc[2]) || bad(v.q_crf_to_asc[3]);
+        } else if constexpr (std::is_same_v<T, GpsPayload>) {
+          for (int i = 0; i < 3; ++i)
+            if (bad(v.r_itrf_m[i]) || bad(v.v_itrf_m_s[i])) return true;
+          return false;
+        } else if constexpr (std::is_same_v<T, VfmPayload>) {
+          return bad(v.b_vfm_nT[0]) || bad(v.b_vfm_nT[1]) || bad(v.b_vfm_nT[2]);
+        } else {
+          return bad(v.solar_array_current_A) || bad(v.battery_current_A) || bad(v.mtq_dipole_Am2[0]) ||
+                 bad(v.mtq_dipole_Am2[1]) || bad(v.mtq_dipole_Am2[2]);
+        }
+      },
+      payload);
+}
+
+std::uint16_t crc16_ccitt_false(std::span<const std::uint8_t> data) {
+  std::uint16_t c = 0xFFFF;
+  for (std::uint8_t b : data) c = static_cast<std::uint16_t>((c << 8) ^ kCrcTable[((c >> 8) ^ b) & 0xFF]);
+  return c;
+}
+
+void encode(const Packet& p, std::vector<std::uint8_t>& out) {
+  const Apid apid = apid_of(p.payload);
+  if (apid != p.apid) throw std::invalid_argument("packet APID does not match its payload");
+  const std::size_t start = out.size();
+  const std::size_t total = packet_octets(apid);
+  out.reserve(start + total);
+  // version 0 (3 bits), type 0, secondary header flag 1, APID (11 bits)
+  put16(out, static_cast<std::uint16_t>(0x0800 | (static_cast<std::uint16_t>(apid) & 0x7FF)));
+  put16(out, static_cast<std::uint16_t>(0xC000 | (p.sequence_count & 0x3FFF)));
+  put16(out, static_cast<std::uint16_t>(total - kPrimaryHeaderOctets - 1));
+  put32(out, p.time.coarse);
+  put16(out, p.time.fine);
+  out.push_back(kPayloadFormatVersion);
+  out.push_back(0);
+  std::visit(
+      [&](const auto& v) {
+        using T = std::decay_t<decltype(v)>;
+        if constexpr (std::is_same_v<T, FgmPayload>) {
+          for (double x : v.f_raw_nT) putf64(out, x);
+          putf32(out, v.t_sensor_degC);
+          putf32(out, v.t_electronics_degC);
+        } else if constexpr (std::is_same_v<T, CdsmPayload>) {
+          putf64(out, v.f_nT);
+        } else if constexpr (std::is_same_v<T, AscPayload>) {
+          for (double x : v.q_crf_to_asc) putf64(out, x);
+        } else if constexpr (std::is_same_v<T, GpsPayload>) {
+          for (double x : v.r_itrf_m) putf64(out, x);
+          for (double x : v.v_itrf_m_s) putf64(out, x);
+        } else if constexpr (std::is_same_v<T, VfmPayload>) {
+          for (double x : v.b_vfm_nT) putf64(out, x);
+        } else {
+          putf32(out, v.solar_array_current_A);
+          putf32(out, v.battery_current_A);
+          for (float x : v.mtq_dipole_Am2) putf32(out, x);
+        }
+        put16(out, v.status);
+      },
+      p.payload);
+  put16(out, crc16_ccitt_false(std::span(out.data() + start, total - kCrcOctets)));
+}
+
+std::vector<std::uint8_t> encode(const Packet& p) {
+  std::vector<std::uint8_t> v;
+  encode(p, v);
+  return v;
+}
+
+std::string_view status_name(DecodeStatus s) {
+  switch (s) {
+    case DecodeStatus::ok: return "ok";
+    case DecodeStatus::truncated: return "truncated";
+    case DecodeStatus::header: return "header";
+    case DecodeStatus::apid: return "apid";
+    case DecodeStatus::length: return "length";
+    case DecodeStatus::crc: return "crc";
+    case DecodeStatus::version: return "version";
+  }
+  return "?";
+}
+
+DecodeResult decode(std::span<const std::uint8_t> data, Packet& out) {
+  if (data.size() < kPrimaryHeaderOctets) return {DecodeStatus::truncated, 0};
+  const std::uint8_t* b = data.data();
+  const std::uint16_t w0 = get16(b), w1 = get16(b + 2), len = get16(b + 4);
+  const std::size_t total = static_cast<std::size_t>(len) + 7;
+  // version 0, type 0 (telemetry), secondary header present, sequence flags 0b11
+  if ((w0 & 0xF800) != 0x0800 || (w1 & 0xC000) != 0xC000 || total < kHeaderOctets + kCrcOctets) {
+    return {DecodeStatus::header, total};
+  }
+  if (data.size() < total) return {DecodeStatus::truncated, total};
+  const std::uint16_t crc = get16(b + total - 2);
+  if (crc16_ccitt_false(data.first(total - 2)) != crc) return {DecodeStatus::crc, total};
+  const auto apid = apid_from_code(w0 & 0x7FF);
+  if (!apid) return {DecodeStatus::apid, total};
+  if (total != packet_octets(*apid)) return {DecodeStatus::length, total};
+  if (b[12] != kPayloadFormatVersion || b[13] != 0) return {DecodeStatus::version, total};
+
+  out.apid = *apid;
+  out.sequence_count = w1 & 0x3FFF;
+  out.time = {get32(b + 6), get16(b + 10)};
+  const std::uint8_t* q = b + kHeaderOctets;
+  switch (*apid) {
+    case Apid::fgm: {
+      FgmPayload v;
+      for (int i = 0; i < 3; ++i) v.f_raw_nT[i] = getf64(q + 8 * i);
+      v.t_sensor_degC = getf32(q + 24);
+      v.t_electronics_degC = getf32(q + 28);
+      v.status = get16(q + 32);
+      out.payload = v;
+      break;
+    }
+    case Apid::cdsm: {
+      out.payload = CdsmPayload{getf64(q), get16(q + 8)};
+      break;
+    }
+    case Apid::asc: {
+      AscPayload v;
+      for (int i = 0; i < 4; ++i) v.q_crf_to_asc[i] = getf64(q + 8 * i);
+      v.status = get16(q + 32);
+      out.payload = v;
+      break;
+    }
+    case Apid::gps: {
+      GpsPayload v;
+      for (int i = 0; i < 3; ++i) {
+        v.r_itrf_m[i] = getf64(q + 8 * i);
+        v.v_itrf_m_s[i] = getf64(q + 24 + 8 * i);
+      }
+      v.status = get16(q + 48);
+      out.payload = v;
+      break;
+    }
+    case Apid::vfm: {
+      VfmPayload v;
+      for (int i = 0; i < 3; ++i) v.b_vfm_nT[i] = getf64(q + 8 * i);
+      v.status = get16(q + 24);
+      out.payload = v;
+      break;
+    }
+    case Apid::hk: {
+      HkPayload v;
+      v.solar_array_current_A = getf32(q);
+      v.battery_current_A = getf32(q + 4);
+      for (int i = 0; i < 3; ++i) v.mtq_dipole_Am2[i] = getf32(q + 8 + 4 * i);
+      v.status = get16(q + 20);
+      out.payload = v;
+      break;
+    }
+  }
+  return {DecodeStatus::ok, total};
+}
+
+}  // namespace fgmcal::telemetry

@@ -1,0 +1,228 @@
+// Packet encoding/decoding (ICD §3) and the streaming reader's fault handling.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstring>
+#include <limits>
+#include <random>
+
+#include "fgmcal/telemetry/packets.hpp"
+#include "fgmcal/telemetry/reader.hpp"
+
+using namespace fgmcal::telemetry;
+using fgmcal::time::Cuc;
+
+namespace {
+
+Packet make(Apid a, std::uint16_t seq, std::uint32_t coarse, std::uint16_t fine = 0) {
+  Packet p;
+  p.apid = a;
+  p.sequence_count = seq;
+  p.time = {coarse, fine};
+  switch (a) {
+    case Apid::fgm: p.payload = FgmPayload{{1000.5 + seq, -2000.25, 30000.125}, 21.5f, 19.25f, 0x8001}; break;
+    case Apid::cdsm: p.payload = CdsmPayload{36000.0 + seq, 1}; break;
+    case Apid::asc: p.payload = AscPayload{{0.5, -0.5, 0.5, -0.5}, 1}; break;
+    case Apid::gps: p.payload = GpsPayload{{6.8e6, 1.0e5, -2.0e5}, {10.0, 7600.0, -3.5}, 1}; break;
+    case Apid::vfm: p.payload = VfmPayload{{1.0, 2.0, 3.0}, 1}; break;
+    case Apid::hk: p.payload = HkPayload{3.5f, -1.25f, {0.5f, -0.25f, 2.0f}, 0x0003}; break;
+  }
+  return p;
+}
+
+std::vector<std::uint8_t> stream(const std::vector<Packet>& ps) {
+  std::vector<std::uint8_t> b;
+  for (const auto& p : ps) encode(p, b);
+  return b;
+}
+
+struct Collected {
+  std::vector<Packet> packets;
+  PacketReader reader;
+  explicit Collected(ReaderOptions o = {}) : reader(o, [this](const Packet& p) { packets.push_back(p); }) {}
+  void run(const std::vector<std::uint8_t>& bytes, std::size_t chunk = 4096) {
+    for (std::size_t i = 0; i < bytes.size(); i += chunk) {
+      reader.feed(std::span(bytes.data() + i, std::min(chunk, bytes.size() - i)), "test.bin");
+    }
+    reader.end_source();
+    reader.flush();
+  }
+};
+
+}  // namespace
+
+TEST(Crc, CheckValue) {
+  const char* s = "123456789";
+  EXPECT_EQ(crc16_ccitt_false(std::span(reinterpret_cast<const std::uint8_t*>(s), 9)), 0x29B1);
+}
+
+TEST(Packets, LayoutOfAnFgmPacketByHand) {
+  const auto b = encode(make(Apid::fgm, 5, 0x01020304, 0x0506));
+  ASSERT_EQ(b.size(), 14u + 34u + 2u);
+  EXPECT_EQ(b[0], 0x09);  // version 0, type 0, sec. header 1, APID 0x110 high bits
+  EXPECT_EQ(b[1], 0x10);
+  EXPECT_EQ(b[2], 0xC0);  // sequence flags 0b11, count 5
+  EXPECT_EQ(b[3], 0x05);
+  EXPECT_EQ((b[4] << 8) | b[5], static_cast<int>(b.size()) - 7);
+  EXPECT_EQ(b[6], 0x01);
+  EXPECT_EQ(b[9], 0x04);
+  EXPECT_EQ(b[10], 0x05);
+  EXPECT_EQ(b[11], 0x06);
+  EXPECT_EQ(b[12], 1);
+  EXPECT_EQ(b[13], 0);
+  double f1;
+  std::uint8_t be[8];
+  for (int i = 0; i < 8; ++i) be[i] = b[14 + 7 - i];  // big-endian → host (little-endian)
+  std::memcpy(&f1, be, 8);
+  EXPECT_EQ(f1, 1005.5);
+  EXPECT_EQ((b[46] << 8) | b[47], 0x8001);  // status preserved, all bits
+}
+
+TEST(Packets, RoundTripEveryApid) {
+  for (Apid a : kAllApids) {
+    const Packet p = make(a, 16383, 2000000000u, 65535);
+    const auto b = encode(p);
+    EXPECT_EQ(b.size(), packet_octets(a));
+    Packet q;
+    const DecodeResult r = decode(b, q);
+    ASSERT_EQ(r.status, DecodeStatus::ok) << apid_name(a);
+    EXPECT_EQ(q.apid, a);
+    EXPECT_EQ(q.sequence_count, 16383);
+    EXPECT_EQ(q.time, p.time);
+    EXPECT_EQ(encode(q), b) << apid_name(a);  // every field came back bit for bit
+  }
+}
+
+TEST(Packets, RejectsByReason) {
+  auto b = encode(make(Apid::cdsm, 1, 100));
+  Packet q;
+  auto bad_crc = b;
+  bad_crc[20] ^= 0x40;
+  EXPECT_EQ(decode(bad_crc, q).status, DecodeStatus::crc);
+  EXPECT_EQ(decode(std::span(b.data(), b.size() - 1), q).status, DecodeStatus::truncated);
+  auto fix_crc = [](std::vector<std::uint8_t>& v) {
+    const std::uint16_t c = crc16_ccitt_false(std::span(v.data(), v.size() - 2));
+    v[v.size() - 2] = static_cast<std::uint8_t>(c >> 8);
+    v[v.size() - 1] = static_cast<std::uint8_t>(c);
+  };
+  auto version = b;
+  version[12] = 2;
+  fix_crc(version);
+  EXPECT_EQ(decode(version, q).status, DecodeStatus::version);
+  auto apid = b;
+  apid[1] = 0x55;  // APID 0x155
+  fix_crc(apid);
+  EXPECT_EQ(decode(apid, q).status, DecodeStatus::apid);
+  auto length = b;  // a CDSM header claiming one more octet
+  length.insert(length.end() - 2, 0);
+  length[5] += 1;
+  fix_crc(length);
+  EXPECT_EQ(decode(length, q).status, DecodeStatus::length);
+}
+
+TEST(Reader, CleanStreamInTimeOrderAcrossChunkSizes) {
+  std::vector<Packet> ps;
+  for (std::uint16_t i = 0; i < 200; ++i)
+    for (Apid a : kAllApids) ps.push_back(make(a, i, 1000 + i));
+  const auto bytes = stream(ps);
+  for (std::size_t chunk : {1u, 7u, 66u, 1000u, 1u << 20}) {
+    Collected c;
+    c.run(bytes, chunk);
+    ASSERT_EQ(c.packets.size(), ps.size()) << "chunk " << chunk;
+    for (Apid a : kAllApids) {
+      EXPECT_EQ(c.reader.stats().of(a).valid, 200u);
+      EXPECT_EQ(c.reader.stats().of(a).gaps, 0u);
+    }
+    EXPECT_EQ(c.reader.stats().rejected.total(), 0u);
+    EXPECT_EQ(c.reader.stats().bytes, bytes.size());
+  }
+}
+
+TEST(Reader, CorruptTruncatedDuplicatedReorderedCountsAreExact) {
+  std::vector<Packet> ps;
+  for (std::uint16_t i = 0; i < 100; ++i) {
+    ps.push_back(make(Apid::fgm, i, 5000 + i));
+    ps.push_back(make(Apid::cdsm, i, 5000 + i));
+  }
+  std::swap(ps[40], ps[42]);       // FGM 20 and 21 swapped: re-ordered within the window
+  ps.insert(ps.begin() + 61, ps[60]);  // a duplicate of FGM 30
+  std::vector<std::uint8_t> bytes;
+  for (std::size_t k = 0; k < ps.size(); ++k) {
+    auto b = encode(ps[k]);
+    if (k == 10) b[30] ^= 0xFF;            // payload corruption: FGM 5 lost
+    if (k == 92) b[1] ^= 0x01;             // header corruption (APID bits) of CDSM 45
+    bytes.insert(bytes.end(), b.begin(), b.end());
+    if (k == 150) bytes.insert(bytes.end(), {0xDE, 0xAD, 0xBE});  // junk between packets
+  }
+  auto last = encode(make(Apid::cdsm, 100, 5100));
+  bytes.insert(bytes.end(), last.begin(), last.begin() + 20);  // truncated at the end
+  Collected c;
+  c.run(bytes, 333);
+  const auto& s = c.reader.stats();
+  EXPECT_EQ(s.rejected.crc, 3u);  // two corrupt packets and one junk stretch
+  EXPECT_EQ(s.rejected.truncated, 1u);
+  EXPECT_EQ(s.of(Apid::fgm).valid, 99u);
+  EXPECT_EQ(s.of(Apid::cdsm).valid, 99u);
+  EXPECT_EQ(s.of(Apid::fgm).duplicates, 1u);
+  EXPECT_EQ(s.of(Apid::fgm).gaps, 1u);   // the lost FGM 5
+  EXPECT_EQ(s.of(Apid::fgm).missing_packets, 1u);
+  EXPECT_EQ(s.of(Apid::cdsm).gaps, 1u);  // the lost CDSM 45
+  // Delivered in time order per APID.
+  std::uint32_t prev = 0;
+  for (const auto& p : c.packets) {
+    if (p.apid != Apid::fgm) continue;
+    EXPECT_GT(p.time.coarse, prev);
+    prev = p.time.coarse;
+  }
+}
+
+TEST(Reader, NonFiniteIsCountedNotDelivered) {
+  std::vector<Packet> ps;
+  for (std::uint16_t i = 0; i < 10; ++i) ps.push_back(make(Apid::fgm, i, 100 + i));
+  std::get<FgmPayload>(ps[4].payload).f_raw_nT[1] = std::numeric_limits<double>::quiet_NaN();
+  std::get<FgmPayload>(ps[6].payload).t_sensor_degC = std::numeric_limits<float>::infinity();
+  Collected c;
+  c.run(stream(ps));
+  EXPECT_EQ(c.packets.size(), 8u);
+  EXPECT_EQ(c.reader.stats().rejected.non_finite, 2u);
+  EXPECT_EQ(c.reader.stats().of(Apid::fgm).gaps, 0u);  // the sequence itself is complete
+}
+
+TEST(Reader, LatePacketBeyondTheWindowIsStillDelivered) {
+  std::vector<Packet> ps;
+  for (std::uint16_t i = 0; i < 50; ++i) ps.push_back(make(Apid::gps, i, 100 + i));
+  std::rotate(ps.begin() + 10, ps.begin() + 11, ps.begin() + 40);  // GPS 10 arrives 29 s late
+  ReaderOptions o;
+  o.reorder_window_s = 5.0;
+  Collected c(o);
+  c.run(stream(ps));
+  EXPECT_EQ(c.packets.size(), 50u);
+  EXPECT_EQ(c.reader.stats().of(Apid::gps).late, 1u);
+  EXPECT_EQ(c.reader.stats().of(Apid::gps).duplicates, 0u);
+}
+
+TEST(Reader, SequenceWrapAndTimeGap) {
+  std::vector<Packet> ps;
+  for (int i = 0; i < 20; ++i) ps.push_back(make(Apid::hk, static_cast<std::uint16_t>((16380 + i) % 16384), 100 + i));
+  ps.push_back(make(Apid::hk, static_cast<std::uint16_t>((16380 + 20) % 16384), 100 + 20 + 600));  // 10 min silence
+  Collected c;
+  c.run(stream(ps));
+  EXPECT_EQ(c.reader.stats().of(Apid::hk).gaps, 1u);
+  EXPECT_EQ(c.reader.stats().of(Apid::hk).missing_packets, 0u);
+  ASSERT_EQ(c.reader.stats().gaps.size(), 1u);
+  EXPECT_DOUBLE_EQ(c.reader.stats().gaps[0].before.seconds_after(c.reader.stats().gaps[0].after), 601.0);
+}
+
+TEST(Reader, RandomCorruptionNeverCrashesAndKeepsGoodPackets) {
+  std::mt19937 rng(77);
+  std::vector<Packet> ps;
+  for (std::uint16_t i = 0; i < 2000; ++i) ps.push_back(make(kAllApids[i % 6], static_cast<std::uint16_t>(i / 6), 10000 + i / 6));
+  auto bytes = stream(ps);
+  std::uniform_int_distribution<std::size_t> pos(0, bytes.size() - 1);
+  for (int k = 0; k < 300; ++k) bytes[pos(rng)] = static_cast<std::uint8_t>(rng());
+  Collected c;
+  c.run(bytes, 1000);
+  // ≤ 300 packets damaged; every delivered packet is one that was sent.
+  EXPECT_GE(c.packets.size(), 2000u - 300u);
+  for (const auto& p : c.packets) EXPECT_GE(p.time.coarse, 10000u);
+}
