@@ -56,6 +56,24 @@ TEST(Crc, CheckValue) {
   EXPECT_EQ(crc16_ccitt_false(std::span(reinterpret_cast<const std::uint8_t*>(s), 9)), 0x29B1);
 }
 
+TEST(Crc, MatchesBitwiseDefinitionForAllLengths) {
+  // CRC-16/CCITT-FALSE bit by bit (poly 0x1021, init 0xFFFF, MSB first), against the table-driven one.
+  auto bitwise = [](const std::vector<std::uint8_t>& d) {
+    std::uint16_t c = 0xFFFF;
+    for (std::uint8_t b : d) {
+      c ^= static_cast<std::uint16_t>(b << 8);
+      for (int k = 0; k < 8; ++k) c = (c & 0x8000) ? static_cast<std::uint16_t>((c << 1) ^ 0x1021) : static_cast<std::uint16_t>(c << 1);
+    }
+    return c;
+  };
+  std::mt19937 rng(3);
+  for (std::size_t len = 0; len < 80; ++len) {
+    std::vector<std::uint8_t> d(len);
+    for (auto& b : d) b = static_cast<std::uint8_t>(rng());
+    EXPECT_EQ(crc16_ccitt_false(d), bitwise(d)) << "length " << len;
+  }
+}
+
 TEST(Packets, LayoutOfAnFgmPacketByHand) {
   const auto b = encode(make(Apid::fgm, 5, 0x01020304, 0x0506));
   ASSERT_EQ(b.size(), 14u + 34u + 2u);

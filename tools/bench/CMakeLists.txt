@@ -6,3 +6,6 @@ add_executable(bench-synthesis bench_synthesis.cpp)
 target_include_directories(bench-synthesis PRIVATE ${GeographicLib_INCLUDE_DIRS})
 target_link_libraries(bench-synthesis PRIVATE fgmcal::geomag fgmcal::core ${GeographicLib_LIBRARIES} fgmcal::warnings)
 target_compile_definitions(bench-synthesis PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(bench-telemetry bench_telemetry.cpp)
+target_link_libraries(bench-telemetry PRIVATE fgmcal::telemetry fgmcal::warnings)

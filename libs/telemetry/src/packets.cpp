@@ -20,6 +20,21 @@ constexpr std::array<std::uint16_t, 256> make_crc_table() {
 }
 constexpr auto kCrcTable = make_crc_table();
 
+// Slicing-by-8: kSlices[k][b] is the CRC contribution of octet b followed by
+// k zero octets, so that eight octets fold into the CRC with eight lookups
+// and no serial dependency between them.
+constexpr std::array<std::array<std::uint16_t, 256>, 8> make_slices() {
+  std::array<std::array<std::uint16_t, 256>, 8> t{};
+  t[0] = kCrcTable;
+  for (int k = 1; k < 8; ++k)
+    for (int i = 0; i < 256; ++i) {
+      const std::uint16_t prev = t[k - 1][i];
+      t[k][i] = static_cast<std::uint16_t>((prev << 8) ^ kCrcTable[(prev >> 8) & 0xFF]);
+    }
+  return t;
+}
+constexpr auto kSlices = make_slices();
+
 // Big-endian writers and readers.
 void put16(std::vector<std::uint8_t>& o, std::uint16_t v) {
   o.push_back(static_cast<std::uint8_t>(v >> 8));
@@ -123,7 +138,17 @@ bool Packet::has_non_finite() const {
 
 std::uint16_t crc16_ccitt_false(std::span<const std::uint8_t> data) {
   std::uint16_t c = 0xFFFF;
-  for (std::uint8_t b : data) c = static_cast<std::uint16_t>((c << 8) ^ kCrcTable[((c >> 8) ^ b) & 0xFF]);
+  const std::uint8_t* p = data.data();
+  std::size_t n = data.size();
+  while (n >= 8) {
+    // The CRC register meets the first two octets; the other six enter by their own tables.
+    const std::uint16_t x = static_cast<std::uint16_t>(c ^ ((p[0] << 8) | p[1]));
+    c = static_cast<std::uint16_t>(kSlices[7][x >> 8] ^ kSlices[6][x & 0xFF] ^ kSlices[5][p[2]] ^ kSlices[4][p[3]] ^
+                                   kSlices[3][p[4]] ^ kSlices[2][p[5]] ^ kSlices[1][p[6]] ^ kSlices[0][p[7]]);
+    p += 8;
+    n -= 8;
+  }
+  for (; n > 0; --n, ++p) c = static_cast<std::uint16_t>((c << 8) ^ kCrcTable[((c >> 8) ^ *p) & 0xFF]);
   return c;
 }
 
@@ -132,7 +157,6 @@ void encode(const Packet& p, std::vector<std::uint8_t>& out) {
   if (apid != p.apid) throw std::invalid_argument("packet APID does not match its payload");
   const std::size_t start = out.size();
   const std::size_t total = packet_octets(apid);
-  out.reserve(start + total);
   // version 0 (3 bits), type 0, secondary header flag 1, APID (11 bits)
   put16(out, static_cast<std::uint16_t>(0x0800 | (static_cast<std::uint16_t>(apid) & 0x7FF)));
   put16(out, static_cast<std::uint16_t>(0xC000 | (p.sequence_count & 0x3FFF)));

@@ -1,0 +1,84 @@
+// The issue's acceptance run: `fgmcal simulate` for two days at 1 Hz, checked
+// by the independent ICD checker and by `fgmcal inspect` against truth.json.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <nlohmann/json.hpp>
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+std::pair<int, std::string> run(const std::string& cmd) {
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int st = pclose(p);
+  return {WEXITSTATUS(st), out};
+}
+}  // namespace
+
+TEST(CliSimulate, TwoDaysPassTheIcdCheckerAndInspectMatchesTruth) {
+  const fs::path dir = fs::temp_directory_path() / "fgmcal-test-cli-sim";
+  fs::remove_all(dir);
+  const std::string bin = std::string(FGMCAL_BIN_DIR) + "/fgmcal";
+  const auto [st, out] = run(bin + " simulate --start 2023-11-20 --days 2 --out " + dir.string());
+  ASSERT_EQ(st, 0) << out;
+  for (const char* f : {"truth.json", "preflight.json", "scenario.json", "telemetry/MSS1A_TM_20231120.bin",
+                        "telemetry/MSS1A_TM_20231121.bin", "indices/Kp_ap_since_1932.txt", "indices/dst2311.txt",
+                        "indices/omni2_2023.dat", "swarm/SW_SIM_A_20231120.csv"}) {
+    EXPECT_TRUE(fs::exists(dir / f)) << f;
+  }
+  std::ifstream tin(dir / "truth.json");
+  const json truth = json::parse(tin);
+  for (const char* k : {"euler_deg", "vfm_euler_deg", "per_day", "faults"}) EXPECT_TRUE(truth.contains(k)) << k;
+  ASSERT_EQ(truth.at("per_day").size(), 2u);
+  for (const char* k : {"date", "offsets_nT", "sensitivities", "nonorthogonality_deg"}) {
+    EXPECT_TRUE(truth.at("per_day")[0].contains(k)) << k;
+  }
+  std::map<std::string, std::map<std::string, int>> c = truth.at("fault_counts").get<decltype(c)>();
+  auto count = [&](const std::string& t, const std::string& a) { return c.count(t) && c[t].count(a) ? c[t][a] : 0; };
+
+  // The independent checker: every packet valid except the injected NaN payloads;
+  // skipped octets only where packets were corrupted; duplicates as injected.
+  const std::string checker = std::string(FGMCAL_SHARED_DATA_DIR) + "/../tools/icd_check.py";
+  const auto [cst, cout] = run("python3 " + checker + " --json " + (dir / "telemetry").string() + "/*.bin");
+  const json chk = json::parse(cout.substr(cout.find('{')));
+  int nan = 0, corrupt = 0, dups = 0;
+  for (const auto& [type, per] : c)
+    for (const auto& [apid, n] : per) {
+      if (type == "nan") nan += n;
+      if (type == "corrupt") corrupt += n;
+      if (type == "duplicate") dups += n;
+    }
+  ASSERT_GT(corrupt, 0);
+  EXPECT_EQ(chk.at("invalid").size(), nan > 0 ? 1u : 0u) << chk.dump();
+  if (nan > 0) {
+    EXPECT_EQ(chk.at("invalid").at("non_finite").get<int>(), nan);
+  }
+  EXPECT_GT(chk.at("skipped_bytes").get<int>(), 0);
+  EXPECT_LE(chk.at("skipped_bytes").get<int>(), corrupt * 66);  // at most one packet's octets per corruption
+  EXPECT_EQ(chk.at("duplicates").get<int>(), dups);
+
+  // fgmcal inspect: the same counts, per APID, against the truth.
+  const auto [ist, iout] = run(bin + " inspect --json " + (dir / "telemetry").string());
+  ASSERT_EQ(ist, 0) << iout;
+  const json insp = json::parse(iout);
+  for (const auto& [name, a] : insp.at("apids").items()) {
+    EXPECT_EQ(a.at("gaps").get<int>(), count("gap", name) + count("corrupt", name)) << name;
+    EXPECT_EQ(a.at("duplicates").get<int>(), count("duplicate", name)) << name;
+    // Valid packets: what the checker counts as valid minus the duplicates we drop.
+    const int checker_valid = chk.at("apids").at(name).at("valid").get<int>();
+    EXPECT_EQ(a.at("valid").get<int>(), checker_valid - count("duplicate", name)) << name;
+    EXPECT_EQ(a.at("first_utc").get<std::string>(), "2023-11-20T00:00:00.000Z");
+    EXPECT_EQ(a.at("last_utc").get<std::string>(), "2023-11-21T23:59:59.000Z");
+  }
+  EXPECT_EQ(insp.at("rejected").at("crc").get<int>(), corrupt);
+  EXPECT_EQ(insp.at("rejected").at("non_finite").get<int>(), nan);
+  EXPECT_EQ(insp.at("bytes").get<std::uint64_t>(), chk.at("bytes").get<std::uint64_t>());
+}
