@@ -28,3 +28,7 @@ fgmcal_test(test_simulator functional functional/test_simulator.cpp)
 fgmcal_test(test_cli_simulate functional functional/test_cli_simulate.cpp)
 add_dependencies(test_cli_simulate fgmcal)
 add_dependencies(test_cli_field fgmcal)
+
+set(FGMCAL_TEST_LIBS fgmcal::calib fgmcal::dataset fgmcal::sim)
+fgmcal_test(test_calib_unit unit unit/test_scalar.cpp)
+fgmcal_test(test_scalar_sim functional functional/test_scalar_sim.cpp)

@@ -14,34 +14,18 @@
 #include "fgmcal/sim/environment.hpp"
 #include "fgmcal/sim/simulator.hpp"
 #include "fgmcal/telemetry/reader.hpp"
+#include "../support/sim.hpp"
 
 using namespace fgmcal;
 namespace fs = std::filesystem;
 using nlohmann::json;
+using fgmcal::test::read_json;
+using fgmcal::test::run_sim;
 
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-fs::path run_sim(const std::string& name, int days, double rate, std::uint64_t seed, const json& scenario = json::object()) {
-  const fs::path dir = fs::temp_directory_path() / ("fgmcal-test-sim-" + name);
-  fs::remove_all(dir);
-  sim::SimulationRequest r;
-  r.start_date = "2023-11-20";
-  r.days = days;
-  r.out_dir = dir.string();
-  r.seed = seed;
-  r.rate_hz = rate;
-  r.model_dir = std::string(FGMCAL_SOURCE_DIR) + "/config/models";
-  r.scenario = sim::Scenario::from_json(scenario);
-  sim::simulate(r);
-  return dir;
-}
-
-json read_json(const fs::path& p) {
-  std::ifstream in(p);
-  return json::parse(in);
-}
 
 std::vector<telemetry::Packet> read_all(const fs::path& dir, telemetry::ReaderStats* stats = nullptr) {
   std::vector<telemetry::Packet> out;
@@ -115,8 +99,7 @@ TEST(Simulator, DeterministicForASeed) {
 
 TEST(Simulator, PhysicsChecks) {
   // No faults, so that every sample pairs up.
-  const json no_faults = {{"faults", {{"corrupt_per_day", 0}, {"duplicate_per_day", 0}, {"reorder_per_day", 0},
-                                      {"gaps_per_day", 0}, {"nan_per_day", 0}}}};
+  const json no_faults = {{"faults", fgmcal::test::no_faults()}};
   const fs::path dir = run_sim("physics", 4, 0.1, 3, no_faults);
   const json truth = read_json(dir / "truth.json");
   const auto pre = auxdata::Preflight::read((dir / "preflight.json").string());

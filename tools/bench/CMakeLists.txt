@@ -9,3 +9,7 @@ target_compile_definitions(bench-synthesis PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SO
 
 add_executable(bench-telemetry bench_telemetry.cpp)
 target_link_libraries(bench-telemetry PRIVATE fgmcal::telemetry fgmcal::warnings)
+
+add_executable(bench-scalar bench_scalar.cpp)
+target_link_libraries(bench-scalar PRIVATE fgmcal::calib fgmcal::sim fgmcal::warnings)
+target_compile_definitions(bench-scalar PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   fgmcal::cli::register_orbit_field(app);
   fgmcal::cli::register_simulate(app);
   fgmcal::cli::register_inspect(app);
+  fgmcal::cli::register_calibrate_scalar(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

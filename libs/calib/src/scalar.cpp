@@ -1,0 +1,354 @@
+// Robust Gauss–Newton for the scalar calibration (see scalar.hpp for the model).
+#include "fgmcal/calib/scalar.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+
+namespace fgmcal::calib {
+namespace {
+
+constexpr double kDeg = 3.14159265358979323846 / 180.0;
+
+double median_inplace(std::vector<double>& v) {
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+// σ = 1.4826 · median |r − median r| (consistent for Gaussian data).
+double robust_sigma(const std::vector<double>& r, std::vector<double>& scratch) {
+  scratch.assign(r.begin(), r.end());
+  const double med = median_inplace(scratch);
+  for (auto& x : scratch) x = std::abs(x - med);
+  return 1.4826 * median_inplace(scratch);
+}
+
+}  // namespace
+
+ScalarModel::ScalarModel(const ScalarOptions& o) : o_(o) {
+  names_ = {"b1", "b2", "b3", "S1", "S2", "S3", "u1", "u2", "u3"};
+  n_ = 9;
+  if (o.time_shift) {
+    i_shift_ = n_++;
+    names_.push_back("time_shift");
+  }
+  if (o.hk_coupling) {
+    i_hk_ = n_;
+    n_ += 15;
+    static const char* cols[5] = {"solar_array", "battery", "mtq_x", "mtq_y", "mtq_z"};
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 5; ++k) names_.push_back("hk_" + std::to_string(i + 1) + "_" + cols[k]);
+  }
+  if (o.temperature_terms) {
+    i_temp_ = n_;
+    n_ += 6;
+    for (int i = 0; i < 3; ++i) names_.push_back("ks" + std::to_string(i + 1));
+    for (int i = 0; i < 3; ++i) names_.push_back("ko" + std::to_string(i + 1));
+  }
+}
+
+Eigen::VectorXd ScalarModel::initial() const {
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(n_);
+  x.segment<3>(3).setOnes();  // nominal sensitivities; offsets, angles and the rest zero
+  return x;
+}
+
+ScalarModel::Prepared ScalarModel::prepare(const Eigen::VectorXd& x) const {
+  Prepared q{x.data(), std::sin(x[6]), std::cos(x[6]), std::sin(x[7]), std::cos(x[7]), std::sin(x[8]), std::cos(x[8]), 0.0};
+  q.w = std::sqrt(1.0 - q.s2 * q.s2 - q.s3 * q.s3);
+  return q;
+}
+
+double ScalarModel::residual(const Prepared& q, const ScalarPair& p, double* J) const {
+  const double* x = q.x;
+  const double dT = p.dt_sensor_degC;
+  double se[3], y[3], fac[3];
+  for (int i = 0; i < 3; ++i) {
+    double be = x[i];
+    fac[i] = 1.0;
+    if (i_temp_ >= 0) {
+      fac[i] = 1.0 + x[i_temp_ + i] * dT;
+      be += x[i_temp_ + 3 + i] * dT;
+    }
+    if (i_hk_ >= 0) {
+      for (int k = 0; k < 5; ++k) be += x[i_hk_ + 5 * i + k] * p.hk[k];
+    }
+    se[i] = x[3 + i] * fac[i];
+    y[i] = (p.f_nT[i] - be) / se[i];
+  }
+  const double s1 = q.s1, c1 = q.c1, s2 = q.s2, c2 = q.c2, s3 = q.s3, c3 = q.c3, w = q.w;
+  // B = P⁻¹ y by forward substitution (P lower triangular, ICD §2).
+  const double B1 = y[0];
+  const double B2 = (y[1] + s1 * B1) / c1;
+  const double B3 = (y[2] - s2 * B1 - s3 * B2) / w;
+  const double nb = std::sqrt(B1 * B1 + B2 * B2 + B3 * B3);
+  const double shift = i_shift_ >= 0 ? x[i_shift_] : 0.0;
+  const double r = nb - (p.b_cdsm_nT + shift * p.db_cdsm_dt);
+  if (!J) return r;
+  const double g1 = B1 / nb, g2 = B2 / nb, g3 = B3 / nb;
+  // v = (∂B/∂y)ᵀ g, with ∂B/∂y = P⁻¹.
+  const double v[3] = {g1 + g2 * s1 / c1 - g3 * (s2 + s3 * s1 / c1) / w, g2 / c1 - g3 * s3 / (c1 * w), g3 / w};
+  for (int i = 0; i < 3; ++i) {
+    J[i] = -v[i] / se[i];                // ∂r/∂b_i
+    J[3 + i] = -v[i] * y[i] / x[3 + i];  // ∂r/∂S_i
+  }
+  const double dB2du1 = B1 + B2 * s1 / c1;
+  J[6] = (g2 - g3 * s3 / w) * dB2du1;
+  J[7] = g3 * (-c2 * B1 / w + B3 * s2 * c2 / (w * w));
+  J[8] = g3 * (-c3 * B2 / w + B3 * s3 * c3 / (w * w));
+  if (i_shift_ >= 0) J[i_shift_] = -p.db_cdsm_dt;
+  if (i_hk_ >= 0) {
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 5; ++k) J[i_hk_ + 5 * i + k] = -v[i] * p.hk[k] / se[i];
+  }
+  if (i_temp_ >= 0) {
+    for (int i = 0; i < 3; ++i) {
+      J[i_temp_ + i] = -v[i] * y[i] * dT / fac[i];
+      J[i_temp_ + 3 + i] = -v[i] * dT / se[i];
+    }
+  }
+  return r;
+}
+
+ScalarParameters ScalarModel::unpack(const Eigen::VectorXd& x) const {
+  ScalarParameters p;
+  for (int i = 0; i < 3; ++i) {
+    p.offsets_nT[i] = x[i];
+    p.sensitivities[i] = x[3 + i];
+    p.nonorthogonality_deg[i] = x[6 + i] / kDeg;
+  }
+  if (i_shift_ >= 0) p.time_shift_s = x[i_shift_];
+  if (i_hk_ >= 0) {
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 5; ++k) p.hk_coupling_nT[i][k] = x[i_hk_ + 5 * i + k];
+  }
+  if (i_temp_ >= 0) {
+    for (int i = 0; i < 3; ++i) {
+      p.scale_per_degC[i] = x[i_temp_ + i];
+      p.offset_nT_per_degC[i] = x[i_temp_ + 3 + i];
+    }
+  }
+  return p;
+}
+
+namespace {
+
+struct Normal {
+  Eigen::MatrixXd A;  // Jᵀ W J
+  Eigen::VectorXd g;  // Jᵀ W r
+  Eigen::MatrixXd B;  // Σ ψ² JᵀJ (sandwich meat)
+  Eigen::MatrixXd Ap; // Σ ψ' JᵀJ (sandwich bread)
+};
+
+// Residuals of all active pairs, and (when `normal`) the weighted normal equations.
+void evaluate(const ScalarModel& m, const Eigen::VectorXd& x, std::span<const ScalarPair> pairs,
+              const std::vector<std::uint32_t>& active, std::vector<double>& r, double huber_c, Normal* normal,
+              bool sandwich) {
+  const int n = m.size();
+  const ScalarModel::Prepared q = m.prepare(x);
+  r.resize(active.size());
+  if (!normal) {
+    for (std::size_t k = 0; k < active.size(); ++k) r[k] = m.residual(q, pairs[active[k]], nullptr);
+    return;
+  }
+  normal->A.setZero(n, n);
+  normal->g.setZero(n);
+  if (sandwich) {
+    normal->B.setZero(n, n);
+    normal->Ap.setZero(n, n);
+  }
+  // Accumulate the lower triangles row by row (n ≤ 31: plain loops beat
+  // blocked products at this size and need no temporaries).
+  std::vector<double> jrow(static_cast<std::size_t>(n));
+  double* A = normal->A.data();   // column-major: A(i, k) at A[i + k n]
+  double* Bm = sandwich ? normal->B.data() : nullptr;
+  double* Am = sandwich ? normal->Ap.data() : nullptr;
+  double* g = normal->g.data();
+  for (std::size_t k = 0; k < active.size(); ++k) {
+    const double rr = m.residual(q, pairs[active[k]], jrow.data());
+    r[k] = rr;
+    const double a = std::abs(rr);
+    // Huber weights: 1 inside the threshold, c/|r| outside; ψ = clip(r, ±c).
+    const bool inside = a <= huber_c;
+    const double w = inside ? 1.0 : huber_c / a;
+    const double* J = jrow.data();
+    for (int i = 0; i < n; ++i) {
+      const double wj = w * J[i];
+      g[i] += wj * rr;
+      for (int c = 0; c <= i; ++c) A[i + c * n] += wj * J[c];
+    }
+    if (sandwich) {
+      const double psi2 = inside ? rr * rr : huber_c * huber_c;
+      for (int i = 0; i < n; ++i) {
+        const double pj = psi2 * J[i];
+        for (int c = 0; c <= i; ++c) Bm[i + c * n] += pj * J[c];
+      }
+      if (inside) {
+        for (int i = 0; i < n; ++i)
+          for (int c = 0; c <= i; ++c) Am[i + c * n] += J[i] * J[c];
+      }
+    }
+  }
+  if (sandwich) {
+    normal->B.triangularView<Eigen::StrictlyUpper>() = normal->B.transpose();
+    normal->Ap.triangularView<Eigen::StrictlyUpper>() = normal->Ap.transpose();
+  }
+  normal->A.triangularView<Eigen::StrictlyUpper>() = normal->A.transpose();
+}
+
+}  // namespace
+
+ScalarResult calibrate_scalar(std::span<const ScalarPair> pairs, const ScalarOptions& o) {
+  ScalarResult res;
+  const ScalarModel model(o);
+  const int n = model.size();
+  res.names = model.names();
+  res.n_pairs = pairs.size();
+
+  // Non-finite pairs are rejected before anything else.
+  std::vector<std::uint32_t> active;
+  active.reserve(pairs.size());
+  for (std::size_t i = 0; i < pairs.size(); ++i) {
+    const ScalarPair& p = pairs[i];
+    bool ok = std::isfinite(p.b_cdsm_nT) && std::isfinite(p.t) && std::isfinite(p.db_cdsm_dt) &&
+              std::isfinite(p.dt_sensor_degC) && p.b_cdsm_nT > 0.0;
+    for (double f : p.f_nT) ok = ok && std::isfinite(f);
+    for (double h : p.hk) ok = ok && std::isfinite(h);
+    if (ok) {
+      active.push_back(static_cast<std::uint32_t>(i));
+    } else {
+      ++res.n_rejected_nonfinite;
+    }
+  }
+  auto finish_unusable = [&](const std::string& why) {
+    res.usable = false;
+    res.reason = why;
+    res.n_used = active.size();
+    res.n_rejected = res.n_rejected_nonfinite + res.n_rejected_outliers;
+    return res;
+  };
+  if (active.size() < std::max<std::size_t>(o.min_pairs, static_cast<std::size_t>(10 * n))) {
+    return finish_unusable("too few pairs (" + std::to_string(active.size()) + ")");
+  }
+
+  Eigen::VectorXd x = model.initial();
+  std::vector<double> r, scratch;
+  Normal ne;
+  // One Gauss–Newton step at x with Huber weights for scale σ; leaves r = residuals at x.
+  auto gn_step = [&](double sigma, bool sandwich = false) -> Eigen::VectorXd {
+    evaluate(model, x, pairs, active, r, o.huber_k * sigma, &ne, sandwich);
+    return ne.A.ldlt().solve(-ne.g);
+  };
+  // Step small against the parameters' σ: converged.
+  auto small = [&](const Eigen::VectorXd& dx, double sigma, double fraction) {
+    const Eigen::VectorXd sd = (sigma * sigma * ne.A.ldlt().solve(Eigen::MatrixXd::Identity(n, n)).diagonal()).cwiseSqrt();
+    return (dx.cwiseAbs().array() / sd.array().max(1e-300)).maxCoeff() < fraction;
+  };
+
+  // Stage 1: robust iterations from the nominal parameters until the steps
+  // are below the parameters' σ — close enough to judge outliers. The scale is the
+  // MAD of the residuals at the start of each step (lagged by one iteration).
+  evaluate(model, x, pairs, active, r, 0.0, nullptr, false);
+  double sigma = std::max(robust_sigma(r, scratch), 1e-6);
+  for (int it = 0; it < o.max_iterations; ++it) {
+    const Eigen::VectorXd dx = gn_step(sigma);
+    sigma = std::max(robust_sigma(r, scratch), 1e-6);
+    x += dx;
+    ++res.iterations;
+    if (small(dx, sigma, 1.0)) break;
+  }
+  // Stage 2: gross outliers out (residuals at the current x).
+  evaluate(model, x, pairs, active, r, 0.0, nullptr, false);
+  sigma = std::max(robust_sigma(r, scratch), 1e-6);
+  {
+    scratch.assign(r.begin(), r.end());
+    const double med = median_inplace(scratch);
+    std::vector<std::uint32_t> kept;
+    kept.reserve(active.size());
+    for (std::size_t k = 0; k < active.size(); ++k) {
+      if (std::abs(r[k] - med) <= o.gross_sigma * sigma) {
+        kept.push_back(active[k]);
+      } else {
+        ++res.n_rejected_outliers;
+      }
+    }
+    active.swap(kept);
+  }
+  if (active.size() < std::max<std::size_t>(o.min_pairs, static_cast<std::size_t>(10 * n))) {
+    return finish_unusable("too few pairs after outlier rejection (" + std::to_string(active.size()) + ")");
+  }
+  // Stage 3: iterate to convergence on the cleaned set; the scale is settled.
+  // Converged when a step is below 1 % of every parameter's σ (IRLS converges
+  // linearly, about ×10 per step here); the pass of that last iteration gives
+  // the residuals, weights and covariance at the solution.
+  for (int it = 0; it < o.max_iterations; ++it) {
+    const Eigen::VectorXd dx = gn_step(sigma, true);
+    x += dx;
+    ++res.iterations;
+    if (small(dx, sigma, 1e-2)) {
+      res.converged = true;
+      break;
+    }
+  }
+
+  // Scale, weights, covariance (Huber sandwich) and statistics at the solution.
+  const double c = o.huber_k * sigma;
+  sigma = std::max(robust_sigma(r, scratch), 1e-6);
+  const double m_used = static_cast<double>(active.size());
+  double ss = 0.0;
+  for (double v : r) {
+    ss += v * v;
+    res.n_downweighted += std::abs(v) > c;
+  }
+  res.rms_nT = std::sqrt(ss / m_used);
+  res.robust_sigma_nT = sigma;
+  res.n_used = active.size();
+  res.n_rejected = res.n_rejected_nonfinite + res.n_rejected_outliers;
+  for (std::uint32_t i : active) {
+    res.mean_t_sensor_degC += pairs[i].t_sensor_degC;
+    res.mean_t_electronics_degC += pairs[i].t_electronics_degC;
+  }
+  res.mean_t_sensor_degC /= m_used;
+  res.mean_t_electronics_degC /= m_used;
+
+  // Conditioning of the column-scaled normal matrix.
+  const Eigen::VectorXd dscale = ne.A.diagonal().cwiseSqrt().cwiseInverse();
+  const Eigen::MatrixXd As = dscale.asDiagonal() * ne.A * dscale.asDiagonal();
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(As, Eigen::EigenvaluesOnly);
+  const double lmin = es.eigenvalues().minCoeff(), lmax = es.eigenvalues().maxCoeff();
+  res.condition = lmin > 0.0 ? lmax / lmin : std::numeric_limits<double>::infinity();
+
+  // Cov = n/(n−p) · A'⁻¹ B A'⁻¹ with A' = Σ ψ' JᵀJ, B = Σ ψ² JᵀJ (Huber, 1981, §7.6).
+  const Eigen::MatrixXd Ai = ne.Ap.ldlt().solve(Eigen::MatrixXd::Identity(n, n));
+  Eigen::MatrixXd cov = (m_used / (m_used - n)) * Ai * ne.B * Ai;
+  // Angles to degrees for reporting.
+  Eigen::VectorXd unit = Eigen::VectorXd::Ones(n);
+  for (int i = 6; i < 9; ++i) unit[i] = 1.0 / kDeg;
+  cov = unit.asDiagonal() * cov * unit.asDiagonal();
+  res.covariance = cov;
+  const Eigen::VectorXd sd = cov.diagonal().cwiseSqrt();
+  res.correlation = sd.cwiseInverse().asDiagonal() * cov * sd.cwiseInverse().asDiagonal();
+  res.parameters = model.unpack(x);
+  Eigen::VectorXd sd_internal = sd;
+  for (int i = 6; i < 9; ++i) sd_internal[i] = sd[i] * kDeg;  // unpack converts back to degrees
+  res.sigma = model.unpack(sd_internal);
+
+  const bool finite = x.allFinite() && cov.allFinite();
+  if (!finite) {
+    res.usable = false;
+    res.reason = "non-finite solution";
+  } else if (!res.converged) {
+    res.usable = false;
+    res.reason = "did not converge in " + std::to_string(o.max_iterations) + " iterations";
+  } else if (res.condition > o.max_condition) {
+    res.usable = false;
+    res.reason = "ill-conditioned (condition " + std::to_string(res.condition) + "): poor attitude coverage";
+  } else {
+    res.usable = true;
+  }
+  return res;
+}
+
+}  // namespace fgmcal::calib

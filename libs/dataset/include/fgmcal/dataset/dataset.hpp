@@ -1,0 +1,87 @@
+// Decoded telemetry as time series per instrument, for the estimators.
+//
+// A Dataset holds the valid samples of each APID, sorted by time, with times
+// as TAI seconds since 1958 (double: 0.5 µs resolution, enough for any
+// pairing here). It is filled from packet files through the streaming
+// reader (ICD §3) and can be restricted to a UTC period; samples whose
+// status bit 0 is clear are kept out and counted.
+#pragma once
+
+#include <array>
+#include <optional>
+#include <span>
+#include <string>
+#include <vector>
+
+#include "fgmcal/core/time.hpp"
+#include "fgmcal/telemetry/reader.hpp"
+
+namespace fgmcal::dataset {
+
+struct FgmSample {
+  double t;                        //!< [s] TAI since 1958
+  std::array<double, 3> f_raw_nT;  //!< raw sensor axes
+  float t_sensor_degC, t_electronics_degC;
+};
+struct CdsmSample {
+  double t;
+  double f_nT;
+};
+struct AscSample {
+  double t;
+  std::array<double, 4> q;  //!< CRF → ASC, scalar first
+};
+struct GpsSample {
+  double t;
+  std::array<double, 3> r_itrf_m, v_itrf_m_s;
+};
+struct VfmSample {
+  double t;
+  std::array<double, 3> b_vfm_nT;
+};
+struct HkSample {
+  double t;
+  std::array<double, 5> values;  //!< solar-array A, battery A, magnetorquer dipole x, y, z A·m²
+};
+
+struct Dataset {
+  std::vector<FgmSample> fgm;
+  std::vector<CdsmSample> cdsm;
+  std::vector<AscSample> asc;
+  std::vector<GpsSample> gps;
+  std::vector<VfmSample> vfm;
+  std::vector<HkSample> hk;
+  telemetry::ReaderStats reader;
+  std::size_t status_invalid = 0;  ///< samples dropped for a clear status bit 0
+
+  /// Appends one packet's sample (valid status only).
+  void add(const telemetry::Packet& p);
+  /// Sorts every series by time (after late packets).
+  void sort();
+};
+
+struct LoadOptions {
+  std::optional<double> from_mjd2000, to_mjd2000;  ///< keep [from, to) only (UTC days)
+  telemetry::ReaderOptions reader;
+};
+
+/// Reads packet files or folders into a dataset.
+Dataset load(const std::vector<std::string>& paths, const LoadOptions& options = {});
+
+/// Index of the first sample with t ≥ x in a time-sorted series.
+template <class S>
+std::size_t lower_index(const std::vector<S>& v, double x) {
+  std::size_t lo = 0, hi = v.size();
+  while (lo < hi) {
+    const std::size_t mid = (lo + hi) / 2;
+    if (v[mid].t < x) lo = mid + 1; else hi = mid;
+  }
+  return lo;
+}
+
+/// TAI seconds since 1958 of 00:00 UTC of the day holding an MJD2000.
+double day_start_tai(double mjd2000);
+/// UTC date (YYYY-MM-DD) of a TAI time in seconds since 1958.
+std::string utc_date(double tai_seconds);
+
+}  // namespace fgmcal::dataset

@@ -1,0 +1,75 @@
+#include "fgmcal/dataset/dataset.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace fgmcal::dataset {
+
+void Dataset::add(const telemetry::Packet& p) {
+  if (!(p.status() & telemetry::kStatusValid)) {
+    ++status_invalid;
+    return;
+  }
+  const double t = time::TaiTime::from_cuc(p.time).seconds_since_1958();
+  std::visit(
+      [&](const auto& v) {
+        using T = std::decay_t<decltype(v)>;
+        if constexpr (std::is_same_v<T, telemetry::FgmPayload>) {
+          fgm.push_back({t, v.f_raw_nT, v.t_sensor_degC, v.t_electronics_degC});
+        } else if constexpr (std::is_same_v<T, telemetry::CdsmPayload>) {
+          cdsm.push_back({t, v.f_nT});
+        } else if constexpr (std::is_same_v<T, telemetry::AscPayload>) {
+          asc.push_back({t, v.q_crf_to_asc});
+        } else if constexpr (std::is_same_v<T, telemetry::GpsPayload>) {
+          gps.push_back({t, v.r_itrf_m, v.v_itrf_m_s});
+        } else if constexpr (std::is_same_v<T, telemetry::VfmPayload>) {
+          vfm.push_back({t, v.b_vfm_nT});
+        } else {
+          hk.push_back({t, {v.solar_array_current_A, v.battery_current_A, v.mtq_dipole_Am2[0], v.mtq_dipole_Am2[1],
+                            v.mtq_dipole_Am2[2]}});
+        }
+      },
+      p.payload);
+}
+
+void Dataset::sort() {
+  auto by_t = [](const auto& a, const auto& b) { return a.t < b.t; };
+  auto s = [&](auto& v) {
+    if (!std::is_sorted(v.begin(), v.end(), by_t)) std::stable_sort(v.begin(), v.end(), by_t);
+  };
+  s(fgm);
+  s(cdsm);
+  s(asc);
+  s(gps);
+  s(vfm);
+  s(hk);
+}
+
+double day_start_tai(double mjd2000) {
+  return time::TaiTime::from_mjd2000_utc(std::floor(mjd2000)).seconds_since_1958();
+}
+
+std::string utc_date(double tai_seconds) {
+  const auto whole = static_cast<std::int64_t>(std::floor(tai_seconds));
+  const time::UtcCalendar c = time::TaiTime::from_seconds(whole, tai_seconds - static_cast<double>(whole)).utc_calendar();
+  char b[16];
+  std::snprintf(b, sizeof b, "%04d-%02d-%02d", c.year, c.month, c.day);
+  return b;
+}
+
+Dataset load(const std::vector<std::string>& paths, const LoadOptions& o) {
+  Dataset d;
+  const double lo = o.from_mjd2000 ? day_start_tai(*o.from_mjd2000) : -1e300;
+  const double hi = o.to_mjd2000 ? day_start_tai(*o.to_mjd2000) : 1e300;
+  telemetry::PacketReader reader(o.reader, [&](const telemetry::Packet& p) {
+    const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
+    if (t >= lo && t < hi) d.add(p);
+  });
+  telemetry::read_paths(paths, reader);
+  d.reader = reader.stats();
+  d.sort();
+  return d;
+}
+
+}  // namespace fgmcal::dataset

@@ -1,0 +1,87 @@
+// `fgmcal calibrate-scalar`: the daily scalar calibration of the FGM against
+// the CDSM over telemetry files, with the stability of the parameters.
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "fgmcal/calib/daily.hpp"
+
+namespace fgmcal::cli {
+namespace {
+
+struct CalibrateArgs {
+  std::vector<std::string> telemetry;
+  std::string preflight, from, to;
+  bool time_shift = false, hk = false, temperature = false, json = false;
+  double huber_k = 1.5;
+};
+
+std::optional<double> date_arg(const std::string& s) {
+  if (s.empty()) return std::nullopt;
+  return time::TaiTime::parse_iso_utc(s).mjd2000_utc();
+}
+
+void run_calibrate(const CalibrateArgs& a) {
+  const auxdata::Preflight pre = auxdata::Preflight::read(a.preflight);
+  dataset::LoadOptions lo;
+  lo.from_mjd2000 = date_arg(a.from);
+  lo.to_mjd2000 = date_arg(a.to);
+  const dataset::Dataset d = dataset::load(a.telemetry, lo);
+  calib::DailyOptions o;
+  o.scalar.time_shift = a.time_shift;
+  o.scalar.hk_coupling = a.hk;
+  o.scalar.temperature_terms = a.temperature;
+  o.scalar.huber_k = a.huber_k;
+  const auto days = calib::calibrate_days(d, pre, o, lo.from_mjd2000, lo.to_mjd2000);
+  if (a.json) {
+    nlohmann::json j;
+    j["days"] = nlohmann::json::array();
+    for (const auto& r : days) j["days"].push_back(calib::day_json(r, o.scalar));
+    j["stability"] = calib::stability_json(days, o.scalar);
+    std::printf("%s\n", j.dump(1).c_str());
+    return;
+  }
+  std::printf("%-10s %7s %5s %5s %4s %8s  %-30s %-33s %-27s\n", "date", "used", "rej", "unp", "ok", "rms nT",
+              "offsets b1 b2 b3 [nT]", "sensitivities S1 S2 S3", "angles u1 u2 u3 [deg]");
+  for (const auto& r : days) {
+    const auto& f = r.fit;
+    const auto& p = f.parameters;
+    std::printf("%-10s %7zu %5zu %5zu %4s %8.4f  %9.4f %9.4f %9.4f  %10.7f %10.7f %10.7f  %8.5f %8.5f %8.5f%s%s\n",
+                r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, f.usable ? "yes" : "NO", f.rms_nT,
+                p.offsets_nT[0], p.offsets_nT[1], p.offsets_nT[2], p.sensitivities[0], p.sensitivities[1],
+                p.sensitivities[2], p.nonorthogonality_deg[0], p.nonorthogonality_deg[1], p.nonorthogonality_deg[2],
+                f.usable ? "" : "  ", f.usable ? "" : f.reason.c_str());
+    if (a.time_shift) std::printf("%-10s time shift %.5f ± %.5f s\n", "", p.time_shift_s, f.sigma.time_shift_s);
+  }
+  const nlohmann::json s = calib::stability_json(days, o.scalar);
+  if (s.value("n_days", 0) >= 3) {
+    std::printf("\nstability over %d usable days: mean, slope per day, std about trend\n", s["n_days"].get<int>());
+    for (const char* g : {"offsets_nT", "sensitivities", "nonorthogonality_deg"}) {
+      for (int i = 0; i < 3; ++i) {
+        std::printf("  %s[%d]: %.7g, %.3g ± %.2g /day, %.3g\n", g, i + 1, s[g]["mean"][i].get<double>(),
+                    s[g]["slope_per_day"][i].get<double>(), s[g]["slope_sigma_per_day"][i].get<double>(),
+                    s[g]["std_about_trend"][i].get<double>());
+      }
+    }
+  }
+}
+
+}  // namespace
+
+void register_calibrate_scalar(CLI::App& app) {
+  auto a = std::make_shared<CalibrateArgs>();
+  CLI::App* sub = app.add_subcommand("calibrate-scalar", "Daily scalar calibration of the FGM against the CDSM");
+  sub->add_option("--telemetry", a->telemetry, "Packet files or folders")->required();
+  sub->add_option("--preflight", a->preflight, "Pre-flight calibration file (ICD §6)")->required();
+  sub->add_option("--from", a->from, "First UTC day (YYYY-MM-DD)");
+  sub->add_option("--to", a->to, "Day after the last (YYYY-MM-DD)");
+  sub->add_flag("--time-shift", a->time_shift, "Estimate a time shift between FGM and CDSM");
+  sub->add_flag("--hk-coupling", a->hk, "Estimate the coupling to HK currents and magnetorquer dipoles");
+  sub->add_flag("--temperature-terms", a->temperature, "Estimate residual linear temperature coefficients");
+  sub->add_option("--huber-k", a->huber_k, "Huber threshold in robust σ")->capture_default_str();
+  sub->add_flag("--json", a->json, "JSON output");
+  sub->callback([a] { run_calibrate(*a); });
+}
+
+}  // namespace fgmcal::cli
