@@ -13,3 +13,7 @@ target_link_libraries(bench-telemetry PRIVATE fgmcal::telemetry fgmcal::warnings
 add_executable(bench-scalar bench_scalar.cpp)
 target_link_libraries(bench-scalar PRIVATE fgmcal::calib fgmcal::sim fgmcal::warnings)
 target_compile_definitions(bench-scalar PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(bench-euler bench_euler.cpp)
+target_link_libraries(bench-euler PRIVATE fgmcal::euler fgmcal::sim fgmcal::warnings)
+target_compile_definitions(bench-euler PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -15,6 +15,7 @@ void register_orbit_field(CLI::App& app);
 void register_simulate(CLI::App& app);
 void register_inspect(CLI::App& app);
 void register_calibrate_scalar(CLI::App& app);
+void register_estimate_euler(CLI::App& app);
 
 /// Folder of the shipped model files: $FGMCAL_DATA_DIR/models, else the
 /// source tree's config/models, else the installed share/fgmcal/models.

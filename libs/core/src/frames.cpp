@@ -3,7 +3,9 @@
 #include <erfa.h>
 #include <erfam.h>
 
+#include <algorithm>
 #include <cmath>
+#include <Eigen/Geometry>
 #include <stdexcept>
 
 namespace fgmcal::frames {
@@ -102,6 +104,31 @@ Vec3 SunDirection::operator()(const time::TaiTime& t) {
   const double w = (secs - static_cast<double>(slot) * step_s_) / step_s_;
   return (a_ + w * (b_ - a_)).normalized();
 }
+
+double local_time_h(const Vec3& r, const Vec3& sun) {
+  const double lon = std::atan2(r.y(), r.x()), lon_sun = std::atan2(sun.y(), sun.x());
+  double lt = std::fmod(12.0 + (lon - lon_sun) * 12.0 / kPi, 24.0);
+  return lt < 0.0 ? lt + 24.0 : lt;
+}
+
+Vec3 dipole_axis(double g10, double g11, double h11) { return -Vec3(g11, h11, g10).normalized(); }
+
+namespace {
+// Longitude in the dipole frame: z along the dipole axis, x in the plane of
+// the axis and the geographic pole (the usual centred-dipole convention).
+double magnetic_longitude(const Vec3& v, const Vec3& m) {
+  const Vec3 y = Vec3::UnitZ().cross(m).normalized();
+  const Vec3 x = y.cross(m);
+  return std::atan2(v.dot(y), v.dot(x));
+}
+}  // namespace
+
+double magnetic_local_time_h(const Vec3& r, const Vec3& sun, const Vec3& m) {
+  double mlt = std::fmod(12.0 + (magnetic_longitude(r, m) - magnetic_longitude(sun, m)) * 12.0 / kPi, 24.0);
+  return mlt < 0.0 ? mlt + 24.0 : mlt;
+}
+
+double dipole_latitude(const Vec3& r, const Vec3& m) { return std::asin(std::clamp(r.normalized().dot(m), -1.0, 1.0)); }
 
 Vec3 cartesian_from_geodetic(const Geodetic& g) {
   double xyz[3];

@@ -60,7 +60,6 @@ Vec3 external_field_itrf(const FieldParams& f, double dst, const Vec3& r_m) {
   return b;
 }
 
-Vec3 dipole_axis_itrf(double g10, double g11, double h11) { return -Vec3(g11, h11, g10).normalized(); }
 
 Vec3 ionospheric_field_nec(const FieldParams& f, double lt, double mlat) {
   // Sq: a dayside system centred on local noon (Gaussian of 3.5 h), whose
@@ -76,12 +75,6 @@ Vec3 ionospheric_field_nec(const FieldParams& f, double lt, double mlat) {
   return b;
 }
 
-double local_time_h(const Vec3& r, const Vec3& sun) {
-  const double lon = std::atan2(r.y(), r.x()), lon_sun = std::atan2(sun.y(), sun.x());
-  double lt = 12.0 + (lon - lon_sun) * 12.0 / kPi;
-  lt = std::fmod(lt, 24.0);
-  return lt < 0.0 ? lt + 24.0 : lt;
-}
 
 std::uint64_t stream_seed(std::uint64_t seed, std::uint64_t a, std::uint64_t b) {
   // splitmix64 of the combined words: well-mixed, reproducible, order-free.

@@ -108,7 +108,7 @@ class Mission {
     (void)field_.coefficients(geomag::Source::internal, start_mjd_);
     (void)field_.coefficients(geomag::Source::internal, start_mjd_ + r.days);
     const auto c = field_.coefficients(geomag::Source::internal, start_mjd_ + 0.5 * r.days);
-    dipole_ = dipole_axis_itrf(c[0], c[1], c[2]);
+    dipole_ = frames::dipole_axis(c[0], c[1], c[2]);
 
     orbit_ = std::make_unique<CircularOrbit>(sc_.orbit.inclination_deg, sc_.orbit.altitude_km, sc_.orbit.raan_deg,
                                              sc_.orbit.argument_of_latitude_deg, sc_.orbit.j2);
@@ -214,7 +214,7 @@ class Mission {
       GridSample& g = grid[j];
       const frames::Spherical s{pts[j].r_km, pts[j].theta, pts[j].phi};
       const Mat3 nec = frames::dcm_nec_from_itrf(s);
-      const double mlat = std::asin(std::clamp(g.r_itrf.normalized().dot(dipole_), -1.0, 1.0));
+      const double mlat = frames::dipole_latitude(g.r_itrf, dipole_);
       const Vec3 b_nec = Vec3(-bint[j].theta, bint[j].phi, -bint[j].r) +
                          ionospheric_field_nec(sc_.field, g.local_time, mlat);
       const double dst = indices_.dst(g.mjd2000);
@@ -489,7 +489,7 @@ class Mission {
     std::vector<auxdata::SwarmRecord> recs(n);
     for (int k = 0; k < n; ++k) {
       const frames::Spherical s{pts[k].r_km, pts[k].theta, pts[k].phi};
-      const double mlat = std::asin(std::clamp(r_itrf[k].normalized().dot(dipole_), -1.0, 1.0));
+      const double mlat = frames::dipole_latitude(r_itrf[k], dipole_);
       Vec3 nec = Vec3(-b[k].theta, b[k].phi, -b[k].r) +
                  ionospheric_field_nec(sc_.field, local_time_h(r_itrf[k], sun_itrf[k]), mlat) +
                  frames::dcm_nec_from_itrf(s) * external_field_itrf(sc_.field, indices_.dst(mjd[k]), r_itrf[k]);

@@ -73,6 +73,17 @@ class SunDirection {
   Vec3 a_, b_;
 };
 
+/// Local solar time [h] at an Earth-fixed position, from the Sun direction in the same frame.
+double local_time_h(const Vec3& r_itrf, const Vec3& sun_itrf);
+
+/// Centred dipole of a field model (g10, g11, h11): the unit vector of its boreal pole.
+Vec3 dipole_axis(double g10, double g11, double h11);
+/// Magnetic local time [h] in the centred-dipole frame: 12 h + the magnetic
+/// longitude of the position minus that of the sub-solar point.
+double magnetic_local_time_h(const Vec3& r_itrf, const Vec3& sun_itrf, const Vec3& dipole);
+/// Dipole (magnetic) latitude [rad].
+double dipole_latitude(const Vec3& r_itrf, const Vec3& dipole);
+
 /// WGS84 geodetic position.
 struct Geodetic {
   double lat = 0.0;     //!< [rad] geodetic latitude

@@ -48,15 +48,12 @@ Mat3 dcm_body_from_crf(const Vec3& r_crf, const Vec3& v_crf);
 /// source paper), in ITRF Cartesian components [nT] at an ITRF position [m].
 Vec3 external_field_itrf(const FieldParams& f, double dst_nT, const Vec3& r_itrf_m);
 
-/// Centred-dipole geomagnetic frame from g10, g11, h11: the unit vector of the boreal pole (ITRF).
-Vec3 dipole_axis_itrf(double g10, double g11, double h11);
 
 /// Dayside ionospheric fields (Sq-like and an equatorial electrojet) in NEC [nT],
 /// as functions of local solar time [h] and dipole latitude [rad].
 Vec3 ionospheric_field_nec(const FieldParams& f, double local_time_h, double dipole_latitude);
 
-/// Local solar time [h] at an ITRF position, from the Sun direction in ITRF.
-double local_time_h(const Vec3& r_itrf, const Vec3& sun_itrf);
+using frames::local_time_h;
 
 /// Synthetic geomagnetic activity: hourly Dst (integer nT, as WDC files hold
 /// it) with quiet times and storms, three-hourly Kp in thirds following the

@@ -1,0 +1,161 @@
+// Euler angles between the FGM and the star tracker against a reference
+// field model (section 3.1 of the source paper).
+//
+// Geometry chain, per calibrated FGM sample (ICD §2):
+//   B_FGM = R(ε) · R(q) · C2T(t)ᵀ · B_ITRF(model at the GPS position)
+// with R(q) from the ASC quaternion (slerp to the FGM tag when the tags
+// differ), C2T the CRF → ITRF matrix (IAU 2006/2000A) and R(ε) the 3-2-3
+// rotation. The measured B_FGM = P⁻¹ S⁻¹ (F − b) uses the scalar calibration
+// of the sample's day.
+//
+// The estimator minimises the vector residuals with Huber weights over a
+// segment, from the closed-form solution of Wahba's problem (SVD of the
+// cross-covariance), optionally with a degree-1 external field and its
+// Dst-driven part (eq. 9 of the paper, Q1 = 0.27) estimated with the angles.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "fgmcal/auxdata/indices.hpp"
+#include "fgmcal/auxdata/preflight.hpp"
+#include "fgmcal/calib/scalar.hpp"
+#include "fgmcal/dataset/dataset.hpp"
+#include "fgmcal/geomag/field_model.hpp"
+
+namespace fgmcal::euler {
+
+using Vec3 = Eigen::Vector3d;
+using Mat3 = Eigen::Matrix3d;
+
+/// One FGM sample with everything the estimator and the validation need.
+struct VectorSample {
+  double t = 0.0;            //!< [s] TAI since 1958
+  double mjd2000 = 0.0;
+  Vec3 b_fgm = Vec3::Zero();             //!< calibrated field, FGM frame [nT]
+  Mat3 dcm_asc_itrf = Mat3::Identity();  //!< R(q) · C2Tᵀ
+  Vec3 r_itrf_m = Vec3::Zero();
+  Vec3 b_model_itrf = Vec3::Zero();      //!< reference model at the position [nT]
+  std::optional<Vec3> b_vfm; //!< VFM sample at the same tag, VFM frame [nT]
+  double dst = 0.0;          //!< interpolated Dst [nT] (NaN if unknown)
+  double kp = 0.0, ddst_dt = 0.0, imf_by = 0.0;
+  double mlt_h = 0.0, mlat_deg = 0.0, sza_deg = 0.0, lt_h = 0.0;  // dipole MLT, dipole latitude, solar zenith angle, local time
+  std::uint32_t flags = 0;   ///< selection criteria that reject it (bits of Criterion)
+};
+
+/// Scalar calibration in force per UTC day (MJD2000 of the day → parameters).
+using ScalarByDay = std::map<long, calib::ScalarParameters>;
+
+struct GeometryOptions {
+  double max_attitude_gap_s = 0.0;  ///< 0: 1.5 × the ASC cadence
+  double max_position_gap_s = 0.0;  ///< 0: 1.5 × the GPS cadence
+  int model_nmax = 60;
+};
+
+struct GeometryStats {
+  std::size_t fgm = 0, built = 0, no_scalar = 0, no_attitude = 0, no_position = 0;
+};
+
+/// Builds the samples of [t_from, t_to) (TAI s): calibration, interpolated
+/// attitude and position, model field, indices and geometry for selection.
+std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarByDay& scalar,
+                                        const auxdata::Preflight& pre, const geomag::FieldModel& model,
+                                        const auxdata::GeomagneticIndices& indices, double t_from, double t_to,
+                                        const GeometryOptions& o, GeometryStats& stats);
+
+// ---- Selection -----------------------------------------------------------
+enum Criterion : std::uint32_t {
+  kKp = 1u << 0,
+  kDst = 1u << 1,
+  kDstRate = 1u << 2,
+  kImfBy = 1u << 3,
+  kMlt = 1u << 4,
+  kIndexMissing = 1u << 5,
+  kLatitude = 1u << 6,
+  kSza = 1u << 7,
+};
+const char* criterion_name(Criterion c);
+
+struct Selection {
+  std::optional<double> kp_max;                 ///< Kp ≤ kp_max (or < with strict)
+  bool kp_strict = false;
+  std::optional<double> dst_abs_max_nT;         ///< |Dst| < max (strict)
+  std::optional<double> ddst_dt_abs_max_nT_per_h;
+  std::optional<double> imf_by_abs_max_nT;
+  std::optional<std::array<double, 2>> mlt_window_h;  ///< [from, to), may wrap midnight
+  std::optional<double> abs_mlat_max_deg;       ///< |dipole latitude| ≤ max
+  std::optional<double> sza_min_deg;            ///< sun below the horizon by this much
+  /// Presets: "none"; "paper" = |Dst| < 15 nT and Kp < 2 (section 3.1);
+  /// "night" = paper + MLT 21–03 and |IMF By| < 3 nT.
+  static Selection preset(const std::string& name);
+};
+
+/// Sets the flags of each sample; returns the count of samples each criterion rejects.
+std::map<std::string, std::size_t> apply_selection(std::vector<VectorSample>& s, const Selection& sel);
+
+// ---- Estimator -------------------------------------------------------------
+struct EulerOptions {
+  bool external_dst = false;  ///< co-estimate q10, q11, s11 and q̃10, q̃11, s̃11
+  double q1_induction = 0.27;
+  double huber_k = 1.5;
+  int max_iterations = 30;
+  std::size_t min_samples = 500;
+};
+
+struct ComponentStats {
+  std::size_t n = 0;
+  double mean = 0.0, std = 0.0, rms = 0.0;
+};
+
+struct EulerResult {
+  std::array<double, 3> euler_deg{};
+  std::array<double, 3> sigma_arcsec{};
+  std::array<double, 6> external_nT{};  ///< q10, q11, s11, q̃10, q̃11, s̃11 (with external_dst)
+  std::array<double, 6> external_sigma_nT{};
+  Eigen::MatrixXd covariance;           ///< angles [rad²] first, then the external terms
+  std::size_t n_used = 0, n_rejected = 0, n_downweighted = 0;
+  int iterations = 0;
+  bool converged = false, usable = false;
+  std::string reason;
+  std::array<ComponentStats, 3> residual_fgm;  ///< per FGM axis [nT]
+  double robust_sigma_nT = 0.0;
+};
+
+/// Wahba's problem: the rotation R minimising Σ |b_i − R a_i|² (SVD).
+Mat3 wahba(const std::vector<Vec3>& a, const std::vector<Vec3>& b);
+
+/// Fits ε (and the external terms) to the samples whose flags are 0.
+EulerResult estimate_euler(const std::vector<VectorSample>& s, const EulerOptions& o = {});
+
+/// The model field in the ITRF with the external terms of a result (for residuals).
+Vec3 external_field_itrf(const std::array<double, 6>& p, double dst, const Vec3& r_itrf_m, double q1);
+
+// ---- Periodogram -------------------------------------------------------------
+struct Periodogram {
+  double period_days = 0.0, power = 0.0, false_alarm = 1.0;
+  std::vector<double> periods_days, powers;
+};
+/// Lomb–Scargle periodogram (Scargle 1982, normalised by the variance) of an
+/// unevenly sampled series, periods from `min_period` to `max_period` days;
+/// false-alarm probability 1 − (1 − e^−P)^M with M the number of independent frequencies.
+Periodogram lomb_scargle(const std::vector<double>& t_days, const std::vector<double>& y, double min_period_days,
+                         double max_period_days, int n_frequencies = 2000);
+
+// ---- Validation ----------------------------------------------------------------
+struct ResidualStats {
+  std::array<ComponentStats, 4> necf;  ///< N, E, C, F [nT]
+  double bin_width_nT = 0.5, bin_min_nT = -20.0;
+  std::array<std::vector<std::size_t>, 4> histogram;  ///< counts per bin, per component
+};
+/// FGM − model in NEC (and F), for the selected samples, with the angles (and external terms) given.
+ResidualStats model_residuals(const std::vector<VectorSample>& s, const EulerResult& r, const EulerOptions& o,
+                              bool selected_only = true);
+/// FGM − VFM, both rotated to NEC (VFM with ε_VFM from the pre-flight file).
+ResidualStats vfm_residuals(const std::vector<VectorSample>& s, const EulerResult& r,
+                            const std::array<double, 3>& vfm_euler_deg, bool selected_only = true);
+
+}  // namespace fgmcal::euler

@@ -1,0 +1,308 @@
+// Euler-angle estimation: closed-form start, Huber IRLS, sandwich covariance.
+#include <Eigen/Dense>
+#include <algorithm>
+#include <cmath>
+
+#include "fgmcal/core/frames.hpp"
+#include "fgmcal/core/rotation.hpp"
+#include "fgmcal/euler/euler.hpp"
+
+namespace fgmcal::euler {
+namespace {
+
+constexpr double kArcsecPerRad = 180.0 * 3600.0 / 3.14159265358979323846;
+constexpr double kA = 6371.2e3;
+
+double median_inplace(std::vector<double>& v) {
+  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
+  std::nth_element(v.begin(), mid, v.end());
+  return *mid;
+}
+
+double robust_sigma(const std::vector<double>& r) {
+  std::vector<double> s(r);
+  const double m = median_inplace(s);
+  for (auto& x : s) x = std::abs(x - m);
+  return std::max(1.4826 * median_inplace(s), 1e-9);
+}
+
+// ∂R/∂(α, β, γ) of R = R3(γ) R2(β) R3(α) (passive rotations of ICD §2).
+std::array<Mat3, 3> dR(const std::array<double, 3>& e) {
+  auto d3 = [](double x) {
+    Mat3 m;
+    m << -std::sin(x), std::cos(x), 0, -std::cos(x), -std::sin(x), 0, 0, 0, 0;
+    return m;
+  };
+  auto d2 = [](double x) {
+    Mat3 m;
+    m << -std::sin(x), 0, -std::cos(x), 0, 0, 0, std::cos(x), 0, -std::sin(x);
+    return m;
+  };
+  using rotation::r2;
+  using rotation::r3;
+  return {r3(e[2]) * r2(e[1]) * d3(e[0]), r3(e[2]) * d2(e[1]) * r3(e[0]), d3(e[2]) * r2(e[1]) * r3(e[0])};
+}
+
+// Columns of the external-field design in the ITRF: uniform degree-1 field
+// (q10, q11, s11) and its Dst-driven counterpart with induction.
+Eigen::Matrix<double, 3, 6> external_design(double dst, const Vec3& r, double q1) {
+  Eigen::Matrix<double, 3, 6> G;
+  const Vec3 ez = Vec3::UnitZ(), ex = Vec3::UnitX(), ey = Vec3::UnitY();
+  G.col(0) = -ez;
+  G.col(1) = -ex;
+  G.col(2) = -ey;
+  const double rn = r.norm();
+  const Vec3 rh = r / rn;
+  const double k = q1 * std::pow(kA / rn, 3);
+  auto dst_col = [&](const Vec3& e) { return Vec3(dst * (-e + k * (3.0 * e.dot(rh) * rh - e))); };
+  G.col(3) = dst_col(ez);
+  G.col(4) = dst_col(ex);
+  G.col(5) = dst_col(ey);
+  return G;
+}
+
+}  // namespace
+
+Vec3 external_field_itrf(const std::array<double, 6>& p, double dst, const Vec3& r, double q1) {
+  const Eigen::Matrix<double, 6, 1> v(p.data());
+  return external_design(std::isfinite(dst) ? dst : 0.0, r, q1) * v;
+}
+
+Mat3 wahba(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
+  Mat3 B = Mat3::Zero();
+  for (std::size_t i = 0; i < a.size(); ++i) B += b[i] * a[i].transpose();
+  const Eigen::JacobiSVD<Mat3> svd(B, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Mat3 d = Mat3::Identity();
+  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
+  return svd.matrixU() * d * svd.matrixV().transpose();
+}
+
+EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOptions& o) {
+  EulerResult res;
+  std::vector<const VectorSample*> s;
+  for (const auto& x : all) {
+    if (x.flags != 0 || (o.external_dst && !std::isfinite(x.dst))) {
+      ++res.n_rejected;
+      continue;
+    }
+    s.push_back(&x);
+  }
+  if (s.size() < o.min_samples) {
+    res.reason = "too few selected samples (" + std::to_string(s.size()) + ")";
+    res.n_used = s.size();
+    return res;
+  }
+  const int np = o.external_dst ? 9 : 3;
+  // Closed form: R from the model field in the ASC frame to the measured FGM field.
+  std::vector<Vec3> a(s.size()), b(s.size());
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    a[i] = s[i]->dcm_asc_itrf * s[i]->b_model_itrf;
+    b[i] = s[i]->b_fgm;
+  }
+  std::array<double, 3> e = rotation::euler323_from_dcm(wahba(a, b));
+  std::array<double, 6> p{};
+  std::vector<Eigen::Matrix<double, 3, 6>> G;
+  if (o.external_dst) {
+    G.resize(s.size());
+    for (std::size_t i = 0; i < s.size(); ++i) G[i] = external_design(s[i]->dst, s[i]->r_itrf_m, o.q1_induction);
+  }
+  std::vector<double> r(3 * s.size());
+  Eigen::MatrixXd A(np, np), Bm(np, np), Ap(np, np);
+  Eigen::VectorXd g(np);
+  double sigma = 0.0;
+  // One pass: residuals (b − R a'), and the Huber-weighted normal equations for scale σ.
+  auto pass = [&](double c, bool normal) {
+    const Mat3 R = rotation::dcm_from_euler323(e);
+    const auto D = dR(e);
+    const Eigen::Matrix<double, 6, 1> pv(p.data());
+    A.setZero();
+    g.setZero();
+    Bm.setZero();
+    Ap.setZero();
+    Eigen::Matrix<double, 3, Eigen::Dynamic> J(3, np);
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      Vec3 bm = s[i]->b_model_itrf;
+      if (o.external_dst) bm += G[i] * pv;
+      const Vec3 ai = s[i]->dcm_asc_itrf * bm;
+      const Vec3 res3 = b[i] - R * ai;
+      for (int k = 0; k < 3; ++k) r[3 * i + k] = res3[k];
+      if (!normal) continue;
+      for (int k = 0; k < 3; ++k) J.col(k) = -(D[k] * ai);
+      if (o.external_dst) J.rightCols(6) = -(R * s[i]->dcm_asc_itrf * G[i]);
+      for (int k = 0; k < 3; ++k) {
+        const double rr = res3[k], ab = std::abs(rr);
+        const bool inside = ab <= c;
+        const double w = inside ? 1.0 : c / ab;
+        const auto row = J.row(k);
+        A.noalias() += w * row.transpose() * row;
+        g.noalias() += (w * rr) * row.transpose();
+        Bm.noalias() += (inside ? rr * rr : c * c) * row.transpose() * row;
+        if (inside) Ap.noalias() += row.transpose() * row;
+      }
+    }
+  };
+  pass(0.0, false);
+  sigma = robust_sigma(r);
+  for (int it = 0; it < o.max_iterations; ++it) {
+    pass(o.huber_k * sigma, true);
+    sigma = robust_sigma(r);
+    const Eigen::VectorXd dx = A.ldlt().solve(-g);
+    for (int k = 0; k < 3; ++k) e[k] += dx[k];
+    for (int k = 3; k < np; ++k) p[k - 3] += dx[k];
+    ++res.iterations;
+    const Eigen::VectorXd sd = (sigma * sigma * A.ldlt().solve(Eigen::MatrixXd::Identity(np, np)).diagonal()).cwiseSqrt();
+    if ((dx.cwiseAbs().array() / sd.array().max(1e-300)).maxCoeff() < 1e-2) {
+      res.converged = true;
+      break;
+    }
+  }
+  // Sandwich covariance at the solution: n/(n−p) A'⁻¹ B A'⁻¹.
+  pass(o.huber_k * sigma, true);
+  const double m = static_cast<double>(r.size());
+  const Eigen::MatrixXd Ai = Ap.ldlt().solve(Eigen::MatrixXd::Identity(np, np));
+  res.covariance = (m / (m - np)) * Ai * Bm * Ai;
+  // Bring the angles back to the principal ranges (β in [0, π]).
+  const auto canonical = rotation::euler323_from_dcm(rotation::dcm_from_euler323(e));
+  for (int k = 0; k < 3; ++k) {
+    res.euler_deg[k] = canonical[k] * 180.0 / 3.14159265358979323846;
+    res.sigma_arcsec[k] = std::sqrt(res.covariance(k, k)) * kArcsecPerRad;
+  }
+  if (o.external_dst) {
+    for (int k = 0; k < 6; ++k) {
+      res.external_nT[k] = p[k];
+      res.external_sigma_nT[k] = std::sqrt(res.covariance(3 + k, 3 + k));
+    }
+  }
+  res.n_used = s.size();
+  res.robust_sigma_nT = sigma;
+  for (int k = 0; k < 3; ++k) {
+    double sum = 0, sum2 = 0;
+    for (std::size_t i = 0; i < s.size(); ++i) {
+      sum += r[3 * i + k];
+      sum2 += r[3 * i + k] * r[3 * i + k];
+    }
+    const double n = static_cast<double>(s.size());
+    res.residual_fgm[k] = {s.size(), sum / n, std::sqrt(std::max(0.0, sum2 / n - (sum / n) * (sum / n))), std::sqrt(sum2 / n)};
+  }
+  for (double v : r) res.n_downweighted += std::abs(v) > o.huber_k * sigma;
+  const bool finite = res.covariance.allFinite();
+  res.usable = res.converged && finite;
+  if (!finite) res.reason = "non-finite covariance";
+  else if (!res.converged) res.reason = "did not converge";
+  return res;
+}
+
+Periodogram lomb_scargle(const std::vector<double>& t, const std::vector<double>& y, double pmin, double pmax, int nf) {
+  Periodogram out;
+  const std::size_t n = t.size();
+  if (n < 4 || !(pmax > pmin)) return out;
+  double mean = 0, var = 0;
+  for (double v : y) mean += v;
+  mean /= n;
+  for (double v : y) var += (v - mean) * (v - mean);
+  var /= (n - 1);
+  if (!(var > 0)) return out;
+  // Frequencies evenly spaced between 1/pmax and 1/pmin.
+  const double fmin = 1.0 / pmax, fmax = 1.0 / pmin;
+  for (int k = 0; k < nf; ++k) {
+    const double f = fmin + (fmax - fmin) * k / (nf - 1);
+    const double w = 2.0 * 3.14159265358979323846 * f;
+    double s2 = 0, c2 = 0;
+    for (double ti : t) {
+      s2 += std::sin(2 * w * ti);
+      c2 += std::cos(2 * w * ti);
+    }
+    const double tau = std::atan2(s2, c2) / (2 * w);
+    double yc = 0, ys = 0, cc = 0, ss = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      const double c = std::cos(w * (t[i] - tau)), s = std::sin(w * (t[i] - tau));
+      yc += (y[i] - mean) * c;
+      ys += (y[i] - mean) * s;
+      cc += c * c;
+      ss += s * s;
+    }
+    const double P = 0.5 * (yc * yc / cc + ys * ys / ss) / var;
+    out.periods_days.push_back(1.0 / f);
+    out.powers.push_back(P);
+    if (P > out.power) {
+      out.power = P;
+      out.period_days = 1.0 / f;
+    }
+  }
+  // Independent frequencies: about the number of samples (Horne & Baliunas 1986).
+  const double M = static_cast<double>(n);
+  out.false_alarm = 1.0 - std::pow(1.0 - std::exp(-out.power), M);
+  return out;
+}
+
+namespace {
+
+void accumulate(ResidualStats& st, int k, double v) {
+  auto& c = st.necf[k];
+  ++c.n;
+  c.mean += v;
+  c.rms += v * v;
+  const auto bins = static_cast<std::ptrdiff_t>(st.histogram[k].size());
+  const auto bin = static_cast<std::ptrdiff_t>(std::floor((v - st.bin_min_nT) / st.bin_width_nT));
+  if (bin >= 0 && bin < bins) ++st.histogram[k][static_cast<std::size_t>(bin)];
+}
+
+void finish(ResidualStats& st) {
+  for (auto& c : st.necf) {
+    if (c.n == 0) continue;
+    const double n = static_cast<double>(c.n);
+    c.mean /= n;
+    const double ms = c.rms / n;
+    c.rms = std::sqrt(ms);
+    c.std = std::sqrt(std::max(0.0, ms - c.mean * c.mean) * n / std::max(1.0, n - 1));
+  }
+}
+
+ResidualStats empty_stats() {
+  ResidualStats st;
+  for (auto& h : st.histogram) h.assign(80, 0);
+  return st;
+}
+
+}  // namespace
+
+ResidualStats model_residuals(const std::vector<VectorSample>& s, const EulerResult& r, const EulerOptions& o,
+                              bool selected_only) {
+  ResidualStats st = empty_stats();
+  constexpr double d = 3.14159265358979323846 / 180.0;
+  const Mat3 R = rotation::dcm_from_euler323({r.euler_deg[0] * d, r.euler_deg[1] * d, r.euler_deg[2] * d});
+  for (const auto& x : s) {
+    if (selected_only && x.flags != 0) continue;
+    Vec3 bm = x.b_model_itrf;
+    if (o.external_dst) bm += external_field_itrf(r.external_nT, x.dst, x.r_itrf_m, o.q1_induction);
+    const Mat3 nec = frames::dcm_nec_from_itrf(frames::spherical_from_cartesian(x.r_itrf_m));
+    const Vec3 meas = nec * (x.dcm_asc_itrf.transpose() * (R.transpose() * x.b_fgm));
+    const Vec3 model = nec * bm;
+    const Vec3 dn = meas - model;
+    for (int k = 0; k < 3; ++k) accumulate(st, k, dn[k]);
+    accumulate(st, 3, x.b_fgm.norm() - bm.norm());
+  }
+  finish(st);
+  return st;
+}
+
+ResidualStats vfm_residuals(const std::vector<VectorSample>& s, const EulerResult& r,
+                            const std::array<double, 3>& vfm_euler_deg, bool selected_only) {
+  ResidualStats st = empty_stats();
+  constexpr double d = 3.14159265358979323846 / 180.0;
+  const Mat3 R = rotation::dcm_from_euler323({r.euler_deg[0] * d, r.euler_deg[1] * d, r.euler_deg[2] * d});
+  const Mat3 Rv = rotation::dcm_from_euler323({vfm_euler_deg[0] * d, vfm_euler_deg[1] * d, vfm_euler_deg[2] * d});
+  for (const auto& x : s) {
+    if ((selected_only && x.flags != 0) || !x.b_vfm) continue;
+    const Mat3 nec = frames::dcm_nec_from_itrf(frames::spherical_from_cartesian(x.r_itrf_m));
+    const Vec3 fgm = nec * (x.dcm_asc_itrf.transpose() * (R.transpose() * x.b_fgm));
+    const Vec3 vfm = nec * (x.dcm_asc_itrf.transpose() * (Rv.transpose() * *x.b_vfm));
+    const Vec3 dn = fgm - vfm;
+    for (int k = 0; k < 3; ++k) accumulate(st, k, dn[k]);
+    accumulate(st, 3, x.b_fgm.norm() - x.b_vfm->norm());
+  }
+  finish(st);
+  return st;
+}
+
+}  // namespace fgmcal::euler

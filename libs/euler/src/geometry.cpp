@@ -1,0 +1,177 @@
+// The geometry chain: calibrated FGM samples with attitude, position, model
+// field, indices and the quantities the selection needs.
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+
+#include "fgmcal/core/frames.hpp"
+#include "fgmcal/core/rotation.hpp"
+#include "fgmcal/euler/euler.hpp"
+
+namespace fgmcal::euler {
+namespace {
+
+template <class S>
+double cadence(const std::vector<S>& v) {
+  std::vector<double> dt;
+  for (std::size_t i = 1; i < v.size() && i < 2000; ++i)
+    if (v[i].t > v[i - 1].t) dt.push_back(v[i].t - v[i - 1].t);
+  if (dt.empty()) return 1.0;
+  std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
+  return dt[dt.size() / 2];
+}
+
+// B = P⁻¹ S⁻¹ (F − b − C h) with S and b temperature-dependent when the scalar fit had those terms.
+Vec3 calibrate(const calib::ScalarParameters& p, const std::array<double, 3>& f, double dT, const std::array<double, 5>* hk) {
+  constexpr double d = 3.14159265358979323846 / 180.0;
+  double y[3];
+  for (int i = 0; i < 3; ++i) {
+    double be = p.offsets_nT[i] + p.offset_nT_per_degC[i] * dT;
+    if (hk)
+      for (int k = 0; k < 5; ++k) be += p.hk_coupling_nT[i][k] * (*hk)[k];
+    y[i] = (f[i] - be) / (p.sensitivities[i] * (1.0 + p.scale_per_degC[i] * dT));
+  }
+  const double s1 = std::sin(p.nonorthogonality_deg[0] * d), c1 = std::cos(p.nonorthogonality_deg[0] * d);
+  const double s2 = std::sin(p.nonorthogonality_deg[1] * d), s3 = std::sin(p.nonorthogonality_deg[2] * d);
+  const double w = std::sqrt(1.0 - s2 * s2 - s3 * s3);
+  const double B1 = y[0], B2 = (y[1] + s1 * B1) / c1;
+  return {B1, B2, (y[2] - s2 * B1 - s3 * B2) / w};
+}
+
+bool has_hk(const calib::ScalarParameters& p) {
+  for (const auto& row : p.hk_coupling_nT)
+    for (double v : row)
+      if (v != 0.0) return true;
+  return false;
+}
+
+}  // namespace
+
+std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarByDay& scalar,
+                                        const auxdata::Preflight& pre, const geomag::FieldModel& model,
+                                        const auxdata::GeomagneticIndices& idx, double t_from, double t_to,
+                                        const GeometryOptions& o, GeometryStats& st) {
+  std::vector<VectorSample> out;
+  const double att_gap = o.max_attitude_gap_s > 0 ? o.max_attitude_gap_s : 1.5 * cadence(d.asc);
+  const double pos_gap = o.max_position_gap_s > 0 ? o.max_position_gap_s : 1.5 * cadence(d.gps);
+  frames::CrfToItrf c2t;
+  frames::SunDirection sun;
+  std::size_t ia = dataset::lower_index(d.asc, t_from - 60.0), ig = dataset::lower_index(d.gps, t_from - 60.0);
+  std::size_t iv = dataset::lower_index(d.vfm, t_from - 60.0), ih = dataset::lower_index(d.hk, t_from - 60.0);
+  long cached_day = LONG_MIN;
+  const calib::ScalarParameters* sp = nullptr;
+  // Centred dipole of the reference model (for MLT and magnetic latitude) at the start of the period.
+  Vec3 dipole = Vec3::UnitZ();
+  const std::size_t first = dataset::lower_index(d.fgm, t_from);
+  if (first < d.fgm.size()) {
+    const auto w0 = static_cast<std::int64_t>(std::floor(d.fgm[first].t));
+    const double m0 = time::TaiTime::from_seconds(w0).mjd2000_utc();
+    geomag::EvalOptions lenient;
+    lenient.extrapolate = true;
+    const auto c = model.coefficients(geomag::Source::internal, m0, lenient);
+    if (c.size() >= 3) dipole = frames::dipole_axis(c[0], c[1], c[2]);
+  }
+  for (std::size_t i = dataset::lower_index(d.fgm, t_from); i < d.fgm.size() && d.fgm[i].t < t_to; ++i) {
+    const dataset::FgmSample& f = d.fgm[i];
+    ++st.fgm;
+    const auto whole = static_cast<std::int64_t>(std::floor(f.t));
+    const time::TaiTime tag = time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole));
+    const double mjd = tag.mjd2000_utc();
+    const long day = static_cast<long>(std::floor(mjd));
+    if (day != cached_day) {
+      const auto it = scalar.find(day);
+      sp = it == scalar.end() ? nullptr : &it->second;
+      cached_day = day;
+    }
+    if (!sp) {
+      ++st.no_scalar;
+      continue;
+    }
+    // The FGM samples the field δ after its tag: geometry at t + δ.
+    const double t = f.t + sp->time_shift_s;
+    const std::array<double, 5>* hk = nullptr;
+    if (has_hk(*sp)) {
+      while (ih + 1 < d.hk.size() && d.hk[ih + 1].t <= f.t + 1e-6) ++ih;
+      if (d.hk.empty() || d.hk[ih].t > f.t + 1e-6 || f.t - d.hk[ih].t > 1.5 * cadence(d.hk)) {
+        ++st.no_scalar;
+        continue;
+      }
+      hk = &d.hk[ih].values;
+    }
+    // Attitude: the same tag, or slerp between neighbours close enough.
+    while (ia + 1 < d.asc.size() && d.asc[ia + 1].t <= t + 1e-6) ++ia;
+    if (d.asc.empty() || d.asc[ia].t > t + 1e-6) {
+      ++st.no_attitude;
+      continue;
+    }
+    rotation::Quaternion q{d.asc[ia].q[0], d.asc[ia].q[1], d.asc[ia].q[2], d.asc[ia].q[3]};
+    if (std::abs(d.asc[ia].t - t) > 1e-6) {
+      if (ia + 1 >= d.asc.size() || d.asc[ia + 1].t - d.asc[ia].t > att_gap) {
+        ++st.no_attitude;
+        continue;
+      }
+      const auto& n = d.asc[ia + 1];
+      q = rotation::slerp(q, {n.q[0], n.q[1], n.q[2], n.q[3]}, (t - d.asc[ia].t) / (n.t - d.asc[ia].t));
+    }
+    // Position: the same tag, or cubic Hermite with the GPS velocities.
+    while (ig + 1 < d.gps.size() && d.gps[ig + 1].t <= t + 1e-6) ++ig;
+    if (d.gps.empty() || d.gps[ig].t > t + 1e-6) {
+      ++st.no_position;
+      continue;
+    }
+    const auto& g0 = d.gps[ig];
+    Vec3 r(g0.r_itrf_m[0], g0.r_itrf_m[1], g0.r_itrf_m[2]);
+    if (std::abs(g0.t - t) > 1e-6) {
+      if (ig + 1 >= d.gps.size() || d.gps[ig + 1].t - g0.t > pos_gap) {
+        ++st.no_position;
+        continue;
+      }
+      const auto& g1 = d.gps[ig + 1];
+      const double h = g1.t - g0.t, u = (t - g0.t) / h, u2 = u * u, u3 = u2 * u;
+      const Vec3 p0(g0.r_itrf_m[0], g0.r_itrf_m[1], g0.r_itrf_m[2]), p1(g1.r_itrf_m[0], g1.r_itrf_m[1], g1.r_itrf_m[2]);
+      const Vec3 v0(g0.v_itrf_m_s[0], g0.v_itrf_m_s[1], g0.v_itrf_m_s[2]), v1(g1.v_itrf_m_s[0], g1.v_itrf_m_s[1], g1.v_itrf_m_s[2]);
+      r = (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * v0 + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * h * v1;
+    }
+    const time::TaiTime te = tag.plus_seconds(sp->time_shift_s);
+    const Mat3 C = c2t(te);
+    VectorSample s;
+    s.t = f.t;
+    s.mjd2000 = mjd;
+    s.b_fgm = calibrate(*sp, pre.apply(f.f_raw_nT, f.t_sensor_degC, f.t_electronics_degC),
+                        f.t_sensor_degC - pre.reference_temperature_sensor_degC, hk);
+    s.dcm_asc_itrf = rotation::dcm_from_quaternion(q) * C.transpose();
+    s.r_itrf_m = r;
+    const Vec3 sun_itrf = C * sun(te);
+    s.lt_h = frames::local_time_h(r, sun_itrf);
+    s.mlt_h = frames::magnetic_local_time_h(r, sun_itrf, dipole);
+    s.mlat_deg = frames::dipole_latitude(r, dipole) * 180.0 / 3.14159265358979323846;
+    s.sza_deg = std::acos(std::clamp(r.normalized().dot(sun_itrf), -1.0, 1.0)) * 180.0 / 3.14159265358979323846;
+    s.kp = idx.kp(mjd);
+    s.dst = idx.dst(mjd);
+    s.ddst_dt = idx.ddst_dt(mjd);
+    s.imf_by = idx.imf_by(mjd);
+    while (iv < d.vfm.size() && d.vfm[iv].t < f.t - 1e-6) ++iv;
+    if (iv < d.vfm.size() && std::abs(d.vfm[iv].t - f.t) < 1e-6) {
+      s.b_vfm = Vec3(d.vfm[iv].b_vfm_nT[0], d.vfm[iv].b_vfm_nT[1], d.vfm[iv].b_vfm_nT[2]);
+    }
+    out.push_back(std::move(s));
+  }
+  // Model field, dipole geometry: in one batch along the track.
+  std::vector<geomag::FieldPoint> pts(out.size());
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    const frames::Spherical sp3 = frames::spherical_from_cartesian(out[k].r_itrf_m);
+    pts[k] = {out[k].mjd2000, sp3.r / 1000.0, sp3.theta, sp3.phi};
+  }
+  std::vector<geomag::FieldRtp> b(out.size());
+  geomag::EvalOptions eo;
+  eo.nmax = o.model_nmax;
+  model.evaluate(pts, b, eo);
+  for (std::size_t k = 0; k < out.size(); ++k) {
+    const frames::Spherical sp3{pts[k].r_km, pts[k].theta, pts[k].phi};
+    out[k].b_model_itrf = frames::dcm_nec_from_itrf(sp3).transpose() * Vec3(-b[k].theta, b[k].phi, -b[k].r);
+  }
+  st.built = out.size();
+  return out;
+}
+
+}  // namespace fgmcal::euler

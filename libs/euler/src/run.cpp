@@ -1,0 +1,198 @@
+#include "fgmcal/euler/run.hpp"
+
+#include <cmath>
+
+namespace fgmcal::euler {
+
+namespace {
+std::string iso(double mjd2000) { return time::TaiTime::from_mjd2000_utc(mjd2000).iso_utc(0); }
+}  // namespace
+
+ScalarByDay scalar_by_day(const std::vector<calib::DayResult>& days) {
+  ScalarByDay m;
+  for (const auto& d : days)
+    if (d.fit.usable) m[static_cast<long>(std::floor(d.day_mjd2000))] = d.fit.parameters;
+  return m;
+}
+
+ScalarByDay scalar_by_day(const nlohmann::json& j) {
+  const nlohmann::json& days = j.is_array() ? j : j.at("days");
+  ScalarByDay m;
+  for (const auto& d : days) {
+    if (!d.value("usable", false)) continue;
+    calib::ScalarParameters p;
+    p.offsets_nT = d.at("offsets_nT").get<std::array<double, 3>>();
+    p.sensitivities = d.at("sensitivities").get<std::array<double, 3>>();
+    p.nonorthogonality_deg = d.at("nonorthogonality_deg").get<std::array<double, 3>>();
+    if (d.contains("time_shift_s")) p.time_shift_s = d.at("time_shift_s").get<double>();
+    if (d.contains("hk_coupling_nT")) p.hk_coupling_nT = d.at("hk_coupling_nT").get<decltype(p.hk_coupling_nT)>();
+    if (d.contains("temperature_terms")) {
+      p.scale_per_degC = d["temperature_terms"].at("scale_per_degC").get<std::array<double, 3>>();
+      p.offset_nT_per_degC = d["temperature_terms"].at("offset_nT_per_degC").get<std::array<double, 3>>();
+    }
+    const double day = time::TaiTime::parse_iso_utc(d.at("date").get<std::string>()).mjd2000_utc();
+    m[static_cast<long>(std::floor(day))] = p;
+  }
+  return m;
+}
+
+ResidualStats empty_residuals() {
+  ResidualStats st;
+  for (auto& h : st.histogram) h.assign(80, 0);
+  return st;
+}
+
+void merge(ResidualStats& into, const ResidualStats& part) {
+  for (int k = 0; k < 4; ++k) {
+    auto& a = into.necf[k];
+    const auto& b = part.necf[k];
+    if (b.n == 0) continue;
+    const double na = static_cast<double>(a.n), nb = static_cast<double>(b.n), n = na + nb;
+    const double mean = (a.mean * na + b.mean * nb) / n;
+    const double ms = (a.rms * a.rms * na + b.rms * b.rms * nb) / n;
+    a.n += b.n;
+    a.mean = mean;
+    a.rms = std::sqrt(ms);
+    a.std = std::sqrt(std::max(0.0, ms - mean * mean) * n / std::max(1.0, n - 1));
+    for (std::size_t i = 0; i < into.histogram[k].size() && i < part.histogram[k].size(); ++i)
+      into.histogram[k][i] += part.histogram[k][i];
+  }
+}
+
+SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,
+                          const geomag::FieldModel& model, const auxdata::GeomagneticIndices& idx, double a, double b,
+                          const RunOptions& o, std::map<std::string, std::size_t>* counts, ResidualStats* mt,
+                          ResidualStats* vt) {
+  SegmentResult seg;
+  seg.start_mjd2000 = a;
+  seg.end_mjd2000 = b;
+  const double t0 = time::TaiTime::from_mjd2000_utc(a).seconds_since_1958();
+  const double t1 = time::TaiTime::from_mjd2000_utc(b).seconds_since_1958();
+  auto samples = build_samples(d, scalar, pre, model, idx, t0, t1, o.geometry, seg.geometry);
+  const auto c = apply_selection(samples, o.selection);
+  if (counts)
+    for (const auto& [k, v] : c) (*counts)[k] += v;
+  seg.fit = estimate_euler(samples, o.euler);
+  // Local time of the ascending node: the northward equator crossing nearest the middle.
+  const double mid = 0.5 * (t0 + t1);
+  double best = 1e300;
+  for (std::size_t i = 1; i < samples.size(); ++i) {
+    if (samples[i - 1].r_itrf_m.z() < 0.0 && samples[i].r_itrf_m.z() >= 0.0 && samples[i].t - samples[i - 1].t < 120.0 &&
+        std::abs(samples[i].t - mid) < best) {
+      best = std::abs(samples[i].t - mid);
+      seg.ascending_node_lt_h = samples[i].lt_h;
+      seg.ascending_node_mlt_h = samples[i].mlt_h;
+    }
+  }
+  if (seg.fit.usable) {
+    if (mt) merge(*mt, model_residuals(samples, seg.fit, o.euler));
+    if (vt) merge(*vt, vfm_residuals(samples, seg.fit, pre.vfm_euler_deg));
+  }
+  return seg;
+}
+
+nlohmann::json segment_json(const SegmentResult& s) {
+  const auto& f = s.fit;
+  nlohmann::json j = {{"start_utc", iso(s.start_mjd2000)},
+                      {"end_utc", iso(s.end_mjd2000)},
+                      {"n_used", f.n_used},
+                      {"n_rejected", f.n_rejected},
+                      {"n_downweighted", f.n_downweighted},
+                      {"converged", f.converged},
+                      {"usable", f.usable},
+                      {"iterations", f.iterations},
+                      {"euler_deg", f.euler_deg},
+                      {"sigma_arcsec", f.sigma_arcsec},
+                      {"robust_sigma_nT", f.robust_sigma_nT},
+                      {"rms_fgm_nT", {f.residual_fgm[0].rms, f.residual_fgm[1].rms, f.residual_fgm[2].rms}},
+                      {"geometry", {{"fgm", s.geometry.fgm}, {"built", s.geometry.built}, {"no_scalar", s.geometry.no_scalar},
+                                    {"no_attitude", s.geometry.no_attitude}, {"no_position", s.geometry.no_position}}}};
+  j["ascending_node_mlt_h"] = std::isfinite(s.ascending_node_mlt_h) ? nlohmann::json(s.ascending_node_mlt_h) : nlohmann::json();
+  j["ascending_node_lt_h"] = std::isfinite(s.ascending_node_lt_h) ? nlohmann::json(s.ascending_node_lt_h) : nlohmann::json();
+  if (!f.usable) j["reason"] = f.reason;
+  if (f.external_sigma_nT[0] > 0.0) {
+    j["external_nT"] = {{"q10", f.external_nT[0]}, {"q11", f.external_nT[1]}, {"s11", f.external_nT[2]},
+                        {"q10_dst", f.external_nT[3]}, {"q11_dst", f.external_nT[4]}, {"s11_dst", f.external_nT[5]}};
+  }
+  return j;
+}
+
+nlohmann::json residual_json(const ResidualStats& r, bool histogram) {
+  nlohmann::json j;
+  const char* names[4] = {"N", "E", "C", "F"};
+  for (int k = 0; k < 4; ++k) {
+    const auto& c = r.necf[k];
+    j[names[k]] = {{"n", c.n}, {"mean", c.mean}, {"std", c.std}, {"rms", c.rms}};
+    if (histogram) {
+      j[names[k]]["histogram"] = {{"bin_min_nT", r.bin_min_nT}, {"bin_width_nT", r.bin_width_nT}, {"counts", r.histogram[k]}};
+    }
+  }
+  return j;
+}
+
+nlohmann::json series_json(const std::vector<SegmentResult>& segs) {
+  std::vector<double> t;
+  std::array<std::vector<double>, 3> y;
+  for (const auto& s : segs) {
+    if (!s.fit.usable) continue;
+    t.push_back(0.5 * (s.start_mjd2000 + s.end_mjd2000));
+    for (int k = 0; k < 3; ++k) y[k].push_back(s.fit.euler_deg[k]);
+  }
+  nlohmann::json j;
+  std::array<double, 3> mean{}, scatter{};
+  for (int k = 0; k < 3; ++k) {
+    double m = 0;
+    for (double v : y[k]) m += v;
+    m = y[k].empty() ? 0.0 : m / y[k].size();
+    double ss = 0;
+    for (double v : y[k]) ss += (v - m) * (v - m);
+    mean[k] = m;
+    scatter[k] = y[k].size() > 1 ? std::sqrt(ss / (y[k].size() - 1)) * 3600.0 : 0.0;
+  }
+  j["mean_euler_deg"] = mean;
+  j["scatter_arcsec"] = scatter;
+  const char* names[3] = {"alpha", "beta", "gamma"};
+  if (t.size() >= 6) {
+    const double span = t.back() - t.front();
+    const double step = segs.size() > 1 ? segs[0].end_mjd2000 - segs[0].start_mjd2000 : 1.0;
+    for (int k = 0; k < 3; ++k) {
+      const Periodogram p = lomb_scargle(t, y[k], std::max(2.5 * step, 2.0), std::max(span, 3.0 * step));
+      j["periodogram"][names[k]] = {{"period_days", p.period_days}, {"power", p.power}, {"false_alarm", p.false_alarm}};
+    }
+  } else {
+    for (int k = 0; k < 3; ++k) j["periodogram"][names[k]] = nullptr;
+  }
+  return j;
+}
+
+nlohmann::json run(const dataset::Dataset& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,
+                   const geomag::FieldModel& model, const auxdata::GeomagneticIndices& idx, const RunOptions& o) {
+  nlohmann::json out;
+  out["segments"] = nlohmann::json::array();
+  std::vector<SegmentResult> segs;
+  std::map<std::string, std::size_t> counts;
+  ResidualStats mt = empty_residuals(), vt = empty_residuals();
+  if (!d.fgm.empty() && o.segment_days > 0.0) {
+    const auto w0 = static_cast<std::int64_t>(d.fgm.front().t), w1 = static_cast<std::int64_t>(d.fgm.back().t);
+    double first = std::floor(time::TaiTime::from_seconds(w0).mjd2000_utc());
+    double last = time::TaiTime::from_seconds(w1).mjd2000_utc();
+    if (o.from_mjd2000) first = std::max(first, std::floor(*o.from_mjd2000));
+    if (o.to_mjd2000) last = std::min(last, *o.to_mjd2000);
+    for (double a = first; a < last; a += o.segment_days) {
+      segs.push_back(run_segment(d, scalar, pre, model, idx, a, std::min(a + o.segment_days, std::ceil(last)), o,
+                                 &counts, &mt, &vt));
+      out["segments"].push_back(segment_json(segs.back()));
+    }
+  }
+  const nlohmann::json series = series_json(segs);
+  out["mean_euler_deg"] = series["mean_euler_deg"];
+  out["scatter_arcsec"] = series["scatter_arcsec"];
+  out["periodogram"] = series["periodogram"];
+  out["residuals"] = {{"model", residual_json(mt)}, {"vfm", residual_json(vt)}};
+  out["selection"] = counts;
+  out["selection"]["preset"] = o.selection_name;
+  out["external"] = o.euler.external_dst ? "dst" : "none";
+  return out;
+}
+
+}  // namespace fgmcal::euler

@@ -1,0 +1,69 @@
+// `fgmcal calibrate-scalar` and `fgmcal estimate-euler` run as a user runs
+// them on the simulator's output: the JSON keys of the issues, and the two
+// commands agreeing with each other through --scalar.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "../support/sim.hpp"
+
+using nlohmann::json;
+
+namespace {
+std::pair<int, std::string> run(const std::string& cmd) {
+  FILE* p = popen((cmd + " 2>/dev/null").c_str(), "r");
+  std::string out;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
+  const int st = pclose(p);
+  return {WEXITSTATUS(st), out};
+}
+}  // namespace
+
+TEST(CliScalarEuler, JsonOutputsOnASimulatedPass) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  const auto dir = fgmcal::test::run_sim("cli-se", 2, 0.2, 77, sc);
+  const std::string bin = std::string(FGMCAL_BIN_DIR) + "/fgmcal";
+  const std::string tm = (dir / "telemetry").string(), pf = (dir / "preflight.json").string();
+  const auto [s1, o1] = run(bin + " calibrate-scalar --telemetry " + tm + " --preflight " + pf + " --json");
+  ASSERT_EQ(s1, 0);
+  const json cs = json::parse(o1);
+  ASSERT_EQ(cs["days"].size(), 2u);
+  for (const char* k : {"date", "n_used", "n_rejected", "n_unpaired", "converged", "usable", "iterations", "rms_nT",
+                        "offsets_nT", "sensitivities", "nonorthogonality_deg", "sigma"}) {
+    EXPECT_TRUE(cs["days"][0].contains(k)) << k;
+  }
+  for (const char* k : {"mean", "slope_per_day", "std_about_trend"}) EXPECT_TRUE(cs["stability"]["offsets_nT"].contains(k)) << k;
+  std::ofstream(dir / "scalar.json") << o1;
+
+  const auto [s2, o2] = run(bin + " estimate-euler --telemetry " + tm + " --preflight " + pf + " --indices " +
+                            (dir / "indices").string() + " --scalar " + (dir / "scalar.json").string() +
+                            " --select night --external dst --json");
+  ASSERT_EQ(s2, 0) << o2;
+  const json e = json::parse(o2);
+  ASSERT_EQ(e["segments"].size(), 2u);
+  for (const char* k : {"start_utc", "end_utc", "n_used", "n_rejected", "euler_deg", "sigma_arcsec", "ascending_node_mlt_h"}) {
+    EXPECT_TRUE(e["segments"][0].contains(k)) << k;
+  }
+  for (const char* k : {"mean_euler_deg", "scatter_arcsec", "residuals", "periodogram", "selection"}) EXPECT_TRUE(e.contains(k)) << k;
+  for (const char* c : {"N", "E", "C", "F"}) {
+    for (const char* k : {"n", "mean", "std", "rms"}) EXPECT_TRUE(e["residuals"]["model"][c].contains(k)) << c << k;
+  }
+  EXPECT_TRUE(e["residuals"]["vfm"]["N"]["n"].get<int>() > 0);
+  EXPECT_TRUE(e["selection"].contains("mlt"));
+  // Without --scalar it runs the calibration itself and must give the same angles.
+  const auto [s3, o3] = run(bin + " estimate-euler --telemetry " + tm + " --preflight " + pf + " --indices " +
+                            (dir / "indices").string() + " --select night --external dst --json");
+  ASSERT_EQ(s3, 0);
+  const json e2 = json::parse(o3);
+  for (int k = 0; k < 3; ++k) {
+    // The JSON round trip of the scalar parameters (17 digits) changes nothing visible.
+    EXPECT_NEAR(e2["segments"][0]["euler_deg"][k].get<double>(), e["segments"][0]["euler_deg"][k].get<double>(), 1e-9);
+  }
+  std::filesystem::remove_all(dir);
+}

@@ -1,0 +1,144 @@
+// Euler angles on simulated passes: the geometry chain against an
+// independent construction, accuracy and σ with night selection and the
+// external terms, and the local-time periodicity over a long mission.
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "../support/sim.hpp"
+#include "fgmcal/core/frames.hpp"
+#include "fgmcal/core/rotation.hpp"
+#include "fgmcal/euler/run.hpp"
+#include "fgmcal/sim/environment.hpp"
+
+using namespace fgmcal;
+using nlohmann::json;
+
+namespace {
+
+struct Mission {
+  dataset::Dataset data;
+  auxdata::Preflight pre;
+  auxdata::GeomagneticIndices idx;
+  json truth;
+};
+
+Mission simulate(const std::string& name, int days, double rate, std::uint64_t seed, json sc = json::object()) {
+  sc["swarm"] = {{"enabled", false}};
+  sc["faults"] = test::no_faults();
+  const auto dir = test::run_sim(name, days, rate, seed, sc);
+  Mission m;
+  m.data = dataset::load({(dir / "telemetry").string()});
+  m.pre = auxdata::Preflight::read((dir / "preflight.json").string());
+  m.idx.add_folder((dir / "indices").string());
+  m.truth = test::read_json(dir / "truth.json");
+  std::filesystem::remove_all(dir);
+  return m;
+}
+
+geomag::FieldModel reference() {
+  const std::string dir = std::string(FGMCAL_SOURCE_DIR) + "/config/models/";
+  return geomag::FieldModel::load({dir + "CHAOS-7.18_core.shc", dir + "CHAOS-7_static.shc"});
+}
+
+}  // namespace
+
+TEST(EulerOnSimulation, GeometryChainAgainstAnIndependentConstruction) {
+  const Mission m = simulate("euler-geom", 1, 0.1, 7);
+  const auto days = calib::calibrate_days(m.data, m.pre, {});
+  const auto scalar = euler::scalar_by_day(days);
+  const auto model = reference();
+  euler::GeometryStats st;
+  const double t0 = m.data.fgm.front().t;
+  const auto s = euler::build_samples(m.data, scalar, m.pre, model, m.idx, t0, t0 + 86400, {}, st);
+  ASSERT_EQ(s.size(), m.data.fgm.size());
+  for (std::size_t i = 0; i < s.size(); i += 997) {
+    const auto& x = s[i];
+    // Independent: ERFA's full eraC2t06a (not the cached chain), the ICD quaternion
+    // matrix typed in, the model at one point, NEC → ITRF by hand.
+    const auto q = m.data.asc[dataset::lower_index(m.data.asc, x.t)].q;
+    const double q0 = q[0], q1 = q[1], q2 = q[2], q3 = q[3];
+    euler::Mat3 Rq;
+    Rq << 1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 + q0 * q3), 2 * (q1 * q3 - q0 * q2), 2 * (q1 * q2 - q0 * q3),
+        1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 + q0 * q1), 2 * (q1 * q3 + q0 * q2), 2 * (q2 * q3 - q0 * q1),
+        1 - 2 * (q1 * q1 + q2 * q2);
+    const auto w = static_cast<std::int64_t>(x.t);
+    const euler::Mat3 C = frames::dcm_itrf_from_crf(time::TaiTime::from_seconds(w, x.t - w));
+    const frames::Spherical sp = frames::spherical_from_cartesian(x.r_itrf_m);
+    const auto b = model.at({x.mjd2000, sp.r / 1000.0, sp.theta, sp.phi}, {1, 60, false});
+    const double st_ = std::sin(sp.theta), ct = std::cos(sp.theta), sph = std::sin(sp.phi), cph = std::cos(sp.phi);
+    const euler::Vec3 r_hat(st_ * cph, st_ * sph, ct), th_hat(ct * cph, ct * sph, -st_), ph_hat(-sph, cph, 0);
+    const euler::Vec3 b_itrf = b.r * r_hat + b.theta * th_hat + b.phi * ph_hat;
+    const euler::Vec3 b_asc = Rq * C.transpose() * b_itrf;
+    const euler::Vec3 ours = x.dcm_asc_itrf * x.b_model_itrf;
+    // Cached C2T (< 1e-11 rad) and the batch model (< 1e-6 nT): 1e-5 nT of 50 µT.
+    EXPECT_LT((ours - b_asc).norm(), 1e-5) << i;
+    // With the true angles and the simulator's external field added, the
+    // measurement matches on the night side (no dayside ionosphere there) to
+    // the noise: attitude 3″ ≈ 0.6 nT per axis, FGM 0.1 nT; 5 nT is > 5σ.
+    if (x.lt_h > 21.0 || x.lt_h < 3.0) {
+      const auto e = m.truth["euler_deg"].get<std::array<double, 3>>();
+      const double d = 3.14159265358979323846 / 180;
+      const euler::Mat3 R = rotation::dcm_from_euler323({e[0] * d, e[1] * d, e[2] * d});
+      const auto field = sim::Scenario::from_json(m.truth["scenario"]).field;
+      const euler::Vec3 ext = sim::external_field_itrf(field, m.idx.dst(x.mjd2000), x.r_itrf_m);
+      EXPECT_LT((R * (b_asc + Rq * C.transpose() * ext) - x.b_fgm).norm(), 5.0) << i;
+    }
+  }
+}
+
+TEST(EulerOnSimulation, TwoDaysNightAndDstWithinTwoArcsec) {
+  std::array<double, 3> sum2{};
+  int n = 0;
+  for (std::uint64_t seed : {41u, 42u, 43u}) {
+    json sc;
+    sc["orbit"] = {{"raan_deg", 60.0 * static_cast<double>(seed)}};
+    const Mission m = simulate("euler-2d", 2, 1.0, seed, sc);
+    const auto scalar = euler::scalar_by_day(calib::calibrate_days(m.data, m.pre, {}));
+    euler::RunOptions o;
+    o.segment_days = 2.0;
+    o.euler.external_dst = true;
+    const json j = euler::run(m.data, scalar, m.pre, reference(), m.idx, o);
+    ASSERT_EQ(j["segments"].size(), 1u);
+    const auto& s = j["segments"][0];
+    ASSERT_TRUE(s["usable"].get<bool>());
+    const auto truth = m.truth["euler_deg"].get<std::array<double, 3>>();
+    for (int k = 0; k < 3; ++k) {
+      const double err = (s["euler_deg"][k].get<double>() - truth[k]) * 3600.0;
+      const double sig = s["sigma_arcsec"][k].get<double>();
+      std::printf("seed %llu angle %d: error %.3f″, sigma %.3f″\n", static_cast<unsigned long long>(seed), k, err, sig);
+      EXPECT_LT(std::abs(err), 2.0);
+      sum2[k] += (err / sig) * (err / sig);
+    }
+    ++n;
+    // Validation outputs are there and sane: F residual at the noise level.
+    EXPECT_LT(j["residuals"]["model"]["F"]["rms"].get<double>(), 0.2);
+    EXPECT_GT(j["residuals"]["vfm"]["N"]["n"].get<int>(), 1000);
+  }
+  // σ consistent with the error: 9 normalised errors, rms within a factor 2.5 of 1.
+  const double ratio = std::sqrt((sum2[0] + sum2[1] + sum2[2]) / (3.0 * n));
+  std::printf("rms of error/sigma: %.2f\n", ratio);
+  EXPECT_LT(ratio, 2.5);
+  EXPECT_GT(ratio, 0.25);
+}
+
+TEST(EulerOnSimulation, LocalTimePrecessionShowsInTheSeries) {
+  // 120 days at one sample per 20 s, paper selection, 3-day segments: the
+  // dayside fields leak into the angles as the orbit's local time precesses.
+  const Mission m = simulate("euler-120", 120, 0.05, 9);
+  calib::DailyOptions dopt;
+  dopt.scalar.min_pairs = 2000;
+  const auto scalar = euler::scalar_by_day(calib::calibrate_days(m.data, m.pre, dopt));
+  euler::RunOptions o;
+  o.segment_days = 3.0;
+  o.selection = euler::Selection::preset("paper");
+  o.selection_name = "paper";
+  o.euler.min_samples = 300;
+  const json j = euler::run(m.data, scalar, m.pre, reference(), m.idx, o);
+  const double period = m.truth["orbit"]["local_time_precession_period_days"].get<double>();
+  std::printf("precession period %.2f d; periodogram: %s\n", period, j["periodogram"].dump().c_str());
+  // β and γ carry the dayside bias; α's share is small against its noise (see the note in docs/euler.md).
+  EXPECT_NEAR(j["periodogram"]["beta"]["period_days"].get<double>(), period, 3.0);
+  EXPECT_NEAR(j["periodogram"]["gamma"]["period_days"].get<double>(), period, 3.0);
+  EXPECT_LT(j["periodogram"]["gamma"]["false_alarm"].get<double>(), 0.01);
+}
