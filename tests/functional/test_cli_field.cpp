@@ -8,23 +8,13 @@
 #include <memory>
 
 #include "../support/csv.hpp"
+#include "../support/process.hpp"
 
 using fgmcal::test::shared_data;
 
 namespace {
-struct RunResult {
-  int status;
-  std::string out;
-};
-
-RunResult run(const std::string& args) {
-  const std::string cmd = std::string(FGMCAL_BIN_DIR) + "/fgmcal " + args + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
-  return {pclose(p), out};
-}
+using fgmcal::test::RunResult;
+RunResult run(const std::string& args) { return fgmcal::test::run_command(fgmcal::test::fgmcal_bin() + " " + args); }
 
 std::string write(const std::string& name, const std::string& content) {
   const auto dir = std::filesystem::temp_directory_path() / "fgmcal-test-cli";

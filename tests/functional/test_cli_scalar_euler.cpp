@@ -9,18 +9,15 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "../support/process.hpp"
 #include "../support/sim.hpp"
 
 using nlohmann::json;
 
 namespace {
 std::pair<int, std::string> run(const std::string& cmd) {
-  FILE* p = popen((cmd + " 2>/dev/null").c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
-  const int st = pclose(p);
-  return {WEXITSTATUS(st), out};
+  const auto r = fgmcal::test::run_command(cmd, false);
+  return {r.status, r.out};
 }
 }  // namespace
 

@@ -9,17 +9,15 @@
 #include <map>
 #include <nlohmann/json.hpp>
 
+#include "../support/process.hpp"
+
 namespace fs = std::filesystem;
 using nlohmann::json;
 
 namespace {
 std::pair<int, std::string> run(const std::string& cmd) {
-  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
-  std::string out;
-  std::array<char, 4096> buf{};
-  while (std::fgets(buf.data(), buf.size(), p)) out += buf.data();
-  const int st = pclose(p);
-  return {WEXITSTATUS(st), out};
+  const auto r = fgmcal::test::run_command(cmd, true);
+  return {r.status, r.out};
 }
 }  // namespace
 

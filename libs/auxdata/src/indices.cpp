@@ -10,32 +10,14 @@
 #include <sstream>
 #include <string_view>
 
+#include "fgmcal/core/text.hpp"
 #include "fgmcal/core/time.hpp"
 
 namespace fgmcal::auxdata {
 namespace {
 
-std::vector<std::string_view> words(std::string_view s) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < s.size()) {
-    while (i < s.size() && (s[i] == ' ' || s[i] == '\t' || s[i] == '\r')) ++i;
-    std::size_t j = i;
-    while (j < s.size() && s[j] != ' ' && s[j] != '\t' && s[j] != '\r') ++j;
-    if (j > i) out.push_back(s.substr(i, j - i));
-    i = j;
-  }
-  return out;
-}
-
-bool num(std::string_view s, double& v) {
-  while (!s.empty() && s.front() == ' ') s.remove_prefix(1);
-  while (!s.empty() && s.back() == ' ') s.remove_suffix(1);
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  if (s.empty()) return false;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  return r.ec == std::errc{} && r.ptr == s.data() + s.size();
-}
+using text::split_ws;
+bool num(std::string_view s, double& v) { return text::parse_double(s, v); }
 
 bool inum(std::string_view s, int& v) {
   double d = 0.0;
@@ -72,7 +54,7 @@ IndexFormat sniff(const std::vector<std::string>& lines) {
   for (const auto& l : lines) {
     if (blank_or_comment(l)) continue;
     if (l.rfind("DST", 0) == 0) return IndexFormat::wdc_dst;
-    const auto w = words(l);
+    const auto w = split_ws(l);
     double y = 0.0;
     if (w.empty() || !num(w[0], y)) return IndexFormat::unknown;
     if (w.size() == 10) return IndexFormat::gfz_kp_3hourly;
@@ -190,7 +172,7 @@ IndexLoadReport GeomagneticIndices::read_gfz(const std::string& path, const std:
   IndexLoadReport r{path, IndexFormat::unknown, 0, {}};
   for (std::size_t i = 0; i < lines.size(); ++i) {
     if (blank_or_comment(lines[i])) continue;
-    const auto w = words(lines[i]);
+    const auto w = split_ws(lines[i]);
     int y = 0, m = 0, d = 0, def = 0;
     if (w.size() == 10) {
       r.format = IndexFormat::gfz_kp_3hourly;
@@ -274,7 +256,7 @@ IndexLoadReport GeomagneticIndices::read_omni2(const std::string& path, const st
   IndexLoadReport r{path, IndexFormat::omni2, 0, {}};
   for (std::size_t i = 0; i < lines.size(); ++i) {
     if (blank_or_comment(lines[i])) continue;
-    const auto w = words(lines[i]);
+    const auto w = split_ws(lines[i]);
     int y = 0, doy = 0, hr = 0;
     double by = 0.0;
     if (w.size() < 16 || !inum(w[0], y) || !inum(w[1], doy) || !inum(w[2], hr) || !num(w[15], by) || doy < 1 ||

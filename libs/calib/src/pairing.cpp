@@ -6,25 +6,11 @@
 
 namespace fgmcal::calib {
 
-namespace {
-// Median interval of the first samples of a series (its nominal cadence).
-template <class S>
-double cadence(const std::vector<S>& v) {
-  std::vector<double> dt;
-  for (std::size_t i = 1; i < v.size() && i < 2000; ++i) {
-    if (v[i].t > v[i - 1].t) dt.push_back(v[i].t - v[i - 1].t);
-  }
-  if (dt.empty()) return 1.0;
-  std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
-  return dt[dt.size() / 2];
-}
-}  // namespace
-
 std::vector<ScalarPair> pair_scalar(const dataset::Dataset& d, const auxdata::Preflight& pre, double t_from,
                                     double t_to, bool need_hk, const PairingOptions& opt, PairingStats& st) {
   PairingOptions o = opt;
-  if (o.max_gap_s <= 0.0) o.max_gap_s = 1.5 * cadence(d.cdsm);
-  if (o.hk_max_age_s <= 0.0) o.hk_max_age_s = 1.5 * cadence(d.hk);
+  if (o.max_gap_s <= 0.0) o.max_gap_s = 1.5 * dataset::cadence(d.cdsm);
+  if (o.hk_max_age_s <= 0.0) o.hk_max_age_s = 1.5 * dataset::cadence(d.hk);
   std::vector<ScalarPair> out;
   const auto& c = d.cdsm;
   const auto& hk = d.hk;

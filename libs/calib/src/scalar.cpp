@@ -11,13 +11,14 @@ namespace {
 
 constexpr double kDeg = 3.14159265358979323846 / 180.0;
 
+}  // namespace
+
 double median_inplace(std::vector<double>& v) {
   const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
   std::nth_element(v.begin(), mid, v.end());
   return *mid;
 }
 
-// σ = 1.4826 · median |r − median r| (consistent for Gaussian data).
 double robust_sigma(const std::vector<double>& r, std::vector<double>& scratch) {
   scratch.assign(r.begin(), r.end());
   const double med = median_inplace(scratch);
@@ -25,7 +26,22 @@ double robust_sigma(const std::vector<double>& r, std::vector<double>& scratch) 
   return 1.4826 * median_inplace(scratch);
 }
 
-}  // namespace
+Eigen::Vector3d calibrated_field(const ScalarParameters& p, const std::array<double, 3>& f, double dT,
+                                 const std::array<double, 5>* hk) {
+  double y[3];
+  for (int i = 0; i < 3; ++i) {
+    double be = p.offsets_nT[i] + p.offset_nT_per_degC[i] * dT;
+    if (hk)
+      for (int k = 0; k < 5; ++k) be += p.hk_coupling_nT[i][k] * (*hk)[k];
+    y[i] = (f[i] - be) / (p.sensitivities[i] * (1.0 + p.scale_per_degC[i] * dT));
+  }
+  const double s1 = std::sin(p.nonorthogonality_deg[0] * kDeg), c1 = std::cos(p.nonorthogonality_deg[0] * kDeg);
+  const double s2 = std::sin(p.nonorthogonality_deg[1] * kDeg), s3 = std::sin(p.nonorthogonality_deg[2] * kDeg);
+  const double w = std::sqrt(1.0 - s2 * s2 - s3 * s3);
+  // P is lower triangular (ICD §2): B = P⁻¹ y by forward substitution.
+  const double B1 = y[0], B2 = (y[1] + s1 * B1) / c1;
+  return {B1, B2, (y[2] - s2 * B1 - s3 * B2) / w};
+}
 
 ScalarModel::ScalarModel(const ScalarOptions& o) : o_(o) {
   names_ = {"b1", "b2", "b3", "S1", "S2", "S3", "u1", "u2", "u3"};

@@ -13,17 +13,9 @@ namespace {
 constexpr double kArcsecPerRad = 180.0 * 3600.0 / 3.14159265358979323846;
 constexpr double kA = 6371.2e3;
 
-double median_inplace(std::vector<double>& v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
-
 double robust_sigma(const std::vector<double>& r) {
-  std::vector<double> s(r);
-  const double m = median_inplace(s);
-  for (auto& x : s) x = std::abs(x - m);
-  return std::max(1.4826 * median_inplace(s), 1e-9);
+  std::vector<double> scratch;
+  return std::max(calib::robust_sigma(r, scratch), 1e-9);
 }
 
 // ∂R/∂(α, β, γ) of R = R3(γ) R2(β) R3(α) (passive rotations of ICD §2).

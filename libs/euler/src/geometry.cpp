@@ -11,33 +11,6 @@
 namespace fgmcal::euler {
 namespace {
 
-template <class S>
-double cadence(const std::vector<S>& v) {
-  std::vector<double> dt;
-  for (std::size_t i = 1; i < v.size() && i < 2000; ++i)
-    if (v[i].t > v[i - 1].t) dt.push_back(v[i].t - v[i - 1].t);
-  if (dt.empty()) return 1.0;
-  std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
-  return dt[dt.size() / 2];
-}
-
-// B = P⁻¹ S⁻¹ (F − b − C h) with S and b temperature-dependent when the scalar fit had those terms.
-Vec3 calibrate(const calib::ScalarParameters& p, const std::array<double, 3>& f, double dT, const std::array<double, 5>* hk) {
-  constexpr double d = 3.14159265358979323846 / 180.0;
-  double y[3];
-  for (int i = 0; i < 3; ++i) {
-    double be = p.offsets_nT[i] + p.offset_nT_per_degC[i] * dT;
-    if (hk)
-      for (int k = 0; k < 5; ++k) be += p.hk_coupling_nT[i][k] * (*hk)[k];
-    y[i] = (f[i] - be) / (p.sensitivities[i] * (1.0 + p.scale_per_degC[i] * dT));
-  }
-  const double s1 = std::sin(p.nonorthogonality_deg[0] * d), c1 = std::cos(p.nonorthogonality_deg[0] * d);
-  const double s2 = std::sin(p.nonorthogonality_deg[1] * d), s3 = std::sin(p.nonorthogonality_deg[2] * d);
-  const double w = std::sqrt(1.0 - s2 * s2 - s3 * s3);
-  const double B1 = y[0], B2 = (y[1] + s1 * B1) / c1;
-  return {B1, B2, (y[2] - s2 * B1 - s3 * B2) / w};
-}
-
 bool has_hk(const calib::ScalarParameters& p) {
   for (const auto& row : p.hk_coupling_nT)
     for (double v : row)
@@ -52,8 +25,9 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
                                         const auxdata::GeomagneticIndices& idx, double t_from, double t_to,
                                         const GeometryOptions& o, GeometryStats& st) {
   std::vector<VectorSample> out;
-  const double att_gap = o.max_attitude_gap_s > 0 ? o.max_attitude_gap_s : 1.5 * cadence(d.asc);
-  const double pos_gap = o.max_position_gap_s > 0 ? o.max_position_gap_s : 1.5 * cadence(d.gps);
+  const double att_gap = o.max_attitude_gap_s > 0 ? o.max_attitude_gap_s : 1.5 * dataset::cadence(d.asc);
+  const double pos_gap = o.max_position_gap_s > 0 ? o.max_position_gap_s : 1.5 * dataset::cadence(d.gps);
+  const double hk_age = 1.5 * dataset::cadence(d.hk);
   frames::CrfToItrf c2t;
   frames::SunDirection sun;
   std::size_t ia = dataset::lower_index(d.asc, t_from - 60.0), ig = dataset::lower_index(d.gps, t_from - 60.0);
@@ -92,7 +66,7 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     const std::array<double, 5>* hk = nullptr;
     if (has_hk(*sp)) {
       while (ih + 1 < d.hk.size() && d.hk[ih + 1].t <= f.t + 1e-6) ++ih;
-      if (d.hk.empty() || d.hk[ih].t > f.t + 1e-6 || f.t - d.hk[ih].t > 1.5 * cadence(d.hk)) {
+      if (d.hk.empty() || d.hk[ih].t > f.t + 1e-6 || f.t - d.hk[ih].t > hk_age) {
         ++st.no_scalar;
         continue;
       }
@@ -137,7 +111,7 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     VectorSample s;
     s.t = f.t;
     s.mjd2000 = mjd;
-    s.b_fgm = calibrate(*sp, pre.apply(f.f_raw_nT, f.t_sensor_degC, f.t_electronics_degC),
+    s.b_fgm = calib::calibrated_field(*sp, pre.apply(f.f_raw_nT, f.t_sensor_degC, f.t_electronics_degC),
                         f.t_sensor_degC - pre.reference_temperature_sensor_degC, hk);
     s.dcm_asc_itrf = rotation::dcm_from_quaternion(q) * C.transpose();
     s.r_itrf_m = r;

@@ -7,35 +7,16 @@
 #include <sstream>
 #include <string_view>
 
+#include "fgmcal/core/text.hpp"
 #include "fgmcal/geomag/io.hpp"
 
 namespace fgmcal::geomag {
 namespace {
 
-std::vector<std::string_view> split_ws(std::string_view s) {
-  std::vector<std::string_view> out;
-  std::size_t i = 0;
-  while (i < s.size()) {
-    while (i < s.size() && (s[i] == ' ' || s[i] == '\t' || s[i] == '\r')) ++i;
-    std::size_t j = i;
-    while (j < s.size() && s[j] != ' ' && s[j] != '\t' && s[j] != '\r') ++j;
-    if (j > i) out.push_back(s.substr(i, j - i));
-    i = j;
-  }
-  return out;
-}
+using text::split_ws;
 
-bool to_double(std::string_view s, double& v) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  return r.ec == std::errc{} && r.ptr == s.data() + s.size() && std::isfinite(v);
-}
-
-bool to_int(std::string_view s, int& v) {
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  return r.ec == std::errc{} && r.ptr == s.data() + s.size();
-}
+bool to_double(std::string_view s, double& v) { return text::parse_double(s, v) && std::isfinite(v); }
+bool to_int(std::string_view s, int& v) { return text::parse_int(s, v); }
 
 struct Lines {
   std::string path;

@@ -7,6 +7,7 @@
 // status bit 0 is clear are kept out and counted.
 #pragma once
 
+#include <algorithm>
 #include <array>
 #include <optional>
 #include <span>
@@ -77,6 +78,17 @@ std::size_t lower_index(const std::vector<S>& v, double x) {
     if (v[mid].t < x) lo = mid + 1; else hi = mid;
   }
   return lo;
+}
+
+/// Nominal cadence of a series [s]: the median interval of its first samples.
+template <class S>
+double cadence(const std::vector<S>& v) {
+  std::vector<double> dt;
+  for (std::size_t i = 1; i < v.size() && i < 2000; ++i)
+    if (v[i].t > v[i - 1].t) dt.push_back(v[i].t - v[i - 1].t);
+  if (dt.empty()) return 1.0;
+  std::nth_element(dt.begin(), dt.begin() + static_cast<std::ptrdiff_t>(dt.size() / 2), dt.end());
+  return dt[dt.size() / 2];
 }
 
 /// TAI seconds since 1958 of 00:00 UTC of the day holding an MJD2000.
