@@ -177,3 +177,26 @@ TEST(Reference, ChaosMagPyChaos718MssPeriod) {
   }
   EXPECT_GT(physical_differs, 100);  // the table's static columns are indeed not the physical field
 }
+
+TEST(Reference, Wmm2020OfficialHundredPoints) {
+  const auto rows = test::read_numbers(shared_data("reference/WMM2020_TEST_VALUES.txt"));
+  const auto m = model({"WMM2020.COF"});
+  ASSERT_EQ(rows.size(), 100u);
+  for (const auto& r : rows) {
+    // Fields: date, height km, lat, lon, D, I, H, X, Y, Z, F (geodetic, WGS84).
+    const frames::Geodetic g{r[2] * kDeg, r[3] * kDeg, r[1] * 1000.0};
+    const frames::Spherical s = frames::spherical_from_cartesian(frames::cartesian_from_geodetic(g));
+    const geomag::FieldRtp b = m.at({time::mjd2000_from_decimal_year_calendar(r[0]), s.r / 1000.0, s.theta, s.phi});
+    const frames::Vec3 ned = frames::geodetic_ned_from_geocentric_nec({-b.theta, b.phi, -b.r},
+                                                                      frames::geodetic_minus_geocentric_latitude(g));
+    const double h = std::hypot(ned.x(), ned.y());
+    // Rounded to 0.1 nT and 0.01°.
+    EXPECT_NEAR(std::atan2(ned.y(), ned.x()) / kDeg, r[4], 0.01) << "row at " << r[0] << " " << r[2] << " " << r[3];
+    EXPECT_NEAR(std::atan2(ned.z(), h) / kDeg, r[5], 0.01);
+    EXPECT_NEAR(h, r[6], 0.1);
+    EXPECT_NEAR(ned.x(), r[7], 0.1);
+    EXPECT_NEAR(ned.y(), r[8], 0.1);
+    EXPECT_NEAR(ned.z(), r[9], 0.1);
+    EXPECT_NEAR(ned.norm(), r[10], 0.1);
+  }
+}

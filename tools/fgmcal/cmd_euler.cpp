@@ -3,6 +3,7 @@
 #include <cstdio>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
@@ -19,6 +20,9 @@ struct EulerArgs {
   double segment_days = 1.0;
   std::string select = "night", external = "none";
   bool json = false;
+  // Overrides of the preset's thresholds.
+  std::optional<double> kp_max, dst_abs_max, ddst_dt_abs_max, imf_by_abs_max, mlat_abs_max, sza_min;
+  std::vector<double> mlt_window;
 };
 
 void run_euler(const EulerArgs& a) {
@@ -46,6 +50,23 @@ void run_euler(const EulerArgs& a) {
   o.segment_days = a.segment_days;
   o.selection = euler::Selection::preset(a.select);
   o.selection_name = a.select;
+  if (a.kp_max) {
+    o.selection.kp_max = a.kp_max;
+    o.selection.kp_strict = false;  // an explicit Kp threshold is inclusive, as the paper's joint-inversion Kp ≤ 2
+  }
+  if (a.dst_abs_max) o.selection.dst_abs_max_nT = a.dst_abs_max;
+  if (a.ddst_dt_abs_max) o.selection.ddst_dt_abs_max_nT_per_h = a.ddst_dt_abs_max;
+  if (a.imf_by_abs_max) o.selection.imf_by_abs_max_nT = a.imf_by_abs_max;
+  if (a.mlat_abs_max) o.selection.abs_mlat_max_deg = a.mlat_abs_max;
+  if (a.sza_min) o.selection.sza_min_deg = a.sza_min;
+  if (!a.mlt_window.empty()) {
+    if (a.mlt_window.size() != 2) throw std::invalid_argument("--mlt-window takes two hours, e.g. 21,3");
+    o.selection.mlt_window_h = std::array<double, 2>{a.mlt_window[0], a.mlt_window[1]};
+  }
+  if (a.kp_max || a.dst_abs_max || a.ddst_dt_abs_max || a.imf_by_abs_max ||
+      a.mlat_abs_max || a.sza_min || !a.mlt_window.empty()) {
+    o.selection_name = a.select + "+custom";
+  }
   if (a.external != "none" && a.external != "dst") throw std::invalid_argument("--external must be none or dst");
   o.euler.external_dst = a.external == "dst";
   o.geometry.model_nmax = a.nmax;
@@ -88,10 +109,17 @@ void register_estimate_euler(CLI::App& app) {
   sub->add_option("--indices", a->indices, "Folder of Kp, Dst and OMNI2 files")->required();
   sub->add_option("--model", a->models, "Reference model files, comma-separated")->capture_default_str();
   sub->add_option("--nmax", a->nmax, "Highest degree of the reference model")->capture_default_str();
-  sub->add_option("--segment-days", a->segment_days, "Segment length [days]")->capture_default_str();
+  sub->add_option("--segment-days", a->segment_days, "Segment length [days]; 0: the whole period")->capture_default_str();
   sub->add_option("--select", a->select, "Data selection: paper, night or none")->capture_default_str();
   sub->add_option("--external", a->external, "External field co-estimated: none or dst")->capture_default_str();
   sub->add_option("--scalar", a->scalar, "JSON of fgmcal calibrate-scalar (else it is run first)");
+  sub->add_option("--kp-max", a->kp_max, "Kp ≤ this (overrides the preset)");
+  sub->add_option("--dst-abs-max", a->dst_abs_max, "|Dst| < this [nT]");
+  sub->add_option("--ddst-dt-abs-max", a->ddst_dt_abs_max, "|dDst/dt| < this [nT/h]");
+  sub->add_option("--imf-by-abs-max", a->imf_by_abs_max, "|IMF By| < this [nT]");
+  sub->add_option("--mlt-window", a->mlt_window, "MLT window from,to [h] (may wrap midnight)")->delimiter(',');
+  sub->add_option("--mlat-abs-max", a->mlat_abs_max, "|dipole latitude| ≤ this [deg]");
+  sub->add_option("--sza-min", a->sza_min, "Solar zenith angle ≥ this [deg]");
   sub->add_option("--from", a->from, "First UTC day");
   sub->add_option("--to", a->to, "Day after the last");
   sub->add_flag("--json", a->json, "JSON output");

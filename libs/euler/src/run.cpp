@@ -172,15 +172,16 @@ nlohmann::json run(const dataset::Dataset& d, const ScalarByDay& scalar, const a
   std::vector<SegmentResult> segs;
   std::map<std::string, std::size_t> counts;
   ResidualStats mt = empty_residuals(), vt = empty_residuals();
-  if (!d.fgm.empty() && o.segment_days > 0.0) {
+  if (!d.fgm.empty()) {
     const auto w0 = static_cast<std::int64_t>(d.fgm.front().t), w1 = static_cast<std::int64_t>(d.fgm.back().t);
     double first = std::floor(time::TaiTime::from_seconds(w0).mjd2000_utc());
     double last = time::TaiTime::from_seconds(w1).mjd2000_utc();
     if (o.from_mjd2000) first = std::max(first, std::floor(*o.from_mjd2000));
     if (o.to_mjd2000) last = std::min(last, *o.to_mjd2000);
-    for (double a = first; a < last; a += o.segment_days) {
-      segs.push_back(run_segment(d, scalar, pre, model, idx, a, std::min(a + o.segment_days, std::ceil(last)), o,
-                                 &counts, &mt, &vt));
+    // A segment length of 0 (or less) is the whole period.
+    const double step = o.segment_days > 0.0 ? o.segment_days : std::ceil(last) - first;
+    for (double a = first; a < last; a += step) {
+      segs.push_back(run_segment(d, scalar, pre, model, idx, a, std::min(a + step, std::ceil(last)), o, &counts, &mt, &vt));
       out["segments"].push_back(segment_json(segs.back()));
     }
   }
