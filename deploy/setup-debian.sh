@@ -9,7 +9,7 @@ packages=(
   libeigen3-dev libceres-dev
   libzmq3-dev cppzmq-dev
   nlohmann-json3-dev
-  libsqlite3-dev sqlite3
+  libsqlite3-dev sqlite3 libsqlitecpp-dev
   libspdlog-dev libfmt-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   liberfa-dev

@@ -1,0 +1,97 @@
+// The pipeline's state and parameter history in one SQLite database file.
+//
+// One class owns every SQL statement, so no service writes SQL of its own.
+// The file is in WAL mode (operators read while the pipeline writes); the
+// schema version is PRAGMA user_version, raised by ordered migrations, each
+// in its own transaction. Every logical write is one transaction.
+#pragma once
+
+#include <SQLiteCpp/Database.h>
+
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+
+namespace fgmcal::store {
+
+inline constexpr int kSchemaVersion = 1;
+
+struct IngestDay {
+  std::string date;           ///< YYYY-MM-DD (UTC)
+  nlohmann::json counts;      ///< per APID: valid, gaps, missing, duplicates, late
+  nlohmann::json rejected;    ///< by reason
+  bool complete = false;      ///< the day was declared complete
+  std::string updated_utc;
+};
+
+struct ScalarRecord {
+  std::string date;
+  nlohmann::json record;      ///< the day's JSON (keys of `fgmcal calibrate-scalar --json`)
+  std::string software_version, config_hash, computed_utc;
+};
+
+struct EulerRecord {
+  std::string start_utc, end_utc;
+  nlohmann::json record;      ///< the segment's JSON (keys of `fgmcal estimate-euler --json`)
+  nlohmann::json residuals;   ///< model and VFM residual statistics of the segment
+  std::string software_version, config_hash, computed_utc;
+};
+
+struct ProductRecord {
+  std::string date, path;
+  long calibration_version = 0;
+  long rows = 0;
+  std::string written_utc;
+};
+
+class StoreError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class Store {
+ public:
+  enum class Mode { read_write, read_only };
+  /// Opens (and in read-write mode creates and migrates) the database.
+  explicit Store(const std::string& path, Mode mode = Mode::read_write);
+
+  [[nodiscard]] int schema_version();
+  [[nodiscard]] const std::string& path() const { return path_; }
+
+  // Ingest.
+  void put_ingest_day(const IngestDay& d);
+  std::vector<IngestDay> ingest_days(const std::string& from = "", const std::string& to = "");
+
+  // Scalar calibration per day (replaces the day's previous record).
+  void put_scalar(const ScalarRecord& r);
+  std::optional<ScalarRecord> scalar(const std::string& date);
+  std::vector<ScalarRecord> scalar_days(const std::string& from = "", const std::string& to = "");
+
+  // Euler angles per segment (replaces the segment's previous record).
+  void put_euler(const EulerRecord& r);
+  std::vector<EulerRecord> euler_segments(const std::string& from = "", const std::string& to = "");
+
+  /// The calibration version for a (scalar day, Euler segment) pair as computed
+  /// at the given times: an existing id, or a new one.
+  long calibration_version(const std::string& scalar_date, const std::string& scalar_computed_utc,
+                           const std::string& euler_start_utc, const std::string& euler_computed_utc);
+
+  void put_product(const ProductRecord& p);
+  std::vector<ProductRecord> products(const std::string& from = "", const std::string& to = "");
+
+  // Per-service cursors (what each consumer has processed), for restarts.
+  void set_cursor(const std::string& service, const std::string& key, const std::string& value);
+  std::optional<std::string> cursor(const std::string& service, const std::string& key);
+
+ private:
+  void migrate();
+  std::string path_;
+  SQLite::Database db_;
+  bool read_only_;
+};
+
+/// Current UTC time as ISO-8601 with milliseconds.
+std::string now_utc();
+
+}  // namespace fgmcal::store

@@ -1,0 +1,86 @@
+// The SQLite store: schema and migrations, records, cursors, read-only access.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+
+#include "fgmcal/store/store.hpp"
+
+using namespace fgmcal::store;
+
+namespace {
+std::string fresh(const std::string& name) {
+  const auto p = std::filesystem::temp_directory_path() / ("fgmcal-test-" + name + ".db");
+  for (const char* ext : {"", "-wal", "-shm"}) std::filesystem::remove(p.string() + ext);
+  return p.string();
+}
+}  // namespace
+
+TEST(Store, CreatesAndMigratesToTheCurrentSchema) {
+  const std::string path = fresh("store-schema");
+  {
+    Store s(path);
+    EXPECT_EQ(s.schema_version(), kSchemaVersion);
+  }
+  Store again(path);  // reopening runs no migration twice
+  EXPECT_EQ(again.schema_version(), kSchemaVersion);
+  SQLite::Database raw(path, SQLite::OPEN_READONLY);
+  EXPECT_EQ(raw.execAndGet("PRAGMA journal_mode").getString(), "wal");
+}
+
+TEST(Store, RefusesANewerSchema) {
+  const std::string path = fresh("store-newer");
+  {
+    Store s(path);
+  }
+  {
+    SQLite::Database raw(path, SQLite::OPEN_READWRITE);
+    raw.exec("PRAGMA user_version = 99");
+  }
+  EXPECT_THROW(Store s(path), StoreError);
+  EXPECT_THROW(Store s(path, Store::Mode::read_only), StoreError);
+}
+
+TEST(Store, RecordsReplaceAndListInOrder) {
+  Store s(fresh("store-records"));
+  s.put_scalar({"2023-11-21", {{"date", "2023-11-21"}, {"usable", true}, {"rms_nT", 0.11}}, "0.1.0", "abc", ""});
+  s.put_scalar({"2023-11-20", {{"date", "2023-11-20"}, {"usable", true}, {"rms_nT", 0.12}}, "0.1.0", "abc", ""});
+  s.put_scalar({"2023-11-20", {{"date", "2023-11-20"}, {"usable", false}, {"rms_nT", 0.5}}, "0.1.0", "def", ""});
+  const auto days = s.scalar_days();
+  ASSERT_EQ(days.size(), 2u);
+  EXPECT_EQ(days[0].date, "2023-11-20");
+  EXPECT_FALSE(days[0].record["usable"].get<bool>());  // the later computation replaced the earlier one
+  EXPECT_EQ(days[0].config_hash, "def");
+  EXPECT_EQ(s.scalar_days("2023-11-21").size(), 1u);
+  EXPECT_FALSE(s.scalar("2023-11-22"));
+
+  nlohmann::json res = {{"model", {{"N", {{"n", 10}, {"mean", 0.1}, {"std", 0.4}, {"rms", 0.41}}}}}};
+  s.put_euler({"2023-11-20T00:00:00Z", "2023-11-21T00:00:00Z", {{"usable", true}, {"euler_deg", {89.93, 55.33, 0.41}}},
+               res, "0.1.0", "abc", ""});
+  const auto seg = s.euler_segments();
+  ASSERT_EQ(seg.size(), 1u);
+  EXPECT_DOUBLE_EQ(seg[0].record["euler_deg"][1].get<double>(), 55.33);
+  EXPECT_DOUBLE_EQ(seg[0].residuals["model"]["N"]["rms"].get<double>(), 0.41);
+
+  const long v1 = s.calibration_version("2023-11-20", "t1", "2023-11-20T00:00:00Z", "t2");
+  const long v2 = s.calibration_version("2023-11-20", "t1", "2023-11-20T00:00:00Z", "t2");
+  const long v3 = s.calibration_version("2023-11-20", "t3", "2023-11-20T00:00:00Z", "t2");
+  EXPECT_EQ(v1, v2);
+  EXPECT_NE(v1, v3);
+  s.put_product({"2023-11-20", "/x/p.csv", v1, 86400, ""});
+  EXPECT_EQ(s.products().at(0).calibration_version, v1);
+}
+
+TEST(Store, CursorsAndReadOnlyAccessWhileWriting) {
+  const std::string path = fresh("store-cursor");
+  Store w(path);
+  EXPECT_FALSE(w.cursor("scalar", "last_day"));
+  w.set_cursor("scalar", "last_day", "2023-11-20");
+  w.set_cursor("scalar", "last_day", "2023-11-21");
+  Store r(path, Store::Mode::read_only);
+  EXPECT_EQ(*r.cursor("scalar", "last_day"), "2023-11-21");
+  w.put_ingest_day({"2023-11-20", {{"FGM", {{"valid", 86400}}}}, {{"crc", 1}}, true, ""});
+  const auto d = r.ingest_days();  // the reader sees the committed write (WAL)
+  ASSERT_EQ(d.size(), 1u);
+  EXPECT_EQ(d[0].counts["FGM"]["valid"].get<int>(), 86400);
+  EXPECT_THROW(r.set_cursor("x", "y", "z"), SQLite::Exception);  // read-only
+}
