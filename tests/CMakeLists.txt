@@ -40,3 +40,6 @@ fgmcal_test(test_cli_scalar_euler functional functional/test_cli_scalar_euler.cp
 add_dependencies(test_cli_scalar_euler fgmcal)
 set(FGMCAL_TEST_LIBS fgmcal::store)
 fgmcal_test(test_store functional functional/test_store.cpp)
+fgmcal_test(test_cli_history functional functional/test_cli_history.cpp)
+target_link_libraries(test_cli_history PRIVATE fgmcal::sim)
+add_dependencies(test_cli_history fgmcal)

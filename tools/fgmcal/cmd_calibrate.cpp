@@ -6,16 +6,22 @@
 
 #include "commands.hpp"
 #include "fgmcal/calib/daily.hpp"
+#include "fgmcal/store/store.hpp"
 
 namespace fgmcal::cli {
 namespace {
 
 struct CalibrateArgs {
   std::vector<std::string> telemetry;
-  std::string preflight, from, to;
+  std::string preflight, from, to, db;
   bool time_shift = false, hk = false, temperature = false, json = false;
   double huber_k = 1.5;
 };
+
+std::string day_options(const calib::ScalarOptions& o) {
+  return std::to_string(o.time_shift) + std::to_string(o.hk_coupling) + std::to_string(o.temperature_terms) +
+         std::to_string(o.huber_k);
+}
 
 std::optional<double> date_arg(const std::string& s) {
   if (s.empty()) return std::nullopt;
@@ -34,6 +40,12 @@ void run_calibrate(const CalibrateArgs& a) {
   o.scalar.temperature_terms = a.temperature;
   o.scalar.huber_k = a.huber_k;
   const auto days = calib::calibrate_days(d, pre, o, lo.from_mjd2000, lo.to_mjd2000);
+  if (!a.db.empty()) {
+    // Reprocessing writes into the pipeline's history: one record per day, replacing earlier ones.
+    store::Store s(a.db);
+    const std::string hash = std::to_string(std::hash<std::string>{}(pre.to_json().dump() + day_options(o.scalar)));
+    for (const auto& r : days) s.put_scalar({r.date, calib::day_json(r, o.scalar), kSoftwareVersion, hash, ""});
+  }
   if (a.json) {
     nlohmann::json j;
     j["days"] = nlohmann::json::array();
@@ -81,6 +93,7 @@ void register_calibrate_scalar(CLI::App& app) {
   sub->add_flag("--temperature-terms", a->temperature, "Estimate residual linear temperature coefficients");
   sub->add_option("--huber-k", a->huber_k, "Huber threshold in robust σ")->capture_default_str();
   sub->add_flag("--json", a->json, "JSON output");
+  sub->add_option("--db", a->db, "Also store the daily results in this pipeline database");
   sub->callback([a] { run_calibrate(*a); });
 }
 

@@ -8,13 +8,14 @@
 
 #include "commands.hpp"
 #include "fgmcal/euler/run.hpp"
+#include "fgmcal/store/store.hpp"
 
 namespace fgmcal::cli {
 namespace {
 
 struct EulerArgs {
   std::vector<std::string> telemetry;
-  std::string preflight, indices, scalar, from, to;
+  std::string preflight, indices, scalar, from, to, db;
   std::string models = "CHAOS-7.18_core.shc,CHAOS-7_static.shc";
   int nmax = 60;
   double segment_days = 1.0;
@@ -73,6 +74,15 @@ void run_euler(const EulerArgs& a) {
   o.from_mjd2000 = lo.from_mjd2000;
   o.to_mjd2000 = lo.to_mjd2000;
   const nlohmann::json j = euler::run(d, scalar, pre, model, idx, o);
+  if (!a.db.empty()) {
+    store::Store s(a.db);
+    const std::string hash = std::to_string(std::hash<std::string>{}(o.selection_name + a.external + a.models +
+                                                                      std::to_string(a.segment_days)));
+    for (const auto& seg : j["segments"]) {
+      s.put_euler({seg["start_utc"], seg["end_utc"], seg, seg.value("residuals", nlohmann::json::object()),
+                   kSoftwareVersion, hash, ""});
+    }
+  }
   if (a.json) {
     std::printf("%s\n", j.dump(1).c_str());
     return;
@@ -123,6 +133,7 @@ void register_estimate_euler(CLI::App& app) {
   sub->add_option("--from", a->from, "First UTC day");
   sub->add_option("--to", a->to, "Day after the last");
   sub->add_flag("--json", a->json, "JSON output");
+  sub->add_option("--db", a->db, "Also store the segments in this pipeline database");
   sub->callback([a] { run_euler(*a); });
 }
 

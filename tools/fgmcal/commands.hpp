@@ -16,6 +16,10 @@ void register_simulate(CLI::App& app);
 void register_inspect(CLI::App& app);
 void register_calibrate_scalar(CLI::App& app);
 void register_estimate_euler(CLI::App& app);
+void register_history(CLI::App& app);  ///< history, trend, periodogram
+
+/// Version string stored with every result.
+inline constexpr const char* kSoftwareVersion = "fgmcal 0.1.0";
 
 /// Folder of the shipped model files: $FGMCAL_DATA_DIR/models, else the
 /// source tree's config/models, else the installed share/fgmcal/models.

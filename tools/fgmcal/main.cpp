@@ -15,6 +15,7 @@ int main(int argc, char** argv) {
   fgmcal::cli::register_inspect(app);
   fgmcal::cli::register_calibrate_scalar(app);
   fgmcal::cli::register_estimate_euler(app);
+  fgmcal::cli::register_history(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

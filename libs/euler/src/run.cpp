@@ -85,8 +85,10 @@ SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, 
     }
   }
   if (seg.fit.usable) {
-    if (mt) merge(*mt, model_residuals(samples, seg.fit, o.euler));
-    if (vt) merge(*vt, vfm_residuals(samples, seg.fit, pre.vfm_euler_deg));
+    seg.model_residuals = model_residuals(samples, seg.fit, o.euler);
+    seg.vfm_residuals = vfm_residuals(samples, seg.fit, pre.vfm_euler_deg);
+    if (mt) merge(*mt, seg.model_residuals);
+    if (vt) merge(*vt, seg.vfm_residuals);
   }
   return seg;
 }
@@ -110,6 +112,7 @@ nlohmann::json segment_json(const SegmentResult& s) {
   j["ascending_node_mlt_h"] = std::isfinite(s.ascending_node_mlt_h) ? nlohmann::json(s.ascending_node_mlt_h) : nlohmann::json();
   j["ascending_node_lt_h"] = std::isfinite(s.ascending_node_lt_h) ? nlohmann::json(s.ascending_node_lt_h) : nlohmann::json();
   if (!f.usable) j["reason"] = f.reason;
+  if (f.usable) j["residuals"] = {{"model", residual_json(s.model_residuals, false)}, {"vfm", residual_json(s.vfm_residuals, false)}};
   if (f.external_sigma_nT[0] > 0.0) {
     j["external_nT"] = {{"q10", f.external_nT[0]}, {"q11", f.external_nT[1]}, {"s11", f.external_nT[2]},
                         {"q10_dst", f.external_nT[3]}, {"q11_dst", f.external_nT[4]}, {"s11_dst", f.external_nT[5]}};

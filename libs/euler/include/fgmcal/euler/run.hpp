@@ -25,6 +25,7 @@ struct SegmentResult {
   double ascending_node_lt_h = std::numeric_limits<double>::quiet_NaN();
   double ascending_node_mlt_h = std::numeric_limits<double>::quiet_NaN();
   GeometryStats geometry;
+  ResidualStats model_residuals, vfm_residuals;  ///< of this segment (usable fits)
 };
 
 /// Scalar parameters per day from daily results (usable days only).

@@ -1,0 +1,230 @@
+// Operators' tools on the pipeline database (opened read-only, so they can
+// run while the pipeline writes): `fgmcal history`, `fgmcal trend`,
+// `fgmcal periodogram`.
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <nlohmann/json.hpp>
+
+#include "commands.hpp"
+#include "fgmcal/calib/stability.hpp"
+#include "fgmcal/core/time.hpp"
+#include "fgmcal/euler/euler.hpp"
+#include "fgmcal/store/store.hpp"
+
+namespace fgmcal::cli {
+namespace {
+
+struct HistoryArgs {
+  std::string db, what, from, to, format = "table";
+};
+
+// One flat row per record for table and CSV output.
+struct Table {
+  std::vector<std::string> header;
+  std::vector<std::vector<std::string>> rows;
+};
+
+std::string num(const nlohmann::json& v, int digits = 7) {
+  if (!v.is_number()) return v.is_null() ? "" : v.dump();
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*g", digits, v.get<double>());
+  return b;
+}
+
+void print(const Table& t, const std::string& format) {
+  if (format == "csv") {
+    for (std::size_t i = 0; i < t.header.size(); ++i) std::printf("%s%s", i ? "," : "", t.header[i].c_str());
+    std::printf("\n");
+    for (const auto& r : t.rows) {
+      for (std::size_t i = 0; i < r.size(); ++i) std::printf("%s%s", i ? "," : "", r[i].c_str());
+      std::printf("\n");
+    }
+    return;
+  }
+  std::vector<std::size_t> w(t.header.size());
+  for (std::size_t i = 0; i < w.size(); ++i) w[i] = t.header[i].size();
+  for (const auto& r : t.rows)
+    for (std::size_t i = 0; i < r.size(); ++i) w[i] = std::max(w[i], r[i].size());
+  for (std::size_t i = 0; i < t.header.size(); ++i) std::printf("%-*s ", static_cast<int>(w[i]), t.header[i].c_str());
+  std::printf("\n");
+  for (const auto& r : t.rows) {
+    for (std::size_t i = 0; i < r.size(); ++i) std::printf("%-*s ", static_cast<int>(w[i]), r[i].c_str());
+    std::printf("\n");
+  }
+}
+
+void run_history(const HistoryArgs& a) {
+  store::Store s(a.db, store::Store::Mode::read_only);
+  if (a.format != "table" && a.format != "csv" && a.format != "json") {
+    throw std::invalid_argument("--format must be table, csv or json");
+  }
+  nlohmann::json j = nlohmann::json::array();
+  Table t;
+  if (a.what == "scalar") {
+    t.header = {"date", "usable", "n_used", "rms_nT", "b1", "b2", "b3", "S1", "S2", "S3", "u1", "u2", "u3", "computed_utc"};
+    for (const auto& r : s.scalar_days(a.from, a.to)) {
+      j.push_back(r.record);
+      const auto& d = r.record;
+      t.rows.push_back({r.date, d.value("usable", false) ? "yes" : "no", num(d.value("n_used", nlohmann::json())),
+                        num(d.value("rms_nT", nlohmann::json()), 4), num(d["offsets_nT"][0], 6), num(d["offsets_nT"][1], 6),
+                        num(d["offsets_nT"][2], 6), num(d["sensitivities"][0], 8), num(d["sensitivities"][1], 8),
+                        num(d["sensitivities"][2], 8), num(d["nonorthogonality_deg"][0], 5),
+                        num(d["nonorthogonality_deg"][1], 5), num(d["nonorthogonality_deg"][2], 5), r.computed_utc});
+    }
+  } else if (a.what == "euler" || a.what == "residuals") {
+    const bool res = a.what == "residuals";
+    t.header = res ? std::vector<std::string>{"start_utc", "kind", "component", "n", "mean", "std", "rms"}
+                   : std::vector<std::string>{"start_utc", "end_utc", "usable", "n_used", "alpha_deg", "beta_deg", "gamma_deg",
+                                              "sigma_alpha_arcsec", "sigma_beta_arcsec", "sigma_gamma_arcsec",
+                                              "ascending_node_mlt_h"};
+    for (const auto& r : s.euler_segments(a.from, a.to)) {
+      if (res) {
+        j.push_back({{"start_utc", r.start_utc}, {"residuals", r.residuals}});
+        for (const auto& [kind, comps] : r.residuals.items())
+          for (const auto& [c, v] : comps.items())
+            t.rows.push_back({r.start_utc, kind, c, num(v["n"]), num(v["mean"], 4), num(v["std"], 4), num(v["rms"], 4)});
+        continue;
+      }
+      j.push_back(r.record);
+      const auto& d = r.record;
+      t.rows.push_back({r.start_utc, r.end_utc, d.value("usable", false) ? "yes" : "no", num(d.value("n_used", nlohmann::json())),
+                        num(d["euler_deg"][0], 10), num(d["euler_deg"][1], 10), num(d["euler_deg"][2], 10),
+                        num(d["sigma_arcsec"][0], 3), num(d["sigma_arcsec"][1], 3), num(d["sigma_arcsec"][2], 3),
+                        num(d.value("ascending_node_mlt_h", nlohmann::json()), 4)});
+    }
+  } else if (a.what == "ingest") {
+    t.header = {"date", "complete", "FGM", "CDSM", "ASC", "GPS", "VFM", "HK", "rejected"};
+    for (const auto& r : s.ingest_days(a.from, a.to)) {
+      j.push_back({{"date", r.date}, {"complete", r.complete}, {"apids", r.counts}, {"rejected", r.rejected}});
+      std::vector<std::string> row{r.date, r.complete ? "yes" : "no"};
+      for (const char* apid : {"FGM", "CDSM", "ASC", "GPS", "VFM", "HK"}) {
+        row.push_back(r.counts.contains(apid) ? num(r.counts[apid].value("valid", nlohmann::json())) : "");
+      }
+      row.push_back(r.rejected.dump());
+      t.rows.push_back(row);
+    }
+  } else {
+    throw std::invalid_argument("history: scalar, euler, ingest or residuals");
+  }
+  if (a.format == "json") {
+    std::printf("%s\n", j.dump(1).c_str());
+  } else {
+    print(t, a.format);
+  }
+}
+
+struct TrendArgs {
+  std::string db, param, from, to;
+  bool json = false;
+};
+
+// A parameter series from the database: S1..3, b1..3, u1..3 (scalar), alpha, beta, gamma (Euler).
+void series(store::Store& s, const std::string& p, const std::string& from, const std::string& to, std::vector<double>& day,
+            std::vector<double>& v, std::vector<double>& ts, std::vector<double>& te) {
+  auto index = [&](char c) {
+    if (p.size() != 2 || p[0] != c || p[1] < '1' || p[1] > '3') return -1;
+    return p[1] - '1';
+  };
+  const char* group = nullptr;
+  int k = -1;
+  if ((k = index('S')) >= 0) group = "sensitivities";
+  else if ((k = index('b')) >= 0) group = "offsets_nT";
+  else if ((k = index('u')) >= 0) group = "nonorthogonality_deg";
+  if (group) {
+    for (const auto& r : s.scalar_days(from, to)) {
+      if (!r.record.value("usable", false)) continue;
+      day.push_back(time::TaiTime::parse_iso_utc(r.date).mjd2000_utc());
+      v.push_back(r.record[group][k].get<double>());
+      ts.push_back(r.record.value("mean_temperature_sensor_degC", std::nan("")));
+      te.push_back(r.record.value("mean_temperature_electronics_degC", std::nan("")));
+    }
+    return;
+  }
+  const int e = p == "alpha" ? 0 : p == "beta" ? 1 : p == "gamma" ? 2 : -1;
+  if (e < 0) throw std::invalid_argument("--param: S1..S3, b1..b3, u1..u3, alpha, beta or gamma");
+  for (const auto& r : s.euler_segments(from, to)) {
+    if (!r.record.value("usable", false)) continue;
+    const double a = time::TaiTime::parse_iso_utc(r.start_utc).mjd2000_utc();
+    const double b = time::TaiTime::parse_iso_utc(r.end_utc).mjd2000_utc();
+    day.push_back(0.5 * (a + b));
+    v.push_back(r.record["euler_deg"][e].get<double>());
+  }
+}
+
+void run_trend(const TrendArgs& a) {
+  store::Store s(a.db, store::Store::Mode::read_only);
+  std::vector<double> day, v, ts, te;
+  series(s, a.param, a.from, a.to, day, v, ts, te);
+  const calib::Trend t = calib::trend(day, v, ts, te);
+  nlohmann::json j = {{"param", a.param},       {"n", t.n},
+                      {"mean", t.mean},         {"slope_per_day", t.slope_per_day},
+                      {"slope_sigma_per_day", t.slope_sigma}, {"std_about_trend", t.std_about_trend}};
+  if (!ts.empty()) {
+    j["correlation_t_sensor"] = t.corr_t_sensor;
+    j["correlation_t_electronics"] = t.corr_t_electronics;
+  }
+  if (a.json) {
+    std::printf("%s\n", j.dump(1).c_str());
+    return;
+  }
+  std::printf("%s over %zu points: mean %.9g, slope %.4g ± %.2g per day, scatter about the trend %.4g", a.param.c_str(), t.n,
+              t.mean, t.slope_per_day, t.slope_sigma, t.std_about_trend);
+  if (!ts.empty()) std::printf(", correlation with T_sensor %.3f, T_electronics %.3f", t.corr_t_sensor, t.corr_t_electronics);
+  std::printf("\n");
+}
+
+void run_periodogram(const TrendArgs& a) {
+  store::Store s(a.db, store::Store::Mode::read_only);
+  std::vector<double> day, v, ts, te;
+  if (a.param != "alpha" && a.param != "beta" && a.param != "gamma") {
+    throw std::invalid_argument("--param: alpha, beta or gamma");
+  }
+  series(s, a.param, a.from, a.to, day, v, ts, te);
+  if (day.size() < 6) throw std::runtime_error("fewer than 6 usable segments in the database");
+  const double span = day.back() - day.front();
+  const double step = span / static_cast<double>(day.size() - 1);
+  const euler::Periodogram p = euler::lomb_scargle(day, v, std::max(2.5 * step, 2.0), std::max(span, 3.0 * step));
+  if (a.json) {
+    std::printf("%s\n", nlohmann::json({{"param", a.param}, {"n", day.size()}, {"period_days", p.period_days},
+                                        {"power", p.power}, {"false_alarm", p.false_alarm}})
+                            .dump(1)
+                            .c_str());
+    return;
+  }
+  std::printf("%s: %zu segments, dominant period %.2f days, power %.2f, false-alarm probability %.3g\n", a.param.c_str(),
+              day.size(), p.period_days, p.power, p.false_alarm);
+}
+
+}  // namespace
+
+void register_history(CLI::App& app) {
+  auto a = std::make_shared<HistoryArgs>();
+  CLI::App* sub = app.add_subcommand("history", "Parameter history from the pipeline database");
+  sub->add_option("--db", a->db, "Database file")->required();
+  sub->add_option("what", a->what, "scalar, euler, ingest or residuals")->required();
+  sub->add_option("--from", a->from, "First day (YYYY-MM-DD)");
+  sub->add_option("--to", a->to, "Day after the last");
+  sub->add_option("--format", a->format, "table, csv or json")->capture_default_str();
+  sub->callback([a] { run_history(*a); });
+
+  auto t = std::make_shared<TrendArgs>();
+  CLI::App* tr = app.add_subcommand("trend", "Linear trend of a parameter (S1, b2, u3, alpha, …)");
+  tr->add_option("--db", t->db, "Database file")->required();
+  tr->add_option("--param", t->param, "S1..S3, b1..b3, u1..u3, alpha, beta, gamma")->required();
+  tr->add_option("--from", t->from, "First day");
+  tr->add_option("--to", t->to, "Day after the last");
+  tr->add_flag("--json", t->json, "JSON output");
+  tr->callback([t] { run_trend(*t); });
+
+  auto p = std::make_shared<TrendArgs>();
+  CLI::App* pg = app.add_subcommand("periodogram", "Lomb–Scargle periodogram of an Euler angle's series");
+  pg->add_option("--db", p->db, "Database file")->required();
+  pg->add_option("--param", p->param, "alpha, beta or gamma")->required();
+  pg->add_option("--from", p->from, "First day");
+  pg->add_option("--to", p->to, "Day after the last");
+  pg->add_flag("--json", p->json, "JSON output");
+  pg->callback([p] { run_periodogram(*p); });
+}
+
+}  // namespace fgmcal::cli
