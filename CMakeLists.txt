@@ -41,6 +41,7 @@ find_package(nlohmann_json 3.10 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(SQLiteCpp REQUIRED)
+find_package(cppzmq REQUIRED)
 
 add_subdirectory(libs)
 add_subdirectory(services)

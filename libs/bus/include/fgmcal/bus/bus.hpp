@@ -1,0 +1,96 @@
+// The message bus between the pipeline services, over ZeroMQ (cppzmq).
+//
+// One schema, defined here only. Every message has four frames:
+//   [topic] [schema+version] [header] [payload]
+// so that SUB sockets filter on the topic before anything is decoded. The
+// schema frame is "fgmcal-bus/<version>"; a reader rejects (and counts) a
+// message whose schema or version it does not understand. The header is
+// JSON: producer, sequence number, sample time (TAI seconds since 1958 of the
+// data the message is about), publish time (UTC ISO-8601). The payload is
+// topic-specific: raw CCSDS packets (ICD §3) for telemetry, JSON for
+// notifications.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <string>
+#include <vector>
+#include <zmq.hpp>
+
+namespace fgmcal::bus {
+
+inline constexpr int kVersion = 1;
+inline constexpr const char* kSchemaPrefix = "fgmcal-bus/";
+
+/// Topics (frame 1). Subscribers filter on prefixes of these strings.
+namespace topic {
+inline constexpr const char* packets = "tm.packets";         ///< payload: concatenated CCSDS packets
+inline constexpr const char* day_complete = "day.complete";  ///< payload: {"date"}
+inline constexpr const char* late_data = "day.late";         ///< payload: {"date"}: a completed day changed
+inline constexpr const char* scalar_done = "scalar.done";    ///< payload: {"date", "usable"}
+inline constexpr const char* euler_done = "euler.done";      ///< payload: {"start_utc", "end_utc", "usable"}
+inline constexpr const char* product_done = "product.done";  ///< payload: {"date", "path"}
+inline constexpr const char* heartbeat = "hb";               ///< payload: {"state"}
+}  // namespace topic
+
+struct Header {
+  std::string producer;
+  std::uint64_t sequence = 0;
+  double sample_time = 0.0;  //!< [s] TAI since 1958 of the data concerned (0: none)
+  std::string publish_utc;
+};
+
+struct Message {
+  std::string topic;
+  Header header;
+  std::vector<std::uint8_t> payload;
+  [[nodiscard]] nlohmann::json json() const;  ///< payload parsed as JSON
+};
+
+/// Frames of a message, and back. decode() returns nullopt for a message of
+/// another schema or version, or with a malformed header (the reason in `why`).
+std::vector<zmq::message_t> encode(const Message& m);
+std::optional<Message> decode(std::vector<zmq::message_t>& frames, std::string* why = nullptr);
+
+class Publisher {
+ public:
+  /// Binds a PUB socket (tcp://127.0.0.1:port, ipc://path or inproc://name;
+  /// tcp://127.0.0.1:* picks a free port, see endpoint()).
+  Publisher(zmq::context_t& ctx, const std::string& endpoint, std::string producer);
+  /// The bound endpoint (with the port chosen for a wildcard).
+  [[nodiscard]] std::string endpoint() const { return socket_.get(zmq::sockopt::last_endpoint); }
+  void send(const std::string& topic, const std::vector<std::uint8_t>& payload, double sample_time = 0.0);
+  void send_json(const std::string& topic, const nlohmann::json& payload, double sample_time = 0.0);
+  [[nodiscard]] std::uint64_t sent() const { return sequence_; }
+
+ private:
+  zmq::socket_t socket_;
+  std::string producer_;
+  std::uint64_t sequence_ = 0;
+};
+
+struct SubscriberStats {
+  std::uint64_t received = 0;
+  std::uint64_t rejected = 0;       ///< wrong schema/version or malformed
+  std::uint64_t sequence_gaps = 0;  ///< per producer: messages lost in transit (PUB/SUB drops)
+};
+
+class Subscriber {
+ public:
+  /// Connects a SUB socket to each endpoint and subscribes to the topic prefixes.
+  Subscriber(zmq::context_t& ctx, const std::vector<std::string>& endpoints, const std::vector<std::string>& topics);
+  /// Next message, waiting at most `timeout`; nullopt on time-out. Rejected messages are counted and skipped.
+  std::optional<Message> receive(std::chrono::milliseconds timeout);
+  [[nodiscard]] const SubscriberStats& stats() const { return stats_; }
+  zmq::socket_t& socket() { return socket_; }
+
+ private:
+  zmq::socket_t socket_;
+  SubscriberStats stats_;
+  std::map<std::string, std::uint64_t> last_sequence_;
+};
+
+}  // namespace fgmcal::bus

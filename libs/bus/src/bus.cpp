@@ -1,0 +1,102 @@
+#include "fgmcal/bus/bus.hpp"
+
+#include <map>
+#include <zmq_addon.hpp>
+
+#include "fgmcal/store/store.hpp"
+
+namespace fgmcal::bus {
+
+nlohmann::json Message::json() const { return nlohmann::json::parse(payload.begin(), payload.end()); }
+
+std::vector<zmq::message_t> encode(const Message& m) {
+  std::vector<zmq::message_t> f;
+  f.emplace_back(m.topic.data(), m.topic.size());
+  const std::string schema = kSchemaPrefix + std::to_string(kVersion);
+  f.emplace_back(schema.data(), schema.size());
+  const std::string header = nlohmann::json{{"producer", m.header.producer},
+                                            {"sequence", m.header.sequence},
+                                            {"sample_time", m.header.sample_time},
+                                            {"publish_utc", m.header.publish_utc}}
+                                 .dump();
+  f.emplace_back(header.data(), header.size());
+  f.emplace_back(m.payload.data(), m.payload.size());
+  return f;
+}
+
+std::optional<Message> decode(std::vector<zmq::message_t>& f, std::string* why) {
+  auto fail = [&](const std::string& w) -> std::optional<Message> {
+    if (why) *why = w;
+    return std::nullopt;
+  };
+  if (f.size() != 4) return fail("expected 4 frames, got " + std::to_string(f.size()));
+  const std::string schema = f[1].to_string();
+  if (schema != kSchemaPrefix + std::to_string(kVersion)) return fail("schema '" + schema + "' not understood");
+  Message m;
+  m.topic = f[0].to_string();
+  try {
+    const auto h = nlohmann::json::parse(f[2].to_string());
+    m.header.producer = h.at("producer").get<std::string>();
+    m.header.sequence = h.at("sequence").get<std::uint64_t>();
+    m.header.sample_time = h.at("sample_time").get<double>();
+    m.header.publish_utc = h.at("publish_utc").get<std::string>();
+  } catch (const nlohmann::json::exception& e) {
+    return fail(std::string("malformed header: ") + e.what());
+  }
+  const auto* p = static_cast<const std::uint8_t*>(f[3].data());
+  m.payload.assign(p, p + f[3].size());
+  return m;
+}
+
+Publisher::Publisher(zmq::context_t& ctx, const std::string& endpoint, std::string producer)
+    : socket_(ctx, zmq::socket_type::pub), producer_(std::move(producer)) {
+  socket_.set(zmq::sockopt::sndhwm, 100000);  // buffer bursts; consumers catch up from the archive anyway
+  socket_.set(zmq::sockopt::linger, 1000);
+  socket_.bind(endpoint);
+}
+
+void Publisher::send(const std::string& t, const std::vector<std::uint8_t>& payload, double sample_time) {
+  Message m;
+  m.topic = t;
+  m.header = {producer_, ++sequence_, sample_time, store::now_utc()};
+  m.payload = payload;
+  auto frames = encode(m);
+  zmq::send_multipart(socket_, frames);
+}
+
+void Publisher::send_json(const std::string& t, const nlohmann::json& payload, double sample_time) {
+  const std::string s = payload.dump();
+  send(t, std::vector<std::uint8_t>(s.begin(), s.end()), sample_time);
+}
+
+Subscriber::Subscriber(zmq::context_t& ctx, const std::vector<std::string>& endpoints, const std::vector<std::string>& topics)
+    : socket_(ctx, zmq::socket_type::sub) {
+  socket_.set(zmq::sockopt::rcvhwm, 100000);
+  for (const auto& t : topics) socket_.set(zmq::sockopt::subscribe, t);
+  for (const auto& e : endpoints) socket_.connect(e);
+}
+
+std::optional<Message> Subscriber::receive(std::chrono::milliseconds timeout) {
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  while (true) {
+    const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
+    zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
+    if (zmq::poll(&item, 1, std::max(left, std::chrono::milliseconds(0))) == 0) return std::nullopt;
+    std::vector<zmq::message_t> frames;
+    if (!zmq::recv_multipart(socket_, std::back_inserter(frames), zmq::recv_flags::dontwait)) continue;
+    auto m = decode(frames);
+    if (!m) {
+      ++stats_.rejected;
+      continue;
+    }
+    ++stats_.received;
+    auto it = last_sequence_.find(m->header.producer);
+    if (it != last_sequence_.end() && m->header.sequence > it->second + 1) {
+      stats_.sequence_gaps += m->header.sequence - it->second - 1;
+    }
+    last_sequence_[m->header.producer] = m->header.sequence;
+    return m;
+  }
+}
+
+}  // namespace fgmcal::bus
