@@ -1,0 +1,84 @@
+// The pipeline configuration (config/mss1a.json): a typed struct with
+// defaults; reading validates every value and rejects unknown keys, naming
+// the key path (e.g. "endpoints.ingest").
+#pragma once
+
+#include <array>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+namespace fgmcal::config {
+
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+struct Paths {
+  std::string spool = "spool";          ///< telemetry arrives here (files, possibly growing)
+  std::string indices = "indices";      ///< Kp, Dst, OMNI2 files
+  std::string preflight = "preflight.json";
+  std::string archive = "archive";      ///< accepted packets, one file per UTC day
+  std::string products = "products";
+  std::string database = "fgmcal.db";
+  std::string models = "";              ///< folder of model files ("" = the installed config/models)
+};
+
+struct Endpoints {
+  std::string ingest = "tcp://127.0.0.1:5601";    ///< ingest publishes packets and day notifications
+  std::string scalar = "tcp://127.0.0.1:5602";    ///< scalar-calibration results
+  std::string euler = "tcp://127.0.0.1:5603";     ///< Euler-angle results
+  std::string products = "tcp://127.0.0.1:5604";  ///< product notifications
+  std::string input = "tcp://127.0.0.1:5600";     ///< live telemetry input (PULL)
+  double heartbeat_s = 1.0;
+};
+
+struct Ingest {
+  double reorder_window_s = 5.0;
+  double day_grace_s = 600.0;  ///< a day is complete when data this far into the next day has arrived
+  int poll_ms = 200;
+};
+
+struct Scalar {
+  bool time_shift = false, hk_coupling = false, temperature_terms = false;
+  double huber_k = 1.5;
+  std::size_t min_pairs = 3600;
+};
+
+struct Euler {
+  std::vector<std::string> models{"CHAOS-7.18_core.shc", "CHAOS-7_static.shc"};
+  int model_nmax = 60;
+  double segment_days = 1.0;
+  std::string selection = "night";  ///< paper, night or none
+  std::string external = "dst";     ///< none or dst
+};
+
+struct Logging {
+  std::string level = "info";       ///< trace, debug, info, warn, error
+  double max_repeats_per_minute = 10;  ///< the same event is logged at most this often
+};
+
+struct Config {
+  std::string mission = "MSS-1A";
+  Paths paths;
+  Endpoints endpoints;
+  Ingest ingest;
+  Scalar scalar;
+  Euler euler;
+  Logging logging;
+
+  static Config from_json(const nlohmann::json& j);
+  static Config read(const std::string& path);
+  [[nodiscard]] nlohmann::json to_json() const;
+  /// Throws ConfigError naming the first bad value.
+  void validate() const;
+  /// Relative paths resolved against a base folder.
+  [[nodiscard]] Config resolved(const std::string& base) const;
+  /// A short hash of the configuration (stored with every result).
+  [[nodiscard]] std::string hash() const;
+};
+
+}  // namespace fgmcal::config

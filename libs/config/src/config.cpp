@@ -1,0 +1,189 @@
+#include "fgmcal/config/config.hpp"
+
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <set>
+
+namespace fgmcal::config {
+namespace {
+
+using nlohmann::json;
+
+// Reads the keys a section lists and rejects the others.
+class Section {
+ public:
+  Section(const json& j, std::string path) : j_(j), path_(std::move(path)) {
+    if (!j_.is_object()) throw ConfigError("configuration key '" + path_ + "' must be an object");
+  }
+  template <class T>
+  Section& operator()(const char* key, T& v) {
+    seen_.insert(key);
+    if (!j_.contains(key)) return *this;
+    try {
+      v = j_.at(key).get<T>();
+    } catch (const json::exception&) {
+      throw ConfigError("configuration key '" + path_ + key + "' has the wrong type");
+    }
+    return *this;
+  }
+  void done() const {
+    for (const auto& [k, v] : j_.items()) {
+      if (!seen_.count(k)) throw ConfigError("unknown configuration key '" + path_ + k + "'");
+    }
+  }
+
+ private:
+  const json& j_;
+  std::string path_;
+  std::set<std::string> seen_;
+};
+
+const json& sub(const json& j, const char* key) {
+  static const json empty = json::object();
+  return j.contains(key) ? j.at(key) : empty;
+}
+
+bool endpoint_ok(const std::string& e) {
+  return e.rfind("tcp://", 0) == 0 || e.rfind("ipc://", 0) == 0 || e.rfind("inproc://", 0) == 0;
+}
+
+}  // namespace
+
+Config Config::from_json(const json& j) {
+  if (!j.is_object()) throw ConfigError("configuration must be a JSON object");
+  Config c;
+  Section top(j, "");
+  std::string mission = c.mission;
+  json dummy;
+  top("mission", mission);
+  for (const char* s : {"paths", "endpoints", "ingest", "scalar", "euler", "logging"}) top(s, dummy);
+  top.done();
+  c.mission = mission;
+  {
+    Section s(sub(j, "paths"), "paths.");
+    auto& p = c.paths;
+    s("spool", p.spool)("indices", p.indices)("preflight", p.preflight)("archive", p.archive)("products", p.products)(
+        "database", p.database)("models", p.models);
+    s.done();
+  }
+  {
+    Section s(sub(j, "endpoints"), "endpoints.");
+    auto& e = c.endpoints;
+    s("ingest", e.ingest)("scalar", e.scalar)("euler", e.euler)("products", e.products)("input", e.input)("heartbeat_s",
+                                                                                                         e.heartbeat_s);
+    s.done();
+  }
+  {
+    Section s(sub(j, "ingest"), "ingest.");
+    s("reorder_window_s", c.ingest.reorder_window_s)("day_grace_s", c.ingest.day_grace_s)("poll_ms", c.ingest.poll_ms);
+    s.done();
+  }
+  {
+    Section s(sub(j, "scalar"), "scalar.");
+    s("time_shift", c.scalar.time_shift)("hk_coupling", c.scalar.hk_coupling)("temperature_terms", c.scalar.temperature_terms)(
+        "huber_k", c.scalar.huber_k)("min_pairs", c.scalar.min_pairs);
+    s.done();
+  }
+  {
+    Section s(sub(j, "euler"), "euler.");
+    s("models", c.euler.models)("model_nmax", c.euler.model_nmax)("segment_days", c.euler.segment_days)(
+        "selection", c.euler.selection)("external", c.euler.external);
+    s.done();
+  }
+  {
+    Section s(sub(j, "logging"), "logging.");
+    s("level", c.logging.level)("max_repeats_per_minute", c.logging.max_repeats_per_minute);
+    s.done();
+  }
+  c.validate();
+  return c;
+}
+
+Config Config::read(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path + ": cannot open configuration file");
+  try {
+    return from_json(json::parse(in));
+  } catch (const json::parse_error& e) {
+    throw ConfigError(path + ": not valid JSON: " + e.what());
+  } catch (const ConfigError& e) {
+    throw ConfigError(path + ": " + e.what());
+  }
+}
+
+void Config::validate() const {
+  auto bad = [](const std::string& k, const std::string& why) { throw ConfigError("configuration key '" + k + "' " + why); };
+  for (const auto& [k, v] : {std::pair{"endpoints.ingest", endpoints.ingest}, std::pair{"endpoints.scalar", endpoints.scalar},
+                             std::pair{"endpoints.euler", endpoints.euler}, std::pair{"endpoints.products", endpoints.products},
+                             std::pair{"endpoints.input", endpoints.input}}) {
+    if (!endpoint_ok(v)) bad(k, "must be a tcp://, ipc:// or inproc:// endpoint, not '" + v + "'");
+  }
+  if (!(endpoints.heartbeat_s > 0.0)) bad("endpoints.heartbeat_s", "must be positive");
+  if (!(ingest.reorder_window_s >= 0.0)) bad("ingest.reorder_window_s", "must be ≥ 0");
+  if (!(ingest.day_grace_s >= 0.0)) bad("ingest.day_grace_s", "must be ≥ 0");
+  if (ingest.poll_ms < 1) bad("ingest.poll_ms", "must be ≥ 1");
+  if (!(scalar.huber_k > 0.0)) bad("scalar.huber_k", "must be positive");
+  if (euler.models.empty()) bad("euler.models", "must name at least one model file");
+  if (euler.model_nmax < 1) bad("euler.model_nmax", "must be ≥ 1");
+  if (!(euler.segment_days > 0.0)) bad("euler.segment_days", "must be positive");
+  if (euler.selection != "paper" && euler.selection != "night" && euler.selection != "none") {
+    bad("euler.selection", "must be paper, night or none");
+  }
+  if (euler.external != "none" && euler.external != "dst") bad("euler.external", "must be none or dst");
+  static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error"};
+  if (!levels.count(logging.level)) bad("logging.level", "must be trace, debug, info, warn or error");
+  if (!(logging.max_repeats_per_minute > 0.0)) bad("logging.max_repeats_per_minute", "must be positive");
+  for (const auto& [k, v] : {std::pair{"paths.spool", paths.spool}, std::pair{"paths.indices", paths.indices},
+                             std::pair{"paths.preflight", paths.preflight}, std::pair{"paths.archive", paths.archive},
+                             std::pair{"paths.products", paths.products}, std::pair{"paths.database", paths.database}}) {
+    if (v.empty()) bad(k, "must not be empty");
+  }
+}
+
+json Config::to_json() const {
+  return {{"mission", mission},
+          {"paths",
+           {{"spool", paths.spool}, {"indices", paths.indices}, {"preflight", paths.preflight}, {"archive", paths.archive},
+            {"products", paths.products}, {"database", paths.database}, {"models", paths.models}}},
+          {"endpoints",
+           {{"ingest", endpoints.ingest}, {"scalar", endpoints.scalar}, {"euler", endpoints.euler},
+            {"products", endpoints.products}, {"input", endpoints.input}, {"heartbeat_s", endpoints.heartbeat_s}}},
+          {"ingest", {{"reorder_window_s", ingest.reorder_window_s}, {"day_grace_s", ingest.day_grace_s}, {"poll_ms", ingest.poll_ms}}},
+          {"scalar",
+           {{"time_shift", scalar.time_shift}, {"hk_coupling", scalar.hk_coupling},
+            {"temperature_terms", scalar.temperature_terms}, {"huber_k", scalar.huber_k}, {"min_pairs", scalar.min_pairs}}},
+          {"euler",
+           {{"models", euler.models}, {"model_nmax", euler.model_nmax}, {"segment_days", euler.segment_days},
+            {"selection", euler.selection}, {"external", euler.external}}},
+          {"logging", {{"level", logging.level}, {"max_repeats_per_minute", logging.max_repeats_per_minute}}}};
+}
+
+Config Config::resolved(const std::string& base) const {
+  namespace fs = std::filesystem;
+  Config c = *this;
+  auto fix = [&](std::string& p) {
+    if (!p.empty() && fs::path(p).is_relative()) p = (fs::path(base) / p).lexically_normal().string();
+  };
+  for (std::string* p : {&c.paths.spool, &c.paths.indices, &c.paths.preflight, &c.paths.archive, &c.paths.products,
+                         &c.paths.database, &c.paths.models}) {
+    fix(*p);
+  }
+  return c;
+}
+
+std::string Config::hash() const {
+  // FNV-1a (64 bit) of the canonical JSON: stable across builds and machines.
+  std::uint64_t h = 0xcbf29ce484222325ULL;
+  for (unsigned char ch : to_json().dump()) {
+    h ^= ch;
+    h *= 0x100000001b3ULL;
+  }
+  char b[24];
+  std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
+  return b;
+}
+
+}  // namespace fgmcal::config
