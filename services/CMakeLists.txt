@@ -1,2 +1,6 @@
-# The pipeline services (ingest, scalar calibration, Euler estimation,
-# product writer) are added here as they are built; see docs/architecture.md.
+# The pipeline services: one binary each, a thin main over fgmcal::pipeline.
+foreach(svc ingest scalar euler products)
+  add_executable(fgmcal-${svc} ${svc}/main.cpp)
+  target_link_libraries(fgmcal-${svc} PRIVATE fgmcal::pipeline fgmcal::warnings)
+  install(TARGETS fgmcal-${svc} RUNTIME DESTINATION bin)
+endforeach()

@@ -16,6 +16,7 @@ int main(int argc, char** argv) {
   fgmcal::cli::register_calibrate_scalar(app);
   fgmcal::cli::register_estimate_euler(app);
   fgmcal::cli::register_history(app);
+  fgmcal::cli::register_pipeline(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

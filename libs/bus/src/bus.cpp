@@ -1,5 +1,6 @@
 #include "fgmcal/bus/bus.hpp"
 
+#include <cerrno>
 #include <map>
 #include <zmq_addon.hpp>
 
@@ -81,7 +82,12 @@ std::optional<Message> Subscriber::receive(std::chrono::milliseconds timeout) {
   while (true) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
-    if (zmq::poll(&item, 1, std::max(left, std::chrono::milliseconds(0))) == 0) return std::nullopt;
+    try {
+      if (zmq::poll(&item, 1, std::max(left, std::chrono::milliseconds(0))) == 0) return std::nullopt;
+    } catch (const zmq::error_t& e) {
+      if (e.num() == EINTR) return std::nullopt;  // a signal (e.g. SIGTERM): let the caller look at its flags
+      throw;
+    }
     std::vector<zmq::message_t> frames;
     if (!zmq::recv_multipart(socket_, std::back_inserter(frames), zmq::recv_flags::dontwait)) continue;
     auto m = decode(frames);

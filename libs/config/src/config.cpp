@@ -78,7 +78,9 @@ Config Config::from_json(const json& j) {
   }
   {
     Section s(sub(j, "ingest"), "ingest.");
-    s("reorder_window_s", c.ingest.reorder_window_s)("day_grace_s", c.ingest.day_grace_s)("poll_ms", c.ingest.poll_ms);
+    s("reorder_window_s", c.ingest.reorder_window_s)("day_grace_s", c.ingest.day_grace_s)("idle_complete_s",
+                                                                                         c.ingest.idle_complete_s)(
+        "poll_ms", c.ingest.poll_ms);
     s.done();
   }
   {
@@ -124,6 +126,7 @@ void Config::validate() const {
   if (!(endpoints.heartbeat_s > 0.0)) bad("endpoints.heartbeat_s", "must be positive");
   if (!(ingest.reorder_window_s >= 0.0)) bad("ingest.reorder_window_s", "must be ≥ 0");
   if (!(ingest.day_grace_s >= 0.0)) bad("ingest.day_grace_s", "must be ≥ 0");
+  if (!(ingest.idle_complete_s >= 0.0)) bad("ingest.idle_complete_s", "must be ≥ 0");
   if (ingest.poll_ms < 1) bad("ingest.poll_ms", "must be ≥ 1");
   if (!(scalar.huber_k > 0.0)) bad("scalar.huber_k", "must be positive");
   if (euler.models.empty()) bad("euler.models", "must name at least one model file");
@@ -151,7 +154,9 @@ json Config::to_json() const {
           {"endpoints",
            {{"ingest", endpoints.ingest}, {"scalar", endpoints.scalar}, {"euler", endpoints.euler},
             {"products", endpoints.products}, {"input", endpoints.input}, {"heartbeat_s", endpoints.heartbeat_s}}},
-          {"ingest", {{"reorder_window_s", ingest.reorder_window_s}, {"day_grace_s", ingest.day_grace_s}, {"poll_ms", ingest.poll_ms}}},
+          {"ingest",
+           {{"reorder_window_s", ingest.reorder_window_s}, {"day_grace_s", ingest.day_grace_s},
+            {"idle_complete_s", ingest.idle_complete_s}, {"poll_ms", ingest.poll_ms}}},
           {"scalar",
            {{"time_shift", scalar.time_shift}, {"hk_coupling", scalar.hk_coupling},
             {"temperature_terms", scalar.temperature_terms}, {"huber_k", scalar.huber_k}, {"min_pairs", scalar.min_pairs}}},

@@ -127,7 +127,9 @@ void Store::migrate() {
                      std::to_string(kSchemaVersion));
   }
   for (int k = v; k < kSchemaVersion; ++k) {
+    // Under the write lock, look again: another process may have migrated meanwhile.
     SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+    if (schema_version() > k) continue;
     db_.exec(kMigrations[static_cast<std::size_t>(k)]);
     db_.exec("PRAGMA user_version = " + std::to_string(k + 1));
     tx.commit();
@@ -265,6 +267,16 @@ std::vector<EulerRecord> Store::euler_segments(const std::string& from, const st
 }
 
 long Store::calibration_version(const std::string& sd, const std::string& sc, const std::string& es, const std::string& ec) {
+  {
+    SQLite::Statement q(db_,
+                        "SELECT id FROM calibration_version WHERE scalar_date = ? AND scalar_computed_utc = ? AND "
+                        "euler_start_utc = ? AND euler_computed_utc = ?");
+    q.bind(1, sd);
+    q.bind(2, sc);
+    q.bind(3, es);
+    q.bind(4, ec);
+    if (q.executeStep()) return q.getColumn(0).getInt64();
+  }
   SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
   SQLite::Statement ins(db_,
                         "INSERT OR IGNORE INTO calibration_version (scalar_date, scalar_computed_utc, euler_start_utc, "

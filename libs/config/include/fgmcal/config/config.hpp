@@ -39,6 +39,7 @@ struct Endpoints {
 struct Ingest {
   double reorder_window_s = 5.0;
   double day_grace_s = 600.0;  ///< a day is complete when data this far into the next day has arrived
+  double idle_complete_s = 0.0; ///< > 0: every day seen is complete after the spool is idle this long (replays)
   int poll_ms = 200;
 };
 

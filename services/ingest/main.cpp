@@ -1,0 +1,4 @@
+// fgmcal-ingest: see fgmcal/pipeline/services.hpp.
+#include "fgmcal/pipeline/services.hpp"
+
+int main(int argc, char** argv) { return fgmcal::pipeline::service_main(argc, argv, "fgmcal-ingest", fgmcal::pipeline::make_ingest); }

@@ -1,0 +1,187 @@
+// `fgmcal pipeline`: runs the four services as separate processes over real
+// sockets on recorded data, replays the inputs as fast as the pipeline takes
+// them, waits until every day is processed and its product written, stops
+// the services with SIGTERM and prints a summary.
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <fcntl.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <thread>
+
+#include "commands.hpp"
+#include "fgmcal/config/config.hpp"
+#include "fgmcal/store/store.hpp"
+#include "fgmcal/telemetry/reader.hpp"
+
+extern char** environ;
+
+namespace fgmcal::cli {
+namespace {
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+struct PipelineArgs {
+  std::string telemetry, indices, preflight, workdir, config;
+  double timeout_s = 600.0;
+};
+
+std::string self_dir() { return fs::canonical("/proc/self/exe").parent_path().string(); }
+
+pid_t spawn(const std::string& exe, const std::string& cfg, const std::string& log) {
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, STDOUT_FILENO, log.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+  posix_spawn_file_actions_adddup2(&fa, STDOUT_FILENO, STDERR_FILENO);
+  std::vector<std::string> args{exe, "--config", cfg};
+  std::vector<char*> argv;
+  for (auto& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) throw std::runtime_error(exe + ": cannot start (" + std::strerror(rc) + ")");
+  return pid;
+}
+
+// Every complete day has its scalar result; usable days their Euler segment; usable segments their product.
+bool all_done(store::Store& s, std::size_t expected_days, std::string& state) {
+  const auto ingest = s.ingest_days();
+  const auto scalar = s.scalar_days();
+  const auto euler = s.euler_segments();
+  const auto products = s.products();
+  std::size_t done = 0;
+  for (const auto& d : ingest) {
+    if (!d.complete) continue;
+    const auto sc = std::find_if(scalar.begin(), scalar.end(), [&](const auto& r) { return r.date == d.date; });
+    if (sc == scalar.end()) continue;
+    if (!sc->record.value("usable", false)) {
+      ++done;
+      continue;
+    }
+    const auto seg = std::find_if(euler.begin(), euler.end(), [&](const auto& e) {
+      return e.start_utc.substr(0, 10) <= d.date && d.date < e.end_utc.substr(0, 10);
+    });
+    if (seg == euler.end()) continue;
+    if (!seg->record.value("usable", false)) {
+      ++done;
+      continue;
+    }
+    done += std::any_of(products.begin(), products.end(), [&](const auto& p) { return p.date == d.date; });
+  }
+  state = std::to_string(ingest.size()) + " days ingested, " + std::to_string(scalar.size()) + " calibrated, " +
+          std::to_string(euler.size()) + " segments, " + std::to_string(products.size()) + " products";
+  return expected_days > 0 && ingest.size() >= expected_days && done == ingest.size();
+}
+
+void run_pipeline(const PipelineArgs& a) {
+  const fs::path work = fs::absolute(a.workdir);
+  fs::create_directories(work / "logs");
+  config::Config base = a.config.empty() ? config::Config{} : config::Config::read(a.config);
+  config::Config c = base;
+  c.paths.spool = (work / "spool").string();
+  c.paths.archive = (work / "archive").string();
+  c.paths.products = (work / "products").string();
+  c.paths.database = (work / "fgmcal.db").string();
+  c.paths.indices = fs::absolute(a.indices).string();
+  c.paths.preflight = fs::absolute(a.preflight).string();
+  if (c.paths.models.empty()) c.paths.models = model_dir();
+  // Local sockets in the work folder: no port can collide with another run.
+  c.endpoints.ingest = "ipc://" + (work / "ingest.sock").string();
+  c.endpoints.scalar = "ipc://" + (work / "scalar.sock").string();
+  c.endpoints.euler = "ipc://" + (work / "euler.sock").string();
+  c.endpoints.products = "ipc://" + (work / "products.sock").string();
+  c.endpoints.input = "ipc://" + (work / "input.sock").string();
+  c.ingest.idle_complete_s = 3.0;  // a replay ends: what has arrived is complete
+  c.ingest.poll_ms = 100;
+  c.validate();
+  fs::create_directories(c.paths.spool);
+  const std::string cfg = (work / "config.json").string();
+  std::ofstream(cfg) << c.to_json().dump(2) << "\n";
+
+  const std::vector<std::string> inputs = telemetry::expand_paths({a.telemetry});
+  const auto t0 = std::chrono::steady_clock::now();
+  std::vector<std::pair<std::string, pid_t>> pids;
+  for (const char* svc : {"ingest", "scalar", "euler", "products"}) {
+    const std::string exe = self_dir() + "/fgmcal-" + svc;
+    pids.emplace_back(svc, spawn(exe, cfg, (work / "logs" / (std::string(svc) + ".log")).string()));
+  }
+  // Replay as fast as the pipeline takes it: each file appears whole (written under a dot name, renamed).
+  for (const auto& f : inputs) {
+    const fs::path dst = fs::path(c.paths.spool) / fs::path(f).filename();
+    const fs::path tmp = fs::path(c.paths.spool) / ("." + fs::path(f).filename().string());
+    fs::copy_file(f, tmp, fs::copy_options::overwrite_existing);
+    fs::rename(tmp, dst);
+  }
+  std::string state;
+  bool ok = false;
+  while (std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(a.timeout_s)) {
+    std::this_thread::sleep_for(500ms);
+    if (!fs::exists(c.paths.database)) continue;
+    store::Store s(c.paths.database, store::Store::Mode::read_only);
+    if (all_done(s, inputs.empty() ? 0 : 1, state)) {
+      ok = true;
+      break;
+    }
+    for (const auto& [name, pid] : pids) {
+      int st = 0;
+      if (waitpid(pid, &st, WNOHANG) == pid) throw std::runtime_error("service " + name + " exited early; see " + (work / "logs").string());
+    }
+  }
+  int failures = 0;
+  for (const auto& [name, pid] : pids) kill(pid, SIGTERM);
+  for (const auto& [name, pid] : pids) {
+    int st = 0;
+    waitpid(pid, &st, 0);
+    if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
+      std::fprintf(stderr, "fgmcal: service %s did not stop cleanly (status %d)\n", name.c_str(), st);
+      ++failures;
+    }
+  }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!ok) throw std::runtime_error("pipeline did not finish within " + std::to_string(a.timeout_s) + " s: " + state);
+  store::Store s(c.paths.database, store::Store::Mode::read_only);
+  std::printf("pipeline: %s in %.1f s (services stopped %s)\n", state.c_str(), secs, failures ? "with errors" : "cleanly");
+  for (const auto& r : s.scalar_days()) {
+    const auto& d = r.record;
+    std::printf("  scalar %s %s: b = %.3f %.3f %.3f nT, S = %.7f %.7f %.7f, rms %.4f nT\n", r.date.c_str(),
+                d.value("usable", false) ? "usable" : "UNUSABLE", d["offsets_nT"][0].get<double>(), d["offsets_nT"][1].get<double>(),
+                d["offsets_nT"][2].get<double>(), d["sensitivities"][0].get<double>(), d["sensitivities"][1].get<double>(),
+                d["sensitivities"][2].get<double>(), d.value("rms_nT", 0.0));
+  }
+  for (const auto& e : s.euler_segments()) {
+    const auto& d = e.record;
+    std::printf("  euler %s: %.7f %.7f %.7f deg ± %.2f %.2f %.2f″, residual F rms %.3f nT\n", e.start_utc.c_str(),
+                d["euler_deg"][0].get<double>(), d["euler_deg"][1].get<double>(), d["euler_deg"][2].get<double>(),
+                d["sigma_arcsec"][0].get<double>(), d["sigma_arcsec"][1].get<double>(), d["sigma_arcsec"][2].get<double>(),
+                e.residuals.contains("model") ? e.residuals["model"]["F"].value("rms", 0.0) : 0.0);
+  }
+  for (const auto& p : s.products()) std::printf("  product %s: %s (%ld rows, calibration version %ld)\n", p.date.c_str(), p.path.c_str(), p.rows, p.calibration_version);
+  std::printf("database: %s\n", c.paths.database.c_str());
+  if (failures) throw std::runtime_error("services did not stop cleanly");
+}
+
+}  // namespace
+
+void register_pipeline(CLI::App& app) {
+  auto a = std::make_shared<PipelineArgs>();
+  CLI::App* sub = app.add_subcommand("pipeline", "Run the four services on recorded data until every day is processed");
+  sub->add_option("--telemetry", a->telemetry, "Folder (or file) of packet files")->required();
+  sub->add_option("--indices", a->indices, "Folder of index files")->required();
+  sub->add_option("--preflight", a->preflight, "Pre-flight file")->required();
+  sub->add_option("--workdir", a->workdir, "Work folder: spool, archive, products, database, logs")->required();
+  sub->add_option("--config", a->config, "Configuration to start from (default: the built-in one)");
+  sub->add_option("--timeout", a->timeout_s, "Give up after this many seconds")->capture_default_str();
+  sub->callback([a] { run_pipeline(*a); });
+}
+
+}  // namespace fgmcal::cli
