@@ -246,7 +246,11 @@ class Ingest final : public Base {
       log_.warn("packet_rejected", "file={} offset={} reason={}", path, offset + e.offset, telemetry::status_name(e.reason));
     });
     reader.feed(std::span(buf.data(), usable), path);
-    reader.flush();
+    // At the end of a file that no longer grows, a cut packet is truncated for good;
+    // otherwise the octets of an incomplete packet wait for the next read.
+    if (at_end && !growing) reader.end_source();
+    const std::size_t consumed = usable - reader.unconsumed_octets();
+    reader.release_decoded();
     // Accepted packets are durable before the offset moves (fsync), so a crash repeats at most this batch,
     // whose duplicates every reader downstream drops.
     for (const auto& [date, bytes] : out) {
@@ -274,9 +278,10 @@ class Ingest final : public Base {
     rejected_["apid"] = rejected_.value("apid", 0) + st.rejected.apid;
     rejected_["truncated"] = rejected_.value("truncated", 0) + st.rejected.truncated;
     rejected_["non_finite"] = rejected_.value("non_finite", 0) + st.rejected.non_finite;
-    store_.set_cursor(name_, key, std::to_string(offset + usable));
+    store_.set_cursor(name_, key, std::to_string(offset + consumed));
     store_.set_cursor(name_, "max_time", std::to_string(max_time_));
-    return usable < buf.size() ? Read::held : Read::all;
+    if (consumed == 0) return Read::held;
+    return consumed < buf.size() ? (at_end ? Read::held : Read::all) : Read::all;
   }
 
   std::map<std::string, Day> days_;

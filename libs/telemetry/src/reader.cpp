@@ -225,6 +225,8 @@ void PacketReader::release_older_than(std::int64_t ticks) {
   }
 }
 
+void PacketReader::release_decoded() { release_older_than(INT64_MAX); }
+
 void PacketReader::flush() {
   if (pos_ < buf_.size()) end_source();
   release_older_than(INT64_MAX);

@@ -89,6 +89,11 @@ class PacketReader {
   void end_source();
   /// Releases every buffered packet (end of input).
   void flush();
+  /// Releases every decoded packet but keeps the octets of a packet not yet
+  /// complete (a file that may still grow): feed its continuation later.
+  void release_decoded();
+  /// Octets fed but not yet consumed (the start of an incomplete packet).
+  [[nodiscard]] std::size_t unconsumed_octets() const { return buf_.size() - pos_; }
 
   [[nodiscard]] const ReaderStats& stats() const { return stats_; }
 
