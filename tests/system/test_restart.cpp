@@ -1,0 +1,151 @@
+// Restart test: the four services started by deploy/run-local.sh; during a
+// replay each is killed with SIGKILL in turn and started again. The history
+// and the products must be those of an uninterrupted run: nothing lost,
+// nothing duplicated.
+#include <gtest/gtest.h>
+
+#include <signal.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <thread>
+
+#include "../support/process.hpp"
+#include "../support/sim.hpp"
+#include "fgmcal/config/config.hpp"
+#include "fgmcal/store/store.hpp"
+
+using nlohmann::json;
+using fgmcal::test::fgmcal_bin;
+using fgmcal::test::run_command;
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+namespace {
+// Waits (bounded) until the predicate on a read-only view of the database holds.
+template <class P>
+bool wait_for(const std::string& db, P pred, std::chrono::seconds limit = 120s) {
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < limit) {
+    if (fs::exists(db)) {
+      try {
+        fgmcal::store::Store s(db, fgmcal::store::Store::Mode::read_only);
+        if (pred(s)) return true;
+      } catch (const std::exception&) {
+        // the schema may not exist yet
+      }
+    }
+    std::this_thread::sleep_for(100ms);
+  }
+  return false;
+}
+
+void kill9(const fs::path& run, const char* svc) {
+  std::ifstream in(run / (std::string(svc) + ".pid"));
+  pid_t pid = 0;
+  in >> pid;
+  ASSERT_GT(pid, 0);
+  kill(pid, SIGKILL);
+  for (int i = 0; i < 100 && kill(pid, 0) == 0; ++i) std::this_thread::sleep_for(20ms);
+}
+}  // namespace
+
+TEST(Restart, KillEveryServiceInTurnNothingLostOrRepeated) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  const auto dir = fgmcal::test::run_sim("restart", 3, 0.5, 17, sc);
+  const fs::path work = dir / "work";
+  fs::create_directories(work / "spool");
+  fgmcal::config::Config c;
+  c.paths.spool = (work / "spool").string();
+  c.paths.archive = (work / "archive").string();
+  c.paths.products = (work / "products").string();
+  c.paths.database = (work / "fgmcal.db").string();
+  c.paths.indices = (dir / "indices").string();
+  c.paths.preflight = (dir / "preflight.json").string();
+  c.paths.models = std::string(FGMCAL_SOURCE_DIR) + "/config/models";
+  const std::string ipc = "ipc://" + work.string() + "/";
+  c.endpoints.ingest = ipc + "ingest.sock";
+  c.endpoints.scalar = ipc + "scalar.sock";
+  c.endpoints.euler = ipc + "euler.sock";
+  c.endpoints.products = ipc + "products.sock";
+  c.endpoints.input = ipc + "input.sock";
+  c.ingest.idle_complete_s = 3.0;
+  c.ingest.poll_ms = 50;
+  const std::string cfg = (work / "config.json").string();
+  std::ofstream(cfg) << c.to_json().dump(2);
+  const std::string script = std::string(FGMCAL_SOURCE_DIR) + "/deploy/run-local.sh";
+  const std::string bin = std::string(FGMCAL_BIN_DIR);
+  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  const fs::path run = work / "run";
+  std::vector<fs::path> days;
+  for (const auto& e : fs::directory_iterator(dir / "telemetry")) days.push_back(e.path());
+  std::sort(days.begin(), days.end());
+  auto feed = [&](const fs::path& f) {
+    std::string hidden = ".";
+    hidden += f.filename().string();  // a dot name: the ingest service ignores it until the rename
+    const fs::path tmp = work / "spool" / hidden;
+    fs::copy_file(f, tmp);
+    fs::rename(tmp, work / "spool" / f.filename());
+  };
+  const std::string db = c.paths.database;
+  // Day 1 in; kill the ingest service as soon as it has started on it, restart it.
+  feed(days[0]);
+  ASSERT_TRUE(wait_for(db, [](auto& s) { return !s.ingest_days().empty(); }));
+  kill9(run, "ingest");
+  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  // Day 2 in; once day 1 is calibrated, kill the scalar service (day 2 may be in progress).
+  feed(days[1]);
+  ASSERT_TRUE(wait_for(db, [](auto& s) { return !s.scalar_days().empty(); }));
+  kill9(run, "scalar");
+  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  // Day 3 in; kill the Euler service after its first segment, and the product writer after its first product.
+  feed(days[2]);
+  ASSERT_TRUE(wait_for(db, [](auto& s) { return !s.euler_segments().empty(); }));
+  kill9(run, "euler");
+  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  ASSERT_TRUE(wait_for(db, [](auto& s) { return !s.products().empty(); }));
+  kill9(run, "products");
+  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  // Everything done.
+  ASSERT_TRUE(wait_for(db, [](auto& s) { return s.products().size() == 3 && s.euler_segments().size() == 3; }, 180s));
+  ASSERT_EQ(run_command(script + " stop " + cfg).status, 0);
+
+  // The history equals an uninterrupted computation (the batch tools on the same data).
+  const std::string tm = (dir / "telemetry").string(), pf = c.paths.preflight;
+  const json batch = json::parse(run_command(fgmcal_bin() + " calibrate-scalar --telemetry " + tm + " --preflight " + pf + " --json", false).out);
+  const json hist = json::parse(run_command(fgmcal_bin() + " history --db " + db + " scalar --format json", false).out);
+  EXPECT_EQ(hist, batch["days"]);
+  const json eb = json::parse(run_command(fgmcal_bin() + " estimate-euler --telemetry " + tm + " --preflight " + pf +
+                                              " --indices " + c.paths.indices + " --select night --external dst --json", false).out);
+  const json eh = json::parse(run_command(fgmcal_bin() + " history --db " + db + " euler --format json", false).out);
+  ASSERT_EQ(eh.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i)
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(eh[i]["euler_deg"][k].get<double>(), eb["segments"][i]["euler_deg"][k].get<double>(), 1e-10);
+  // Products: one per day, every sample once — time tags strictly increasing (an archive
+  // batch repeated after a crash is de-duplicated by the reader), and no more rows than
+  // the day's FGM samples (samples without attitude or position are left out).
+  fgmcal::store::Store s(db, fgmcal::store::Store::Mode::read_only);
+  const auto products = s.products();
+  ASSERT_EQ(products.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    std::ifstream in(products[i].path);
+    std::string line, prev;
+    long rows = 0;
+    std::getline(in, line);
+    std::getline(in, line);
+    while (std::getline(in, line)) {
+      const std::string t = line.substr(0, line.find(','));
+      EXPECT_LT(prev, t) << products[i].date;
+      prev = t;
+      ++rows;
+    }
+    EXPECT_EQ(rows, products[i].rows);
+    EXPECT_LE(rows, hist[i]["n_fgm"].get<long>());
+    EXPECT_GT(rows, hist[i]["n_fgm"].get<long>() * 99 / 100);
+  }
+  fs::remove_all(dir);
+}
