@@ -8,6 +8,7 @@ add_executable(fgmcal
   cmd_euler.cpp
   cmd_history.cpp
   cmd_pipeline.cpp
+  cmd_replay.cpp
   paths.cpp
 )
 target_link_libraries(fgmcal PRIVATE fgmcal::config fgmcal::store fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)

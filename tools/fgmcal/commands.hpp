@@ -18,6 +18,7 @@ void register_calibrate_scalar(CLI::App& app);
 void register_estimate_euler(CLI::App& app);
 void register_history(CLI::App& app);  ///< history, trend, periodogram
 void register_pipeline(CLI::App& app);
+void register_replay(CLI::App& app);
 
 /// Version string stored with every result.
 inline constexpr const char* kSoftwareVersion = "fgmcal 0.1.0";

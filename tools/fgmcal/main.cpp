@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   fgmcal::cli::register_estimate_euler(app);
   fgmcal::cli::register_history(app);
   fgmcal::cli::register_pipeline(app);
+  fgmcal::cli::register_replay(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
