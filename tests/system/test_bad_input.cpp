@@ -1,0 +1,90 @@
+// Bad input through the running pipeline: a corrupt file, a truncated file, a
+// stream with a time jump and a malformed index file. The services keep
+// running, the errors are counted and logged, and the good data are processed.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "../support/process.hpp"
+#include "../support/sim.hpp"
+#include "fgmcal/telemetry/reader.hpp"
+
+using nlohmann::json;
+using fgmcal::test::fgmcal_bin;
+using fgmcal::test::run_command;
+namespace fs = std::filesystem;
+
+TEST(BadInput, ServicesKeepRunningAndGoodDataIsProcessed) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  sc["faults"] = fgmcal::test::no_faults();
+  const auto dir = fgmcal::test::run_sim("bad-input", 2, 0.5, 23, sc);
+  const fs::path in = dir / "input";
+  fs::create_directories(in);
+  auto read = [](const fs::path& p) {
+    std::ifstream f(p, std::ios::binary);
+    return std::vector<char>((std::istreambuf_iterator<char>(f)), {});
+  };
+  auto write = [](const fs::path& p, const std::vector<char>& b) { std::ofstream(p, std::ios::binary).write(b.data(), static_cast<std::streamsize>(b.size())); };
+  // Day 1 with 2 kB of junk in the middle; day 2 cut in the middle of its last packet.
+  auto d1 = read(dir / "telemetry" / "MSS1A_TM_20231120.bin");
+  d1.insert(d1.begin() + static_cast<std::ptrdiff_t>(d1.size() / 2), 2048, '\x5a');
+  write(in / "a_20231120.bin", d1);
+  auto d2 = read(dir / "telemetry" / "MSS1A_TM_20231121.bin");
+  d2.resize(d2.size() - 20);
+  write(in / "b_20231121.bin", d2);
+  // A stream jumping five years ahead: 50 valid packets of day 2 re-tagged.
+  std::vector<std::uint8_t> jump;
+  int n = 0;
+  fgmcal::telemetry::PacketReader r({}, [&](const fgmcal::telemetry::Packet& p) {
+    if (n++ >= 50) return;
+    auto q = p;
+    q.time.coarse += 5u * 365u * 86400u;
+    fgmcal::telemetry::encode(q, jump);
+  });
+  fgmcal::telemetry::read_paths({(in / "b_20231121.bin").string()}, r);
+  write(in / "c_jump.bin", std::vector<char>(jump.begin(), jump.end()));
+  // The index folder with a file in no known format and a Dst file with a broken line.
+  const fs::path idx = dir / "indices-bad";
+  fs::copy(dir / "indices", idx);
+  std::ofstream(idx / "README.txt") << "index files for the test\n";
+  {
+    std::ofstream bad(idx / "dst_broken.txt");
+    bad << "DST2311*20  X220   0  1x  12  13  14  15  16  17  18  19  20  21  22  23  24  25  26  27  28  29  30  31  32  33  34  35\n";
+  }
+  const fs::path work = dir / "work";
+  const auto p = run_command(fgmcal_bin() + " pipeline --telemetry " + in.string() + " --indices " + idx.string() +
+                             " --preflight " + (dir / "preflight.json").string() + " --workdir " + work.string() +
+                             " --timeout 300");
+  ASSERT_EQ(p.status, 0) << p.out;
+  EXPECT_NE(p.out.find("services stopped cleanly"), std::string::npos);
+  const std::string db = (work / "fgmcal.db").string();
+  const json scal = json::parse(run_command(fgmcal_bin() + " history --db " + db + " scalar --format json", false).out);
+  ASSERT_EQ(scal.size(), 3u);  // the two real days and the day the jump landed on
+  EXPECT_TRUE(scal[0]["usable"].get<bool>());
+  EXPECT_TRUE(scal[1]["usable"].get<bool>());
+  EXPECT_FALSE(scal[2]["usable"].get<bool>());  // 50 packets: too few pairs, reported, not used
+  EXPECT_NE(scal[2].value("reason", std::string()).find("too few"), std::string::npos);
+  const json ing = json::parse(run_command(fgmcal_bin() + " history --db " + db + " ingest --format json", false).out);
+  ASSERT_FALSE(ing.empty());
+  EXPECT_GE(ing.back()["rejected"]["crc"].get<int>(), 1);
+  EXPECT_GE(ing.back()["rejected"]["truncated"].get<int>(), 1);
+  // Both good days have usable Euler segments and products; the jump's day is reported unusable.
+  const json eul = json::parse(run_command(fgmcal_bin() + " history --db " + db + " euler --format json", false).out);
+  ASSERT_EQ(eul.size(), 3u);
+  EXPECT_TRUE(eul[0]["usable"].get<bool>());
+  EXPECT_TRUE(eul[1]["usable"].get<bool>());
+  EXPECT_FALSE(eul[2]["usable"].get<bool>());
+  EXPECT_TRUE(fs::exists(work / "products" / "MSS1A_FGM_CAL_2023-11-20.csv"));
+  EXPECT_TRUE(fs::exists(work / "products" / "MSS1A_FGM_CAL_2023-11-21.csv"));
+  // The problems are in the logs, by event name.
+  auto log = [&](const char* svc) {
+    std::ifstream f(work / "logs" / (std::string(svc) + ".log"));
+    return std::string((std::istreambuf_iterator<char>(f)), {});
+  };
+  EXPECT_NE(log("ingest").find("event=packet_rejected"), std::string::npos);
+  EXPECT_NE(log("euler").find("event=index_file_problem"), std::string::npos);
+  fs::remove_all(dir);
+}
