@@ -23,6 +23,14 @@ geomag::FieldModel model(std::initializer_list<const char*> files, const geomag:
 }
 
 // `tolerance_2020`: see the IGRF-13 test below.
+// The field of a model in geodetic north/east/down at a WGS84 position (as the WMM tables give it).
+frames::Vec3 geodetic_ned(const geomag::FieldModel& m, double decimal_year, double height_km, double lat_deg, double lon_deg) {
+  const frames::Geodetic g{lat_deg * kDeg, lon_deg * kDeg, height_km * 1000.0};
+  const frames::Spherical s = frames::spherical_from_cartesian(frames::cartesian_from_geodetic(g));
+  const geomag::FieldRtp b = m.at({time::mjd2000_from_decimal_year_calendar(decimal_year), s.r / 1000.0, s.theta, s.phi});
+  return frames::geodetic_ned_from_geocentric_nec({-b.theta, b.phi, -b.r}, frames::geodetic_minus_geocentric_latitude(g));
+}
+
 void check_pyigrf(const char* table, const char* file, double tolerance_2020 = 0.011) {
   const auto t = test::read_csv(shared_data(std::string("reference/") + table));
   const auto m = model({file});
@@ -56,11 +64,7 @@ TEST(Reference, Wmm2025OfficialTable) {
   const auto m = model({"WMM2025.COF"});
   ASSERT_EQ(rows.size(), 12u);
   for (const auto& r : rows) {
-    const frames::Geodetic g{r[2] * kDeg, r[3] * kDeg, r[1] * 1000.0};
-    const frames::Spherical s = frames::spherical_from_cartesian(frames::cartesian_from_geodetic(g));
-    const geomag::FieldRtp b = m.at({time::mjd2000_from_decimal_year_calendar(r[0]), s.r / 1000.0, s.theta, s.phi});
-    const frames::Vec3 ned = frames::geodetic_ned_from_geocentric_nec({-b.theta, b.phi, -b.r},
-                                                                      frames::geodetic_minus_geocentric_latitude(g));
+    const frames::Vec3 ned = geodetic_ned(m, r[0], r[1], r[2], r[3]);
     const double h = std::hypot(ned.x(), ned.y()), f = ned.norm();
     // The official table is rounded to 0.1 nT and 0.01°.
     EXPECT_NEAR(ned.x(), r[4], 0.1) << "WMM row at " << r[0] << " " << r[2];
@@ -184,11 +188,7 @@ TEST(Reference, Wmm2020OfficialHundredPoints) {
   ASSERT_EQ(rows.size(), 100u);
   for (const auto& r : rows) {
     // Fields: date, height km, lat, lon, D, I, H, X, Y, Z, F (geodetic, WGS84).
-    const frames::Geodetic g{r[2] * kDeg, r[3] * kDeg, r[1] * 1000.0};
-    const frames::Spherical s = frames::spherical_from_cartesian(frames::cartesian_from_geodetic(g));
-    const geomag::FieldRtp b = m.at({time::mjd2000_from_decimal_year_calendar(r[0]), s.r / 1000.0, s.theta, s.phi});
-    const frames::Vec3 ned = frames::geodetic_ned_from_geocentric_nec({-b.theta, b.phi, -b.r},
-                                                                      frames::geodetic_minus_geocentric_latitude(g));
+    const frames::Vec3 ned = geodetic_ned(m, r[0], r[1], r[2], r[3]);
     const double h = std::hypot(ned.x(), ned.y());
     // Rounded to 0.1 nT and 0.01°.
     EXPECT_NEAR(std::atan2(ned.y(), ned.x()) / kDeg, r[4], 0.01) << "row at " << r[0] << " " << r[2] << " " << r[3];

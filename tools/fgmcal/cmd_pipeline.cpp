@@ -4,6 +4,7 @@
 // the services with SIGTERM and prints a summary.
 #include <signal.h>
 #include <spawn.h>
+#include <sys/resource.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -122,35 +123,44 @@ void run_pipeline(const PipelineArgs& a) {
     fs::copy_file(f, tmp, fs::copy_options::overwrite_existing);
     fs::rename(tmp, dst);
   }
-  std::string state;
+  std::string state, early;
   bool ok = false;
-  while (std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(a.timeout_s)) {
+  while (early.empty() && std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(a.timeout_s)) {
     std::this_thread::sleep_for(500ms);
-    if (!fs::exists(c.paths.database)) continue;
-    store::Store s(c.paths.database, store::Store::Mode::read_only);
-    if (all_done(s, inputs.empty() ? 0 : 1, state)) {
-      ok = true;
-      break;
-    }
-    for (const auto& [name, pid] : pids) {
+    for (auto& [name, pid] : pids) {
       int st = 0;
-      if (waitpid(pid, &st, WNOHANG) == pid) throw std::runtime_error("service " + name + " exited early; see " + (work / "logs").string());
+      if (pid > 0 && waitpid(pid, &st, WNOHANG) == pid) {
+        early = name;
+        pid = -1;  // already reaped
+      }
     }
+    if (!early.empty() || !fs::exists(c.paths.database)) continue;
+    store::Store s(c.paths.database, store::Store::Mode::read_only);
+    if (all_done(s, inputs.empty() ? 0 : 1, state)) ok = true;
+    if (ok) break;
   }
   int failures = 0;
-  for (const auto& [name, pid] : pids) kill(pid, SIGTERM);
+  // Every service is stopped, whatever happened above.
+  for (const auto& [name, pid] : pids)
+    if (pid > 0) kill(pid, SIGTERM);
+  std::string memory;
   for (const auto& [name, pid] : pids) {
+    if (pid <= 0) continue;
     int st = 0;
-    waitpid(pid, &st, 0);
+    struct rusage ru {};
+    wait4(pid, &st, 0, &ru);  // with the child's peak resident memory
+    memory += " " + name + " " + std::to_string(ru.ru_maxrss / 1024) + " MB";
     if (!WIFEXITED(st) || WEXITSTATUS(st) != 0) {
       std::fprintf(stderr, "fgmcal: service %s did not stop cleanly (status %d)\n", name.c_str(), st);
       ++failures;
     }
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (!early.empty()) throw std::runtime_error("service " + early + " exited early; see " + (work / "logs").string());
   if (!ok) throw std::runtime_error("pipeline did not finish within " + std::to_string(a.timeout_s) + " s: " + state);
   store::Store s(c.paths.database, store::Store::Mode::read_only);
   std::printf("pipeline: %s in %.1f s (services stopped %s)\n", state.c_str(), secs, failures ? "with errors" : "cleanly");
+  std::printf("peak memory:%s\n", memory.c_str());
   for (const auto& r : s.scalar_days()) {
     const auto& d = r.record;
     std::printf("  scalar %s %s: b = %.3f %.3f %.3f nT, S = %.7f %.7f %.7f, rms %.4f nT\n", r.date.c_str(),
