@@ -42,22 +42,8 @@ bool wait_for(const std::string& db, P pred, std::chrono::seconds limit = 120s) 
   return false;
 }
 
-void kill9(const fs::path& run, const char* svc) {
-  std::ifstream in(run / (std::string(svc) + ".pid"));
-  pid_t pid = 0;
-  in >> pid;
-  ASSERT_GT(pid, 0);
-  kill(pid, SIGKILL);
-  for (int i = 0; i < 100 && kill(pid, 0) == 0; ++i) std::this_thread::sleep_for(20ms);
-}
-}  // namespace
-
-TEST(Restart, KillEveryServiceInTurnNothingLostOrRepeated) {
-  json sc;
-  sc["swarm"] = {{"enabled", false}};
-  const auto dir = fgmcal::test::run_sim("restart", 3, 0.5, 17, sc);
-  const fs::path work = dir / "work";
-  fs::create_directories(work / "spool");
+// A configuration for the services in a work folder, with local sockets there.
+fgmcal::config::Config local_config(const fs::path& dir, const fs::path& work) {
   fgmcal::config::Config c;
   c.paths.spool = (work / "spool").string();
   c.paths.archive = (work / "archive").string();
@@ -74,6 +60,26 @@ TEST(Restart, KillEveryServiceInTurnNothingLostOrRepeated) {
   c.endpoints.input = ipc + "input.sock";
   c.ingest.idle_complete_s = 3.0;
   c.ingest.poll_ms = 50;
+  return c;
+}
+
+void kill9(const fs::path& run, const char* svc) {
+  std::ifstream in(run / (std::string(svc) + ".pid"));
+  pid_t pid = 0;
+  in >> pid;
+  ASSERT_GT(pid, 0);
+  kill(pid, SIGKILL);
+  for (int i = 0; i < 100 && kill(pid, 0) == 0; ++i) std::this_thread::sleep_for(20ms);
+}
+}  // namespace
+
+TEST(Restart, KillEveryServiceInTurnNothingLostOrRepeated) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  const auto dir = fgmcal::test::run_sim("restart", 3, 0.5, 17, sc);
+  const fs::path work = dir / "work";
+  fs::create_directories(work / "spool");
+  const fgmcal::config::Config c = local_config(dir, work);
   const std::string cfg = (work / "config.json").string();
   std::ofstream(cfg) << c.to_json().dump(2);
   const std::string script = std::string(FGMCAL_SOURCE_DIR) + "/deploy/run-local.sh";
@@ -147,5 +153,29 @@ TEST(Restart, KillEveryServiceInTurnNothingLostOrRepeated) {
     EXPECT_LE(rows, hist[i]["n_fgm"].get<long>());
     EXPECT_GT(rows, hist[i]["n_fgm"].get<long>() * 99 / 100);
   }
+  fs::remove_all(dir);
+}
+
+TEST(LiveInput, ReplayToTheSocketEqualsTheBatchTools) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  const auto dir = fgmcal::test::run_sim("live", 2, 0.5, 29, sc);
+  const fs::path work = dir / "work";
+  fs::create_directories(work / "spool");
+  const fgmcal::config::Config c = local_config(dir, work);
+  const std::string cfg = (work / "config.json").string();
+  std::ofstream(cfg) << c.to_json().dump(2);
+  const std::string script = std::string(FGMCAL_SOURCE_DIR) + "/deploy/run-local.sh";
+  ASSERT_EQ(run_command(script + " start " + cfg + " " + std::string(FGMCAL_BIN_DIR)).status, 0);
+  const std::string tm = (dir / "telemetry").string();
+  const auto r = run_command(fgmcal_bin() + " replay --input " + tm + " --to " + c.endpoints.input + " --max");
+  EXPECT_EQ(r.status, 0) << r.out;
+  const bool done = wait_for(c.paths.database, [](auto& s) { return s.products().size() == 2; }, 180s);
+  ASSERT_EQ(run_command(script + " stop " + cfg).status, 0);
+  ASSERT_TRUE(done);
+  const json batch = json::parse(run_command(fgmcal_bin() + " calibrate-scalar --telemetry " + tm + " --preflight " +
+                                                 c.paths.preflight + " --json", false).out);
+  const json hist = json::parse(run_command(fgmcal_bin() + " history --db " + c.paths.database + " scalar --format json", false).out);
+  EXPECT_EQ(hist, batch["days"]);  // the socket path loses nothing and changes nothing
   fs::remove_all(dir);
 }

@@ -8,7 +8,11 @@
 #include <thread>
 
 #include "commands.hpp"
+#include "fgmcal/bus/bus.hpp"
+#include "fgmcal/store/store.hpp"
 #include "fgmcal/telemetry/reader.hpp"
+
+#include <zmq_addon.hpp>
 
 namespace fgmcal::cli {
 namespace {
@@ -16,17 +20,56 @@ namespace fs = std::filesystem;
 
 struct ReplayArgs {
   std::vector<std::string> input;
-  std::string spool;
+  std::string spool, to;
   double speed = 0.0;
   bool max = false;
 };
 
 void run_replay(const ReplayArgs& a) {
-  if (a.spool.empty()) throw std::invalid_argument("replay: --spool DIR is required (the live socket input is not available yet)");
+  if (a.spool.empty() == a.to.empty()) throw std::invalid_argument("replay: give one of --spool DIR or --to ENDPOINT");
   if (!a.max && !(a.speed > 0.0)) throw std::invalid_argument("replay: give --speed X (> 0) or --max");
-  fs::create_directories(a.spool);
   const auto files = telemetry::expand_paths(a.input);
   std::uint64_t bytes = 0;
+  if (!a.to.empty()) {
+    // To the ingest service's live input: PUSH blocks at the high-water mark, so nothing is dropped.
+    zmq::context_t ctx;
+    zmq::socket_t push(ctx, zmq::socket_type::push);
+    push.set(zmq::sockopt::sndhwm, 1000);
+    push.set(zmq::sockopt::linger, -1);  // deliver everything before closing
+    push.connect(a.to);
+    std::uint64_t seq = 0;
+    for (const auto& f : files) {
+      std::ifstream in(f, std::ios::binary);
+      const std::vector<std::uint8_t> raw((std::istreambuf_iterator<char>(in)), {});
+      const auto wall0 = std::chrono::steady_clock::now();
+      double t_first = -1.0;
+      telemetry::Packet p;
+      constexpr std::size_t chunk = 64 * 1024;
+      for (std::size_t at = 0; at < raw.size(); at += chunk) {
+        const std::size_t n = std::min(chunk, raw.size() - at);
+        if (!a.max) {  // pace by the first packet that starts in the chunk
+          for (std::size_t k = at; k < at + n; ++k) {
+            if (telemetry::decode(std::span(raw.data() + k, raw.size() - k), p).status != telemetry::DecodeStatus::ok) continue;
+            const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
+            if (t_first < 0.0) t_first = t;
+            std::this_thread::sleep_until(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                                                      std::chrono::duration<double>((t - t_first) / a.speed)));
+            break;
+          }
+        }
+        bus::Message m;
+        m.topic = bus::topic::raw;
+        m.header = {"replay", ++seq, 0.0, store::now_utc()};
+        m.payload.assign(raw.begin() + static_cast<std::ptrdiff_t>(at), raw.begin() + static_cast<std::ptrdiff_t>(at + n));
+        auto frames = bus::encode(m);
+        zmq::send_multipart(push, frames);
+        bytes += n;
+      }
+    }
+    std::printf("replayed %zu file(s), %.1f MB to %s\n", files.size(), bytes / 1e6, a.to.c_str());
+    return;
+  }
+  fs::create_directories(a.spool);
   for (const auto& f : files) {
     const fs::path dst = fs::path(a.spool) / fs::path(f).filename();
     if (a.max) {
@@ -78,6 +121,7 @@ void register_replay(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("replay", "Feed a recorded telemetry stream into a pipeline spool folder");
   sub->add_option("--input", a->input, "Packet files or folders")->required();
   sub->add_option("--spool", a->spool, "The ingest service's spool folder");
+  sub->add_option("--to", a->to, "The ingest service's live input endpoint (endpoints.input)");
   sub->add_option("--speed", a->speed, "Times real time");
   sub->add_flag("--max", a->max, "As fast as possible (whole files)");
   sub->callback([a] { run_replay(*a); });

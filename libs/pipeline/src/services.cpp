@@ -14,6 +14,7 @@
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <thread>
+#include <zmq_addon.hpp>
 
 #include "fgmcal/bus/bus.hpp"
 #include "fgmcal/calib/daily.hpp"
@@ -93,19 +94,36 @@ class Base : public Service {
   Base(const config::Config& c, const char* name, const std::string& pub_endpoint, std::vector<std::string> subs,
        std::vector<std::string> topics)
       : cfg_(c), name_(name), store_(c.paths.database), log_(c.logging.max_repeats_per_minute),
-        pub_(ctx_, pub_endpoint, name), sub_(ctx_, subs, topics) {}
+        pub_(ctx_, pub_endpoint, name), sub_(ctx_, subs, with_heartbeat(std::move(topics), subs)), peers_(subs.size()) {}
+
+  // Upstream services' heartbeats are followed, to report a silent peer.
+  static std::vector<std::string> with_heartbeat(std::vector<std::string> t, const std::vector<std::string>& subs) {
+    if (!subs.empty()) t.emplace_back(bus::topic::heartbeat);
+    return t;
+  }
 
   int run() override {
     spdlog::info("event=start service={} config_hash={}", name_, cfg_.hash());
     auto last_hb = std::chrono::steady_clock::now() - 1h;
     while (!stop_requested()) {
       const auto m = sub_.receive(std::chrono::milliseconds(cfg_.ingest.poll_ms));
+      const auto now = std::chrono::steady_clock::now();
+      if (m) heard_[m->header.producer] = now;
+      if (m && m->topic == bus::topic::heartbeat) continue;
       try {
         work(m ? &*m : nullptr);
       } catch (const std::exception& e) {
         log_.warn("work_failed", "service={} error={}", name_, e.what());
       }
-      const auto now = std::chrono::steady_clock::now();
+      // A peer not heard for five heartbeat periods is reported (once a minute at most).
+      const auto silent = std::chrono::duration<double>(5.0 * cfg_.endpoints.heartbeat_s);
+      if (peers_ > 0 && now - started_ > silent) {
+        if (heard_.empty()) log_.warn("peer_silent", "service={} no upstream heartbeat yet", name_);
+        for (const auto& [peer, t] : heard_) {
+          if (now - t > silent) log_.warn("peer_silent", "service={} peer={} silent_s={:.0f}", name_, peer,
+                                          std::chrono::duration<double>(now - t).count());
+        }
+      }
       if (now - last_hb > std::chrono::duration<double>(cfg_.endpoints.heartbeat_s)) {
         pub_.send_json(bus::topic::heartbeat, {{"state", "up"}, {"service", name_}});
         last_hb = now;
@@ -126,15 +144,20 @@ class Base : public Service {
   zmq::context_t ctx_;
   bus::Publisher pub_;
   bus::Subscriber sub_;
+  std::size_t peers_;
+  std::map<std::string, std::chrono::steady_clock::time_point> heard_;
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
 };
 
 // ---- ingest ------------------------------------------------------------------
 class Ingest final : public Base {
  public:
   explicit Ingest(const config::Config& c)
-      : Base(c, "ingest", c.endpoints.ingest, {}, {}) {
+      : Base(c, "ingest", c.endpoints.ingest, {}, {}), input_(ctx_, zmq::socket_type::pull) {
     fs::create_directories(c.paths.archive);
     fs::create_directories(c.paths.spool);
+    input_.set(zmq::sockopt::rcvhwm, 1000);
+    input_.bind(c.endpoints.input);
     for (const auto& d : store_.ingest_days()) {
       for (telemetry::Apid a : telemetry::kAllApids) {
         const std::string n(telemetry::apid_name(a));
@@ -157,7 +180,30 @@ class Ingest final : public Base {
     }
   };
 
+  // Live input: octets as received, appended to a spool file (fsync'd) before anything else
+  // happens to them, so the spool path below treats them like any recorded file.
+  void take_live_input() {
+    std::vector<zmq::message_t> frames;
+    while (zmq::recv_multipart(input_, std::back_inserter(frames), zmq::recv_flags::dontwait)) {
+      std::string why;
+      const auto m = bus::decode(frames, &why);
+      frames.clear();
+      if (!m || m->topic != bus::topic::raw) {
+        log_.warn("input_rejected", "endpoint={} reason={}", cfg_.endpoints.input, m ? "topic " + m->topic : why);
+        continue;
+      }
+      const std::string f = (fs::path(cfg_.paths.spool) / "live_input.bin").string();
+      const int fd = ::open(f.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+      if (fd < 0) throw std::runtime_error(f + ": cannot open");
+      const ssize_t w = ::write(fd, m->payload.data(), m->payload.size());
+      ::fsync(fd);
+      ::close(fd);
+      if (w != static_cast<ssize_t>(m->payload.size())) throw std::runtime_error(f + ": short write");
+    }
+  }
+
   void work(const bus::Message*) override {
+    take_live_input();
     bool any = false;
     std::vector<std::string> files;
     for (const auto& e : fs::directory_iterator(cfg_.paths.spool)) {
@@ -290,6 +336,7 @@ class Ingest final : public Base {
   nlohmann::json rejected_ = nlohmann::json::object();
   double max_time_ = 0.0;
   std::chrono::steady_clock::time_point last_data_ = std::chrono::steady_clock::now();
+  zmq::socket_t input_;
 };
 
 // ---- scalar --------------------------------------------------------------------

@@ -28,6 +28,7 @@ inline constexpr const char* kSchemaPrefix = "fgmcal-bus/";
 /// Topics (frame 1). Subscribers filter on prefixes of these strings.
 namespace topic {
 inline constexpr const char* packets = "tm.packets";         ///< payload: concatenated CCSDS packets
+inline constexpr const char* raw = "tm.raw";                 ///< live input (PUSH → PULL): recorded octets as received
 inline constexpr const char* day_complete = "day.complete";  ///< payload: {"date"}
 inline constexpr const char* late_data = "day.late";         ///< payload: {"date"}: a completed day changed
 inline constexpr const char* scalar_done = "scalar.done";    ///< payload: {"date", "usable"}
