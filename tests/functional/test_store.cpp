@@ -84,3 +84,14 @@ TEST(Store, CursorsAndReadOnlyAccessWhileWriting) {
   EXPECT_EQ(d[0].counts["FGM"]["valid"].get<int>(), 86400);
   EXPECT_THROW(r.set_cursor("x", "y", "z"), SQLite::Exception);  // read-only
 }
+
+TEST(Store, PeriodogramsAndIndexFiles) {
+  Store s(fresh("store-periodogram"));
+  s.put_periodogram({"alpha", 40, 52.1, 14.2, 1e-5, ""});
+  s.put_periodogram({"alpha", 41, 52.3, 14.5, 1e-5, ""});
+  ASSERT_EQ(s.periodograms().size(), 1u);
+  EXPECT_EQ(s.periodograms()[0].n, 41);
+  s.put_index_file({"/x/dst2311.txt", "Kyoto WDC Dst", 720, nlohmann::json::array({"line 3: bad"}), "1@2", ""});
+  ASSERT_EQ(s.index_files().size(), 1u);
+  EXPECT_EQ(s.index_files()[0].problems.size(), 1u);
+}

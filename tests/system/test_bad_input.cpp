@@ -86,5 +86,15 @@ TEST(BadInput, ServicesKeepRunningAndGoodDataIsProcessed) {
   };
   EXPECT_NE(log("ingest").find("event=packet_rejected"), std::string::npos);
   EXPECT_NE(log("euler").find("event=index_file_problem"), std::string::npos);
+  EXPECT_NE(log("ingest").find("event=index_file_problem"), std::string::npos);
+  // The ingest service recorded every index file it read, with what was wrong.
+  const json ix = json::parse(run_command(fgmcal_bin() + " history --db " + db + " indices --format json", false).out);
+  bool broken_reported = false, unknown_reported = false;
+  for (const auto& f : ix) {
+    if (f["path"].get<std::string>().find("dst_broken.txt") != std::string::npos) broken_reported = !f["problems"].empty();
+    if (f["path"].get<std::string>().find("README.txt") != std::string::npos) unknown_reported = f["format"] == "unknown";
+  }
+  EXPECT_TRUE(broken_reported);
+  EXPECT_TRUE(unknown_reported);
   fs::remove_all(dir);
 }

@@ -104,8 +104,21 @@ void run_history(const HistoryArgs& a) {
       row.push_back(r.rejected.dump());
       t.rows.push_back(row);
     }
+  } else if (a.what == "periodogram") {
+    t.header = {"param", "n", "period_days", "power", "false_alarm", "computed_utc"};
+    for (const auto& p : s.periodograms()) {
+      j.push_back({{"param", p.param}, {"n", p.n}, {"period_days", p.period_days}, {"power", p.power},
+                   {"false_alarm", p.false_alarm}, {"computed_utc", p.computed_utc}});
+      t.rows.push_back({p.param, std::to_string(p.n), num(p.period_days, 5), num(p.power, 4), num(p.false_alarm, 3), p.computed_utc});
+    }
+  } else if (a.what == "indices") {
+    t.header = {"path", "format", "values", "problems", "checked_utc"};
+    for (const auto& f : s.index_files()) {
+      j.push_back({{"path", f.path}, {"format", f.format}, {"values", f.values}, {"problems", f.problems}, {"checked_utc", f.checked_utc}});
+      t.rows.push_back({f.path, f.format, std::to_string(f.values), std::to_string(f.problems.size()), f.checked_utc});
+    }
   } else {
-    throw std::invalid_argument("history: scalar, euler, ingest or residuals");
+    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram or indices");
   }
   if (a.format == "json") {
     std::printf("%s\n", j.dump(1).c_str());
@@ -202,7 +215,8 @@ void register_history(CLI::App& app) {
   auto a = std::make_shared<HistoryArgs>();
   CLI::App* sub = app.add_subcommand("history", "Parameter history from the pipeline database");
   sub->add_option("--db", a->db, "Database file")->required();
-  sub->add_option("what", a->what, "scalar, euler, ingest or residuals")->required();
+  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service) or indices")
+      ->required();
   sub->add_option("--from", a->from, "First day (YYYY-MM-DD)");
   sub->add_option("--to", a->to, "Day after the last");
   sub->add_option("--format", a->format, "table, csv or json")->capture_default_str();

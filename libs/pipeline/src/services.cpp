@@ -166,6 +166,7 @@ class Ingest final : public Base {
       days_[d.date].complete = d.complete;
     }
     if (auto m = store_.cursor(name_, "max_time")) max_time_ = std::stod(*m);
+    for (const auto& f : store_.index_files()) index_seen_[f.path] = f.modified;  // read again only when changed
   }
 
  private:
@@ -202,8 +203,37 @@ class Ingest final : public Base {
     }
   }
 
+  // Index files arrive in their folder like telemetry in the spool: each new or
+  // rewritten file is read (format by content), its problems recorded and logged,
+  // and the other services told.
+  void take_index_files() {
+    std::error_code ec;
+    if (!fs::is_directory(cfg_.paths.indices, ec)) return;
+    for (const auto& e : fs::directory_iterator(cfg_.paths.indices)) {
+      if (!e.is_regular_file()) continue;
+      const std::string path = e.path().string();
+      const std::string stamp = std::to_string(e.file_size()) + "@" +
+                                std::to_string(e.last_write_time().time_since_epoch().count());
+      if (index_seen_[path] == stamp) continue;
+      index_seen_[path] = stamp;
+      auxdata::GeomagneticIndices probe;
+      auxdata::IndexLoadReport r;
+      try {
+        r = probe.add_file(path);
+      } catch (const std::exception& ex) {
+        r.path = path;
+        r.problems.push_back(ex.what());
+      }
+      for (const auto& p : r.problems) log_.warn("index_file_problem", "{}", p);
+      store_.put_index_file({path, auxdata::format_name(r.format), static_cast<long>(r.values), r.problems, stamp, ""});
+      pub_.send_json(bus::topic::indices,
+                     {{"path", path}, {"format", auxdata::format_name(r.format)}, {"values", r.values}, {"problems", r.problems.size()}});
+    }
+  }
+
   void work(const bus::Message*) override {
     take_live_input();
+    take_index_files();
     bool any = false;
     std::vector<std::string> files;
     for (const auto& e : fs::directory_iterator(cfg_.paths.spool)) {
@@ -337,6 +367,7 @@ class Ingest final : public Base {
   double max_time_ = 0.0;
   std::chrono::steady_clock::time_point last_data_ = std::chrono::steady_clock::now();
   zmq::socket_t input_;
+  std::map<std::string, std::string> index_seen_;  // path → size@mtime read last
 };
 
 // ---- scalar --------------------------------------------------------------------
@@ -377,7 +408,8 @@ class Scalar final : public Base {
 class Euler final : public Base {
  public:
   explicit Euler(const config::Config& c)
-      : Base(c, "euler", c.endpoints.euler, {c.endpoints.scalar}, {bus::topic::scalar_done}),
+      : Base(c, "euler", c.endpoints.euler, {c.endpoints.scalar, c.endpoints.ingest},
+             {bus::topic::scalar_done, bus::topic::indices}),
         pre_(auxdata::Preflight::read(c.paths.preflight)), model_(load_model(c)) {
     o_.segment_days = c.euler.segment_days;
     o_.selection = euler::Selection::preset(c.euler.selection);
@@ -394,6 +426,10 @@ class Euler final : public Base {
     for (const auto& s : scal) computed[s.date] = s.computed_utc;
     std::map<std::string, std::string> done;  // segment start → computed_utc
     for (const auto& e : store_.euler_segments()) done[e.start_utc] = e.computed_utc;
+    // Index files read after a segment was computed may change its selection: recompute then.
+    std::string indices_changed;
+    for (const auto& f : store_.index_files()) indices_changed = std::max(indices_changed, f.checked_utc);
+    bool computed_any = false;
     const double first = time::TaiTime::parse_iso_utc(scal.front().date).mjd2000_utc();
     const double last = time::TaiTime::parse_iso_utc(scal.back().date).mjd2000_utc() + 1.0;
     for (double a = first; a + o_.segment_days <= last + 1e-9; a += o_.segment_days) {
@@ -415,8 +451,29 @@ class Euler final : public Base {
       if (!all) continue;
       const std::string start = time::TaiTime::from_mjd2000_utc(a).iso_utc(0);
       const auto it = done.find(start);
-      if (it != done.end() && it->second >= newest) continue;
+      if (it != done.end() && it->second >= newest && it->second >= indices_changed) continue;
       run_segment(a, b, dates, start);
+      computed_any = true;
+    }
+    if (computed_any) store_periodograms();
+  }
+
+  // The periodogram of each angle's series so far (usable segments, at their mid-times).
+  void store_periodograms() {
+    std::vector<double> t;
+    std::array<std::vector<double>, 3> y;
+    for (const auto& e : store_.euler_segments()) {
+      if (!e.record.value("usable", false)) continue;
+      t.push_back(0.5 * (time::TaiTime::parse_iso_utc(e.start_utc).mjd2000_utc() +
+                         time::TaiTime::parse_iso_utc(e.end_utc).mjd2000_utc()));
+      for (int k = 0; k < 3; ++k) y[k].push_back(e.record["euler_deg"][k].get<double>());
+    }
+    if (t.size() < 6) return;
+    const double span = t.back() - t.front();
+    const char* names[3] = {"alpha", "beta", "gamma"};
+    for (int k = 0; k < 3; ++k) {
+      const euler::Periodogram p = euler::lomb_scargle(t, y[k], std::max(2.5 * o_.segment_days, 2.0), std::max(span, 3.0 * o_.segment_days));
+      store_.put_periodogram({names[k], static_cast<long>(t.size()), p.period_days, p.power, p.false_alarm, ""});
     }
   }
 

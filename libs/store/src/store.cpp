@@ -71,6 +71,22 @@ CREATE TABLE cursor (
   PRIMARY KEY (service, key)
 );
 )sql",
+    R"sql(
+CREATE TABLE periodogram (
+  param TEXT PRIMARY KEY,
+  n INTEGER NOT NULL,
+  period_days REAL, power REAL, false_alarm REAL,
+  computed_utc TEXT NOT NULL
+);
+CREATE TABLE index_file (
+  path TEXT PRIMARY KEY,
+  format TEXT NOT NULL,
+  n_values INTEGER NOT NULL,
+  problems_json TEXT NOT NULL,
+  modified TEXT NOT NULL,
+  checked_utc TEXT NOT NULL
+);
+)sql",
 };
 
 int open_flags(Store::Mode m) {
@@ -323,6 +339,58 @@ std::vector<ProductRecord> Store::products(const std::string& from, const std::s
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), static_cast<long>(q.getColumn(2).getInt64()),
                    static_cast<long>(q.getColumn(3).getInt64()), q.getColumn(4).getString()});
+  }
+  return out;
+}
+
+void Store::put_periodogram(const PeriodogramRecord& p) {
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  SQLite::Statement q(db_,
+                      "INSERT INTO periodogram (param, n, period_days, power, false_alarm, computed_utc) VALUES (?, ?, ?, ?, ?, ?) "
+                      "ON CONFLICT(param) DO UPDATE SET n = excluded.n, period_days = excluded.period_days, "
+                      "power = excluded.power, false_alarm = excluded.false_alarm, computed_utc = excluded.computed_utc");
+  q.bind(1, p.param);
+  q.bind(2, static_cast<std::int64_t>(p.n));
+  q.bind(3, p.period_days);
+  q.bind(4, p.power);
+  q.bind(5, p.false_alarm);
+  q.bind(6, p.computed_utc.empty() ? now_utc() : p.computed_utc);
+  q.exec();
+  tx.commit();
+}
+
+std::vector<PeriodogramRecord> Store::periodograms() {
+  SQLite::Statement q(db_, "SELECT param, n, period_days, power, false_alarm, computed_utc FROM periodogram ORDER BY param");
+  std::vector<PeriodogramRecord> out;
+  while (q.executeStep()) {
+    out.push_back({q.getColumn(0).getString(), static_cast<long>(q.getColumn(1).getInt64()), q.getColumn(2).getDouble(),
+                   q.getColumn(3).getDouble(), q.getColumn(4).getDouble(), q.getColumn(5).getString()});
+  }
+  return out;
+}
+
+void Store::put_index_file(const IndexFileRecord& f) {
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  SQLite::Statement q(db_,
+                      "INSERT INTO index_file (path, format, n_values, problems_json, modified, checked_utc) VALUES (?, ?, ?, ?, ?, ?) "
+                      "ON CONFLICT(path) DO UPDATE SET format = excluded.format, n_values = excluded.n_values, "
+                      "problems_json = excluded.problems_json, modified = excluded.modified, checked_utc = excluded.checked_utc");
+  q.bind(1, f.path);
+  q.bind(2, f.format);
+  q.bind(3, static_cast<std::int64_t>(f.values));
+  q.bind(4, f.problems.dump());
+  q.bind(5, f.modified);
+  q.bind(6, f.checked_utc.empty() ? now_utc() : f.checked_utc);
+  q.exec();
+  tx.commit();
+}
+
+std::vector<IndexFileRecord> Store::index_files() {
+  SQLite::Statement q(db_, "SELECT path, format, n_values, problems_json, modified, checked_utc FROM index_file ORDER BY path");
+  std::vector<IndexFileRecord> out;
+  while (q.executeStep()) {
+    out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), static_cast<long>(q.getColumn(2).getInt64()),
+                   nlohmann::json::parse(q.getColumn(3).getString()), q.getColumn(4).getString(), q.getColumn(5).getString()});
   }
   return out;
 }

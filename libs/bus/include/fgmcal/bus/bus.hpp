@@ -31,6 +31,7 @@ inline constexpr const char* packets = "tm.packets";         ///< payload: conca
 inline constexpr const char* raw = "tm.raw";                 ///< live input (PUSH → PULL): recorded octets as received
 inline constexpr const char* day_complete = "day.complete";  ///< payload: {"date"}
 inline constexpr const char* late_data = "day.late";         ///< payload: {"date"}: a completed day changed
+inline constexpr const char* indices = "indices.updated";    ///< payload: {"path", "format", "values", "problems"}
 inline constexpr const char* scalar_done = "scalar.done";    ///< payload: {"date", "usable"}
 inline constexpr const char* euler_done = "euler.done";      ///< payload: {"start_utc", "end_utc", "usable"}
 inline constexpr const char* product_done = "product.done";  ///< payload: {"date", "path"}

@@ -15,7 +15,7 @@
 
 namespace fgmcal::store {
 
-inline constexpr int kSchemaVersion = 1;
+inline constexpr int kSchemaVersion = 2;
 
 struct IngestDay {
   std::string date;           ///< YYYY-MM-DD (UTC)
@@ -43,6 +43,20 @@ struct ProductRecord {
   long calibration_version = 0;
   long rows = 0;
   std::string written_utc;
+};
+
+struct PeriodogramRecord {
+  std::string param;  ///< alpha, beta or gamma
+  long n = 0;         ///< segments in the series
+  double period_days = 0.0, power = 0.0, false_alarm = 1.0;
+  std::string computed_utc;
+};
+
+struct IndexFileRecord {
+  std::string path, format;
+  long values = 0;
+  nlohmann::json problems = nlohmann::json::array();
+  std::string modified, checked_utc;
 };
 
 class StoreError : public std::runtime_error {
@@ -79,6 +93,14 @@ class Store {
 
   void put_product(const ProductRecord& p);
   std::vector<ProductRecord> products(const std::string& from = "", const std::string& to = "");
+
+  // The periodogram of each Euler angle's series so far.
+  void put_periodogram(const PeriodogramRecord& p);
+  std::vector<PeriodogramRecord> periodograms();
+
+  // Index files seen by the ingest service, with what reading them gave.
+  void put_index_file(const IndexFileRecord& f);
+  std::vector<IndexFileRecord> index_files();
 
   // Per-service cursors (what each consumer has processed), for restarts.
   void set_cursor(const std::string& service, const std::string& key, const std::string& value);
