@@ -163,10 +163,17 @@ void run_pipeline(const PipelineArgs& a) {
   std::printf("peak memory:%s\n", memory.c_str());
   for (const auto& r : s.scalar_days()) {
     const auto& d = r.record;
-    std::printf("  scalar %s %s: b = %.3f %.3f %.3f nT, S = %.7f %.7f %.7f, rms %.4f nT\n", r.date.c_str(),
-                d.value("usable", false) ? "usable" : "UNUSABLE", d["offsets_nT"][0].get<double>(), d["offsets_nT"][1].get<double>(),
-                d["offsets_nT"][2].get<double>(), d["sensitivities"][0].get<double>(), d["sensitivities"][1].get<double>(),
-                d["sensitivities"][2].get<double>(), d.value("rms_nT", 0.0));
+    const auto& sg = d["sigma"];
+    std::printf("  scalar %s %s: b = %.3f %.3f %.3f nT (± %.3f %.3f %.3f), S = %.7f %.7f %.7f (± %.1e %.1e %.1e), "
+                "u = %.5f %.5f %.5f deg (± %.1e %.1e %.1e), rms %.4f nT\n",
+                r.date.c_str(), d.value("usable", false) ? "usable" : "UNUSABLE", d["offsets_nT"][0].get<double>(),
+                d["offsets_nT"][1].get<double>(), d["offsets_nT"][2].get<double>(), sg["offsets_nT"][0].get<double>(),
+                sg["offsets_nT"][1].get<double>(), sg["offsets_nT"][2].get<double>(), d["sensitivities"][0].get<double>(),
+                d["sensitivities"][1].get<double>(), d["sensitivities"][2].get<double>(), sg["sensitivities"][0].get<double>(),
+                sg["sensitivities"][1].get<double>(), sg["sensitivities"][2].get<double>(),
+                d["nonorthogonality_deg"][0].get<double>(), d["nonorthogonality_deg"][1].get<double>(),
+                d["nonorthogonality_deg"][2].get<double>(), sg["nonorthogonality_deg"][0].get<double>(),
+                sg["nonorthogonality_deg"][1].get<double>(), sg["nonorthogonality_deg"][2].get<double>(), d.value("rms_nT", 0.0));
   }
   for (const auto& e : s.euler_segments()) {
     const auto& d = e.record;
