@@ -68,9 +68,12 @@ TEST(BadInput, ServicesKeepRunningAndGoodDataIsProcessed) {
   EXPECT_FALSE(scal[2]["usable"].get<bool>());  // 50 packets: too few pairs, reported, not used
   EXPECT_NE(scal[2].value("reason", std::string()).find("too few"), std::string::npos);
   const json ing = json::parse(run_command(fgmcal_bin() + " history --db " + db + " ingest --format json", false).out);
-  ASSERT_FALSE(ing.empty());
-  EXPECT_GE(ing.back()["rejected"]["crc"].get<int>(), 1);
-  EXPECT_GE(ing.back()["rejected"]["truncated"].get<int>(), 1);
+  ASSERT_GE(ing.size(), 2u);
+  // The junk is counted on the day its file brought, the cut packet on the next.
+  EXPECT_EQ(ing[0]["date"], "2023-11-20");
+  EXPECT_GE(ing[0]["rejected"]["crc"].get<int>(), 1);
+  EXPECT_EQ(ing[1]["date"], "2023-11-21");
+  EXPECT_GE(ing[1]["rejected"]["truncated"].get<int>(), 1);
   // Both good days have usable Euler segments and products; the jump's day is reported unusable.
   const json eul = json::parse(run_command(fgmcal_bin() + " history --db " + db + " euler --format json", false).out);
   ASSERT_EQ(eul.size(), 3u);

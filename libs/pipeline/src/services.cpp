@@ -164,6 +164,7 @@ class Ingest final : public Base {
         if (d.counts.contains(n)) days_[d.date].valid[telemetry::apid_index(a)] = d.counts[n].value("valid", std::uint64_t{0});
       }
       days_[d.date].complete = d.complete;
+      if (d.rejected.is_object() && !d.rejected.empty()) days_[d.date].rejected = d.rejected;
     }
     if (auto m = store_.cursor(name_, "max_time")) max_time_ = std::stod(*m);
     for (const auto& f : store_.index_files()) index_seen_[f.path] = f.modified;  // read again only when changed
@@ -172,6 +173,7 @@ class Ingest final : public Base {
  private:
   struct Day {
     std::array<std::uint64_t, 6> valid{};  // per APID, in the order of kAllApids
+    nlohmann::json rejected = {{"crc", 0}, {"length", 0}, {"version", 0}, {"apid", 0}, {"truncated", 0}, {"non_finite", 0}};
     bool complete = false;
     bool dirty = false;
     [[nodiscard]] nlohmann::json counts() const {
@@ -269,7 +271,7 @@ class Ingest final : public Base {
     }
     for (auto& [date, d] : days_) {
       if (!d.dirty) continue;
-      store_.put_ingest_day({date, d.counts(), rejected_, d.complete, ""});
+      store_.put_ingest_day({date, d.counts(), d.rejected, d.complete, ""});
       d.dirty = false;
       if (complete_now_.count(date)) {
         pub_.send_json(bus::topic::day_complete, {{"date", date}});
@@ -317,6 +319,7 @@ class Ingest final : public Base {
       Day& day = days_[date];
       ++day.valid[telemetry::apid_index(p.apid)];
       day.dirty = true;
+      last_date_ = date;
       max_time_ = std::max(max_time_, t);
     }, [&](const telemetry::RejectEvent& e) {
       log_.warn("packet_rejected", "file={} offset={} reason={}", path, offset + e.offset, telemetry::status_name(e.reason));
@@ -347,13 +350,19 @@ class Ingest final : public Base {
       pub_.send(bus::topic::packets, bytes, tai_of_date(date));
       if (days_[date].complete) days_[date].dirty = true;  // late data for a completed day
     }
+    // A rejected stretch has no trustworthy time tag: it is counted on the day of
+    // the batch's last accepted packet (the day its file or stream was bringing).
     const auto& st = reader.stats();
-    rejected_["crc"] = rejected_.value("crc", 0) + st.rejected.crc;
-    rejected_["length"] = rejected_.value("length", 0) + st.rejected.length;
-    rejected_["version"] = rejected_.value("version", 0) + st.rejected.version;
-    rejected_["apid"] = rejected_.value("apid", 0) + st.rejected.apid;
-    rejected_["truncated"] = rejected_.value("truncated", 0) + st.rejected.truncated;
-    rejected_["non_finite"] = rejected_.value("non_finite", 0) + st.rejected.non_finite;
+    if (st.rejected.total() > 0 && !last_date_.empty()) {
+      auto& r = days_[last_date_].rejected;
+      r["crc"] = r.value("crc", std::uint64_t{0}) + st.rejected.crc;
+      r["length"] = r.value("length", std::uint64_t{0}) + st.rejected.length;
+      r["version"] = r.value("version", std::uint64_t{0}) + st.rejected.version;
+      r["apid"] = r.value("apid", std::uint64_t{0}) + st.rejected.apid;
+      r["truncated"] = r.value("truncated", std::uint64_t{0}) + st.rejected.truncated;
+      r["non_finite"] = r.value("non_finite", std::uint64_t{0}) + st.rejected.non_finite;
+      days_[last_date_].dirty = true;
+    }
     store_.set_cursor(name_, key, std::to_string(offset + consumed));
     store_.set_cursor(name_, "max_time", std::to_string(max_time_));
     if (consumed == 0) return Read::held;
@@ -363,7 +372,7 @@ class Ingest final : public Base {
   std::map<std::string, Day> days_;
   std::map<std::string, std::pair<std::uintmax_t, std::chrono::steady_clock::time_point>> sizes_;  // size, since when
   std::set<std::string> complete_now_;
-  nlohmann::json rejected_ = nlohmann::json::object();
+  std::string last_date_;  // day of the last accepted packet
   double max_time_ = 0.0;
   std::chrono::steady_clock::time_point last_data_ = std::chrono::steady_clock::now();
   zmq::socket_t input_;
