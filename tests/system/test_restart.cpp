@@ -71,20 +71,34 @@ void kill9(const fs::path& run, const char* svc) {
   kill(pid, SIGKILL);
   for (int i = 0; i < 100 && kill(pid, 0) == 0; ++i) std::this_thread::sleep_for(20ms);
 }
+// A simulated mission and the four services on it, started and stopped by deploy/run-local.sh.
+struct LocalPipeline {
+  fs::path dir, work;
+  fgmcal::config::Config c;
+  std::string cfg, script = std::string(FGMCAL_SOURCE_DIR) + "/deploy/run-local.sh";
+
+  LocalPipeline(const char* name, int days, std::uint64_t seed) {
+    json sc;
+    sc["swarm"] = {{"enabled", false}};
+    dir = fgmcal::test::run_sim(name, days, 0.5, seed, sc);
+    work = dir / "work";
+    fs::create_directories(work / "spool");
+    c = local_config(dir, work);
+    cfg = (work / "config.json").string();
+    std::ofstream(cfg) << c.to_json().dump(2);
+  }
+  /// Starts the services not running (all of them the first time).
+  int start() const { return run_command(script + " start " + cfg + " " + std::string(FGMCAL_BIN_DIR)).status; }
+  int stop() const { return run_command(script + " stop " + cfg).status; }
+};
 }  // namespace
 
 TEST(Restart, KillEveryServiceInTurnNothingLostOrRepeated) {
-  json sc;
-  sc["swarm"] = {{"enabled", false}};
-  const auto dir = fgmcal::test::run_sim("restart", 3, 0.5, 17, sc);
-  const fs::path work = dir / "work";
-  fs::create_directories(work / "spool");
-  const fgmcal::config::Config c = local_config(dir, work);
-  const std::string cfg = (work / "config.json").string();
-  std::ofstream(cfg) << c.to_json().dump(2);
-  const std::string script = std::string(FGMCAL_SOURCE_DIR) + "/deploy/run-local.sh";
-  const std::string bin = std::string(FGMCAL_BIN_DIR);
-  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  const LocalPipeline lp("restart", 3, 17);
+  const fs::path& dir = lp.dir;
+  const fs::path& work = lp.work;
+  const auto& c = lp.c;
+  ASSERT_EQ(lp.start(), 0);
   const fs::path run = work / "run";
   std::vector<fs::path> days;
   for (const auto& e : fs::directory_iterator(dir / "telemetry")) days.push_back(e.path());
@@ -101,23 +115,23 @@ TEST(Restart, KillEveryServiceInTurnNothingLostOrRepeated) {
   feed(days[0]);
   ASSERT_TRUE(wait_for(db, [](auto& s) { return !s.ingest_days().empty(); }));
   kill9(run, "ingest");
-  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  ASSERT_EQ(lp.start(), 0);
   // Day 2 in; once day 1 is calibrated, kill the scalar service (day 2 may be in progress).
   feed(days[1]);
   ASSERT_TRUE(wait_for(db, [](auto& s) { return !s.scalar_days().empty(); }));
   kill9(run, "scalar");
-  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  ASSERT_EQ(lp.start(), 0);
   // Day 3 in; kill the Euler service after its first segment, and the product writer after its first product.
   feed(days[2]);
   ASSERT_TRUE(wait_for(db, [](auto& s) { return !s.euler_segments().empty(); }));
   kill9(run, "euler");
-  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  ASSERT_EQ(lp.start(), 0);
   ASSERT_TRUE(wait_for(db, [](auto& s) { return !s.products().empty(); }));
   kill9(run, "products");
-  ASSERT_EQ(run_command(script + " start " + cfg + " " + bin).status, 0);
+  ASSERT_EQ(lp.start(), 0);
   // Everything done.
   ASSERT_TRUE(wait_for(db, [](auto& s) { return s.products().size() == 3 && s.euler_segments().size() == 3; }, 180s));
-  ASSERT_EQ(run_command(script + " stop " + cfg).status, 0);
+  ASSERT_EQ(lp.stop(), 0);
 
   // The history equals an uninterrupted computation (the batch tools on the same data).
   const std::string tm = (dir / "telemetry").string(), pf = c.paths.preflight;
@@ -157,21 +171,15 @@ TEST(Restart, KillEveryServiceInTurnNothingLostOrRepeated) {
 }
 
 TEST(LiveInput, ReplayToTheSocketEqualsTheBatchTools) {
-  json sc;
-  sc["swarm"] = {{"enabled", false}};
-  const auto dir = fgmcal::test::run_sim("live", 2, 0.5, 29, sc);
-  const fs::path work = dir / "work";
-  fs::create_directories(work / "spool");
-  const fgmcal::config::Config c = local_config(dir, work);
-  const std::string cfg = (work / "config.json").string();
-  std::ofstream(cfg) << c.to_json().dump(2);
-  const std::string script = std::string(FGMCAL_SOURCE_DIR) + "/deploy/run-local.sh";
-  ASSERT_EQ(run_command(script + " start " + cfg + " " + std::string(FGMCAL_BIN_DIR)).status, 0);
+  const LocalPipeline lp("live", 2, 29);
+  const fs::path& dir = lp.dir;
+  const auto& c = lp.c;
+  ASSERT_EQ(lp.start(), 0);
   const std::string tm = (dir / "telemetry").string();
   const auto r = run_command(fgmcal_bin() + " replay --input " + tm + " --to " + c.endpoints.input + " --max");
   EXPECT_EQ(r.status, 0) << r.out;
   const bool done = wait_for(c.paths.database, [](auto& s) { return s.products().size() == 2; }, 180s);
-  ASSERT_EQ(run_command(script + " stop " + cfg).status, 0);
+  ASSERT_EQ(lp.stop(), 0);
   ASSERT_TRUE(done);
   const json batch = json::parse(run_command(fgmcal_bin() + " calibrate-scalar --telemetry " + tm + " --preflight " +
                                                  c.paths.preflight + " --json", false).out);
