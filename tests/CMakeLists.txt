@@ -18,7 +18,7 @@ fgmcal_test(test_core_unit unit
   unit/test_time.cpp unit/test_rotation.cpp unit/test_frames.cpp)
 fgmcal_test(test_core_files functional functional/test_eop.cpp)
 fgmcal_test(test_geomag_unit unit
-  unit/test_synthesis.cpp unit/test_time_dependence.cpp)
+  unit/test_synthesis.cpp unit/test_time_dependence.cpp unit/test_design.cpp)
 fgmcal_test(test_geomag_reference functional
   functional/test_geomag_reference.cpp functional/test_model_files.cpp)
 fgmcal_test(test_cli_field functional functional/test_cli_field.cpp)

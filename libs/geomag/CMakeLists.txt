@@ -5,6 +5,7 @@ add_library(fgmcal_geomag
   src/readers.cpp
   src/synthesis.cpp
   src/field_model.cpp
+  src/design.cpp
 )
 add_library(fgmcal::geomag ALIAS fgmcal_geomag)
 target_include_directories(fgmcal_geomag PUBLIC include)
