@@ -42,6 +42,7 @@ find_package(spdlog REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(SQLiteCpp REQUIRED)
 find_package(cppzmq REQUIRED)
+find_package(Threads REQUIRED)
 
 add_subdirectory(libs)
 add_subdirectory(services)

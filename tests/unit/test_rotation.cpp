@@ -111,3 +111,17 @@ TEST(Euler323, MissionAnglesRoundTrip) {
   const auto back = euler323_from_dcm(dcm_from_euler323(e));
   for (int k = 0; k < 3; ++k) EXPECT_NEAR(back[k], e[k], 1e-14);
 }
+
+TEST(Euler323, PartialsMatchCentralDifferences) {
+  const std::array<double, 3> e{1.2, 0.7, -2.1};
+  const auto d = dcm_euler323_partials(e);
+  const double h = 1e-6;
+  for (int k = 0; k < 3; ++k) {
+    auto ep = e, em = e;
+    ep[k] += h;
+    em[k] -= h;
+    const Mat3 num = (dcm_from_euler323(ep) - dcm_from_euler323(em)) / (2 * h);
+    // Central difference error ~ h²/6 · |R'''| ≈ 2e-13 plus rounding 1e-16/h ≈ 1e-10.
+    EXPECT_LT((num - d[k]).cwiseAbs().maxCoeff(), 1e-9) << "angle " << k;
+  }
+}

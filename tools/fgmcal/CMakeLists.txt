@@ -9,9 +9,10 @@ add_executable(fgmcal
   cmd_history.cpp
   cmd_pipeline.cpp
   cmd_replay.cpp
+  cmd_invert.cpp
   paths.cpp
 )
-target_link_libraries(fgmcal PRIVATE fgmcal::bus fgmcal::config fgmcal::store fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
+target_link_libraries(fgmcal PRIVATE fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
 target_compile_definitions(fgmcal PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
   FGMCAL_INSTALL_DATADIR="${CMAKE_INSTALL_PREFIX}/share/fgmcal")
 install(TARGETS fgmcal RUNTIME DESTINATION bin)

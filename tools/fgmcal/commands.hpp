@@ -19,6 +19,7 @@ void register_estimate_euler(CLI::App& app);
 void register_history(CLI::App& app);  ///< history, trend, periodogram
 void register_pipeline(CLI::App& app);
 void register_replay(CLI::App& app);
+void register_invert(CLI::App& app);
 
 /// Version string stored with every result.
 inline constexpr const char* kSoftwareVersion = "fgmcal 0.1.0";

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   fgmcal::cli::register_history(app);
   fgmcal::cli::register_pipeline(app);
   fgmcal::cli::register_replay(app);
+  fgmcal::cli::register_invert(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -12,39 +12,7 @@ namespace {
 
 using nlohmann::json;
 
-// Reads the keys a section lists and rejects the others.
-class Section {
- public:
-  Section(const json& j, std::string path) : j_(j), path_(std::move(path)) {
-    if (!j_.is_object()) throw ConfigError("configuration key '" + path_ + "' must be an object");
-  }
-  template <class T>
-  Section& operator()(const char* key, T& v) {
-    seen_.insert(key);
-    if (!j_.contains(key)) return *this;
-    try {
-      v = j_.at(key).get<T>();
-    } catch (const json::exception&) {
-      throw ConfigError("configuration key '" + path_ + key + "' has the wrong type");
-    }
-    return *this;
-  }
-  void done() const {
-    for (const auto& [k, v] : j_.items()) {
-      if (!seen_.count(k)) throw ConfigError("unknown configuration key '" + path_ + k + "'");
-    }
-  }
-
- private:
-  const json& j_;
-  std::string path_;
-  std::set<std::string> seen_;
-};
-
-const json& sub(const json& j, const char* key) {
-  static const json empty = json::object();
-  return j.contains(key) ? j.at(key) : empty;
-}
+const json& sub(const json& j, const char* key) { return Section::sub(j, key); }
 
 bool endpoint_ok(const std::string& e) {
   return e.rfind("tcp://", 0) == 0 || e.rfind("ipc://", 0) == 0 || e.rfind("inproc://", 0) == 0;

@@ -65,6 +65,20 @@ Mat3 r3(double x) {
 
 Mat3 dcm_from_euler323(const std::array<double, 3>& e) { return r3(e[2]) * r2(e[1]) * r3(e[0]); }
 
+std::array<Mat3, 3> dcm_euler323_partials(const std::array<double, 3>& e) {
+  auto d3 = [](double x) {
+    Mat3 m;
+    m << -std::sin(x), std::cos(x), 0, -std::cos(x), -std::sin(x), 0, 0, 0, 0;
+    return m;
+  };
+  auto d2 = [](double x) {
+    Mat3 m;
+    m << -std::sin(x), 0, -std::cos(x), 0, 0, 0, std::cos(x), 0, -std::sin(x);
+    return m;
+  };
+  return {r3(e[2]) * r2(e[1]) * d3(e[0]), r3(e[2]) * d2(e[1]) * r3(e[0]), d3(e[2]) * r2(e[1]) * r3(e[0])};
+}
+
 std::array<double, 3> euler323_from_dcm(const Mat3& m) {
   // From R3(γ)R2(β)R3(α): m20 = sβ cα, m21 = sβ sα, m22 = cβ, m02 = −cγ sβ, m12 = sγ sβ;
   // the upper 2×2 block gives (1+cβ)·(cos, sin)(α+γ) and (1−cβ)·(−cos, sin)(γ−α).

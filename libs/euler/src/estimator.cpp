@@ -18,23 +18,6 @@ double robust_sigma(const std::vector<double>& r) {
   return std::max(calib::robust_sigma(r, scratch), 1e-9);
 }
 
-// ∂R/∂(α, β, γ) of R = R3(γ) R2(β) R3(α) (passive rotations of ICD §2).
-std::array<Mat3, 3> dR(const std::array<double, 3>& e) {
-  auto d3 = [](double x) {
-    Mat3 m;
-    m << -std::sin(x), std::cos(x), 0, -std::cos(x), -std::sin(x), 0, 0, 0, 0;
-    return m;
-  };
-  auto d2 = [](double x) {
-    Mat3 m;
-    m << -std::sin(x), 0, -std::cos(x), 0, 0, 0, std::cos(x), 0, -std::sin(x);
-    return m;
-  };
-  using rotation::r2;
-  using rotation::r3;
-  return {r3(e[2]) * r2(e[1]) * d3(e[0]), r3(e[2]) * d2(e[1]) * r3(e[0]), d3(e[2]) * r2(e[1]) * r3(e[0])};
-}
-
 // Columns of the external-field design in the ITRF: uniform degree-1 field
 // (q10, q11, s11) and its Dst-driven counterpart with induction.
 Eigen::Matrix<double, 3, 6> external_design(double dst, const Vec3& r, double q1) {
@@ -105,7 +88,7 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
   // One pass: residuals (b − R a'), and the Huber-weighted normal equations for scale σ.
   auto pass = [&](double c, bool normal) {
     const Mat3 R = rotation::dcm_from_euler323(e);
-    const auto D = dR(e);
+    const auto D = rotation::dcm_euler323_partials(e);
     const Eigen::Matrix<double, 6, 1> pv(p.data());
     A.setZero();
     g.setZero();

@@ -48,6 +48,10 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
   for (std::size_t i = dataset::lower_index(d.fgm, t_from); i < d.fgm.size() && d.fgm[i].t < t_to; ++i) {
     const dataset::FgmSample& f = d.fgm[i];
     ++st.fgm;
+    if (o.min_spacing_s > 0.0 && !out.empty() && f.t < out.back().t + o.min_spacing_s - 1e-6) {
+      ++st.decimated;
+      continue;
+    }
     const auto whole = static_cast<std::int64_t>(std::floor(f.t));
     const time::TaiTime tag = time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole));
     const double mjd = tag.mjd2000_utc();

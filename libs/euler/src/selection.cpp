@@ -51,7 +51,7 @@ std::map<std::string, std::size_t> apply_selection(std::vector<VectorSample>& v,
       }
     };
     if (sel.kp_max) check(s.kp, sel.kp_strict ? !(s.kp < *sel.kp_max) : !(s.kp <= *sel.kp_max), kKp);
-    if (sel.dst_abs_max_nT) check(s.dst, !(std::abs(s.dst) < *sel.dst_abs_max_nT), kDst);
+    if (sel.dst_abs_max_nT) check(s.dst, sel.dst_inclusive ? !(std::abs(s.dst) <= *sel.dst_abs_max_nT) : !(std::abs(s.dst) < *sel.dst_abs_max_nT), kDst);
     if (sel.ddst_dt_abs_max_nT_per_h) check(s.ddst_dt, !(std::abs(s.ddst_dt) < *sel.ddst_dt_abs_max_nT_per_h), kDstRate);
     if (sel.imf_by_abs_max_nT) check(s.imf_by, !(std::abs(s.imf_by) < *sel.imf_by_abs_max_nT), kImfBy);
     if (sel.mlt_window_h && !in_window(s.mlt_h, *sel.mlt_window_h)) f |= kMlt;

@@ -10,12 +10,10 @@
 #include <string>
 #include <vector>
 
+#include "fgmcal/config/section.hpp"
+
 namespace fgmcal::config {
 
-class ConfigError : public std::runtime_error {
- public:
-  using std::runtime_error::runtime_error;
-};
 
 struct Paths {
   std::string spool = "spool";          ///< telemetry arrives here (files, possibly growing)

@@ -42,6 +42,8 @@ Mat3 r3(double x);
 
 /// R(ε) = R3(γ) R2(β) R3(α); angles in radians.
 Mat3 dcm_from_euler323(const std::array<double, 3>& alpha_beta_gamma);
+/// ∂R/∂α, ∂R/∂β, ∂R/∂γ of dcm_from_euler323.
+std::array<Mat3, 3> dcm_euler323_partials(const std::array<double, 3>& alpha_beta_gamma);
 /// Angles from a rotation matrix: β in [0, π], α and γ in (−π, π]. At β = 0
 /// or π only α ± γ is defined; α is then set to 0 and γ carries the rotation.
 std::array<double, 3> euler323_from_dcm(const Mat3& dcm);

@@ -54,10 +54,11 @@ struct GeometryOptions {
   double max_attitude_gap_s = 0.0;  ///< 0: 1.5 × the ASC cadence
   double max_position_gap_s = 0.0;  ///< 0: 1.5 × the GPS cadence
   int model_nmax = 60;
+  double min_spacing_s = 0.0;  ///< > 0: keep samples at least this far apart (decimation before selection)
 };
 
 struct GeometryStats {
-  std::size_t fgm = 0, built = 0, no_scalar = 0, no_attitude = 0, no_position = 0;
+  std::size_t fgm = 0, built = 0, no_scalar = 0, no_attitude = 0, no_position = 0, decimated = 0;
 };
 
 /// Builds the samples of [t_from, t_to) (TAI s): calibration, interpolated
@@ -83,7 +84,8 @@ const char* criterion_name(Criterion c);
 struct Selection {
   std::optional<double> kp_max;                 ///< Kp ≤ kp_max (or < with strict)
   bool kp_strict = false;
-  std::optional<double> dst_abs_max_nT;         ///< |Dst| < max (strict)
+  std::optional<double> dst_abs_max_nT;         ///< |Dst| < max (strict), or ≤ with dst_inclusive
+  bool dst_inclusive = false;
   std::optional<double> ddst_dt_abs_max_nT_per_h;
   std::optional<double> imf_by_abs_max_nT;
   std::optional<std::array<double, 2>> mlt_window_h;  ///< [from, to), may wrap midnight

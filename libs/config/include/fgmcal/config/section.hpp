@@ -1,0 +1,62 @@
+// Strict reading of one JSON object of a configuration: each key the reader
+// asks for is typed-checked, and done() rejects every key nobody asked for,
+// naming the full key path ("selection.kp_max").
+#pragma once
+
+#include <nlohmann/json.hpp>
+#include <set>
+#include <stdexcept>
+#include <string>
+
+namespace fgmcal::config {
+
+class ConfigError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+class Section {
+ public:
+  /// `path` is the prefix of the keys in messages: "" at the top, "selection." below.
+  Section(const nlohmann::json& j, std::string path) : j_(j), path_(std::move(path)) {
+    if (!j_.is_object()) {
+      throw ConfigError("configuration key '" + (path_.empty() ? std::string("(top)") : path_.substr(0, path_.size() - 1)) +
+                        "' must be an object");
+    }
+  }
+  /// Reads `key` into v when present (v keeps its default otherwise).
+  template <class T>
+  Section& operator()(const char* key, T& v) {
+    seen_.insert(key);
+    if (!j_.contains(key)) return *this;
+    try {
+      v = j_.at(key).get<T>();
+    } catch (const nlohmann::json::exception&) {
+      throw ConfigError("configuration key '" + path_ + key + "' has the wrong type");
+    }
+    return *this;
+  }
+  /// Marks `key` as known without reading it (a sub-section read by its own Section).
+  Section& known(const char* key) {
+    seen_.insert(key);
+    return *this;
+  }
+  [[nodiscard]] bool has(const char* key) const { return j_.contains(key); }
+  void done() const {
+    for (const auto& [k, v] : j_.items()) {
+      if (!seen_.count(k)) throw ConfigError("unknown configuration key '" + path_ + k + "'");
+    }
+  }
+  /// The sub-object at `key`, or an empty object.
+  static const nlohmann::json& sub(const nlohmann::json& j, const char* key) {
+    static const nlohmann::json empty = nlohmann::json::object();
+    return j.contains(key) ? j.at(key) : empty;
+  }
+
+ private:
+  const nlohmann::json& j_;
+  std::string path_;
+  std::set<std::string> seen_;
+};
+
+}  // namespace fgmcal::config

@@ -1,0 +1,209 @@
+// The joint-inversion solver on synthetic observations from a known model:
+// exact recovery without noise, robust recovery with noise and outliers,
+// covariance consistent with the scatter, and clear errors for data that
+// cannot determine the parameters.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+
+#include "fgmcal/core/rotation.hpp"
+#include "fgmcal/geomag/design.hpp"
+#include "fgmcal/invert/inversion.hpp"
+#include "fgmcal/invert/run.hpp"
+
+using namespace fgmcal;
+using namespace fgmcal::invert;
+
+namespace {
+
+constexpr double kDeg = M_PI / 180.0;
+
+struct Truth {
+  std::vector<double> gi, ge;
+  std::array<double, 3> dst{-0.85, 0.04, -0.03};
+  std::vector<std::array<double, 3>> euler;
+  double q1 = 0.27;
+};
+
+// B in NEC from the truth, with the same conventions as the solver documents (eq. 9).
+Eigen::Vector3d field_nec(const Truth& t, int ni, int ne, double r, double th, double ph, double dst) {
+  const geomag::DesignBasis bi(ni), be(std::max(1, ne));
+  std::vector<double> br(bi.count()), bt(bi.count()), bp(bi.count()), er(be.count()), et(be.count()), ep(be.count());
+  bi.compute(geomag::Source::internal, r, th, ph, br.data(), bt.data(), bp.data());
+  be.compute(geomag::Source::external, r, th, ph, er.data(), et.data(), ep.data());
+  Eigen::Vector3d rtp(0, 0, 0);
+  for (int k = 0; k < bi.count(); ++k) rtp += t.gi[k] * Eigen::Vector3d(br[k], bt[k], bp[k]);
+  for (int k = 0; k < geomag::coefficient_count(ne); ++k) rtp += t.ge[k] * Eigen::Vector3d(er[k], et[k], ep[k]);
+  for (int j = 0; j < 3; ++j)
+    rtp += dst * t.dst[j] * Eigen::Vector3d(er[j] + t.q1 * br[j], et[j] + t.q1 * bt[j], ep[j] + t.q1 * bp[j]);
+  return {-rtp[1], rtp[2], -rtp[0]};
+}
+
+// MSS-1-like vectors below 41°, Swarm-like vectors above 41° and scalars above 55°.
+std::vector<Observation> synthetic(const Truth& t, int ni, int ne, int n, double noise, double outliers,
+                                   std::uint64_t seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  std::normal_distribution<double> g(0.0, noise);
+  std::vector<Observation> out;
+  const int sets = static_cast<int>(t.euler.size());
+  for (int i = 0; i < n; ++i) {
+    Observation ob;
+    const int kind = i % 3;
+    const double lat = kind == 0 ? (-41.0 + 82.0 * u(rng)) : (41.0 + 49.0 * u(rng)) * (u(rng) < 0.5 ? -1 : 1);
+    ob.theta = (90.0 - lat) * kDeg;
+    ob.phi = 2 * M_PI * u(rng);
+    ob.r_km = 6371.2 + 440.0 + 30.0 * u(rng);
+    ob.dst = -30.0 + 40.0 * u(rng);
+    ob.mjd2000 = 8700.0 + i * 1e-3;
+    const Eigen::Vector3d b = field_nec(t, ni, ne, ob.r_km, ob.theta, ob.phi, ob.dst);
+    auto bad = [&] { return u(rng) < outliers ? 40.0 * (u(rng) - 0.5) : 0.0; };
+    if (kind == 0) {
+      ob.kind = Kind::mss1_vector;
+      ob.segment = i % sets;
+      const std::array<double, 3> q{2 * M_PI * u(rng), M_PI * u(rng), 2 * M_PI * u(rng)};
+      ob.nec_from_asc = rotation::dcm_from_euler323(q).transpose();  // any attitude
+      const Eigen::Vector3d b_asc = ob.nec_from_asc.transpose() * b;
+      ob.value = rotation::dcm_from_euler323(t.euler[ob.segment]) * b_asc +
+                 Eigen::Vector3d(g(rng) + bad(), g(rng) + bad(), g(rng) + bad());
+    } else if (kind == 1 || std::abs(lat) < 55.0) {
+      ob.kind = Kind::swarm_vector;
+      ob.value = b + Eigen::Vector3d(g(rng) + bad(), g(rng) + bad(), g(rng) + bad());
+    } else {
+      ob.kind = Kind::swarm_scalar;
+      ob.value = Eigen::Vector3d(b.norm() + g(rng) + bad(), 0, 0);
+    }
+    out.push_back(ob);
+  }
+  return out;
+}
+
+Truth make_truth(int ni, int ne, int sets, std::uint64_t seed) {
+  Truth t;
+  std::mt19937_64 rng(seed);
+  t.gi.assign(geomag::coefficient_count(ni), 0.0);
+  for (int n = 1; n <= ni; ++n)
+    for (int m = -n; m <= n; ++m) t.gi[geomag::coefficient_index(n, m)] = std::normal_distribution<double>(0, 3e4 / std::pow(4.0, n - 1))(rng);
+  t.gi[0] = -29500.0;
+  t.ge.assign(geomag::coefficient_count(ne), 0.0);
+  for (auto& v : t.ge) v = std::normal_distribution<double>(0, 5.0)(rng);
+  for (int s = 0; s < sets; ++s) t.euler.push_back({(89.93 + 0.01 * s) * kDeg, 55.33 * kDeg, (0.41 - 0.01 * s) * kDeg});
+  return t;
+}
+
+Start start_from(const Truth& t, double angle_error_deg, double field_error_nT) {
+  Start s;
+  s.internal = t.gi;
+  for (std::size_t k = 0; k < s.internal.size(); ++k) s.internal[k] += field_error_nT * ((k % 2) ? 1 : -1);
+  for (auto e : t.euler) {
+    for (auto& a : e) a += angle_error_deg * kDeg;
+    s.euler_rad.push_back(e);
+  }
+  return s;
+}
+
+}  // namespace
+
+TEST(InvertSolver, RecoversTheModelExactlyWithoutNoise) {
+  const Truth t = make_truth(6, 2, 2, 1);
+  const auto obs = synthetic(t, 6, 2, 6000, 0.0, 0.0, 2);
+  SolverOptions o;
+  o.internal_degree = 6;
+  o.external_degree = 2;
+  o.euler_sets = 2;
+  o.threads = 2;
+  const Solution s = solve(obs, o, start_from(t, 0.05, 20.0));
+  ASSERT_TRUE(s.converged);
+  const Layout& L = s.layout;
+  // Noise-free data: what is left is rounding, amplified by the condition number (≤ 1e8 here).
+  for (int k = 0; k < L.ni; ++k) EXPECT_NEAR(s.parameters[k], t.gi[k], 1e-6) << parameter_name(L, k);
+  for (int k = 0; k < L.ne; ++k) EXPECT_NEAR(s.parameters[L.external_at() + k], t.ge[k], 1e-6) << parameter_name(L, L.external_at() + k);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(s.parameters[L.dst_at() + k], t.dst[k], 1e-8);
+  for (int set = 0; set < 2; ++set)
+    for (int a = 0; a < 3; ++a) EXPECT_NEAR(s.parameters[L.euler_at(set) + a], t.euler[set][a], 1e-10) << "set " << set;
+}
+
+TEST(InvertSolver, RobustToOutliersAndHonestAboutItsUncertainty) {
+  const Truth t = make_truth(8, 1, 1, 3);
+  SolverOptions o;
+  o.internal_degree = 8;
+  o.external_degree = 1;
+  o.threads = 2;
+  // Twenty noise realisations: the spread of the estimates against the σ the solver reports.
+  double chi2_angles = 0.0;
+  int dof = 0;
+  for (int rep = 0; rep < 20; ++rep) {
+    const auto obs = synthetic(t, 8, 1, 9000, 0.5, 0.01, 100 + rep);
+    const Solution s = solve(obs, o, start_from(t, 0.02, 5.0));
+    ASSERT_TRUE(s.converged);
+    for (int a = 0; a < 3; ++a) {
+      const double z = (s.parameters[s.layout.euler_at(0) + a] - t.euler[0][a]) / s.sigma[s.layout.euler_at(0) + a];
+      chi2_angles += z * z;
+      ++dof;
+    }
+    // 1 % outliers of up to ±20 nT: the Huber weights keep g10 within a few σ of the truth.
+    EXPECT_LT(std::abs(s.parameters[0] - t.gi[0]), 5 * s.sigma[0]) << "rep " << rep;
+    // The robust scale of each class estimates the injected 0.5 nT (MAD of 3000 values: ±3 %, plus the outliers).
+    for (int c = 0; c < kClassCount; ++c) EXPECT_NEAR(s.class_sigma[c], 0.5, 0.06) << class_name(c);
+  }
+  // χ² of 60 standardised errors: 60 ± 11 (2σ ≈ 22) if σ is right; a σ off by 30 % would give 35 or 100.
+  EXPECT_GT(chi2_angles / dof, 0.6);
+  EXPECT_LT(chi2_angles / dof, 1.45);
+}
+
+TEST(InvertSolver, RefusesDataThatCannotDetermineTheModel) {
+  const Truth t = make_truth(4, 1, 1, 5);
+  auto obs = synthetic(t, 4, 1, 3000, 0.1, 0.0, 6);
+  SolverOptions o;
+  o.internal_degree = 4;
+  o.external_degree = 1;
+  o.euler_sets = 2;  // the second set has no data
+  EXPECT_THROW(solve(obs, o, start_from(t, 0.0, 0.0)), std::runtime_error);
+  // All data at one point cannot separate degree-4 coefficients.
+  for (auto& ob : obs) {
+    ob.theta = 1.0;
+    ob.phi = 0.5;
+  }
+  o.euler_sets = 1;
+  try {
+    solve(obs, o, start_from(t, 0.0, 0.0));
+    FAIL() << "a singular problem was solved";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("least constrained parameter"), std::string::npos) << e.what();
+  }
+}
+
+TEST(InvertConfig, RejectsUnknownKeysAndBadValuesNamingThem) {
+  nlohmann::json j = {{"telemetry", {"tm"}}, {"preflight", "p.json"}, {"indices", "idx"}, {"swarm", {"sw"}},
+                      {"period", {{"start", "2023-11-01"}, {"end", "2023-12-01"}}}, {"output", "out"}};
+  EXPECT_NO_THROW(InversionConfig::from_json(j));
+  const InversionConfig c = InversionConfig::from_json(j);
+  EXPECT_EQ(c.internal_degree, 19);
+  EXPECT_EQ(c.external_degree, 3);
+  EXPECT_DOUBLE_EQ(c.q1_induction, 0.27);
+  EXPECT_DOUBLE_EQ(c.selection.min_spacing_s, 30.0);
+  auto message = [](const nlohmann::json& bad) {
+    try {
+      InversionConfig::from_json(bad);
+    } catch (const std::exception& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  auto k = j;
+  k["selection"] = {{"kp_maximum", 2}};
+  EXPECT_NE(message(k).find("selection.kp_maximum"), std::string::npos) << message(k);
+  k = j;
+  k["period"]["end"] = "2023-10-01";
+  EXPECT_NE(message(k).find("period.end"), std::string::npos) << message(k);
+  k = j;
+  k["selection"] = {{"mlt_window_h", {21}}};
+  EXPECT_NE(message(k).find("mlt_window_h"), std::string::npos) << message(k);
+  k = j;
+  k["degrees"] = {{"internal", "nineteen"}};
+  EXPECT_NE(message(k).find("degrees.internal"), std::string::npos) << message(k);
+  k = j;
+  k.erase("output");
+  EXPECT_NE(message(k).find("output"), std::string::npos) << message(k);
+}
