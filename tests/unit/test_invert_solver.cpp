@@ -7,10 +7,10 @@
 #include <cmath>
 #include <random>
 
-#include "fgmcal/core/rotation.hpp"
-#include "fgmcal/geomag/design.hpp"
+#include "fgmcal/geomag/model.hpp"
 #include "fgmcal/invert/inversion.hpp"
 #include "fgmcal/invert/run.hpp"
+#include "fgmcal/invert/synthetic.hpp"
 
 using namespace fgmcal;
 using namespace fgmcal::invert;
@@ -19,84 +19,33 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-struct Truth {
-  std::vector<double> gi, ge;
-  std::array<double, 3> dst{-0.85, 0.04, -0.03};
-  std::vector<std::array<double, 3>> euler;
-  double q1 = 0.27;
-};
-
-// B in NEC from the truth, with the same conventions as the solver documents (eq. 9).
-Eigen::Vector3d field_nec(const Truth& t, int ni, int ne, double r, double th, double ph, double dst) {
-  const geomag::DesignBasis bi(ni), be(std::max(1, ne));
-  std::vector<double> br(bi.count()), bt(bi.count()), bp(bi.count()), er(be.count()), et(be.count()), ep(be.count());
-  bi.compute(geomag::Source::internal, r, th, ph, br.data(), bt.data(), bp.data());
-  be.compute(geomag::Source::external, r, th, ph, er.data(), et.data(), ep.data());
-  Eigen::Vector3d rtp(0, 0, 0);
-  for (int k = 0; k < bi.count(); ++k) rtp += t.gi[k] * Eigen::Vector3d(br[k], bt[k], bp[k]);
-  for (int k = 0; k < geomag::coefficient_count(ne); ++k) rtp += t.ge[k] * Eigen::Vector3d(er[k], et[k], ep[k]);
-  for (int j = 0; j < 3; ++j)
-    rtp += dst * t.dst[j] * Eigen::Vector3d(er[j] + t.q1 * br[j], et[j] + t.q1 * bt[j], ep[j] + t.q1 * bp[j]);
-  return {-rtp[1], rtp[2], -rtp[0]};
-}
-
-// MSS-1-like vectors below 41°, Swarm-like vectors above 41° and scalars above 55°.
-std::vector<Observation> synthetic(const Truth& t, int ni, int ne, int n, double noise, double outliers,
-                                   std::uint64_t seed) {
+// A field with a realistic decrease with degree, a degree-1 external field with Dst terms, angles per set.
+SyntheticTruth make_truth(int ni, int ne, int sets, std::uint64_t seed) {
+  SyntheticTruth t;
   std::mt19937_64 rng(seed);
-  std::uniform_real_distribution<double> u(0.0, 1.0);
-  std::normal_distribution<double> g(0.0, noise);
-  std::vector<Observation> out;
-  const int sets = static_cast<int>(t.euler.size());
-  for (int i = 0; i < n; ++i) {
-    Observation ob;
-    const int kind = i % 3;
-    const double lat = kind == 0 ? (-41.0 + 82.0 * u(rng)) : (41.0 + 49.0 * u(rng)) * (u(rng) < 0.5 ? -1 : 1);
-    ob.theta = (90.0 - lat) * kDeg;
-    ob.phi = 2 * M_PI * u(rng);
-    ob.r_km = 6371.2 + 440.0 + 30.0 * u(rng);
-    ob.dst = -30.0 + 40.0 * u(rng);
-    ob.mjd2000 = 8700.0 + i * 1e-3;
-    const Eigen::Vector3d b = field_nec(t, ni, ne, ob.r_km, ob.theta, ob.phi, ob.dst);
-    auto bad = [&] { return u(rng) < outliers ? 40.0 * (u(rng) - 0.5) : 0.0; };
-    if (kind == 0) {
-      ob.kind = Kind::mss1_vector;
-      ob.segment = i % sets;
-      const std::array<double, 3> q{2 * M_PI * u(rng), M_PI * u(rng), 2 * M_PI * u(rng)};
-      ob.nec_from_asc = rotation::dcm_from_euler323(q).transpose();  // any attitude
-      const Eigen::Vector3d b_asc = ob.nec_from_asc.transpose() * b;
-      ob.value = rotation::dcm_from_euler323(t.euler[ob.segment]) * b_asc +
-                 Eigen::Vector3d(g(rng) + bad(), g(rng) + bad(), g(rng) + bad());
-    } else if (kind == 1 || std::abs(lat) < 55.0) {
-      ob.kind = Kind::swarm_vector;
-      ob.value = b + Eigen::Vector3d(g(rng) + bad(), g(rng) + bad(), g(rng) + bad());
-    } else {
-      ob.kind = Kind::swarm_scalar;
-      ob.value = Eigen::Vector3d(b.norm() + g(rng) + bad(), 0, 0);
-    }
-    out.push_back(ob);
-  }
-  return out;
-}
-
-Truth make_truth(int ni, int ne, int sets, std::uint64_t seed) {
-  Truth t;
-  std::mt19937_64 rng(seed);
-  t.gi.assign(geomag::coefficient_count(ni), 0.0);
+  t.internal_degree = ni;
+  t.external_degree = ne;
+  t.internal.assign(geomag::coefficient_count(ni), 0.0);
   for (int n = 1; n <= ni; ++n)
-    for (int m = -n; m <= n; ++m) t.gi[geomag::coefficient_index(n, m)] = std::normal_distribution<double>(0, 3e4 / std::pow(4.0, n - 1))(rng);
-  t.gi[0] = -29500.0;
-  t.ge.assign(geomag::coefficient_count(ne), 0.0);
-  for (auto& v : t.ge) v = std::normal_distribution<double>(0, 5.0)(rng);
-  for (int s = 0; s < sets; ++s) t.euler.push_back({(89.93 + 0.01 * s) * kDeg, 55.33 * kDeg, (0.41 - 0.01 * s) * kDeg});
+    for (int m = -n; m <= n; ++m)
+      t.internal[geomag::coefficient_index(n, m)] = std::normal_distribution<double>(0, 3e4 / std::pow(4.0, n - 1))(rng);
+  t.internal[0] = -29500.0;
+  t.external.assign(geomag::coefficient_count(ne), 0.0);
+  for (auto& v : t.external) v = std::normal_distribution<double>(0, 5.0)(rng);
+  t.dst_coefficients = {-0.85, 0.04, -0.03};
+  for (int s = 0; s < sets; ++s) t.euler_rad.push_back({(89.93 + 0.01 * s) * kDeg, 55.33 * kDeg, (0.41 - 0.01 * s) * kDeg});
   return t;
 }
 
-Start start_from(const Truth& t, double angle_error_deg, double field_error_nT) {
+std::vector<Observation> synthetic(const SyntheticTruth& t, std::size_t n, double noise, double outliers, std::uint64_t seed) {
+  return synthetic_observations(t, {n, noise, outliers, seed});
+}
+
+Start start_from(const SyntheticTruth& t, double angle_error_deg, double field_error_nT) {
   Start s;
-  s.internal = t.gi;
+  s.internal = t.internal;
   for (std::size_t k = 0; k < s.internal.size(); ++k) s.internal[k] += field_error_nT * ((k % 2) ? 1 : -1);
-  for (auto e : t.euler) {
+  for (auto e : t.euler_rad) {
     for (auto& a : e) a += angle_error_deg * kDeg;
     s.euler_rad.push_back(e);
   }
@@ -106,8 +55,8 @@ Start start_from(const Truth& t, double angle_error_deg, double field_error_nT) 
 }  // namespace
 
 TEST(InvertSolver, RecoversTheModelExactlyWithoutNoise) {
-  const Truth t = make_truth(6, 2, 2, 1);
-  const auto obs = synthetic(t, 6, 2, 6000, 0.0, 0.0, 2);
+  const SyntheticTruth t = make_truth(6, 2, 2, 1);
+  const auto obs = synthetic(t, 6000, 0.0, 0.0, 2);
   SolverOptions o;
   o.internal_degree = 6;
   o.external_degree = 2;
@@ -117,15 +66,15 @@ TEST(InvertSolver, RecoversTheModelExactlyWithoutNoise) {
   ASSERT_TRUE(s.converged);
   const Layout& L = s.layout;
   // Noise-free data: what is left is rounding, amplified by the condition number (≤ 1e8 here).
-  for (int k = 0; k < L.ni; ++k) EXPECT_NEAR(s.parameters[k], t.gi[k], 1e-6) << parameter_name(L, k);
-  for (int k = 0; k < L.ne; ++k) EXPECT_NEAR(s.parameters[L.external_at() + k], t.ge[k], 1e-6) << parameter_name(L, L.external_at() + k);
-  for (int k = 0; k < 3; ++k) EXPECT_NEAR(s.parameters[L.dst_at() + k], t.dst[k], 1e-8);
+  for (int k = 0; k < L.ni; ++k) EXPECT_NEAR(s.parameters[k], t.internal[k], 1e-6) << parameter_name(L, k);
+  for (int k = 0; k < L.ne; ++k) EXPECT_NEAR(s.parameters[L.external_at() + k], t.external[k], 1e-6) << parameter_name(L, L.external_at() + k);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(s.parameters[L.dst_at() + k], t.dst_coefficients[k], 1e-8);
   for (int set = 0; set < 2; ++set)
-    for (int a = 0; a < 3; ++a) EXPECT_NEAR(s.parameters[L.euler_at(set) + a], t.euler[set][a], 1e-10) << "set " << set;
+    for (int a = 0; a < 3; ++a) EXPECT_NEAR(s.parameters[L.euler_at(set) + a], t.euler_rad[set][a], 1e-10) << "set " << set;
 }
 
 TEST(InvertSolver, RobustToOutliersAndHonestAboutItsUncertainty) {
-  const Truth t = make_truth(8, 1, 1, 3);
+  const SyntheticTruth t = make_truth(8, 1, 1, 3);
   SolverOptions o;
   o.internal_degree = 8;
   o.external_degree = 1;
@@ -134,16 +83,16 @@ TEST(InvertSolver, RobustToOutliersAndHonestAboutItsUncertainty) {
   double chi2_angles = 0.0;
   int dof = 0;
   for (int rep = 0; rep < 20; ++rep) {
-    const auto obs = synthetic(t, 8, 1, 9000, 0.5, 0.01, 100 + rep);
+    const auto obs = synthetic(t, 9000, 0.5, 0.01, 100 + rep);
     const Solution s = solve(obs, o, start_from(t, 0.02, 5.0));
     ASSERT_TRUE(s.converged);
     for (int a = 0; a < 3; ++a) {
-      const double z = (s.parameters[s.layout.euler_at(0) + a] - t.euler[0][a]) / s.sigma[s.layout.euler_at(0) + a];
+      const double z = (s.parameters[s.layout.euler_at(0) + a] - t.euler_rad[0][a]) / s.sigma[s.layout.euler_at(0) + a];
       chi2_angles += z * z;
       ++dof;
     }
     // 1 % outliers of up to ±20 nT: the Huber weights keep g10 within a few σ of the truth.
-    EXPECT_LT(std::abs(s.parameters[0] - t.gi[0]), 5 * s.sigma[0]) << "rep " << rep;
+    EXPECT_LT(std::abs(s.parameters[0] - t.internal[0]), 5 * s.sigma[0]) << "rep " << rep;
     // The robust scale of each class estimates the injected 0.5 nT (MAD of 3000 values: ±3 %, plus the outliers).
     for (int c = 0; c < kClassCount; ++c) EXPECT_NEAR(s.class_sigma[c], 0.5, 0.06) << class_name(c);
   }
@@ -153,8 +102,8 @@ TEST(InvertSolver, RobustToOutliersAndHonestAboutItsUncertainty) {
 }
 
 TEST(InvertSolver, RefusesDataThatCannotDetermineTheModel) {
-  const Truth t = make_truth(4, 1, 1, 5);
-  auto obs = synthetic(t, 4, 1, 3000, 0.1, 0.0, 6);
+  const SyntheticTruth t = make_truth(4, 1, 1, 5);
+  auto obs = synthetic(t, 3000, 0.1, 0.0, 6);
   SolverOptions o;
   o.internal_degree = 4;
   o.external_degree = 1;

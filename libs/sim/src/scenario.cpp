@@ -100,6 +100,7 @@ void walk_field(V& v, auto& o) {
   v("core_model", o.core_model);
   v("static_model", o.static_model);
   v("static_nmax", o.static_nmax);
+  v("core_epoch", o.core_epoch);
   v("external_q1_nT", o.external_q1_nT);
   v("external_dst_coeffs", o.external_dst_coeffs);
   v("q1_induction", o.q1_induction);

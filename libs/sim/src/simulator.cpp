@@ -101,8 +101,18 @@ class Mission {
     const auto model_path = [&](const std::string& f) {
       return f.find('/') == std::string::npos ? (fs::path(r.model_dir) / f).string() : f;
     };
-    field_.add(geomag::read_model(model_path(sc_.field.core_model)));
-    field_.add(geomag::read_model(model_path(sc_.field.static_model)));
+    for (const auto& file : {sc_.field.core_model, sc_.field.static_model}) {
+      geomag::ShModel m = geomag::read_model(model_path(file));
+      if (!sc_.field.core_epoch.empty() && !m.is_static()) {
+        // A field frozen at one epoch: the truth of a one-epoch model (no secular variation).
+        const double e = time::TaiTime::parse_iso_utc(sc_.field.core_epoch).mjd2000_utc();
+        m.tdep = geomag::PiecewisePolynomial::constant(m.coefficients(e));
+        m.valid_from.reset();
+        m.valid_to.reset();
+        m.name += " at " + sc_.field.core_epoch;
+      }
+      field_.add(std::move(m));
+    }
     eval_.nmax = sc_.field.static_nmax;
     // Fail early, with the model's own message, if the period is outside the models' validity.
     (void)field_.coefficients(geomag::Source::internal, start_mjd_);
@@ -552,7 +562,8 @@ class Mission {
                            {"q1_induction", sc_.field.q1_induction},
                            {"convention", "V = a[(r/a)(q10 P10 + (q11 cos φ + s11 sin φ) P11)] + a Dst[(r/a) + Q1 (a/r)²](q̃10 P10 + (q̃11 cos φ + s̃11 sin φ) P11), geographic"}};
     t["ionosphere"] = {{"sq_amplitude_nT", sc_.field.sq_amplitude_nT}, {"eej_amplitude_nT", sc_.field.eej_amplitude_nT}};
-    t["models"] = {{"core", sc_.field.core_model}, {"static", sc_.field.static_model}, {"static_nmax", sc_.field.static_nmax}};
+    t["models"] = {{"core", sc_.field.core_model}, {"static", sc_.field.static_model}, {"static_nmax", sc_.field.static_nmax},
+                   {"core_epoch", sc_.field.core_epoch}};
     t["noise"] = {{"fgm_nT", sc_.fgm.noise_nT},
                   {"cdsm_nT", sc_.instruments.cdsm_noise_nT},
                   {"vfm_nT", sc_.instruments.vfm_noise_nT},

@@ -79,7 +79,9 @@ struct OtherInstruments {
 struct FieldParams {
   std::string core_model = "CHAOS-7.18_core.shc";
   std::string static_model = "CHAOS-7_static.shc";
-  int static_nmax = 60;
+  int static_nmax = 60;  ///< highest degree of the whole internal field (core and static)
+  /// "YYYY-MM-DD": the core field frozen at that epoch (no secular variation); "": time-varying.
+  std::string core_epoch;
   /// Degree-1 external field (q10, q11, s11) [nT], static part.
   Vec3d external_q1_nT{18.0, 1.2, -0.9};
   /// Dst-driven part: Dst·[(r/a) + Q1 (a/r)²]·(q̃10 P10 + (q̃11 cos φ + s̃11 sin φ) P11) (eq. 9 of the paper).
