@@ -17,3 +17,7 @@ target_compile_definitions(bench-scalar PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURC
 add_executable(bench-euler bench_euler.cpp)
 target_link_libraries(bench-euler PRIVATE fgmcal::euler fgmcal::sim fgmcal::warnings)
 target_compile_definitions(bench-euler PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(bench-invert bench_invert.cpp)
+target_link_libraries(bench-invert PRIVATE fgmcal::invert fgmcal::geomag fgmcal::warnings)
+target_compile_definitions(bench-invert PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")

@@ -430,12 +430,13 @@ json run(const InversionConfig& c) {
 
   // ---- Angles (one set, or per segment with their inverse-variance mean).
   json sets = json::array();
-  std::array<double, 3> wsum{}, wval{};
+  std::array<double, 3> wsum{}, wval{}, fsum{};
   for (int k = 0; k < L.sets; ++k) {
-    std::array<double, 3> e{}, sg{};
+    std::array<double, 3> e{}, sg{}, sf{};
     for (int a = 0; a < 3; ++a) {
       e[a] = s.parameters[L.euler_at(k) + a];
       sg[a] = s.sigma[L.euler_at(k) + a] * kArcsecPerRad;
+      sf[a] = s.sigma_formal[L.euler_at(k) + a] * kArcsecPerRad;
     }
     const auto canon = rotation::euler323_from_dcm(rotation::dcm_from_euler323(e));
     std::array<double, 3> deg{};
@@ -444,17 +445,20 @@ json run(const InversionConfig& c) {
       const double w = 1.0 / std::max(1e-12, sg[a] * sg[a]);
       wsum[a] += w;
       wval[a] += w * deg[a];
+      fsum[a] += 1.0 / std::max(1e-24, sf[a] * sf[a]);
     }
     const double end = k + 1 < L.sets ? g.set_start_mjd2000[k + 1] : g.to_mjd2000;
     sets.push_back({{"start_utc", time::TaiTime::from_mjd2000_utc(g.set_start_mjd2000[k]).iso_utc(0)},
                     {"end_utc", time::TaiTime::from_mjd2000_utc(end).iso_utc(0)},
                     {"euler_deg", deg},
-                    {"sigma_arcsec", sg}});
+                    {"sigma_arcsec", sg},
+                    {"sigma_formal_arcsec", sf}});
   }
-  std::array<double, 3> euler_deg{}, sigma_arcsec{};
+  std::array<double, 3> euler_deg{}, sigma_arcsec{}, sigma_formal{};
   for (int a = 0; a < 3; ++a) {
     euler_deg[a] = wval[a] / wsum[a];
     sigma_arcsec[a] = 1.0 / std::sqrt(wsum[a]);
+    sigma_formal[a] = 1.0 / std::sqrt(fsum[a]);
   }
 
   // ---- Spectra at the Earth's surface next to the reference models, degree correlation.
@@ -509,7 +513,11 @@ json run(const InversionConfig& c) {
     }
   }
   json class_sigma = json::object();
-  for (int k = 0; k < kClassCount; ++k) class_sigma[class_name(k)] = s.class_sigma[k];
+  json tau = json::object();
+  for (int k = 0; k < kClassCount; ++k) {
+    class_sigma[class_name(k)] = s.class_sigma[k];
+    tau[class_name(k)] = s.correlation_time[k];
+  }
 
   json out;
   out["name"] = c.name;
@@ -517,6 +525,7 @@ json run(const InversionConfig& c) {
   out["iterations"] = s.iterations;
   out["euler_deg"] = euler_deg;
   out["sigma_arcsec"] = sigma_arcsec;
+  out["sigma_formal_arcsec"] = sigma_formal;
   out["euler_sets"] = sets;
   out["start_euler_deg"] = json::array();
   for (const auto& e : g.start_euler_rad) out["start_euler_deg"].push_back({e[0] / kDeg, e[1] / kDeg, e[2] / kDeg});
@@ -524,6 +533,7 @@ json run(const InversionConfig& c) {
                    {"values", s.n_data}, {"parameters", L.size()}, {"downweighted", s.n_downweighted}};
   out["misfit"] = misfit;
   out["robust_sigma_nT"] = class_sigma;
+  out["correlation_time_samples"] = tau;
   out["misfit_scale"] = s.misfit_scale;
   out["misfit_history"] = s.misfit_history;
   out["condition_number"] = s.condition;

@@ -72,7 +72,12 @@ struct Layout {
 struct Solution {
   Layout layout;
   Eigen::VectorXd parameters;       ///< Euler angles in radians
-  Eigen::VectorXd sigma;            ///< 1σ of each parameter (same units)
+  Eigen::VectorXd sigma_formal;     ///< 1σ of each parameter (same units): inverse normal matrix × misfit
+  /// 1σ allowing for residuals correlated along the track (unmodelled field): the formal σ
+  /// times sqrt(τ), τ the integrated autocorrelation time of the residuals [samples] —
+  /// of the MSS-1 classes for the angles, of all classes (weighted by count) otherwise.
+  Eigen::VectorXd sigma;
+  std::array<double, kClassCount> correlation_time{};  ///< τ per class [samples]
   bool converged = false;
   int iterations = 0;
   double condition = 0.0;           ///< of the Jacobi-scaled normal matrix at the solution
