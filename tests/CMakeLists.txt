@@ -13,6 +13,19 @@ function(fgmcal_test name label)
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
+# A suite whose tests share one expensive set-up (a simulated mission and a run
+# on it, in SetUpTestSuite): one ctest entry, so the set-up runs once.
+function(fgmcal_test_suite name label)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE GTest::gtest_main fgmcal::warnings ${FGMCAL_TEST_LIBS})
+  target_compile_definitions(${name} PRIVATE
+    FGMCAL_SHARED_DATA_DIR="${FGMCAL_SHARED_DIR}/data"
+    FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+    FGMCAL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS ${label})
+endfunction()
+
 set(FGMCAL_TEST_LIBS fgmcal::core fgmcal::geomag)
 fgmcal_test(test_core_unit unit
   unit/test_time.cpp unit/test_rotation.cpp unit/test_frames.cpp)
@@ -59,7 +72,7 @@ add_dependencies(test_bad_input fgmcal)
 set(FGMCAL_TEST_LIBS fgmcal::invert fgmcal::core)
 fgmcal_test(test_invert_unit unit unit/test_invert_solver.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::sim fgmcal::geomag)
-fgmcal_test(test_invert_sim functional functional/test_invert_sim.cpp)
+fgmcal_test_suite(test_invert_sim functional functional/test_invert_sim.cpp)
 add_dependencies(test_invert_sim fgmcal)
 set(FGMCAL_TEST_LIBS fgmcal::sim)
 fgmcal_test(test_invert_presets system system/test_invert_presets.cpp)

@@ -174,6 +174,31 @@ TEST_F(InvertSim, ShcReadsBackIdentically) {
   EXPECT_NEAR(std::stod(line.substr(6)), m.coefficients(0.0, true)[0], 1e-5);
 }
 
+TEST_F(InvertSim, OneSetOfAnglesPerSegment) {
+  ASSERT_EQ(status_, 0);
+  json cfg = test::read_json(dir_ / "invert.json");
+  cfg["euler_segment_days"] = 10;
+  cfg["output"] = "inversion-segments";
+  std::ofstream(dir_ / "segments.json") << cfg.dump(1);
+  const auto r = test::run_command(test::fgmcal_bin() + " invert --json --config " + (dir_ / "segments.json").string() +
+                                       " --root " + dir_.string(),
+                                   false);
+  ASSERT_EQ(r.status, 0);
+  const json j = json::parse(r.out);
+  EXPECT_TRUE(j["converged"].get<bool>());
+  ASSERT_EQ(j["euler_sets"].size(), 3u);
+  EXPECT_EQ(j["n_data"]["parameters"].get<int>(), out_["n_data"]["parameters"].get<int>() + 6);
+  EXPECT_EQ(j["euler_sets"][1]["start_utc"], "2023-11-11T00:00:00Z");
+  for (const auto& set : j["euler_sets"]) {
+    for (int k = 0; k < 3; ++k) {
+      const double err = (set["euler_deg"][k].get<double>() - truth_["euler_deg"][k].get<double>()) * 3600.0;
+      EXPECT_LT(std::abs(err), 5.0) << set["start_utc"] << " angle " << k;
+      // A third of the MSS-1 data per set: σ about √3 times that of the single set.
+      EXPECT_GT(set["sigma_arcsec"][k].get<double>(), 1.3 * out_["sigma_arcsec"][k].get<double>());
+    }
+  }
+}
+
 TEST_F(InvertSim, BadConfigurationIsAClearError) {
   const fs::path bad = dir_ / "bad.json";
   std::ofstream(bad) << R"({"telemetry": ["telemetry"], "preflight": "preflight.json", "indices": "indices",
