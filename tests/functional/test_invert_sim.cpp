@@ -174,10 +174,12 @@ TEST_F(InvertSim, ShcReadsBackIdentically) {
   EXPECT_NEAR(std::stod(line.substr(6)), m.coefficients(0.0, true)[0], 1e-5);
 }
 
-TEST_F(InvertSim, OneSetOfAnglesPerSegment) {
+// One set of angles per 10 days, and the field started from zero rather than IGRF-13.
+TEST_F(InvertSim, OneSetOfAnglesPerSegmentFromAZeroField) {
   ASSERT_EQ(status_, 0);
   json cfg = test::read_json(dir_ / "invert.json");
   cfg["euler_segment_days"] = 10;
+  cfg["start_field"] = "zero";
   cfg["output"] = "inversion-segments";
   std::ofstream(dir_ / "segments.json") << cfg.dump(1);
   const auto r = test::run_command(test::fgmcal_bin() + " invert --json --config " + (dir_ / "segments.json").string() +
@@ -197,6 +199,9 @@ TEST_F(InvertSim, OneSetOfAnglesPerSegment) {
       EXPECT_GT(set["sigma_arcsec"][k].get<double>(), 1.3 * out_["sigma_arcsec"][k].get<double>());
     }
   }
+  // The same field as from the IGRF start (the angles per set barely change the data's field).
+  for (int n = 0; n < 13; ++n)
+    EXPECT_NEAR(j["spectrum"][n]["R_n"].get<double>() / out_["spectrum"][n]["R_n"].get<double>(), 1.0, 1e-4) << n + 1;
 }
 
 TEST_F(InvertSim, BadConfigurationIsAClearError) {

@@ -73,6 +73,26 @@ TEST(InvertSolver, RecoversTheModelExactlyWithoutNoise) {
     for (int a = 0; a < 3; ++a) EXPECT_NEAR(s.parameters[L.euler_at(set) + a], t.euler_rad[set][a], 1e-10) << "set " << set;
 }
 
+TEST(InvertSolver, StartsFromAZeroField) {
+  // Zero internal field, angles 0.1° off: the vector data give the field in the first step,
+  // the scalar rows join once the model field exists; the solution is the same.
+  const SyntheticTruth t = make_truth(10, 3, 1, 9);
+  const auto obs = synthetic(t, 9000, 0.3, 0.0, 10);
+  SolverOptions o;
+  o.internal_degree = 10;
+  o.external_degree = 3;
+  o.threads = 2;
+  Start zero = start_from(t, 0.1, 0.0);
+  zero.internal.clear();
+  const Solution a = solve(obs, o, zero);
+  const Solution b = solve(obs, o, start_from(t, 0.0, 0.0));
+  ASSERT_TRUE(a.converged);
+  // Both iterate to the same minimum; the convergence test stops each within a small
+  // fraction of σ of it.
+  for (int k = 0; k < a.layout.size(); ++k)
+    EXPECT_NEAR(a.parameters[k], b.parameters[k], 0.05 * b.sigma_formal[k]) << parameter_name(a.layout, k);
+}
+
 TEST(InvertSolver, RobustToOutliersAndHonestAboutItsUncertainty) {
   const SyntheticTruth t = make_truth(8, 1, 1, 3);
   SolverOptions o;

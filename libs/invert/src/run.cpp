@@ -84,7 +84,7 @@ InversionConfig InversionConfig::from_json(const json& j) {
        histogram = json::object();
   top("name", c.name)("telemetry", c.telemetry)("preflight", c.preflight)("indices", c.indices)("swarm", c.swarm)(
       "period", period)("degrees", degrees)("selection", selection)("output", c.output)("q1_induction", c.q1_induction)(
-      "euler_segment_days", c.euler_segment_days)("start_model", c.start_model)("reference_models", c.reference_models)(
+      "euler_segment_days", c.euler_segment_days)("start_model", c.start_model)("start_field", c.start_field)("reference_models", c.reference_models)(
       "solver", solver)("histogram", histogram);
   top.done();
   {
@@ -139,6 +139,7 @@ InversionConfig InversionConfig::from_json(const json& j) {
   require(c.external_degree >= 0 && c.external_degree <= 10, "'degrees.external' must be in 0..10");
   require(c.euler_segment_days >= 0, "'euler_segment_days' must not be negative");
   require(!c.start_model.empty(), "'start_model' must list the model files of the starting field");
+  require(c.start_field == "model" || c.start_field == "zero", "'start_field' must be \"model\" or \"zero\"");
   c.solver.internal_degree = c.internal_degree;
   c.solver.external_degree = c.external_degree;
   c.solver.q1_induction = c.q1_induction;
@@ -360,7 +361,7 @@ json run(const InversionConfig& c) {
     geomag::EvalOptions eo;
     eo.nmax = c.internal_degree;
     eo.extrapolate = true;
-    st.internal = start.coefficients(geomag::Source::internal, g.epoch_mjd2000, eo);
+    if (c.start_field == "model") st.internal = start.coefficients(geomag::Source::internal, g.epoch_mjd2000, eo);
   }
   st.euler_rad = g.start_euler_rad;
   const Solution s = solve(g.obs, so, st);

@@ -90,7 +90,9 @@ class RowMaker {
       res[0] = ob.value[0] - f;
       cls[0] = kSwarmF;
       if (A) {
-        const Vec3 u = model / f;
+        // F cannot be linearised about a (near-)zero model field — a zero start: the row waits
+        // until the vector data have given the field (any field at LEO exceeds 15 000 nT).
+        const Vec3 u = f > 1000.0 ? Vec3(model / f) : Vec3::Zero();
         for (int k = 0; k < np; ++k) A[k] = k < nf ? u[0] * rn[k] + u[1] * re[k] + u[2] * rc[k] : 0.0;
       }
       return 1;

@@ -8,7 +8,7 @@
 //              imf_by_abs_max_nT, min_spacing_s, swarm_vector_abs_lat_min_deg,
 //              swarm_scalar_abs_mlat_min_deg, mss1_abs_lat_max_deg},
 //   output (folder); optionally name, q1_induction, euler_segment_days (0: one set),
-//   start_model [files], reference_models {label: [files]}, solver {huber_k,
+//   start_model [files], start_field (model|zero), reference_models {label: [files]}, solver {huber_k,
 //   max_iterations, misfit_tolerance, threads}, histogram {bin_nT, half_range_nT}.
 #pragma once
 
@@ -45,7 +45,8 @@ struct InversionConfig {
   double euler_segment_days = 0.0;
   SelectionConfig selection;
   std::string output;
-  std::vector<std::string> start_model{"IGRF13.shc"};
+  std::vector<std::string> start_model{"IGRF13.shc"};  ///< closed-form angles, dipole for MLT; the start field
+  std::string start_field = "model";  ///< "model": the field starts from start_model; "zero": from nothing
   std::map<std::string, std::vector<std::string>> reference_models{
       {"IGRF13", {"IGRF13.shc"}}, {"CHAOS7", {"CHAOS-7.18_core.shc", "CHAOS-7_static.shc"}}};
   SolverOptions solver;
