@@ -20,6 +20,7 @@
 #include "fgmcal/euler/run.hpp"
 #include "fgmcal/geomag/field_model.hpp"
 #include "fgmcal/geomag/io.hpp"
+#include "fgmcal/telemetry/reader.hpp"
 
 namespace fgmcal::invert {
 
@@ -193,52 +194,116 @@ GatheredData gather(const InversionConfig& c) {
   const geomag::FieldModel start = geomag::FieldModel::load(c.start_model);
   const euler::Selection sel = selection_of(c.selection);
 
-  // ---- MSS-1: scalar calibration per day, geometry, decimation, selection.
+  // ---- MSS-1, one UTC day at a time as the packets stream in (memory: about a day of
+  // telemetry): scalar calibration of the day, geometry with decimation, selection.
   json mss;
   std::vector<std::vector<Eigen::Vector3d>> wa(sets), wb(sets);
   {
-    dataset::LoadOptions lo;
-    lo.from_mjd2000 = g.from_mjd2000;
-    lo.to_mjd2000 = g.to_mjd2000;
-    const dataset::Dataset d = dataset::load(c.telemetry, lo);
-    const auto days = calib::calibrate_days(d, pre, {}, g.from_mjd2000, g.to_mjd2000);
-    const euler::ScalarByDay scalar = euler::scalar_by_day(days);
     euler::GeometryOptions go;
     go.min_spacing_s = c.selection.min_spacing_s;
     go.model_nmax = start.nmax(geomag::Source::internal);
     euler::GeometryStats st;
-    auto samples = euler::build_samples(d, scalar, pre, start, idx, time::TaiTime::from_mjd2000_utc(g.from_mjd2000).seconds_since_1958(),
-                                        time::TaiTime::from_mjd2000_utc(g.to_mjd2000).seconds_since_1958(), go, st);
-    const auto rejected = euler::apply_selection(samples, sel);
-    std::size_t lat_cut = 0, used = 0;
-    for (const auto& s : samples) {
-      if (s.flags != 0) continue;
-      const frames::Spherical sp = frames::spherical_from_cartesian(s.r_itrf_m);
-      if (std::abs(90.0 - sp.theta / kDeg) > c.selection.mss1_abs_lat_max_deg) {
-        ++lat_cut;
-        continue;
+    std::map<std::string, std::size_t> rejected;
+    std::size_t lat_cut = 0, used = 0, days_fitted = 0, usable_days = 0, late = 0;
+    const double lo = dataset::day_start_tai(g.from_mjd2000), hi = dataset::day_start_tai(g.to_mjd2000);
+    constexpr double kMargin = 300.0;  // [s] kept across a day boundary (interpolation, late packets)
+    dataset::Dataset d;
+    double next_day = std::floor(g.from_mjd2000), horizon = lo, latest = -1e300;
+    auto process_day = [&](double day) {
+      const double t0 = dataset::day_start_tai(day), t1 = dataset::day_start_tai(day + 1.0);
+      d.sort();
+      if (dataset::lower_index(d.fgm, t0) != dataset::lower_index(d.fgm, t1)) {
+        const calib::DayResult dr = calib::calibrate_day(d, pre, {}, day);
+        ++days_fitted;
+        if (dr.fit.usable) {
+          ++usable_days;
+          const euler::ScalarByDay scalar{{static_cast<long>(std::floor(day)), dr.fit.parameters}};
+          euler::GeometryStats ds;
+          auto samples = euler::build_samples(d, scalar, pre, start, idx, t0, t1, go, ds);
+          st.fgm += ds.fgm;
+          st.decimated += ds.decimated;
+          st.built += ds.built;
+          st.no_scalar += ds.no_scalar;
+          st.no_attitude += ds.no_attitude;
+          st.no_position += ds.no_position;
+          for (const auto& [k, v] : euler::apply_selection(samples, sel)) rejected[k] += v;
+          for (const auto& s : samples) {
+            if (s.flags != 0) continue;
+            const frames::Spherical sp = frames::spherical_from_cartesian(s.r_itrf_m);
+            if (std::abs(90.0 - sp.theta / kDeg) > c.selection.mss1_abs_lat_max_deg) {
+              ++lat_cut;
+              continue;
+            }
+            Observation ob;
+            ob.kind = Kind::mss1_vector;
+            ob.mjd2000 = s.mjd2000;
+            ob.r_km = sp.r / 1000.0;
+            ob.theta = sp.theta;
+            ob.phi = sp.phi;
+            ob.dst = s.dst;
+            ob.value = s.b_fgm;
+            ob.nec_from_asc = frames::dcm_nec_from_itrf(sp) * s.dcm_asc_itrf.transpose();
+            ob.segment = set_of(s.mjd2000);
+            wa[ob.segment].push_back(s.dcm_asc_itrf * s.b_model_itrf);
+            wb[ob.segment].push_back(s.b_fgm);
+            g.obs.push_back(ob);
+            ++used;
+          }
+        } else {
+          g.warnings.push_back(dr.date + ": no usable scalar calibration (" + dr.fit.reason + "); the day's FGM data are not used");
+        }
       }
-      Observation ob;
-      ob.kind = Kind::mss1_vector;
-      ob.mjd2000 = s.mjd2000;
-      ob.r_km = sp.r / 1000.0;
-      ob.theta = sp.theta;
-      ob.phi = sp.phi;
-      ob.dst = s.dst;
-      ob.value = s.b_fgm;
-      ob.nec_from_asc = frames::dcm_nec_from_itrf(sp) * s.dcm_asc_itrf.transpose();
-      ob.segment = set_of(s.mjd2000);
-      wa[ob.segment].push_back(s.dcm_asc_itrf * s.b_model_itrf);
-      wb[ob.segment].push_back(s.b_fgm);
-      g.obs.push_back(ob);
-      ++used;
+      // Keep only the end of the day for the next one.
+      auto prune = [&](auto& v) { v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(dataset::lower_index(v, t1 - kMargin))); };
+      prune(d.fgm);
+      prune(d.cdsm);
+      prune(d.asc);
+      prune(d.gps);
+      prune(d.vfm);
+      prune(d.hk);
+      horizon = t1;
+    };
+    telemetry::PacketReader reader({}, [&](const telemetry::Packet& p) {
+      const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
+      if (t < lo || t >= hi) return;
+      if (t < horizon - kMargin) {
+        ++late;  // a day already processed
+        return;
+      }
+      d.add(p);
+      latest = std::max(latest, t);
+    });
+    auto drain = [&](bool all) {
+      while (next_day < std::floor(g.to_mjd2000) + 0.5 &&
+             (all || latest > dataset::day_start_tai(next_day + 1.0) + kMargin)) {
+        process_day(next_day);
+        next_day += 1.0;
+      }
+    };
+    std::vector<std::uint8_t> chunk(1 << 20);
+    for (const auto& path : telemetry::expand_paths(c.telemetry)) {
+      std::ifstream in(path, std::ios::binary);
+      if (!in) throw std::runtime_error(path + ": cannot open telemetry file");
+      while (in) {
+        in.read(reinterpret_cast<char*>(chunk.data()), static_cast<std::streamsize>(chunk.size()));
+        const auto got = static_cast<std::size_t>(in.gcount());
+        if (got == 0) break;
+        reader.feed(std::span(chunk.data(), got), path);
+        drain(false);
+      }
+      if (in.bad()) throw std::runtime_error(path + ": read error");
+      reader.end_source();
     }
-    std::size_t usable_days = 0;
-    for (const auto& dr : days) usable_days += dr.fit.usable;
+    reader.flush();
+    drain(true);
+    if (late > 0) {
+      g.warnings.push_back(std::to_string(late) + " packets arrived after their day had been processed (telemetry files out of time order) and were not used");
+    }
     mss = {{"fgm_samples", st.fgm},   {"decimated", st.decimated}, {"built", st.built},
            {"no_scalar", st.no_scalar}, {"no_attitude", st.no_attitude}, {"no_position", st.no_position},
            {"rejected", rejected},    {"latitude_cut", lat_cut},   {"used", used},
-           {"scalar_days", days.size()}, {"scalar_days_usable", usable_days}};
+           {"scalar_days", days_fitted}, {"scalar_days_usable", usable_days}, {"late_packets", late},
+           {"packets_rejected_by_reader", reader.stats().rejected.total()}};
   }
   for (int s = 0; s < sets; ++s) {
     if (wa[s].size() < 3) {
