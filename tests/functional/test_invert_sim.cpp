@@ -11,6 +11,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/geomag/field_model.hpp"
@@ -165,6 +166,23 @@ TEST_F(InvertSim, ShcReadsBackIdentically) {
     return all;
   };
   EXPECT_EQ(body(path), body(again));
+  // ChaosMagPy's load_shcfile takes the one line of exactly five numbers as the header
+  // (nmin nmax N order step) and every other non-comment line as data: N epochs, then
+  // rows of n, m and N values. The file must parse that way.
+  {
+    std::ifstream in(path);
+    std::size_t headers = 0, values = 0;
+    for (std::string l; std::getline(in, l);) {
+      if (l.find_first_not_of(" \t") == std::string::npos || l[l.find_first_not_of(" \t")] == '#') continue;
+      std::istringstream ls(l);
+      std::size_t k = 0;
+      for (double v; ls >> v;) ++k;
+      if (k == 5) ++headers;
+      else values += k;
+    }
+    EXPECT_EQ(headers, 1u);
+    EXPECT_EQ(values, 1u + 3u * static_cast<std::size_t>(geomag::coefficient_count(m.nmax)));
+  }
   // Same values as the parameter table.
   std::ifstream pc(dir_ / "inversion/parameters.csv");
   std::string line;
