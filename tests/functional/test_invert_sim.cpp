@@ -38,7 +38,7 @@ class InvertSim : public ::testing::Test {
     cfg["output"] = "inversion";
     std::ofstream(dir_ / "invert.json") << cfg.dump(1);
     const auto r = test::run_command(test::fgmcal_bin() + " invert --json --config " + (dir_ / "invert.json").string() +
-                                         " --root " + dir_.string(),
+                                         " --root " + dir_.string() + " --db " + (dir_ / "fgmcal.db").string(),
                                      false);
     status_ = r.status;
     if (r.status == 0) out_ = json::parse(r.out);
@@ -74,6 +74,21 @@ TEST_F(InvertSim, ConvergesWithAllOutputs) {
   for (std::string l; std::getline(res, l);) ++lines;
   const auto& n = out_["n_data"];
   EXPECT_EQ(lines, 1 + n["mss1_vector"].get<std::size_t>() + n["swarm_vector"].get<std::size_t>() + n["swarm_scalar"].get<std::size_t>());
+}
+
+TEST_F(InvertSim, StoredForOperators) {
+  ASSERT_EQ(status_, 0);
+  const auto r = test::run_command(test::fgmcal_bin() + " history --db " + (dir_ / "fgmcal.db").string() +
+                                       " inversions --format json",
+                                   false);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const json h = json::parse(r.out);
+  ASSERT_EQ(h.size(), 1u);
+  EXPECT_EQ(h[0]["name"], "sim-30d");
+  EXPECT_EQ(h[0]["period_start"], "2023-11-01");
+  EXPECT_EQ(h[0]["euler_deg"], out_["euler_deg"]);
+  EXPECT_EQ(h[0]["sigma_arcsec"], out_["sigma_arcsec"]);
+  EXPECT_EQ(h[0]["shc_file"], out_["shc_file"]);
 }
 
 TEST_F(InvertSim, EulerAnglesWithinFiveArcsecondsOfTruth) {

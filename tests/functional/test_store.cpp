@@ -95,3 +95,35 @@ TEST(Store, PeriodogramsAndIndexFiles) {
   ASSERT_EQ(s.index_files().size(), 1u);
   EXPECT_EQ(s.index_files()[0].problems.size(), 1u);
 }
+
+TEST(Store, InversionsAreReplacedPerNameAndPeriod) {
+  const std::string path = fresh("store-inversion");
+  Store s(path);
+  InversionRecord r;
+  r.name = "24a";
+  r.period_start = "2023-11-01";
+  r.period_end = "2024-02-01";
+  r.euler_deg = {89.93, 55.33, 0.41};
+  r.sigma_arcsec = {0.6, 0.5, 0.55};
+  r.converged = true;
+  r.iterations = 6;
+  r.n_values = 167770;
+  r.shc_file = "/data/invert-24a/model.shc";
+  r.report = {{"converged", true}, {"misfit", {{"MSS-1", {{"B_r", {{"n", 9593}}}}}}}};
+  r.software_version = "fgmcal test";
+  s.put_inversion(r);
+  r.euler_deg[2] = 0.42;  // the same run again: replaces the record
+  s.put_inversion(r);
+  r.name = "24b";
+  r.period_start = "2024-03-01";
+  r.period_end = "2024-04-18";
+  s.put_inversion(r);
+  const auto all = s.inversions();
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_EQ(all[0].name, "24a");
+  EXPECT_DOUBLE_EQ(all[0].euler_deg[2], 0.42);
+  EXPECT_DOUBLE_EQ(all[0].sigma_arcsec[1], 0.5);
+  EXPECT_EQ(all[0].report["misfit"]["MSS-1"]["B_r"]["n"], 9593);
+  EXPECT_FALSE(all[0].computed_utc.empty());
+  EXPECT_EQ(s.inversions("2024-01-01", "").size(), 1u);  // by the period's start
+}

@@ -104,6 +104,18 @@ void run_history(const HistoryArgs& a) {
       row.push_back(r.rejected.dump());
       t.rows.push_back(row);
     }
+  } else if (a.what == "inversions") {
+    t.header = {"name", "period_start", "period_end", "alpha_deg", "beta_deg", "gamma_deg", "s_alpha\"", "s_beta\"",
+                "s_gamma\"", "converged", "values", "computed_utc"};
+    for (const auto& r : s.inversions(a.from, a.to)) {
+      j.push_back({{"name", r.name}, {"period_start", r.period_start}, {"period_end", r.period_end},
+                   {"euler_deg", r.euler_deg}, {"sigma_arcsec", r.sigma_arcsec}, {"converged", r.converged},
+                   {"iterations", r.iterations}, {"n_values", r.n_values}, {"shc_file", r.shc_file},
+                   {"software_version", r.software_version}, {"computed_utc", r.computed_utc}});
+      t.rows.push_back({r.name, r.period_start, r.period_end, num(r.euler_deg[0], 7), num(r.euler_deg[1], 7),
+                        num(r.euler_deg[2], 7), num(r.sigma_arcsec[0], 3), num(r.sigma_arcsec[1], 3),
+                        num(r.sigma_arcsec[2], 3), r.converged ? "yes" : "no", std::to_string(r.n_values), r.computed_utc});
+    }
   } else if (a.what == "periodogram") {
     t.header = {"param", "n", "period_days", "power", "false_alarm", "computed_utc"};
     for (const auto& p : s.periodograms()) {
@@ -118,7 +130,7 @@ void run_history(const HistoryArgs& a) {
       t.rows.push_back({f.path, f.format, std::to_string(f.values), std::to_string(f.problems.size()), f.checked_utc});
     }
   } else {
-    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram or indices");
+    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram, indices or inversions");
   }
   if (a.format == "json") {
     std::printf("%s\n", j.dump(1).c_str());
@@ -215,7 +227,7 @@ void register_history(CLI::App& app) {
   auto a = std::make_shared<HistoryArgs>();
   CLI::App* sub = app.add_subcommand("history", "Parameter history from the pipeline database");
   sub->add_option("--db", a->db, "Database file")->required();
-  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service) or indices")
+  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices or inversions (fgmcal invert --db)")
       ->required();
   sub->add_option("--from", a->from, "First day (YYYY-MM-DD)");
   sub->add_option("--to", a->to, "Day after the last");

@@ -6,12 +6,13 @@
 
 #include "commands.hpp"
 #include "fgmcal/invert/run.hpp"
+#include "fgmcal/store/store.hpp"
 
 namespace fgmcal::cli {
 namespace {
 
 struct InvertArgs {
-  std::string config, root;
+  std::string config, root, db;
   bool json = false;
 };
 
@@ -24,6 +25,22 @@ void run_invert(const InvertArgs& a) {
   auto model = [&](const std::string& p) { return fs::exists(data(p)) ? data(p) : resolve_model(p); };
   c.rewrite_paths(data, model);
   const nlohmann::json j = invert::run(c);
+  if (!a.db.empty()) {
+    store::Store s(a.db);
+    store::InversionRecord r;
+    r.name = c.name;
+    r.period_start = c.start;
+    r.period_end = c.end;
+    r.euler_deg = j["euler_deg"].get<std::array<double, 3>>();
+    r.sigma_arcsec = j["sigma_arcsec"].get<std::array<double, 3>>();
+    r.converged = j["converged"].get<bool>();
+    r.iterations = j["iterations"].get<long>();
+    r.n_values = j["n_data"]["values"].get<long>();
+    r.shc_file = j["shc_file"].get<std::string>();
+    r.report = j;
+    r.software_version = kSoftwareVersion;
+    s.put_inversion(r);
+  }
   for (const auto& w : j["warnings"]) std::fprintf(stderr, "fgmcal: warning: %s\n", w.get<std::string>().c_str());
   if (a.json) {
     std::printf("%s\n", j.dump(1).c_str());
@@ -53,6 +70,7 @@ void register_invert(CLI::App& app) {
   sub->add_option("--config", a->config, "Inversion configuration (JSON)")->required()->check(CLI::ExistingFile);
   sub->add_option("--root", a->root, "Folder that relative data paths of the configuration start from (default: the current one)");
   sub->add_flag("--json", a->json, "Print the full report as JSON");
+  sub->add_option("--db", a->db, "Also store the result in this pipeline database (fgmcal history inversions)");
   sub->callback([a] { run_invert(*a); });
 }
 

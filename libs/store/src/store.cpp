@@ -87,6 +87,23 @@ CREATE TABLE index_file (
   checked_utc TEXT NOT NULL
 );
 )sql",
+    R"sql(
+CREATE TABLE inversion (
+  name TEXT NOT NULL,
+  period_start TEXT NOT NULL,
+  period_end TEXT NOT NULL,
+  alpha_deg REAL, beta_deg REAL, gamma_deg REAL,
+  sigma_alpha_arcsec REAL, sigma_beta_arcsec REAL, sigma_gamma_arcsec REAL,
+  converged INTEGER NOT NULL,
+  iterations INTEGER NOT NULL,
+  n_values INTEGER NOT NULL,
+  shc_file TEXT NOT NULL,
+  report_json TEXT NOT NULL,
+  software_version TEXT NOT NULL,
+  computed_utc TEXT NOT NULL,
+  PRIMARY KEY (name, period_start, period_end)
+);
+)sql",
 };
 
 int open_flags(Store::Mode m) {
@@ -391,6 +408,57 @@ std::vector<IndexFileRecord> Store::index_files() {
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), static_cast<long>(q.getColumn(2).getInt64()),
                    nlohmann::json::parse(q.getColumn(3).getString()), q.getColumn(4).getString(), q.getColumn(5).getString()});
+  }
+  return out;
+}
+
+void Store::put_inversion(const InversionRecord& r) {
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  SQLite::Statement q(db_,
+                      "INSERT OR REPLACE INTO inversion (name, period_start, period_end, alpha_deg, beta_deg, gamma_deg, "
+                      "sigma_alpha_arcsec, sigma_beta_arcsec, sigma_gamma_arcsec, converged, iterations, n_values, shc_file, "
+                      "report_json, software_version, computed_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
+  int k = 1;
+  q.bind(k++, r.name);
+  q.bind(k++, r.period_start);
+  q.bind(k++, r.period_end);
+  for (double v : r.euler_deg) q.bind(k++, v);
+  for (double v : r.sigma_arcsec) q.bind(k++, v);
+  q.bind(k++, r.converged ? 1 : 0);
+  q.bind(k++, static_cast<std::int64_t>(r.iterations));
+  q.bind(k++, static_cast<std::int64_t>(r.n_values));
+  q.bind(k++, r.shc_file);
+  q.bind(k++, r.report.dump());
+  q.bind(k++, r.software_version);
+  q.bind(k++, r.computed_utc.empty() ? now_utc() : r.computed_utc);
+  q.exec();
+  tx.commit();
+}
+
+std::vector<InversionRecord> Store::inversions(const std::string& from, const std::string& to) {
+  SQLite::Statement q(db_, "SELECT name, period_start, period_end, alpha_deg, beta_deg, gamma_deg, sigma_alpha_arcsec, "
+                           "sigma_beta_arcsec, sigma_gamma_arcsec, converged, iterations, n_values, shc_file, report_json, "
+                           "software_version, computed_utc FROM inversion WHERE 1 = 1" +
+                               range_sql("period_start", from, to) + " ORDER BY period_start, name");
+  bind_range(q, from, to);
+  std::vector<InversionRecord> out;
+  while (q.executeStep()) {
+    InversionRecord r;
+    r.name = q.getColumn(0).getString();
+    r.period_start = q.getColumn(1).getString();
+    r.period_end = q.getColumn(2).getString();
+    for (int a = 0; a < 3; ++a) {
+      r.euler_deg[a] = q.getColumn(3 + a).getDouble();
+      r.sigma_arcsec[a] = q.getColumn(6 + a).getDouble();
+    }
+    r.converged = q.getColumn(9).getInt() != 0;
+    r.iterations = static_cast<long>(q.getColumn(10).getInt64());
+    r.n_values = static_cast<long>(q.getColumn(11).getInt64());
+    r.shc_file = q.getColumn(12).getString();
+    r.report = nlohmann::json::parse(q.getColumn(13).getString());
+    r.software_version = q.getColumn(14).getString();
+    r.computed_utc = q.getColumn(15).getString();
+    out.push_back(std::move(r));
   }
   return out;
 }

@@ -9,13 +9,14 @@
 #include <SQLiteCpp/Database.h>
 
 #include <nlohmann/json.hpp>
+#include <array>
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace fgmcal::store {
 
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 struct IngestDay {
   std::string date;           ///< YYYY-MM-DD (UTC)
@@ -57,6 +58,17 @@ struct IndexFileRecord {
   long values = 0;
   nlohmann::json problems = nlohmann::json::array();
   std::string modified, checked_utc;
+};
+
+/// One joint inversion (`fgmcal invert --db`): the angles with σ and the whole report.
+struct InversionRecord {
+  std::string name, period_start, period_end;  ///< the configuration's name and period (UTC dates)
+  std::array<double, 3> euler_deg{}, sigma_arcsec{};
+  bool converged = false;
+  long iterations = 0, n_values = 0;
+  std::string shc_file;
+  nlohmann::json report;  ///< the JSON of `fgmcal invert --json`
+  std::string software_version, computed_utc;
 };
 
 class StoreError : public std::runtime_error {
@@ -101,6 +113,10 @@ class Store {
   // Index files seen by the ingest service, with what reading them gave.
   void put_index_file(const IndexFileRecord& f);
   std::vector<IndexFileRecord> index_files();
+
+  // Joint inversions (replaces a previous run of the same name and period).
+  void put_inversion(const InversionRecord& r);
+  std::vector<InversionRecord> inversions(const std::string& from = "", const std::string& to = "");
 
   // Per-service cursors (what each consumer has processed), for restarts.
   void set_cursor(const std::string& service, const std::string& key, const std::string& value);
