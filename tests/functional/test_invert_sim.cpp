@@ -68,6 +68,15 @@ TEST_F(InvertSim, ConvergesWithAllOutputs) {
   EXPECT_TRUE(out_["spectrum"][12].contains("R_n_CHAOS7"));
   // The report on disk is the one printed.
   EXPECT_EQ(test::read_json(dir_ / "inversion/result.json"), out_);
+  // Tables for the figures: a row per degree, a row per histogram bin and component.
+  auto count_lines = [](const fs::path& p) {
+    std::ifstream in(p);
+    std::size_t k = 0;
+    for (std::string l; std::getline(in, l);) ++k;
+    return k;
+  };
+  EXPECT_EQ(count_lines(dir_ / "inversion/spectrum.csv"), 20u);
+  EXPECT_EQ(count_lines(dir_ / "inversion/histograms.csv"), 1u + 7u * 80u);  // ±10 nT in 0.25 nT bins
   // One residual row per observation.
   std::ifstream res(dir_ / "inversion/residuals.csv");
   std::size_t lines = 0;

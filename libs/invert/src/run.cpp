@@ -617,6 +617,44 @@ json run(const InversionConfig& c) {
   out["degree_correlation"] = correlation;
   out["selection"] = g.report;
   out["warnings"] = g.warnings;
+  // Tables for figures: the spectra (Figure 7) and the residual histograms (Figure 6).
+  {
+    std::ofstream sc((fs::path(c.output) / "spectrum.csv").string());
+    sc << "n,R_n_nT2";
+    for (const auto& [label, v] : ref_rn) sc << ",R_n_" << label << "_nT2";
+    for (const auto& [label, v] : ref_gh) sc << ",rho_" << label;
+    sc << "\n";
+    for (int n = 1; n <= c.internal_degree; ++n) {
+      char b[64];
+      std::snprintf(b, sizeof b, "%d,%.8g", n, rn[n - 1]);
+      sc << b;
+      for (const auto& [label, v] : ref_rn) {
+        std::snprintf(b, sizeof b, ",%.8g", v[n - 1]);
+        sc << (n <= ref_nmax[label] ? std::string(b) : std::string(","));
+      }
+      for (const auto& [label, v] : ref_gh) {
+        std::snprintf(b, sizeof b, ",%.10f", n <= ref_nmax[label] ? correlation[label][n - 1].get<double>() : 0.0);
+        sc << (n <= ref_nmax[label] ? std::string(b) : std::string(","));
+      }
+      sc << "\n";
+    }
+    std::ofstream hc((fs::path(c.output) / "histograms.csv").string());
+    hc << "data,component,bin_from_nT,bin_to_nT,count\n";
+    for (const auto& [sat, comps] : misfit.items()) {
+      for (const auto& [comp, st] : comps.items()) {
+        const auto& h = st["histogram"];
+        const auto& counts = h["counts"];
+        for (std::size_t k = 0; k < counts.size(); ++k) {
+          char b[160];
+          std::snprintf(b, sizeof b, "%s,%s,%.4f,%.4f,%zu\n", sat.c_str(), comp.c_str(), -half + k * bin, -half + (k + 1) * bin,
+                        counts[k].get<std::size_t>());
+          hc << b;
+        }
+      }
+    }
+  }
+  out["spectrum_file"] = (fs::path(c.output) / "spectrum.csv").string();
+  out["histograms_file"] = (fs::path(c.output) / "histograms.csv").string();
   std::ofstream((fs::path(c.output) / "result.json").string()) << out.dump(1) << "\n";
   return out;
 }
