@@ -45,7 +45,7 @@ TEST(InvertPresets, FourPaperModelsGiveConsistentAngles) {
   EXPECT_EQ(out["24d"]["n_data"]["mss1_vector"], out["24b"]["n_data"]["mss1_vector"]);
   // Pairwise agreement: 18 comparisons (6 pairs × 3 angles) of estimates with errors that
   // are not independent (24a/24c, 24b/24d share their MSS-1 data): 3 combined σ keeps the
-  // chance of a false alarm below 5 % while a real 1″ inconsistency (σ ≈ 0.15″) fails it.
+  // chance of a false alarm below 5 % while a real 1″ inconsistency (σ ≈ 0.08″) fails it.
   const char* names[] = {"24a", "24b", "24c", "24d"};
   for (int i = 0; i < 4; ++i) {
     for (int j = i + 1; j < 4; ++j) {

@@ -90,7 +90,7 @@ TEST(InvertSolver, StartsFromAZeroField) {
   // Both iterate to the same minimum; the convergence test stops each within a small
   // fraction of σ of it.
   for (int k = 0; k < a.layout.size(); ++k)
-    EXPECT_NEAR(a.parameters[k], b.parameters[k], 0.05 * b.sigma_formal[k]) << parameter_name(a.layout, k);
+    EXPECT_NEAR(a.parameters[k], b.parameters[k], 0.05 * b.sigma[k]) << parameter_name(a.layout, k);
 }
 
 TEST(InvertSolver, RobustToOutliersAndHonestAboutItsUncertainty) {

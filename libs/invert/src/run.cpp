@@ -502,7 +502,7 @@ json run(const InversionConfig& c) {
     for (int a = 0; a < 3; ++a) {
       e[a] = s.parameters[L.euler_at(k) + a];
       sg[a] = s.sigma[L.euler_at(k) + a] * kArcsecPerRad;
-      sf[a] = s.sigma_formal[L.euler_at(k) + a] * kArcsecPerRad;
+      sf[a] = s.sigma_correlated[L.euler_at(k) + a] * kArcsecPerRad;
     }
     const auto canon = rotation::euler323_from_dcm(rotation::dcm_from_euler323(e));
     std::array<double, 3> deg{};
@@ -518,13 +518,13 @@ json run(const InversionConfig& c) {
                     {"end_utc", time::TaiTime::from_mjd2000_utc(end).iso_utc(0)},
                     {"euler_deg", deg},
                     {"sigma_arcsec", sg},
-                    {"sigma_formal_arcsec", sf}});
+                    {"sigma_correlated_arcsec", sf}});
   }
-  std::array<double, 3> euler_deg{}, sigma_arcsec{}, sigma_formal{};
+  std::array<double, 3> euler_deg{}, sigma_arcsec{}, sigma_correlated{};
   for (int a = 0; a < 3; ++a) {
     euler_deg[a] = wval[a] / wsum[a];
     sigma_arcsec[a] = 1.0 / std::sqrt(wsum[a]);
-    sigma_formal[a] = 1.0 / std::sqrt(fsum[a]);
+    sigma_correlated[a] = 1.0 / std::sqrt(fsum[a]);
   }
 
   // ---- Spectra at the Earth's surface next to the reference models, degree correlation.
@@ -562,19 +562,22 @@ json run(const InversionConfig& c) {
   json external = json::array(), dst = json::array();
   for (int k = 0; k < L.ne; ++k)
     external.push_back({{"name", parameter_name(L, L.external_at() + k)}, {"value_nT", s.parameters[L.external_at() + k]},
-                        {"sigma_nT", s.sigma[L.external_at() + k]}});
+                        {"sigma_nT", s.sigma[L.external_at() + k]},
+                        {"sigma_correlated_nT", s.sigma_correlated[L.external_at() + k]}});
   for (int k = 0; k < L.nd; ++k)
     dst.push_back({{"name", parameter_name(L, L.dst_at() + k)}, {"value", s.parameters[L.dst_at() + k]},
-                   {"sigma", s.sigma[L.dst_at() + k]}});
+                   {"sigma", s.sigma[L.dst_at() + k]}, {"sigma_correlated", s.sigma_correlated[L.dst_at() + k]}});
   {
     std::ofstream pc((fs::path(c.output) / "parameters.csv").string());
-    pc << "parameter,value,sigma,unit\n";
+    pc << "parameter,value,sigma,sigma_correlated,value_unit,sigma_unit\n";
     for (int k = 0; k < L.size(); ++k) {
       const bool angle = k >= L.euler_at(0);
-      char line[160];
-      std::snprintf(line, sizeof line, "%s,%.10g,%.6g,%s\n", parameter_name(L, k).c_str(),
-                    angle ? s.parameters[k] / kDeg : s.parameters[k], angle ? s.sigma[k] * kArcsecPerRad : s.sigma[k],
-                    angle ? "deg,arcsec" : (k >= L.dst_at() ? "nT per nT of Dst" : "nT"));
+      const double f = angle ? kArcsecPerRad : 1.0;
+      const char* unit = angle ? "deg" : (k >= L.dst_at() ? "nT/nT" : "nT");
+      char line[200];
+      std::snprintf(line, sizeof line, "%s,%.10g,%.6g,%.6g,%s,%s\n", parameter_name(L, k).c_str(),
+                    angle ? s.parameters[k] / kDeg : s.parameters[k], s.sigma[k] * f, s.sigma_correlated[k] * f, unit,
+                    angle ? "arcsec" : unit);
       pc << line;
     }
   }
@@ -591,7 +594,7 @@ json run(const InversionConfig& c) {
   out["iterations"] = s.iterations;
   out["euler_deg"] = euler_deg;
   out["sigma_arcsec"] = sigma_arcsec;
-  out["sigma_formal_arcsec"] = sigma_formal;
+  out["sigma_correlated_arcsec"] = sigma_correlated;
   out["euler_sets"] = sets;
   out["start_euler_deg"] = json::array();
   for (const auto& e : g.start_euler_rad) out["start_euler_deg"].push_back({e[0] / kDeg, e[1] / kDeg, e[2] / kDeg});

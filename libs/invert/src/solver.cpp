@@ -365,7 +365,7 @@ Solution solve(const std::vector<Observation>& obs, const SolverOptions& o, cons
   }
   sol.misfit_scale = std::sqrt(chi2 / static_cast<double>(n_data - static_cast<std::size_t>(np)));
   const Eigen::MatrixXd Ninv = llt.solve(Eigen::MatrixXd::Identity(np, np));
-  sol.sigma_formal = sol.misfit_scale * Ninv.diagonal().cwiseMax(0.0).cwiseSqrt();
+  sol.sigma = sol.misfit_scale * Ninv.diagonal().cwiseMax(0.0).cwiseSqrt();
   // Along-track correlation of the residuals, per class, in observation order.
   {
     std::array<std::vector<double>, kClassCount> ts, vs;
@@ -388,8 +388,8 @@ Solution solve(const std::vector<Observation>& obs, const SolverOptions& o, cons
     }
     const double f_all = std::sqrt(all / static_cast<double>(std::max<std::size_t>(1, n_all)));
     const double f_mss = std::sqrt(mss / static_cast<double>(std::max<std::size_t>(1, n_mss)));
-    sol.sigma = sol.sigma_formal;
-    for (int k = 0; k < np; ++k) sol.sigma[k] *= k >= L.euler_at(0) ? f_mss : f_all;
+    sol.sigma_correlated = sol.sigma;
+    for (int k = 0; k < np; ++k) sol.sigma_correlated[k] *= k >= L.euler_at(0) ? f_mss : f_all;
   }
   sol.parameters = x;
   sol.class_sigma = sigma;

@@ -72,11 +72,11 @@ struct Layout {
 struct Solution {
   Layout layout;
   Eigen::VectorXd parameters;       ///< Euler angles in radians
-  Eigen::VectorXd sigma_formal;     ///< 1σ of each parameter (same units): inverse normal matrix × misfit
-  /// 1σ allowing for residuals correlated along the track (unmodelled field): the formal σ
-  /// times sqrt(τ), τ the integrated autocorrelation time of the residuals [samples] —
-  /// of the MSS-1 classes for the angles, of all classes (weighted by count) otherwise.
-  Eigen::VectorXd sigma;
+  Eigen::VectorXd sigma;            ///< 1σ of each parameter (same units): inverse normal matrix × misfit
+  /// 1σ allowing for residuals correlated along the track (unmodelled field): σ times
+  /// sqrt(τ), τ the integrated autocorrelation time of the residuals [samples] — of the
+  /// MSS-1 classes for the angles, of all classes (weighted by count) otherwise.
+  Eigen::VectorXd sigma_correlated;
   std::array<double, kClassCount> correlation_time{};  ///< τ per class [samples]
   bool converged = false;
   int iterations = 0;
