@@ -3,25 +3,26 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-function(fgmcal_test name label)
+# One test executable with the libraries and paths every test uses.
+function(fgmcal_test_executable name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE GTest::gtest_main fgmcal::warnings ${FGMCAL_TEST_LIBS})
   target_compile_definitions(${name} PRIVATE
     FGMCAL_SHARED_DATA_DIR="${FGMCAL_SHARED_DIR}/data"
     FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
     FGMCAL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+endfunction()
+
+# Each test of the executable is its own ctest entry.
+function(fgmcal_test name label)
+  fgmcal_test_executable(${name} ${ARGN})
   gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
 endfunction()
 
 # A suite whose tests share one expensive set-up (a simulated mission and a run
 # on it, in SetUpTestSuite): one ctest entry, so the set-up runs once.
 function(fgmcal_test_suite name label)
-  add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE GTest::gtest_main fgmcal::warnings ${FGMCAL_TEST_LIBS})
-  target_compile_definitions(${name} PRIVATE
-    FGMCAL_SHARED_DATA_DIR="${FGMCAL_SHARED_DIR}/data"
-    FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-    FGMCAL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
+  fgmcal_test_executable(${name} ${ARGN})
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS ${label})
 endfunction()

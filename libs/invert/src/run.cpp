@@ -192,6 +192,12 @@ GatheredData gather(const InversionConfig& c) {
     for (const auto& p : r.problems) g.warnings.push_back(p);
   const auxdata::Preflight pre = auxdata::Preflight::read(c.preflight);
   const geomag::FieldModel start = geomag::FieldModel::load(c.start_model);
+  {
+    geomag::EvalOptions eo;
+    eo.nmax = c.internal_degree;
+    eo.extrapolate = true;
+    g.start_internal = start.coefficients(geomag::Source::internal, g.epoch_mjd2000, eo);
+  }
   const euler::Selection sel = selection_of(c.selection);
 
   // ---- MSS-1, one UTC day at a time as the packets stream in (memory: about a day of
@@ -220,12 +226,7 @@ GatheredData gather(const InversionConfig& c) {
           const euler::ScalarByDay scalar{{static_cast<long>(std::floor(day)), dr.fit.parameters}};
           euler::GeometryStats ds;
           auto samples = euler::build_samples(d, scalar, pre, start, idx, t0, t1, go, ds);
-          st.fgm += ds.fgm;
-          st.decimated += ds.decimated;
-          st.built += ds.built;
-          st.no_scalar += ds.no_scalar;
-          st.no_attitude += ds.no_attitude;
-          st.no_position += ds.no_position;
+          st += ds;
           for (const auto& [k, v] : euler::apply_selection(samples, sel)) rejected[k] += v;
           for (const auto& s : samples) {
             if (s.flags != 0) continue;
@@ -280,21 +281,7 @@ GatheredData gather(const InversionConfig& c) {
         next_day += 1.0;
       }
     };
-    std::vector<std::uint8_t> chunk(1 << 20);
-    for (const auto& path : telemetry::expand_paths(c.telemetry)) {
-      std::ifstream in(path, std::ios::binary);
-      if (!in) throw std::runtime_error(path + ": cannot open telemetry file");
-      while (in) {
-        in.read(reinterpret_cast<char*>(chunk.data()), static_cast<std::streamsize>(chunk.size()));
-        const auto got = static_cast<std::size_t>(in.gcount());
-        if (got == 0) break;
-        reader.feed(std::span(chunk.data(), got), path);
-        drain(false);
-      }
-      if (in.bad()) throw std::runtime_error(path + ": read error");
-      reader.end_source();
-    }
-    reader.flush();
+    telemetry::read_paths(c.telemetry, reader, [&] { drain(false); });
     drain(true);
     if (late > 0) {
       g.warnings.push_back(std::to_string(late) + " packets arrived after their day had been processed (telemetry files out of time order) and were not used");
@@ -421,13 +408,7 @@ json run(const InversionConfig& c) {
   SolverOptions so = c.solver;
   so.euler_sets = static_cast<int>(g.start_euler_rad.size());
   Start st;
-  {
-    const geomag::FieldModel start = geomag::FieldModel::load(c.start_model);
-    geomag::EvalOptions eo;
-    eo.nmax = c.internal_degree;
-    eo.extrapolate = true;
-    if (c.start_field == "model") st.internal = start.coefficients(geomag::Source::internal, g.epoch_mjd2000, eo);
-  }
+  if (c.start_field == "model") st.internal = g.start_internal;
   st.euler_rad = g.start_euler_rad;
   const Solution s = solve(g.obs, so, st);
   const Layout& L = s.layout;

@@ -253,7 +253,7 @@ std::vector<std::string> expand_paths(const std::vector<std::string>& paths) {
   return out;
 }
 
-void read_paths(const std::vector<std::string>& paths, PacketReader& reader) {
+void read_paths(const std::vector<std::string>& paths, PacketReader& reader, const std::function<void()>& after_chunk) {
   std::vector<std::uint8_t> chunk(1 << 20);
   for (const auto& path : expand_paths(paths)) {
     std::ifstream in(path, std::ios::binary);
@@ -263,6 +263,7 @@ void read_paths(const std::vector<std::string>& paths, PacketReader& reader) {
       const auto got = static_cast<std::size_t>(in.gcount());
       if (got == 0) break;
       reader.feed(std::span(chunk.data(), got), path);
+      if (after_chunk) after_chunk();
     }
     if (in.bad()) throw std::runtime_error(path + ": read error");
     reader.end_source();

@@ -59,6 +59,15 @@ struct GeometryOptions {
 
 struct GeometryStats {
   std::size_t fgm = 0, built = 0, no_scalar = 0, no_attitude = 0, no_position = 0, decimated = 0;
+  GeometryStats& operator+=(const GeometryStats& o) {
+    fgm += o.fgm;
+    built += o.built;
+    no_scalar += o.no_scalar;
+    no_attitude += o.no_attitude;
+    no_position += o.no_position;
+    decimated += o.decimated;
+    return *this;
+  }
 };
 
 /// Builds the samples of [t_from, t_to) (TAI s): calibration, interpolated

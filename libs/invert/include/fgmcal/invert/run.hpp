@@ -63,6 +63,7 @@ struct InversionConfig {
 struct GatheredData {
   std::vector<Observation> obs;
   std::vector<std::array<double, 3>> start_euler_rad;  ///< closed-form angles per set
+  std::vector<double> start_internal;                  ///< start_model at the epoch, to the internal degree
   std::vector<double> set_start_mjd2000;               ///< start of each set
   double from_mjd2000 = 0.0, to_mjd2000 = 0.0, epoch_mjd2000 = 0.0;
   nlohmann::json report;                               ///< counts per stage and criterion

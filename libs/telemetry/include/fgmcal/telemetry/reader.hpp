@@ -133,7 +133,9 @@ class PacketReader {
 
 /// Feeds whole files (or every file of a folder, sorted by name) through a
 /// reader in chunks; throws std::runtime_error naming a file that cannot be read.
-void read_paths(const std::vector<std::string>& paths, PacketReader& reader);
+/// `after_chunk` (optional) runs after each chunk fed, e.g. to process what the reader has released.
+void read_paths(const std::vector<std::string>& paths, PacketReader& reader,
+                const std::function<void()>& after_chunk = {});
 /// The files named by `paths`: files as given, folders expanded (sorted).
 std::vector<std::string> expand_paths(const std::vector<std::string>& paths);
 
