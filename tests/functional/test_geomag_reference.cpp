@@ -136,35 +136,15 @@ TEST(Reference, ChaosMagPyChaos718MssPeriod) {
   std::vector<geomag::FieldRtp> bc(pts.size());
   core.evaluate(pts, bc);
 
-  // Static columns: they are not the degree 21-110 field of CHAOS-7_static.
-  // They equal ChaosMagPy's synth_values(coeffs, ..., nmin=21, nmax=110) fed
-  // with the static coefficient vector padded with zeros from degree 1 — the
-  // function then reads that vector as starting at degree 21, i.e. the first
-  // 440 (zero) entries fill degrees 21-27 and the rest is shifted upwards.
-  // Reproducing exactly that construction checks our synthesis of degrees
-  // 21-110 against ChaosMagPy's for an arbitrary coefficient set; the
-  // physical static field (below) is tested against eoxmagmod.
-  const std::vector<double> padded = stat_model.coefficients(0.0);
-  std::vector<double> as_read(geomag::coefficient_count(110), 0.0);
-  for (int k = geomag::coefficient_index(21, 0), j = 0; k < geomag::coefficient_count(110); ++k, ++j) {
-    as_read[k] = padded[j];
-  }
-  geomag::FieldModel shifted;
-  {
-    geomag::ShModel s;
-    s.name = "CHAOS-7_static as read by the reference script";
-    s.nmin = 21;
-    s.nmax = 110;
-    s.tdep = geomag::PiecewisePolynomial::constant(as_read);
-    shifted.add(std::move(s));
-  }
-  std::vector<geomag::FieldRtp> bs(pts.size());
-  shifted.evaluate(pts, bs);
+  // Static columns: the degree 21-110 field of CHAOS-7_static.shc, computed
+  // by ChaosMagPy from the file's own coefficient vector (which starts at
+  // degree 21) with nmin=21, nmax=110.
   geomag::EvalOptions so;
   so.nmin = 21;
   so.nmax = 110;
   const geomag::FieldModel stat({stat_model});
-  int physical_differs = 0;
+  std::vector<geomag::FieldRtp> bs(pts.size());
+  stat.evaluate(pts, bs, so);
   for (std::size_t i = 0; i < pts.size(); ++i) {
     const auto& row = t.rows[i];
     // Tabulated to 1e-6 nT; the tolerance for both parts is 0.02 nT.
@@ -176,10 +156,9 @@ TEST(Reference, ChaosMagPyChaos718MssPeriod) {
     EXPECT_NEAR(bs[i].phi, std::stod(row[9]), 0.02) << "row " << i;
     const geomag::FieldRtp one = core.at(pts[i]);
     EXPECT_NEAR(one.r, bc[i].r, 1e-6);
-    const geomag::FieldRtp phys = stat.at(pts[i], so);
-    physical_differs += std::abs(phys.r - bs[i].r) > 0.1;
+    const geomag::FieldRtp one_static = stat.at(pts[i], so);  // single-point path agrees with the batch
+    EXPECT_NEAR(one_static.r, bs[i].r, 1e-6);
   }
-  EXPECT_GT(physical_differs, 100);  // the table's static columns are indeed not the physical field
 }
 
 TEST(Reference, Wmm2020OfficialHundredPoints) {
