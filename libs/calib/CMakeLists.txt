@@ -3,5 +3,5 @@ add_library(fgmcal_calib src/scalar.cpp src/pairing.cpp src/stability.cpp src/da
 add_library(fgmcal::calib ALIAS fgmcal_calib)
 target_include_directories(fgmcal_calib PUBLIC include)
 target_link_libraries(fgmcal_calib PUBLIC fgmcal::dataset fgmcal::auxdata Eigen3::Eigen nlohmann_json::nlohmann_json
-  PRIVATE fgmcal::warnings)
+  PRIVATE fgmcal::robust fgmcal::warnings)
 target_compile_options(fgmcal_calib PRIVATE $<$<CONFIG:Release>:-O3>)

@@ -1,10 +1,13 @@
-# fgmcal::core — time scales, reference frames, rotations (ERFA underneath).
+# fgmcal::core — time scales, reference frames, rotations (ERFA underneath),
+# text and durable-file helpers, the version.
+configure_file(version.hpp.in ${CMAKE_CURRENT_BINARY_DIR}/include/fgmcal/version.hpp @ONLY)
 add_library(fgmcal_core
   src/time.cpp
   src/eop.cpp
   src/frames.cpp
   src/rotation.cpp
+  src/files.cpp
 )
 add_library(fgmcal::core ALIAS fgmcal_core)
-target_include_directories(fgmcal_core PUBLIC include)
+target_include_directories(fgmcal_core PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
 target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen PRIVATE PkgConfig::ERFA fgmcal::warnings)

@@ -1,4 +1,7 @@
-// fgmcal-euler: see fgmcal/pipeline/services.hpp.
-#include "fgmcal/pipeline/services.hpp"
+// fgmcal-euler: the euler service as a process (see fgmcal/pipeline/euler.hpp).
+#include "fgmcal/pipeline/main.hpp"
+#include "fgmcal/pipeline/euler.hpp"
 
-int main(int argc, char** argv) { return fgmcal::pipeline::service_main(argc, argv, "fgmcal-euler", fgmcal::pipeline::make_euler); }
+int main(int argc, char** argv) {
+  return fgmcal::pipeline::service_main<fgmcal::pipeline::Euler>(argc, argv, "fgmcal-euler", "Euler angles FGM to star tracker per segment against the reference model");
+}

@@ -1,4 +1,7 @@
-// fgmcal-products: see fgmcal/pipeline/services.hpp.
-#include "fgmcal/pipeline/services.hpp"
+// fgmcal-products: the products service as a process (see fgmcal/pipeline/products.hpp).
+#include "fgmcal/pipeline/main.hpp"
+#include "fgmcal/pipeline/products.hpp"
 
-int main(int argc, char** argv) { return fgmcal::pipeline::service_main(argc, argv, "fgmcal-products", fgmcal::pipeline::make_products); }
+int main(int argc, char** argv) {
+  return fgmcal::pipeline::service_main<fgmcal::pipeline::Products>(argc, argv, "fgmcal-products", "daily calibrated FGM products");
+}

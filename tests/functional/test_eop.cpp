@@ -6,6 +6,7 @@
 #include <fstream>
 
 #include "fgmcal/core/eop.hpp"
+#include "fgmcal/core/frames.hpp"
 
 using fgmcal::time::EopTable;
 
@@ -30,7 +31,7 @@ TEST(Eop, ReadsAndInterpolatesAcrossALeapSecond) {
                                                          "17 1 2 57755.00                                   \n");
   const EopTable t = EopTable::read_finals2000a(path);
   ASSERT_EQ(t.size(), 3u);  // the row without values (beyond the predictions) is not used
-  const double arcsec = 3.14159265358979323846 / 180.0 / 3600.0;
+  const double arcsec = fgmcal::frames::kDegToRad / 3600.0;
   const auto a = t.at_mjd_utc(57752.5);
   EXPECT_NEAR(a.dut1_s, -0.395, 1e-12);
   EXPECT_NEAR(a.xp_rad, 0.0805 * arcsec, 1e-15);

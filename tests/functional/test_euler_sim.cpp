@@ -46,7 +46,7 @@ geomag::FieldModel reference() {
 TEST(EulerOnSimulation, GeometryChainAgainstAnIndependentConstruction) {
   const Mission m = simulate("euler-geom", 1, 0.1, 7);
   const auto days = calib::calibrate_days(m.data, m.pre, {});
-  const auto scalar = euler::scalar_by_day(days);
+  const auto scalar = calib::parameters_by_day(days);
   const auto model = reference();
   euler::GeometryStats st;
   const double t0 = m.data.fgm.front().t;
@@ -78,7 +78,7 @@ TEST(EulerOnSimulation, GeometryChainAgainstAnIndependentConstruction) {
     // the noise: attitude 3″ ≈ 0.6 nT per axis, FGM 0.1 nT; 5 nT is > 5σ.
     if (x.lt_h > 21.0 || x.lt_h < 3.0) {
       const auto e = m.truth["euler_deg"].get<std::array<double, 3>>();
-      const double d = 3.14159265358979323846 / 180;
+      const double d = fgmcal::frames::kDegToRad;
       const euler::Mat3 R = rotation::dcm_from_euler323({e[0] * d, e[1] * d, e[2] * d});
       const auto field = sim::Scenario::from_json(m.truth["scenario"]).field;
       const euler::Vec3 ext = sim::external_field_itrf(field, m.idx.dst(x.mjd2000), x.r_itrf_m);
@@ -94,7 +94,7 @@ TEST(EulerOnSimulation, TwoDaysNightAndDstWithinTwoArcsec) {
     json sc;
     sc["orbit"] = {{"raan_deg", 60.0 * static_cast<double>(seed)}};
     const Mission m = simulate("euler-2d", 2, 1.0, seed, sc);
-    const auto scalar = euler::scalar_by_day(calib::calibrate_days(m.data, m.pre, {}));
+    const auto scalar = calib::parameters_by_day(calib::calibrate_days(m.data, m.pre, {}));
     euler::RunOptions o;
     o.segment_days = 2.0;
     o.euler.external_dst = true;
@@ -128,7 +128,7 @@ TEST(EulerOnSimulation, LocalTimePrecessionShowsInTheSeries) {
   const Mission m = simulate("euler-120", 120, 0.05, 9);
   calib::DailyOptions dopt;
   dopt.scalar.min_pairs = 2000;
-  const auto scalar = euler::scalar_by_day(calib::calibrate_days(m.data, m.pre, dopt));
+  const auto scalar = calib::parameters_by_day(calib::calibrate_days(m.data, m.pre, dopt));
   euler::RunOptions o;
   o.segment_days = 3.0;
   o.selection = euler::Selection::preset("paper");

@@ -24,7 +24,7 @@ using fgmcal::test::run_sim;
 
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = fgmcal::frames::kPi;
 
 
 std::vector<telemetry::Packet> read_all(const fs::path& dir, telemetry::ReaderStats* stats = nullptr) {

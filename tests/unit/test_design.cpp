@@ -7,6 +7,7 @@
 
 #include "fgmcal/geomag/design.hpp"
 #include "fgmcal/geomag/synthesis.hpp"
+#include "fgmcal/core/frames.hpp"
 
 using namespace fgmcal::geomag;
 
@@ -46,11 +47,11 @@ void check(Source source, int nmax, const std::vector<Case>& cases) {
 }
 
 std::vector<Case> cases() {
-  std::vector<Case> v{{6371.2, 0.0, 0.3}, {6371.2, M_PI, 1.2}, {6821.0, 1e-9, -2.0}, {6821.0, 0.5, 0.1},
+  std::vector<Case> v{{6371.2, 0.0, 0.3}, {6371.2, fgmcal::frames::kPi, 1.2}, {6821.0, 1e-9, -2.0}, {6821.0, 0.5, 0.1},
                       {6900.0, 1.5707963, 3.0}, {7200.0, 2.9, -0.7}};
   std::mt19937_64 rng(3);
   std::uniform_real_distribution<double> u(0.0, 1.0);
-  for (int i = 0; i < 50; ++i) v.push_back({6500.0 + 800.0 * u(rng), std::acos(1 - 2 * u(rng)), 2 * M_PI * u(rng)});
+  for (int i = 0; i < 50; ++i) v.push_back({6500.0 + 800.0 * u(rng), std::acos(1 - 2 * u(rng)), 2 * fgmcal::frames::kPi * u(rng)});
   return v;
 }
 

@@ -7,13 +7,14 @@
 
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/euler/euler.hpp"
+#include "fgmcal/core/frames.hpp"
 
 using namespace fgmcal;
 using euler::Mat3;
 using euler::Vec3;
 
 namespace {
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = fgmcal::frames::kDegToRad;
 
 std::vector<euler::VectorSample> synthetic(const std::array<double, 3>& e_deg, int n, double noise, std::uint32_t seed) {
   std::mt19937 rng(seed);
@@ -124,7 +125,7 @@ TEST(LombScargle, FindsAPeriodInUnevenSamplesAndRejectsNoise) {
   for (double d = 0; d < 150; d += 3.0) {
     if (u(rng) < 0.2) continue;  // gaps
     t.push_back(d + u(rng));
-    y.push_back(3.0 * std::sin(2 * 3.14159265 * t.back() / 52.0) + g(rng));
+    y.push_back(3.0 * std::sin(2 * fgmcal::frames::kPi * t.back() / 52.0) + g(rng));
     noise.push_back(g(rng));
   }
   const auto p = euler::lomb_scargle(t, y, 7.0, 150.0);

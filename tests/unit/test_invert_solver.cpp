@@ -11,13 +11,14 @@
 #include "fgmcal/invert/inversion.hpp"
 #include "fgmcal/invert/run.hpp"
 #include "fgmcal/invert/synthetic.hpp"
+#include "fgmcal/core/frames.hpp"
 
 using namespace fgmcal;
 using namespace fgmcal::invert;
 
 namespace {
 
-constexpr double kDeg = M_PI / 180.0;
+constexpr double kDeg = fgmcal::frames::kDegToRad;
 
 // A field with a realistic decrease with degree, a degree-1 external field with Dst terms, angles per set.
 SyntheticTruth make_truth(int ni, int ne, int sets, std::uint64_t seed) {

@@ -5,11 +5,12 @@
 #include <random>
 
 #include "fgmcal/core/rotation.hpp"
+#include "fgmcal/core/frames.hpp"
 
 using namespace fgmcal::rotation;
 
 namespace {
-constexpr double kPi = 3.14159265358979323846;
+constexpr double kPi = fgmcal::frames::kPi;
 
 // R(q) typed in from ICD §2, independently of the library.
 Mat3 icd_matrix(double q0, double q1, double q2, double q3) {

@@ -8,12 +8,13 @@
 
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/calib/stability.hpp"
+#include "fgmcal/core/frames.hpp"
 
 using namespace fgmcal::calib;
 
 namespace {
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
+constexpr double kDeg = fgmcal::frames::kDegToRad;
 
 struct Truth {
   Eigen::Vector3d b{-39.53, -1.54, -4.08};
@@ -42,12 +43,12 @@ std::vector<ScalarPair> make_pairs(const Truth& tr, std::size_t n, double fgm_no
   const Eigen::Matrix3d P = P_of(tr.u_deg);
   for (std::size_t i = 0; i < n; ++i) {
     const double t = static_cast<double>(i);
-    const double ph = 2 * 3.14159265 * t / 5600.0, ph2 = 2 * 3.14159265 * t / 86400.0;
+    const double ph = 2 * fgmcal::frames::kPi * t / 5600.0, ph2 = 2 * fgmcal::frames::kPi * t / 86400.0;
     Eigen::Vector3d dir = full_coverage ? Eigen::Vector3d(std::cos(ph) * std::cos(3 * ph2), std::sin(ph), std::cos(ph) * std::sin(3 * ph2) + 0.3)
                                         : Eigen::Vector3d(1.0, 0.02 * std::sin(ph), 0.01 * std::cos(ph));
     dir.normalize();
     const double mag = 35000.0 + 15000.0 * std::sin(2 * ph + 0.3);
-    const double dmag = 15000.0 * 2 * 2 * 3.14159265 / 5600.0 * std::cos(2 * ph + 0.3);
+    const double dmag = 15000.0 * 2 * 2 * fgmcal::frames::kPi / 5600.0 * std::cos(2 * ph + 0.3);
     ScalarPair p;
     p.t = t;
     p.dt_sensor_degC = 3.0 * std::sin(ph + 1.0) + 2.0 * std::sin(ph2);
@@ -204,7 +205,7 @@ TEST(Stability, TrendOfALine) {
 TEST(Stability, CorrelationWithTemperature) {
   std::vector<double> d, v, ts, te;
   for (int i = 0; i < 60; ++i) {
-    const double T = 20.0 + 4.0 * std::sin(2 * 3.14159265 * i / 52.0);
+    const double T = 20.0 + 4.0 * std::sin(2 * fgmcal::frames::kPi * i / 52.0);
     d.push_back(i);
     ts.push_back(T);
     te.push_back(25.0 + std::cos(i * 1.7));

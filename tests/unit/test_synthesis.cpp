@@ -5,6 +5,7 @@
 #include <random>
 
 #include "fgmcal/geomag/field_model.hpp"
+#include "fgmcal/core/frames.hpp"
 
 using namespace fgmcal::geomag;
 
@@ -107,7 +108,7 @@ TEST(Synthesis, PolesAreFiniteAndContinuous) {
   const auto g = random_coefficients(n, rng, 3000.0);
   Synthesizer s(n);
   SynthesisWorkspace ws;
-  for (const double pole : {0.0, 3.14159265358979323846}) {
+  for (const double pole : {0.0, fgmcal::frames::kPi}) {
     const double phi = 0.77;
     const FieldRtp at = s.point({g.data(), nullptr, 1, n}, {}, 6871.2, pole, phi, ws);
     const double near = pole == 0.0 ? 1e-9 : pole - 1e-9;

@@ -26,7 +26,7 @@ int main() {
   idx.add_folder((dir / "indices").string());
   const std::string m = std::string(FGMCAL_SOURCE_DIR) + "/config/models/";
   const auto model = geomag::FieldModel::load({m + "CHAOS-7.18_core.shc", m + "CHAOS-7_static.shc"});
-  const auto scalar = euler::scalar_by_day(calib::calibrate_days(data, pre, {}));
+  const auto scalar = calib::parameters_by_day(calib::calibrate_days(data, pre, {}));
   const double day = time::TaiTime::parse_iso_utc(r.start_date).mjd2000_utc();
   euler::RunOptions o;
   o.euler.external_dst = true;

@@ -14,6 +14,7 @@
 
 #include "fgmcal/geomag/field_model.hpp"
 #include "fgmcal/invert/synthetic.hpp"
+#include "fgmcal/core/frames.hpp"
 
 using namespace fgmcal;
 
@@ -37,7 +38,7 @@ int main(int argc, char** argv) {
   t.external.assign(geomag::coefficient_count(3), 0.0);
   t.external[0] = 18.0;
   t.dst_coefficients = {-0.85, 0.04, -0.03};
-  const double d2r = M_PI / 180.0;
+  const double d2r = fgmcal::frames::kDegToRad;
   t.euler_rad = {{89.93 * d2r, 55.33 * d2r, 0.41 * d2r}};
   const auto obs = invert::synthetic_observations(t, {n, 0.3, 0.005, 42});
   invert::SolverOptions o;

@@ -10,10 +10,9 @@ add_executable(fgmcal
   cmd_pipeline.cpp
   cmd_replay.cpp
   cmd_invert.cpp
+  cmd_products.cpp
   paths.cpp
 )
-target_link_libraries(fgmcal PRIVATE fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
-target_compile_definitions(fgmcal PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
-  FGMCAL_INSTALL_DATADIR="${CMAKE_INSTALL_PREFIX}/share/fgmcal")
+target_link_libraries(fgmcal PRIVATE fgmcal::products fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
 install(TARGETS fgmcal RUNTIME DESTINATION bin)
 add_dependencies(fgmcal fgmcal-ingest fgmcal-scalar fgmcal-euler fgmcal-products)

@@ -44,7 +44,7 @@ void run_calibrate(const CalibrateArgs& a) {
     // Reprocessing writes into the pipeline's history: one record per day, replacing earlier ones.
     store::Store s(a.db);
     const std::string hash = std::to_string(std::hash<std::string>{}(pre.to_json().dump() + day_options(o.scalar)));
-    for (const auto& r : days) s.put_scalar({r.date, calib::day_json(r, o.scalar), kSoftwareVersion, hash, ""});
+    for (const auto& r : days) s.put_scalar({r.date, calib::day_json(r, o.scalar), kSoftware, hash, ""});
   }
   if (a.json) {
     nlohmann::json j;

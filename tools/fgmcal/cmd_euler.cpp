@@ -43,9 +43,9 @@ void run_euler(const EulerArgs& a) {
   if (!a.scalar.empty()) {
     std::ifstream in(a.scalar);
     if (!in) throw std::runtime_error(a.scalar + ": cannot open scalar calibration file");
-    scalar = euler::scalar_by_day(nlohmann::json::parse(in));
+    scalar = calib::parameters_by_day(nlohmann::json::parse(in));
   } else {
-    scalar = euler::scalar_by_day(calib::calibrate_days(d, pre, {}, lo.from_mjd2000, lo.to_mjd2000));
+    scalar = calib::parameters_by_day(calib::calibrate_days(d, pre, {}, lo.from_mjd2000, lo.to_mjd2000));
   }
   euler::RunOptions o;
   o.segment_days = a.segment_days;
@@ -80,7 +80,7 @@ void run_euler(const EulerArgs& a) {
                                                                       std::to_string(a.segment_days)));
     for (const auto& seg : j["segments"]) {
       s.put_euler({seg["start_utc"], seg["end_utc"], seg, seg.value("residuals", nlohmann::json::object()),
-                   kSoftwareVersion, hash, ""});
+                   kSoftware, hash, ""});
     }
   }
   if (a.json) {

@@ -10,6 +10,7 @@
 
 #include "commands.hpp"
 #include "fgmcal/core/frames.hpp"
+#include "fgmcal/core/text.hpp"
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/geomag/field_model.hpp"
 #include "fgmcal/geomag/io.hpp"
@@ -18,21 +19,6 @@ namespace fgmcal::cli {
 namespace {
 
 using frames::kDegToRad;
-
-std::vector<std::string_view> split_csv(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t start = 0;
-  while (true) {
-    const std::size_t comma = line.find(',', start);
-    std::string_view f = line.substr(start, comma == std::string_view::npos ? std::string_view::npos : comma - start);
-    while (!f.empty() && (f.front() == ' ' || f.front() == '\t')) f.remove_prefix(1);
-    while (!f.empty() && (f.back() == ' ' || f.back() == '\t' || f.back() == '\r')) f.remove_suffix(1);
-    out.push_back(f);
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-  return out;
-}
 
 double parse_number(std::string_view s, const std::string& where) {
   double v = 0.0;
@@ -78,7 +64,7 @@ void run_field(const FieldArgs& a) {
   }
   if (header.empty()) throw std::runtime_error(a.points + ": no header line");
   while (!header.empty() && header.back() == '\r') header.pop_back();
-  const auto cols = split_csv(header);
+  const auto cols = text::split_csv(header, true);
   const std::string height_col = a.geodetic ? "height_km" : "r_km";
   if (cols.size() != 4 || cols[1] != "lat_deg" || cols[2] != "lon_deg" || cols[3] != height_col) {
     throw std::runtime_error(a.points + ":" + std::to_string(lineno) + ": header must be '<time>,lat_deg,lon_deg," +
@@ -104,7 +90,7 @@ void run_field(const FieldArgs& a) {
     while (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty() || line[0] == '#') continue;
     const std::string where = a.points + ":" + std::to_string(lineno);
-    const auto f = split_csv(line);
+    const auto f = text::split_csv(line, true);
     if (f.size() != 4) throw std::runtime_error(where + ": expected 4 fields, found " + std::to_string(f.size()));
     geomag::FieldPoint p;
     try {

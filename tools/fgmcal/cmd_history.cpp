@@ -7,9 +7,11 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "fgmcal/calib/daily.hpp"
 #include "fgmcal/calib/stability.hpp"
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/euler/euler.hpp"
+#include "fgmcal/euler/run.hpp"
 #include "fgmcal/store/store.hpp"
 
 namespace fgmcal::cli {
@@ -63,14 +65,16 @@ void run_history(const HistoryArgs& a) {
   Table t;
   if (a.what == "scalar") {
     t.header = {"date", "usable", "n_used", "rms_nT", "b1", "b2", "b3", "S1", "S2", "S3", "u1", "u2", "u3", "computed_utc"};
-    for (const auto& r : s.scalar_days(a.from, a.to)) {
-      j.push_back(r.record);
-      const auto& d = r.record;
-      t.rows.push_back({r.date, d.value("usable", false) ? "yes" : "no", num(d.value("n_used", nlohmann::json())),
-                        num(d.value("rms_nT", nlohmann::json()), 4), num(d["offsets_nT"][0], 6), num(d["offsets_nT"][1], 6),
-                        num(d["offsets_nT"][2], 6), num(d["sensitivities"][0], 8), num(d["sensitivities"][1], 8),
-                        num(d["sensitivities"][2], 8), num(d["nonorthogonality_deg"][0], 5),
-                        num(d["nonorthogonality_deg"][1], 5), num(d["nonorthogonality_deg"][2], 5), r.computed_utc});
+    for (const auto& rec : s.scalar_days(a.from, a.to)) {
+      j.push_back(rec.record);
+      const calib::DayRecord r = calib::read_day_record(rec.record);
+      const auto& p = r.parameters;
+      auto v = [&](double x, int digits) { return r.usable ? num(x, digits) : std::string("-"); };
+      t.rows.push_back({r.date, r.usable ? "yes" : "no", num(rec.record.value("n_used", nlohmann::json())),
+                        v(r.rms_nT, 4), v(p.offsets_nT[0], 6), v(p.offsets_nT[1], 6), v(p.offsets_nT[2], 6),
+                        v(p.sensitivities[0], 8), v(p.sensitivities[1], 8), v(p.sensitivities[2], 8),
+                        v(p.nonorthogonality_deg[0], 5), v(p.nonorthogonality_deg[1], 5), v(p.nonorthogonality_deg[2], 5),
+                        rec.computed_utc});
     }
   } else if (a.what == "euler" || a.what == "residuals") {
     const bool res = a.what == "residuals";
@@ -87,11 +91,11 @@ void run_history(const HistoryArgs& a) {
         continue;
       }
       j.push_back(r.record);
-      const auto& d = r.record;
-      t.rows.push_back({r.start_utc, r.end_utc, d.value("usable", false) ? "yes" : "no", num(d.value("n_used", nlohmann::json())),
-                        num(d["euler_deg"][0], 10), num(d["euler_deg"][1], 10), num(d["euler_deg"][2], 10),
-                        num(d["sigma_arcsec"][0], 3), num(d["sigma_arcsec"][1], 3), num(d["sigma_arcsec"][2], 3),
-                        num(d.value("ascending_node_mlt_h", nlohmann::json()), 4)});
+      const euler::SegmentSummary e = euler::read_segment_record(r.record);
+      auto v = [&](double x, int digits) { return e.usable && std::isfinite(x) ? num(x, digits) : std::string("-"); };
+      t.rows.push_back({e.start_utc, e.end_utc, e.usable ? "yes" : "no", num(r.record.value("n_used", nlohmann::json())),
+                        v(e.euler_deg[0], 10), v(e.euler_deg[1], 10), v(e.euler_deg[2], 10), v(e.sigma_arcsec[0], 3),
+                        v(e.sigma_arcsec[1], 3), v(e.sigma_arcsec[2], 3), v(e.ascending_node_mlt_h, 4)});
     }
   } else if (a.what == "ingest") {
     t.header = {"date", "complete", "FGM", "CDSM", "ASC", "GPS", "VFM", "HK", "rejected"};
@@ -151,29 +155,32 @@ void series(store::Store& s, const std::string& p, const std::string& from, cons
     if (p.size() != 2 || p[0] != c || p[1] < '1' || p[1] > '3') return -1;
     return p[1] - '1';
   };
-  const char* group = nullptr;
+  char group = 0;
   int k = -1;
-  if ((k = index('S')) >= 0) group = "sensitivities";
-  else if ((k = index('b')) >= 0) group = "offsets_nT";
-  else if ((k = index('u')) >= 0) group = "nonorthogonality_deg";
+  if ((k = index('S')) >= 0) group = 'S';
+  else if ((k = index('b')) >= 0) group = 'b';
+  else if ((k = index('u')) >= 0) group = 'u';
   if (group) {
-    for (const auto& r : s.scalar_days(from, to)) {
-      if (!r.record.value("usable", false)) continue;
+    for (const auto& rec : s.scalar_days(from, to)) {
+      const calib::DayRecord r = calib::read_day_record(rec.record);
+      if (!r.usable) continue;
       day.push_back(time::TaiTime::parse_iso_utc(r.date).mjd2000_utc());
-      v.push_back(r.record[group][k].get<double>());
-      ts.push_back(r.record.value("mean_temperature_sensor_degC", std::nan("")));
-      te.push_back(r.record.value("mean_temperature_electronics_degC", std::nan("")));
+      const auto& p = r.parameters;
+      v.push_back(group == 'S' ? p.sensitivities[k] : group == 'b' ? p.offsets_nT[k] : p.nonorthogonality_deg[k]);
+      ts.push_back(r.mean_t_sensor_degC);
+      te.push_back(r.mean_t_electronics_degC);
     }
     return;
   }
   const int e = p == "alpha" ? 0 : p == "beta" ? 1 : p == "gamma" ? 2 : -1;
   if (e < 0) throw std::invalid_argument("--param: S1..S3, b1..b3, u1..u3, alpha, beta or gamma");
-  for (const auto& r : s.euler_segments(from, to)) {
-    if (!r.record.value("usable", false)) continue;
+  for (const auto& rec : s.euler_segments(from, to)) {
+    const euler::SegmentSummary r = euler::read_segment_record(rec.record);
+    if (!r.usable) continue;
     const double a = time::TaiTime::parse_iso_utc(r.start_utc).mjd2000_utc();
     const double b = time::TaiTime::parse_iso_utc(r.end_utc).mjd2000_utc();
     day.push_back(0.5 * (a + b));
-    v.push_back(r.record["euler_deg"][e].get<double>());
+    v.push_back(r.euler_deg[e]);
   }
 }
 

@@ -24,42 +24,42 @@ void run_invert(const InvertArgs& a) {
   // Model files: a path (absolute, or relative to the root), else a bare name in the model folder.
   auto model = [&](const std::string& p) { return fs::exists(data(p)) ? data(p) : resolve_model(p); };
   c.rewrite_paths(data, model);
-  const nlohmann::json j = invert::run(c);
+  const invert::Report r = invert::run(c);
   if (!a.db.empty()) {
     store::Store s(a.db);
-    store::InversionRecord r;
-    r.name = c.name;
-    r.period_start = c.start;
-    r.period_end = c.end;
-    r.euler_deg = j["euler_deg"].get<std::array<double, 3>>();
-    r.sigma_arcsec = j["sigma_arcsec"].get<std::array<double, 3>>();
-    r.converged = j["converged"].get<bool>();
-    r.iterations = j["iterations"].get<long>();
-    r.n_values = j["n_data"]["values"].get<long>();
-    r.shc_file = j["shc_file"].get<std::string>();
-    r.report = j;
-    r.software_version = kSoftwareVersion;
-    s.put_inversion(r);
+    store::InversionRecord rec;
+    rec.name = c.name;
+    rec.period_start = c.start;
+    rec.period_end = c.end;
+    rec.euler_deg = r.euler_deg;
+    rec.sigma_arcsec = r.sigma_arcsec;
+    rec.converged = r.converged;
+    rec.iterations = r.iterations;
+    rec.n_values = static_cast<long>(r.n_values);
+    rec.shc_file = r.shc_file.value_or("");
+    rec.report = invert::to_json(r);
+    rec.software_version = kSoftware;
+    s.put_inversion(rec);
   }
-  for (const auto& w : j["warnings"]) std::fprintf(stderr, "fgmcal: warning: %s\n", w.get<std::string>().c_str());
+  for (const auto& w : r.warnings) std::fprintf(stderr, "fgmcal: warning: %s\n", w.c_str());
   if (a.json) {
-    std::printf("%s\n", j.dump(1).c_str());
-    return;
+    std::printf("%s\n", invert::to_json(r).dump(1).c_str());
+  } else {
+    std::printf("%s: %s after %d iterations; %zu values, %d parameters, condition %.3g\n", c.name.c_str(),
+                r.converged ? "converged" : "NOT converged", r.iterations, r.n_values, r.n_parameters, r.condition);
+    std::printf("Euler angles (3-2-3, ASC → FGM): alpha %.6f  beta %.6f  gamma %.6f deg\n", r.euler_deg[0], r.euler_deg[1],
+                r.euler_deg[2]);
+    std::printf("                          sigma: %.2f  %.2f  %.2f arcsec\n", r.sigma_arcsec[0], r.sigma_arcsec[1],
+                r.sigma_arcsec[2]);
+    std::printf("%-8s %-8s %8s %9s %9s\n", "data", "comp.", "N", "mean nT", "rms nT");
+    for (const auto& [sat, comps] : r.misfit)
+      for (const auto& [comp, acc] : comps) {
+        const auto st = acc.summary();
+        std::printf("%-8s %-8s %8zu %9.3f %9.3f\n", sat.c_str(), comp.c_str(), st.n, st.mean, st.rms);
+      }
+    std::printf("model: %s\n", r.shc_file ? r.shc_file->c_str() : "none written (the fit did not converge)");
   }
-  std::printf("%s: %s after %d iterations; %zu values, %zu parameters, condition %.3g\n", c.name.c_str(),
-              j["converged"].get<bool>() ? "converged" : "NOT converged", j["iterations"].get<int>(),
-              j["n_data"]["values"].get<std::size_t>(), j["n_data"]["parameters"].get<std::size_t>(),
-              j["condition_number"].get<double>());
-  std::printf("Euler angles (3-2-3, ASC → FGM): alpha %.6f  beta %.6f  gamma %.6f deg\n", j["euler_deg"][0].get<double>(),
-              j["euler_deg"][1].get<double>(), j["euler_deg"][2].get<double>());
-  std::printf("                          sigma: %.2f  %.2f  %.2f arcsec\n", j["sigma_arcsec"][0].get<double>(),
-              j["sigma_arcsec"][1].get<double>(), j["sigma_arcsec"][2].get<double>());
-  std::printf("%-8s %-8s %8s %9s %9s\n", "data", "comp.", "N", "mean nT", "rms nT");
-  for (const auto& [sat, comps] : j["misfit"].items())
-    for (const auto& [comp, st] : comps.items())
-      std::printf("%-8s %-8s %8zu %9.3f %9.3f\n", sat.c_str(), comp.c_str(), st["n"].get<std::size_t>(),
-                  st["mean"].get<double>(), st["rms"].get<double>());
-  std::printf("model: %s\n", j["shc_file"].get<std::string>().c_str());
+  if (!r.converged) throw std::runtime_error(c.name + ": the fit did not converge; no model written (see the warnings)");
 }
 
 }  // namespace

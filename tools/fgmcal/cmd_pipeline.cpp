@@ -20,7 +20,9 @@
 #include <thread>
 
 #include "commands.hpp"
+#include "fgmcal/calib/daily.hpp"
 #include "fgmcal/config/config.hpp"
+#include "fgmcal/euler/run.hpp"
 #include "fgmcal/store/store.hpp"
 #include "fgmcal/telemetry/reader.hpp"
 
@@ -65,7 +67,7 @@ bool all_done(store::Store& s, std::size_t expected_days, std::string& state) {
     if (!d.complete) continue;
     const auto sc = std::find_if(scalar.begin(), scalar.end(), [&](const auto& r) { return r.date == d.date; });
     if (sc == scalar.end()) continue;
-    if (!sc->record.value("usable", false)) {
+    if (!calib::read_day_record(sc->record).usable) {
       ++done;
       continue;
     }
@@ -73,7 +75,7 @@ bool all_done(store::Store& s, std::size_t expected_days, std::string& state) {
       return e.start_utc.substr(0, 10) <= d.date && d.date < e.end_utc.substr(0, 10);
     });
     if (seg == euler.end()) continue;
-    if (!seg->record.value("usable", false)) {
+    if (!euler::read_segment_record(seg->record).usable) {
       ++done;
       continue;
     }
@@ -161,25 +163,29 @@ void run_pipeline(const PipelineArgs& a) {
   store::Store s(c.paths.database, store::Store::Mode::read_only);
   std::printf("pipeline: %s in %.1f s (services stopped %s)\n", state.c_str(), secs, failures ? "with errors" : "cleanly");
   std::printf("peak memory:%s\n", memory.c_str());
-  for (const auto& r : s.scalar_days()) {
-    const auto& d = r.record;
-    const auto& sg = d["sigma"];
-    std::printf("  scalar %s %s: b = %.3f %.3f %.3f nT (± %.3f %.3f %.3f), S = %.7f %.7f %.7f (± %.1e %.1e %.1e), "
+  for (const auto& rec : s.scalar_days()) {
+    const calib::DayRecord r = calib::read_day_record(rec.record);
+    if (!r.usable) {
+      std::printf("  scalar %s not usable: %s\n", r.date.c_str(), r.reason.c_str());
+      continue;
+    }
+    const auto &p = r.parameters, &sg = r.sigma;
+    std::printf("  scalar %s: b = %.3f %.3f %.3f nT (± %.3f %.3f %.3f), S = %.7f %.7f %.7f (± %.1e %.1e %.1e), "
                 "u = %.5f %.5f %.5f deg (± %.1e %.1e %.1e), rms %.4f nT\n",
-                r.date.c_str(), d.value("usable", false) ? "usable" : "UNUSABLE", d["offsets_nT"][0].get<double>(),
-                d["offsets_nT"][1].get<double>(), d["offsets_nT"][2].get<double>(), sg["offsets_nT"][0].get<double>(),
-                sg["offsets_nT"][1].get<double>(), sg["offsets_nT"][2].get<double>(), d["sensitivities"][0].get<double>(),
-                d["sensitivities"][1].get<double>(), d["sensitivities"][2].get<double>(), sg["sensitivities"][0].get<double>(),
-                sg["sensitivities"][1].get<double>(), sg["sensitivities"][2].get<double>(),
-                d["nonorthogonality_deg"][0].get<double>(), d["nonorthogonality_deg"][1].get<double>(),
-                d["nonorthogonality_deg"][2].get<double>(), sg["nonorthogonality_deg"][0].get<double>(),
-                sg["nonorthogonality_deg"][1].get<double>(), sg["nonorthogonality_deg"][2].get<double>(), d.value("rms_nT", 0.0));
+                r.date.c_str(), p.offsets_nT[0], p.offsets_nT[1], p.offsets_nT[2], sg.offsets_nT[0], sg.offsets_nT[1],
+                sg.offsets_nT[2], p.sensitivities[0], p.sensitivities[1], p.sensitivities[2], sg.sensitivities[0],
+                sg.sensitivities[1], sg.sensitivities[2], p.nonorthogonality_deg[0], p.nonorthogonality_deg[1],
+                p.nonorthogonality_deg[2], sg.nonorthogonality_deg[0], sg.nonorthogonality_deg[1],
+                sg.nonorthogonality_deg[2], r.rms_nT);
   }
   for (const auto& e : s.euler_segments()) {
-    const auto& d = e.record;
-    std::printf("  euler %s: %.7f %.7f %.7f deg ± %.2f %.2f %.2f″, residual F rms %.3f nT\n", e.start_utc.c_str(),
-                d["euler_deg"][0].get<double>(), d["euler_deg"][1].get<double>(), d["euler_deg"][2].get<double>(),
-                d["sigma_arcsec"][0].get<double>(), d["sigma_arcsec"][1].get<double>(), d["sigma_arcsec"][2].get<double>(),
+    const euler::SegmentSummary r = euler::read_segment_record(e.record);
+    if (!r.usable) {
+      std::printf("  euler %s not usable: %s\n", r.start_utc.c_str(), r.reason.c_str());
+      continue;
+    }
+    std::printf("  euler %s: %.7f %.7f %.7f deg ± %.2f %.2f %.2f″, residual F rms %.3f nT\n", r.start_utc.c_str(),
+                r.euler_deg[0], r.euler_deg[1], r.euler_deg[2], r.sigma_arcsec[0], r.sigma_arcsec[1], r.sigma_arcsec[2],
                 e.residuals.contains("model") ? e.residuals["model"]["F"].value("rms", 0.0) : 0.0);
   }
   for (const auto& p : s.products()) std::printf("  product %s: %s (%ld rows, calibration version %ld)\n", p.date.c_str(), p.path.c_str(), p.rows, p.calibration_version);

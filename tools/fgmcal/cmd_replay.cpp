@@ -9,7 +9,7 @@
 
 #include "commands.hpp"
 #include "fgmcal/bus/bus.hpp"
-#include "fgmcal/store/store.hpp"
+#include "fgmcal/core/time.hpp"
 #include "fgmcal/telemetry/reader.hpp"
 
 #include <zmq_addon.hpp>
@@ -59,7 +59,7 @@ void run_replay(const ReplayArgs& a) {
         }
         bus::Message m;
         m.topic = bus::topic::raw;
-        m.header = {"replay", ++seq, 0.0, store::now_utc()};
+        m.header = {"replay", ++seq, 0.0, time::now_utc()};
         m.payload.assign(raw.begin() + static_cast<std::ptrdiff_t>(at), raw.begin() + static_cast<std::ptrdiff_t>(at + n));
         auto frames = bus::encode(m);
         zmq::send_multipart(push, frames);

@@ -7,6 +7,9 @@
 #include <string>
 #include <vector>
 
+#include "fgmcal/geomag/io.hpp"
+#include "fgmcal/version.hpp"
+
 namespace fgmcal::cli {
 
 void register_field(CLI::App& app);
@@ -20,15 +23,10 @@ void register_history(CLI::App& app);  ///< history, trend, periodogram
 void register_pipeline(CLI::App& app);
 void register_replay(CLI::App& app);
 void register_invert(CLI::App& app);
+void register_products(CLI::App& app);
 
-/// Version string stored with every result.
-inline constexpr const char* kSoftwareVersion = "fgmcal 0.1.0";
-
-/// Folder of the shipped model files: $FGMCAL_DATA_DIR/models, else the
-/// source tree's config/models, else the installed share/fgmcal/models.
-std::string model_dir();
-/// A model argument: a path, or the bare name of a file in model_dir().
-std::string resolve_model(const std::string& name_or_path);
+using geomag::model_dir;
+using geomag::resolve_model;
 std::vector<std::string> split_commas(const std::string& s);
 
 }  // namespace fgmcal::cli

@@ -8,6 +8,7 @@
 int main(int argc, char** argv) {
   CLI::App app{"fgmcal: in-flight calibration of a satellite fluxgate magnetometer"};
   app.require_subcommand(1);
+  app.set_version_flag("--version", fgmcal::kSoftware);
   fgmcal::cli::register_field(app);
   fgmcal::cli::register_spectrum(app);
   fgmcal::cli::register_orbit_field(app);
@@ -19,6 +20,7 @@ int main(int argc, char** argv) {
   fgmcal::cli::register_pipeline(app);
   fgmcal::cli::register_replay(app);
   fgmcal::cli::register_invert(app);
+  fgmcal::cli::register_products(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,3 +1,5 @@
+// Geomagnetic index files (GFZ Kp in both layouts, WDC Dst, OMNI2): readers
+// that name the file and line of every problem, writers, and interpolation.
 #include "fgmcal/auxdata/indices.hpp"
 
 #include <algorithm>

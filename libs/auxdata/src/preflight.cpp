@@ -1,3 +1,4 @@
+// The pre-flight file of ICD §6: strict reading and the temperature correction.
 #include "fgmcal/auxdata/preflight.hpp"
 
 #include <cmath>

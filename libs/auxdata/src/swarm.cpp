@@ -1,3 +1,4 @@
+// Swarm data as VirES CSV: reading (every field checked, errors name the line) and writing.
 #include "fgmcal/auxdata/swarm.hpp"
 
 #include <charconv>
@@ -7,33 +8,17 @@
 #include <limits>
 #include <string_view>
 
+#include "fgmcal/core/text.hpp"
 #include "fgmcal/core/time.hpp"
 
 namespace fgmcal::auxdata {
 namespace {
 
-std::vector<std::string_view> split(std::string_view line) {
-  std::vector<std::string_view> out;
-  std::size_t start = 0;
-  while (true) {
-    const auto c = line.find(',', start);
-    out.push_back(line.substr(start, c == std::string_view::npos ? std::string_view::npos : c - start));
-    if (c == std::string_view::npos) break;
-    start = c + 1;
-  }
-  return out;
-}
-
 double number(std::string_view s, const std::string& where, const char* what) {
-  while (!s.empty() && s.front() == ' ') s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\r')) s.remove_suffix(1);
+  s = text::trim(s);
   if (s == "nan" || s == "NaN" || s.empty()) return std::numeric_limits<double>::quiet_NaN();
-  if (!s.empty() && s.front() == '+') s.remove_prefix(1);
   double v = 0.0;
-  const auto r = std::from_chars(s.data(), s.data() + s.size(), v);
-  if (r.ec != std::errc{} || r.ptr != s.data() + s.size()) {
-    throw SwarmFileError(where + std::string(what) + " '" + std::string(s) + "' is not a number");
-  }
+  if (!text::parse_double(s, v)) throw SwarmFileError(where + std::string(what) + " '" + std::string(s) + "' is not a number");
   return v;
 }
 
@@ -50,7 +35,7 @@ std::vector<SwarmRecord> read_vires_csv(const std::string& path) {
     ++no;
     if (line.empty() || line[0] == '#') continue;
     if (!line.empty() && line.back() == '\r') line.pop_back();
-    const auto h = split(line);
+    const auto h = text::split_csv(line);
     ncols = h.size();
     for (std::size_t i = 0; i < h.size(); ++i) {
       const auto n = h[i];
@@ -75,7 +60,7 @@ std::vector<SwarmRecord> read_vires_csv(const std::string& path) {
     if (!line.empty() && line.back() == '\r') line.pop_back();
     if (line.empty()) continue;
     const std::string where = path + ":" + std::to_string(no) + ": ";
-    const auto f = split(line);
+    const auto f = text::split_csv(line);
     if (f.size() != ncols) {
       throw SwarmFileError(where + "expected " + std::to_string(ncols) + " fields, found " + std::to_string(f.size()));
     }

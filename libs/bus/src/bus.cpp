@@ -1,10 +1,12 @@
+// The bus framing over ZeroMQ: encode/decode of the four frames, the publisher
+// and the subscriber with reject and loss counts (see bus.hpp).
 #include "fgmcal/bus/bus.hpp"
 
 #include <cerrno>
 #include <map>
 #include <zmq_addon.hpp>
 
-#include "fgmcal/store/store.hpp"
+#include "fgmcal/core/time.hpp"
 
 namespace fgmcal::bus {
 
@@ -59,7 +61,7 @@ Publisher::Publisher(zmq::context_t& ctx, const std::string& endpoint, std::stri
 void Publisher::send(const std::string& t, const std::vector<std::uint8_t>& payload, double sample_time) {
   Message m;
   m.topic = t;
-  m.header = {producer_, ++sequence_, sample_time, store::now_utc()};
+  m.header = {producer_, ++sequence_, sample_time, time::now_utc()};
   m.payload = payload;
   auto frames = encode(m);
   zmq::send_multipart(socket_, frames);

@@ -1,3 +1,5 @@
+// Daily scalar calibration runs, the day record (written and read only here)
+// and the stability of the parameters over the days (see daily.hpp).
 #include "fgmcal/calib/daily.hpp"
 
 #include <cmath>
@@ -39,6 +41,7 @@ nlohmann::json arr3(const std::array<double, 3>& a) { return nlohmann::json::arr
 nlohmann::json day_json(const DayResult& r, const ScalarOptions& o) {
   const ScalarResult& f = r.fit;
   nlohmann::json j;
+  j["record_version"] = kDayRecordVersion;
   j["date"] = r.date;
   j["n_fgm"] = r.pairing.fgm;
   j["n_used"] = f.n_used;
@@ -84,6 +87,64 @@ nlohmann::json day_json(const DayResult& r, const ScalarOptions& o) {
     j["correlation"] = corr;
   }
   return j;
+}
+
+ParametersByDay parameters_by_day(const std::vector<DayResult>& days) {
+  ParametersByDay m;
+  for (const auto& d : days)
+    if (d.fit.usable) m[static_cast<long>(std::floor(d.day_mjd2000))] = d.fit.parameters;
+  return m;
+}
+
+namespace {
+ScalarParameters read_parameters(const nlohmann::json& d) {
+  ScalarParameters p;
+  p.offsets_nT = d.at("offsets_nT").get<std::array<double, 3>>();
+  p.sensitivities = d.at("sensitivities").get<std::array<double, 3>>();
+  p.nonorthogonality_deg = d.at("nonorthogonality_deg").get<std::array<double, 3>>();
+  if (d.contains("time_shift_s")) p.time_shift_s = d.at("time_shift_s").get<double>();
+  if (d.contains("hk_coupling_nT")) p.hk_coupling_nT = d.at("hk_coupling_nT").get<decltype(p.hk_coupling_nT)>();
+  if (d.contains("temperature_terms")) {
+    p.scale_per_degC = d["temperature_terms"].at("scale_per_degC").get<std::array<double, 3>>();
+    p.offset_nT_per_degC = d["temperature_terms"].at("offset_nT_per_degC").get<std::array<double, 3>>();
+  }
+  return p;
+}
+}  // namespace
+
+DayRecord read_day_record(const nlohmann::json& d) {
+  DayRecord r;
+  r.date = d.value("date", std::string("?"));
+  try {
+    const int version = d.value("record_version", 1);  // records before versioning: version 1, same keys
+    if (version > kDayRecordVersion) {
+      throw std::runtime_error("record version " + std::to_string(version) + " is newer than this program's " +
+                               std::to_string(kDayRecordVersion));
+    }
+    r.usable = d.at("usable").get<bool>();
+    r.reason = d.value("reason", std::string());
+    r.rms_nT = d.value("rms_nT", 0.0);
+    r.mean_t_sensor_degC = d.value("mean_temperature_sensor_degC", std::nan(""));
+    r.mean_t_electronics_degC = d.value("mean_temperature_electronics_degC", std::nan(""));
+    if (r.usable) {
+      r.parameters = read_parameters(d);
+      r.sigma = read_parameters(d.at("sigma"));
+    }
+  } catch (const std::exception& e) {
+    throw std::runtime_error("scalar day record " + r.date + ": " + e.what());
+  }
+  return r;
+}
+
+ParametersByDay parameters_by_day(const nlohmann::json& j) {
+  const nlohmann::json& days = j.is_array() ? j : j.at("days");
+  ParametersByDay m;
+  for (const auto& d : days) {
+    const DayRecord r = read_day_record(d);
+    if (!r.usable) continue;
+    m[static_cast<long>(std::floor(time::TaiTime::parse_iso_utc(r.date).mjd2000_utc()))] = r.parameters;
+  }
+  return m;
 }
 
 nlohmann::json stability_json(const std::vector<DayResult>& days, const ScalarOptions& o) {

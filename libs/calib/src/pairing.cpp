@@ -1,3 +1,5 @@
+// FGM–CDSM pairs: the pre-flight correction of the FGM samples and the CDSM
+// magnitude interpolated to each FGM tag (see pairing.hpp).
 #include "fgmcal/calib/pairing.hpp"
 
 #include <algorithm>

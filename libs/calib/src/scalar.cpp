@@ -1,30 +1,16 @@
 // Robust Gauss–Newton for the scalar calibration (see scalar.hpp for the model).
 #include "fgmcal/calib/scalar.hpp"
 
+#include "fgmcal/core/frames.hpp"
+#include "fgmcal/robust/huber.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <cmath>
 #include <numeric>
 
 namespace fgmcal::calib {
-namespace {
-
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
-
-}  // namespace
-
-double median_inplace(std::vector<double>& v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
-
-double robust_sigma(const std::vector<double>& r, std::vector<double>& scratch) {
-  scratch.assign(r.begin(), r.end());
-  const double med = median_inplace(scratch);
-  for (auto& x : scratch) x = std::abs(x - med);
-  return 1.4826 * median_inplace(scratch);
-}
+constexpr double kDeg = frames::kDegToRad;
 
 Eigen::Vector3d calibrated_field(const ScalarParameters& p, const std::array<double, 3>& f, double dT,
                                  const std::array<double, 5>* hk) {
@@ -151,67 +137,28 @@ ScalarParameters ScalarModel::unpack(const Eigen::VectorXd& x) const {
 
 namespace {
 
-struct Normal {
-  Eigen::MatrixXd A;  // Jᵀ W J
-  Eigen::VectorXd g;  // Jᵀ W r
-  Eigen::MatrixXd B;  // Σ ψ² JᵀJ (sandwich meat)
-  Eigen::MatrixXd Ap; // Σ ψ' JᵀJ (sandwich bread)
-};
-
-// Residuals of all active pairs, and (when `normal`) the weighted normal equations.
+// Residuals of all active pairs, and (when `normal`) the Huber-weighted normal
+// equations at threshold huber_c, with the sandwich sums when asked.
 void evaluate(const ScalarModel& m, const Eigen::VectorXd& x, std::span<const ScalarPair> pairs,
-              const std::vector<std::uint32_t>& active, std::vector<double>& r, double huber_c, Normal* normal,
-              bool sandwich) {
-  const int n = m.size();
+              const std::vector<std::uint32_t>& active, std::vector<double>& r, double huber_c,
+              robust::HuberNormal* normal, bool sandwich) {
   const ScalarModel::Prepared q = m.prepare(x);
   r.resize(active.size());
   if (!normal) {
     for (std::size_t k = 0; k < active.size(); ++k) r[k] = m.residual(q, pairs[active[k]], nullptr);
     return;
   }
-  normal->A.setZero(n, n);
-  normal->g.setZero(n);
-  if (sandwich) {
-    normal->B.setZero(n, n);
-    normal->Ap.setZero(n, n);
-  }
-  // Accumulate the lower triangles row by row (n ≤ 31: plain loops beat
-  // blocked products at this size and need no temporaries).
-  std::vector<double> jrow(static_cast<std::size_t>(n));
-  double* A = normal->A.data();   // column-major: A(i, k) at A[i + k n]
-  double* Bm = sandwich ? normal->B.data() : nullptr;
-  double* Am = sandwich ? normal->Ap.data() : nullptr;
-  double* g = normal->g.data();
+  normal->reset(m.size(), sandwich);
+  std::vector<double> jrow(static_cast<std::size_t>(m.size()));
   for (std::size_t k = 0; k < active.size(); ++k) {
-    const double rr = m.residual(q, pairs[active[k]], jrow.data());
-    r[k] = rr;
-    const double a = std::abs(rr);
-    // Huber weights: 1 inside the threshold, c/|r| outside; ψ = clip(r, ±c).
-    const bool inside = a <= huber_c;
-    const double w = inside ? 1.0 : huber_c / a;
-    const double* J = jrow.data();
-    for (int i = 0; i < n; ++i) {
-      const double wj = w * J[i];
-      g[i] += wj * rr;
-      for (int c = 0; c <= i; ++c) A[i + c * n] += wj * J[c];
-    }
-    if (sandwich) {
-      const double psi2 = inside ? rr * rr : huber_c * huber_c;
-      for (int i = 0; i < n; ++i) {
-        const double pj = psi2 * J[i];
-        for (int c = 0; c <= i; ++c) Bm[i + c * n] += pj * J[c];
-      }
-      if (inside) {
-        for (int i = 0; i < n; ++i)
-          for (int c = 0; c <= i; ++c) Am[i + c * n] += J[i] * J[c];
-      }
-    }
+    r[k] = m.residual(q, pairs[active[k]], jrow.data());
+    normal->add(jrow.data(), r[k], huber_c);
   }
-  if (sandwich) {
-    normal->B.triangularView<Eigen::StrictlyUpper>() = normal->B.transpose();
-    normal->Ap.triangularView<Eigen::StrictlyUpper>() = normal->Ap.transpose();
-  }
-  normal->A.triangularView<Eigen::StrictlyUpper>() = normal->A.transpose();
+  normal->finish();
+}
+
+double scale(const std::vector<double>& r, std::vector<double>& scratch) {
+  return std::max(robust::mad_sigma(r, scratch), 1e-6);
 }
 
 }  // namespace
@@ -251,36 +198,31 @@ ScalarResult calibrate_scalar(std::span<const ScalarPair> pairs, const ScalarOpt
 
   Eigen::VectorXd x = model.initial();
   std::vector<double> r, scratch;
-  Normal ne;
+  robust::HuberNormal ne(n);
   // One Gauss–Newton step at x with Huber weights for scale σ; leaves r = residuals at x.
   auto gn_step = [&](double sigma, bool sandwich = false) -> Eigen::VectorXd {
     evaluate(model, x, pairs, active, r, o.huber_k * sigma, &ne, sandwich);
-    return ne.A.ldlt().solve(-ne.g);
-  };
-  // Step small against the parameters' σ: converged.
-  auto small = [&](const Eigen::VectorXd& dx, double sigma, double fraction) {
-    const Eigen::VectorXd sd = (sigma * sigma * ne.A.ldlt().solve(Eigen::MatrixXd::Identity(n, n)).diagonal()).cwiseSqrt();
-    return (dx.cwiseAbs().array() / sd.array().max(1e-300)).maxCoeff() < fraction;
+    return ne.step();
   };
 
   // Stage 1: robust iterations from the nominal parameters until the steps
   // are below the parameters' σ — close enough to judge outliers. The scale is the
   // MAD of the residuals at the start of each step (lagged by one iteration).
   evaluate(model, x, pairs, active, r, 0.0, nullptr, false);
-  double sigma = std::max(robust_sigma(r, scratch), 1e-6);
+  double sigma = scale(r, scratch);
   for (int it = 0; it < o.max_iterations; ++it) {
     const Eigen::VectorXd dx = gn_step(sigma);
-    sigma = std::max(robust_sigma(r, scratch), 1e-6);
+    sigma = scale(r, scratch);
     x += dx;
     ++res.iterations;
-    if (small(dx, sigma, 1.0)) break;
+    if (ne.step_small(dx, sigma, 1.0)) break;
   }
   // Stage 2: gross outliers out (residuals at the current x).
   evaluate(model, x, pairs, active, r, 0.0, nullptr, false);
-  sigma = std::max(robust_sigma(r, scratch), 1e-6);
+  sigma = scale(r, scratch);
   {
     scratch.assign(r.begin(), r.end());
-    const double med = median_inplace(scratch);
+    const double med = robust::median_inplace(scratch);
     std::vector<std::uint32_t> kept;
     kept.reserve(active.size());
     for (std::size_t k = 0; k < active.size(); ++k) {
@@ -303,7 +245,7 @@ ScalarResult calibrate_scalar(std::span<const ScalarPair> pairs, const ScalarOpt
     const Eigen::VectorXd dx = gn_step(sigma, true);
     x += dx;
     ++res.iterations;
-    if (small(dx, sigma, 1e-2)) {
+    if (ne.step_small(dx, sigma, 1e-2)) {
       res.converged = true;
       break;
     }
@@ -311,7 +253,7 @@ ScalarResult calibrate_scalar(std::span<const ScalarPair> pairs, const ScalarOpt
 
   // Scale, weights, covariance (Huber sandwich) and statistics at the solution.
   const double c = o.huber_k * sigma;
-  sigma = std::max(robust_sigma(r, scratch), 1e-6);
+  sigma = scale(r, scratch);
   const double m_used = static_cast<double>(active.size());
   double ss = 0.0;
   for (double v : r) {
@@ -329,16 +271,9 @@ ScalarResult calibrate_scalar(std::span<const ScalarPair> pairs, const ScalarOpt
   res.mean_t_sensor_degC /= m_used;
   res.mean_t_electronics_degC /= m_used;
 
-  // Conditioning of the column-scaled normal matrix.
-  const Eigen::VectorXd dscale = ne.A.diagonal().cwiseSqrt().cwiseInverse();
-  const Eigen::MatrixXd As = dscale.asDiagonal() * ne.A * dscale.asDiagonal();
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(As, Eigen::EigenvaluesOnly);
-  const double lmin = es.eigenvalues().minCoeff(), lmax = es.eigenvalues().maxCoeff();
-  res.condition = lmin > 0.0 ? lmax / lmin : std::numeric_limits<double>::infinity();
-
-  // Cov = n/(n−p) · A'⁻¹ B A'⁻¹ with A' = Σ ψ' JᵀJ, B = Σ ψ² JᵀJ (Huber, 1981, §7.6).
-  const Eigen::MatrixXd Ai = ne.Ap.ldlt().solve(Eigen::MatrixXd::Identity(n, n));
-  Eigen::MatrixXd cov = (m_used / (m_used - n)) * Ai * ne.B * Ai;
+  // Conditioning of the column-scaled normal matrix; the Huber sandwich covariance.
+  res.condition = ne.scaled_condition();
+  Eigen::MatrixXd cov = ne.sandwich_covariance(m_used);
   // Angles to degrees for reporting.
   Eigen::VectorXd unit = Eigen::VectorXd::Ones(n);
   for (int i = 6; i < 9; ++i) unit[i] = 1.0 / kDeg;

@@ -1,3 +1,5 @@
+// Linear trends of the daily parameters, scatter about the trend and the
+// correlation with temperature (see stability.hpp).
 #include "fgmcal/calib/stability.hpp"
 
 #include <cmath>

@@ -1,3 +1,5 @@
+// The pipeline configuration: strict reading, validation, resolution of
+// relative paths and the configuration hash (see config.hpp).
 #include "fgmcal/config/config.hpp"
 
 #include <cstdint>
@@ -157,6 +159,10 @@ std::string Config::hash() const {
   char b[24];
   std::snprintf(b, sizeof b, "%016llx", static_cast<unsigned long long>(h));
   return b;
+}
+
+std::string Config::archive_file(const std::string& date) const {
+  return paths.archive + "/MSS1A_" + date + ".bin";
 }
 
 }  // namespace fgmcal::config

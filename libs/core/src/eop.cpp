@@ -1,3 +1,4 @@
+// IERS Earth orientation parameters (finals2000A): reading and interpolation.
 #include "fgmcal/core/eop.hpp"
 
 #include <algorithm>
@@ -6,11 +7,12 @@
 #include <fstream>
 #include <stdexcept>
 #include <string_view>
+#include "fgmcal/core/frames.hpp"
 
 namespace fgmcal::time {
 namespace {
 
-constexpr double kArcsecToRad = 3.14159265358979323846 / (180.0 * 3600.0);
+constexpr double kArcsecToRad = frames::kDegToRad / 3600.0;
 
 // Parses columns [first, last] (1-based, inclusive) as a real; false when blank.
 bool field(std::string_view line, std::size_t first, std::size_t last, double& out) {

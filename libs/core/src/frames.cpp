@@ -1,3 +1,5 @@
+// CRF → ITRF through ERFA, spherical and geodetic coordinates, NEC, the Sun
+// direction and dipole coordinates (see frames.hpp).
 #include "fgmcal/core/frames.hpp"
 
 #include <erfa.h>

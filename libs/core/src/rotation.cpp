@@ -1,8 +1,12 @@
+// Quaternions of ICD §2, elementary rotations and the 3-2-3 Euler angles
+// with their partial derivatives (see rotation.hpp).
 #include "fgmcal/core/rotation.hpp"
 
 #include <Eigen/Geometry>
 #include <cmath>
 #include <stdexcept>
+
+#include "fgmcal/core/frames.hpp"
 
 namespace fgmcal::rotation {
 
@@ -64,6 +68,11 @@ Mat3 r3(double x) {
 }
 
 Mat3 dcm_from_euler323(const std::array<double, 3>& e) { return r3(e[2]) * r2(e[1]) * r3(e[0]); }
+
+Mat3 dcm_from_euler323_deg(const std::array<double, 3>& e) {
+  constexpr double d = frames::kDegToRad;
+  return dcm_from_euler323({e[0] * d, e[1] * d, e[2] * d});
+}
 
 std::array<Mat3, 3> dcm_euler323_partials(const std::array<double, 3>& e) {
   auto d3 = [](double x) {

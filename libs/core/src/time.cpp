@@ -7,6 +7,8 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <chrono>
+#include <ctime>
 #include <stdexcept>
 
 namespace fgmcal::time {
@@ -326,5 +328,17 @@ double mjd2000_from_decimal_year_calendar(double decimal_year) {
 double decimal_year_365_25_from_mjd2000(double mjd2000) { return 2000.0 + mjd2000 / 365.25; }
 
 double mjd2000_from_decimal_year_365_25(double decimal_year) { return (decimal_year - 2000.0) * 365.25; }
+
+std::string now_utc() {
+  const auto now = std::chrono::system_clock::now();
+  const std::time_t t = std::chrono::system_clock::to_time_t(now);
+  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char b[96];
+  std::snprintf(b, sizeof b, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday,
+                tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
+  return b;
+}
 
 }  // namespace fgmcal::time

@@ -1,3 +1,4 @@
+// Decoded telemetry as time series per instrument (see dataset.hpp).
 #include "fgmcal/dataset/dataset.hpp"
 
 #include <algorithm>

@@ -6,17 +6,15 @@
 #include "fgmcal/core/frames.hpp"
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/euler/euler.hpp"
+#include "fgmcal/robust/huber.hpp"
 
 namespace fgmcal::euler {
 namespace {
 
-constexpr double kArcsecPerRad = 180.0 * 3600.0 / 3.14159265358979323846;
-constexpr double kA = 6371.2e3;
+constexpr double kArcsecPerRad = frames::kRadToDeg * 3600.0;
+constexpr double kA = geomag::kReferenceRadiusKm * 1e3;
 
-double robust_sigma(const std::vector<double>& r) {
-  std::vector<double> scratch;
-  return std::max(calib::robust_sigma(r, scratch), 1e-9);
-}
+double robust_sigma(const std::vector<double>& r) { return std::max(robust::mad_sigma(r), 1e-9); }
 
 // Columns of the external-field design in the ITRF: uniform degree-1 field
 // (q10, q11, s11) and its Dst-driven counterpart with induction.
@@ -82,19 +80,16 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
     for (std::size_t i = 0; i < s.size(); ++i) G[i] = external_design(s[i]->dst, s[i]->r_itrf_m, o.q1_induction);
   }
   std::vector<double> r(3 * s.size());
-  Eigen::MatrixXd A(np, np), Bm(np, np), Ap(np, np);
-  Eigen::VectorXd g(np);
+  robust::HuberNormal ne(np);
   double sigma = 0.0;
-  // One pass: residuals (b − R a'), and the Huber-weighted normal equations for scale σ.
+  // One pass: residuals (b − R a'), and the Huber-weighted normal equations (with the
+  // sandwich sums) for threshold c.
   auto pass = [&](double c, bool normal) {
     const Mat3 R = rotation::dcm_from_euler323(e);
     const auto D = rotation::dcm_euler323_partials(e);
     const Eigen::Matrix<double, 6, 1> pv(p.data());
-    A.setZero();
-    g.setZero();
-    Bm.setZero();
-    Ap.setZero();
-    Eigen::Matrix<double, 3, Eigen::Dynamic> J(3, np);
+    if (normal) ne.reset(np, true);
+    Eigen::Matrix<double, Eigen::Dynamic, 3> Jt(np, 3);  // column k: the Jacobian row of component k
     for (std::size_t i = 0; i < s.size(); ++i) {
       Vec3 bm = s[i]->b_model_itrf;
       if (o.external_dst) bm += G[i] * pv;
@@ -102,44 +97,33 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
       const Vec3 res3 = b[i] - R * ai;
       for (int k = 0; k < 3; ++k) r[3 * i + k] = res3[k];
       if (!normal) continue;
-      for (int k = 0; k < 3; ++k) J.col(k) = -(D[k] * ai);
-      if (o.external_dst) J.rightCols(6) = -(R * s[i]->dcm_asc_itrf * G[i]);
-      for (int k = 0; k < 3; ++k) {
-        const double rr = res3[k], ab = std::abs(rr);
-        const bool inside = ab <= c;
-        const double w = inside ? 1.0 : c / ab;
-        const auto row = J.row(k);
-        A.noalias() += w * row.transpose() * row;
-        g.noalias() += (w * rr) * row.transpose();
-        Bm.noalias() += (inside ? rr * rr : c * c) * row.transpose() * row;
-        if (inside) Ap.noalias() += row.transpose() * row;
-      }
+      for (int k = 0; k < 3; ++k) Jt.row(k) = -(D[k] * ai).transpose();
+      if (o.external_dst) Jt.bottomRows(6) = -(R * s[i]->dcm_asc_itrf * G[i]).transpose();
+      for (int k = 0; k < 3; ++k) ne.add(Jt.col(k).data(), res3[k], c);
     }
+    if (normal) ne.finish();
   };
   pass(0.0, false);
   sigma = robust_sigma(r);
   for (int it = 0; it < o.max_iterations; ++it) {
     pass(o.huber_k * sigma, true);
     sigma = robust_sigma(r);
-    const Eigen::VectorXd dx = A.ldlt().solve(-g);
+    const Eigen::VectorXd dx = ne.step();
     for (int k = 0; k < 3; ++k) e[k] += dx[k];
     for (int k = 3; k < np; ++k) p[k - 3] += dx[k];
     ++res.iterations;
-    const Eigen::VectorXd sd = (sigma * sigma * A.ldlt().solve(Eigen::MatrixXd::Identity(np, np)).diagonal()).cwiseSqrt();
-    if ((dx.cwiseAbs().array() / sd.array().max(1e-300)).maxCoeff() < 1e-2) {
+    if (ne.step_small(dx, sigma, 1e-2)) {
       res.converged = true;
       break;
     }
   }
-  // Sandwich covariance at the solution: n/(n−p) A'⁻¹ B A'⁻¹.
+  // Sandwich covariance at the solution.
   pass(o.huber_k * sigma, true);
-  const double m = static_cast<double>(r.size());
-  const Eigen::MatrixXd Ai = Ap.ldlt().solve(Eigen::MatrixXd::Identity(np, np));
-  res.covariance = (m / (m - np)) * Ai * Bm * Ai;
+  res.covariance = ne.sandwich_covariance(static_cast<double>(r.size()));
   // Bring the angles back to the principal ranges (β in [0, π]).
   const auto canonical = rotation::euler323_from_dcm(rotation::dcm_from_euler323(e));
   for (int k = 0; k < 3; ++k) {
-    res.euler_deg[k] = canonical[k] * 180.0 / 3.14159265358979323846;
+    res.euler_deg[k] = canonical[k] * frames::kRadToDeg;
     res.sigma_arcsec[k] = std::sqrt(res.covariance(k, k)) * kArcsecPerRad;
   }
   if (o.external_dst) {
@@ -151,13 +135,9 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
   res.n_used = s.size();
   res.robust_sigma_nT = sigma;
   for (int k = 0; k < 3; ++k) {
-    double sum = 0, sum2 = 0;
-    for (std::size_t i = 0; i < s.size(); ++i) {
-      sum += r[3 * i + k];
-      sum2 += r[3 * i + k] * r[3 * i + k];
-    }
-    const double n = static_cast<double>(s.size());
-    res.residual_fgm[k] = {s.size(), sum / n, std::sqrt(std::max(0.0, sum2 / n - (sum / n) * (sum / n))), std::sqrt(sum2 / n)};
+    robust::Accumulator acc(0.0, 1.0, 0);
+    for (std::size_t i = 0; i < s.size(); ++i) acc.add(r[3 * i + k]);
+    res.residual_fgm[k] = acc.summary();
   }
   for (double v : r) res.n_downweighted += std::abs(v) > o.huber_k * sigma;
   const bool finite = res.covariance.allFinite();
@@ -181,7 +161,7 @@ Periodogram lomb_scargle(const std::vector<double>& t, const std::vector<double>
   const double fmin = 1.0 / pmax, fmax = 1.0 / pmin;
   for (int k = 0; k < nf; ++k) {
     const double f = fmin + (fmax - fmin) * k / (nf - 1);
-    const double w = 2.0 * 3.14159265358979323846 * f;
+    const double w = 2.0 * frames::kPi * f;
     double s2 = 0, c2 = 0;
     for (double ti : t) {
       s2 += std::sin(2 * w * ti);
@@ -210,42 +190,10 @@ Periodogram lomb_scargle(const std::vector<double>& t, const std::vector<double>
   return out;
 }
 
-namespace {
-
-void accumulate(ResidualStats& st, int k, double v) {
-  auto& c = st.necf[k];
-  ++c.n;
-  c.mean += v;
-  c.rms += v * v;
-  const auto bins = static_cast<std::ptrdiff_t>(st.histogram[k].size());
-  const auto bin = static_cast<std::ptrdiff_t>(std::floor((v - st.bin_min_nT) / st.bin_width_nT));
-  if (bin >= 0 && bin < bins) ++st.histogram[k][static_cast<std::size_t>(bin)];
-}
-
-void finish(ResidualStats& st) {
-  for (auto& c : st.necf) {
-    if (c.n == 0) continue;
-    const double n = static_cast<double>(c.n);
-    c.mean /= n;
-    const double ms = c.rms / n;
-    c.rms = std::sqrt(ms);
-    c.std = std::sqrt(std::max(0.0, ms - c.mean * c.mean) * n / std::max(1.0, n - 1));
-  }
-}
-
-ResidualStats empty_stats() {
-  ResidualStats st;
-  for (auto& h : st.histogram) h.assign(80, 0);
-  return st;
-}
-
-}  // namespace
-
 ResidualStats model_residuals(const std::vector<VectorSample>& s, const EulerResult& r, const EulerOptions& o,
                               bool selected_only) {
-  ResidualStats st = empty_stats();
-  constexpr double d = 3.14159265358979323846 / 180.0;
-  const Mat3 R = rotation::dcm_from_euler323({r.euler_deg[0] * d, r.euler_deg[1] * d, r.euler_deg[2] * d});
+  ResidualStats st;
+  const Mat3 R = rotation::dcm_from_euler323_deg(r.euler_deg);
   for (const auto& x : s) {
     if (selected_only && x.flags != 0) continue;
     Vec3 bm = x.b_model_itrf;
@@ -254,29 +202,26 @@ ResidualStats model_residuals(const std::vector<VectorSample>& s, const EulerRes
     const Vec3 meas = nec * (x.dcm_asc_itrf.transpose() * (R.transpose() * x.b_fgm));
     const Vec3 model = nec * bm;
     const Vec3 dn = meas - model;
-    for (int k = 0; k < 3; ++k) accumulate(st, k, dn[k]);
-    accumulate(st, 3, x.b_fgm.norm() - bm.norm());
+    for (int k = 0; k < 3; ++k) st.necf[k].add(dn[k]);
+    st.necf[3].add(x.b_fgm.norm() - bm.norm());
   }
-  finish(st);
   return st;
 }
 
 ResidualStats vfm_residuals(const std::vector<VectorSample>& s, const EulerResult& r,
                             const std::array<double, 3>& vfm_euler_deg, bool selected_only) {
-  ResidualStats st = empty_stats();
-  constexpr double d = 3.14159265358979323846 / 180.0;
-  const Mat3 R = rotation::dcm_from_euler323({r.euler_deg[0] * d, r.euler_deg[1] * d, r.euler_deg[2] * d});
-  const Mat3 Rv = rotation::dcm_from_euler323({vfm_euler_deg[0] * d, vfm_euler_deg[1] * d, vfm_euler_deg[2] * d});
+  ResidualStats st;
+  const Mat3 R = rotation::dcm_from_euler323_deg(r.euler_deg);
+  const Mat3 Rv = rotation::dcm_from_euler323_deg(vfm_euler_deg);
   for (const auto& x : s) {
     if ((selected_only && x.flags != 0) || !x.b_vfm) continue;
     const Mat3 nec = frames::dcm_nec_from_itrf(frames::spherical_from_cartesian(x.r_itrf_m));
     const Vec3 fgm = nec * (x.dcm_asc_itrf.transpose() * (R.transpose() * x.b_fgm));
     const Vec3 vfm = nec * (x.dcm_asc_itrf.transpose() * (Rv.transpose() * *x.b_vfm));
     const Vec3 dn = fgm - vfm;
-    for (int k = 0; k < 3; ++k) accumulate(st, k, dn[k]);
-    accumulate(st, 3, x.b_fgm.norm() - x.b_vfm->norm());
+    for (int k = 0; k < 3; ++k) st.necf[k].add(dn[k]);
+    st.necf[3].add(x.b_fgm.norm() - x.b_vfm->norm());
   }
-  finish(st);
   return st;
 }
 

@@ -122,8 +122,8 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     const Vec3 sun_itrf = C * sun(te);
     s.lt_h = frames::local_time_h(r, sun_itrf);
     s.mlt_h = frames::magnetic_local_time_h(r, sun_itrf, dipole);
-    s.mlat_deg = frames::dipole_latitude(r, dipole) * 180.0 / 3.14159265358979323846;
-    s.sza_deg = std::acos(std::clamp(r.normalized().dot(sun_itrf), -1.0, 1.0)) * 180.0 / 3.14159265358979323846;
+    s.mlat_deg = frames::dipole_latitude(r, dipole) * frames::kRadToDeg;
+    s.sza_deg = std::acos(std::clamp(r.normalized().dot(sun_itrf), -1.0, 1.0)) * frames::kRadToDeg;
     s.kp = idx.kp(mjd);
     s.dst = idx.dst(mjd);
     s.ddst_dt = idx.ddst_dt(mjd);

@@ -1,3 +1,5 @@
+// The Euler-angle estimation segment by segment, the segment record (written
+// and read only here), validation totals and the series statistics (see run.hpp).
 #include "fgmcal/euler/run.hpp"
 
 #include <cmath>
@@ -7,57 +9,6 @@ namespace fgmcal::euler {
 namespace {
 std::string iso(double mjd2000) { return time::TaiTime::from_mjd2000_utc(mjd2000).iso_utc(0); }
 }  // namespace
-
-ScalarByDay scalar_by_day(const std::vector<calib::DayResult>& days) {
-  ScalarByDay m;
-  for (const auto& d : days)
-    if (d.fit.usable) m[static_cast<long>(std::floor(d.day_mjd2000))] = d.fit.parameters;
-  return m;
-}
-
-ScalarByDay scalar_by_day(const nlohmann::json& j) {
-  const nlohmann::json& days = j.is_array() ? j : j.at("days");
-  ScalarByDay m;
-  for (const auto& d : days) {
-    if (!d.value("usable", false)) continue;
-    calib::ScalarParameters p;
-    p.offsets_nT = d.at("offsets_nT").get<std::array<double, 3>>();
-    p.sensitivities = d.at("sensitivities").get<std::array<double, 3>>();
-    p.nonorthogonality_deg = d.at("nonorthogonality_deg").get<std::array<double, 3>>();
-    if (d.contains("time_shift_s")) p.time_shift_s = d.at("time_shift_s").get<double>();
-    if (d.contains("hk_coupling_nT")) p.hk_coupling_nT = d.at("hk_coupling_nT").get<decltype(p.hk_coupling_nT)>();
-    if (d.contains("temperature_terms")) {
-      p.scale_per_degC = d["temperature_terms"].at("scale_per_degC").get<std::array<double, 3>>();
-      p.offset_nT_per_degC = d["temperature_terms"].at("offset_nT_per_degC").get<std::array<double, 3>>();
-    }
-    const double day = time::TaiTime::parse_iso_utc(d.at("date").get<std::string>()).mjd2000_utc();
-    m[static_cast<long>(std::floor(day))] = p;
-  }
-  return m;
-}
-
-ResidualStats empty_residuals() {
-  ResidualStats st;
-  for (auto& h : st.histogram) h.assign(80, 0);
-  return st;
-}
-
-void merge(ResidualStats& into, const ResidualStats& part) {
-  for (int k = 0; k < 4; ++k) {
-    auto& a = into.necf[k];
-    const auto& b = part.necf[k];
-    if (b.n == 0) continue;
-    const double na = static_cast<double>(a.n), nb = static_cast<double>(b.n), n = na + nb;
-    const double mean = (a.mean * na + b.mean * nb) / n;
-    const double ms = (a.rms * a.rms * na + b.rms * b.rms * nb) / n;
-    a.n += b.n;
-    a.mean = mean;
-    a.rms = std::sqrt(ms);
-    a.std = std::sqrt(std::max(0.0, ms - mean * mean) * n / std::max(1.0, n - 1));
-    for (std::size_t i = 0; i < into.histogram[k].size() && i < part.histogram[k].size(); ++i)
-      into.histogram[k][i] += part.histogram[k][i];
-  }
-}
 
 SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,
                           const geomag::FieldModel& model, const auxdata::GeomagneticIndices& idx, double a, double b,
@@ -87,15 +38,16 @@ SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, 
   if (seg.fit.usable) {
     seg.model_residuals = model_residuals(samples, seg.fit, o.euler);
     seg.vfm_residuals = vfm_residuals(samples, seg.fit, pre.vfm_euler_deg);
-    if (mt) merge(*mt, seg.model_residuals);
-    if (vt) merge(*vt, seg.vfm_residuals);
+    if (mt) mt->merge(seg.model_residuals);
+    if (vt) vt->merge(seg.vfm_residuals);
   }
   return seg;
 }
 
 nlohmann::json segment_json(const SegmentResult& s) {
   const auto& f = s.fit;
-  nlohmann::json j = {{"start_utc", iso(s.start_mjd2000)},
+  nlohmann::json j = {{"record_version", kSegmentRecordVersion},
+                      {"start_utc", iso(s.start_mjd2000)},
                       {"end_utc", iso(s.end_mjd2000)},
                       {"n_used", f.n_used},
                       {"n_rejected", f.n_rejected},
@@ -123,13 +75,7 @@ nlohmann::json segment_json(const SegmentResult& s) {
 nlohmann::json residual_json(const ResidualStats& r, bool histogram) {
   nlohmann::json j;
   const char* names[4] = {"N", "E", "C", "F"};
-  for (int k = 0; k < 4; ++k) {
-    const auto& c = r.necf[k];
-    j[names[k]] = {{"n", c.n}, {"mean", c.mean}, {"std", c.std}, {"rms", c.rms}};
-    if (histogram) {
-      j[names[k]]["histogram"] = {{"bin_min_nT", r.bin_min_nT}, {"bin_width_nT", r.bin_width_nT}, {"counts", r.histogram[k]}};
-    }
-  }
+  for (int k = 0; k < 4; ++k) j[names[k]] = robust::to_json(r.necf[k], histogram);
   return j;
 }
 
@@ -174,7 +120,7 @@ nlohmann::json run(const dataset::Dataset& d, const ScalarByDay& scalar, const a
   out["segments"] = nlohmann::json::array();
   std::vector<SegmentResult> segs;
   std::map<std::string, std::size_t> counts;
-  ResidualStats mt = empty_residuals(), vt = empty_residuals();
+  ResidualStats mt, vt;
   if (!d.fgm.empty()) {
     const auto w0 = static_cast<std::int64_t>(d.fgm.front().t), w1 = static_cast<std::int64_t>(d.fgm.back().t);
     double first = std::floor(time::TaiTime::from_seconds(w0).mjd2000_utc());
@@ -197,6 +143,29 @@ nlohmann::json run(const dataset::Dataset& d, const ScalarByDay& scalar, const a
   out["selection"]["preset"] = o.selection_name;
   out["external"] = o.euler.external_dst ? "dst" : "none";
   return out;
+}
+
+SegmentSummary read_segment_record(const nlohmann::json& j) {
+  SegmentSummary s;
+  s.start_utc = j.value("start_utc", std::string("?"));
+  try {
+    const int version = j.value("record_version", 1);  // records before versioning are version 1, same keys
+    if (version > kSegmentRecordVersion) {
+      throw std::runtime_error("record version " + std::to_string(version) + " is newer than this program's " +
+                               std::to_string(kSegmentRecordVersion));
+    }
+    s.end_utc = j.at("end_utc").get<std::string>();
+    s.usable = j.at("usable").get<bool>();
+    s.reason = j.value("reason", std::string());
+    s.euler_deg = j.at("euler_deg").get<std::array<double, 3>>();
+    s.sigma_arcsec = j.at("sigma_arcsec").get<std::array<double, 3>>();
+    if (j.contains("ascending_node_mlt_h") && j["ascending_node_mlt_h"].is_number()) {
+      s.ascending_node_mlt_h = j["ascending_node_mlt_h"].get<double>();
+    }
+  } catch (const std::exception& e) {
+    throw std::runtime_error("Euler segment record " + s.start_utc + ": " + e.what());
+  }
+  return s;
 }
 
 }  // namespace fgmcal::euler

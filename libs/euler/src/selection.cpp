@@ -1,3 +1,4 @@
+// The quiet-time selection: presets and the per-sample criterion flags.
 #include <cmath>
 
 #include "fgmcal/euler/euler.hpp"

@@ -1,3 +1,4 @@
+// The design-matrix basis of B = −∇V per Gauss coefficient (pole-safe).
 #include "fgmcal/geomag/design.hpp"
 
 #include <cmath>

@@ -1,3 +1,5 @@
+// A field model made of several coefficient sets, evaluated at points and
+// along tracks (see field_model.hpp).
 #include "fgmcal/geomag/field_model.hpp"
 
 #include <algorithm>

@@ -7,10 +7,10 @@
 #include <stdexcept>
 #include <thread>
 
-#include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/geomag/design.hpp"
 #include "fgmcal/invert/inversion.hpp"
+#include "fgmcal/robust/huber.hpp"
 
 namespace fgmcal::invert {
 
@@ -40,8 +40,8 @@ std::string parameter_name(const Layout& l, int k) {
 
 namespace {
 
-double huber_weight(double u, double k) { return std::abs(u) <= k ? 1.0 : k / std::abs(u); }
-double huber_loss(double u, double k) { return std::abs(u) <= k ? 0.5 * u * u : k * std::abs(u) - 0.5 * k * k; }
+using robust::huber_loss;
+using robust::huber_weight;
 
 // Per-thread evaluation of one observation: residuals, and design rows when asked.
 class RowMaker {
@@ -259,7 +259,7 @@ Solution solve(const std::vector<Observation>& obs, const SolverOptions& o, cons
     for (std::size_t i = 0; i < obs.size(); ++i)
       for (int c = 0; c < rs.rows[i]; ++c) by[rs.cls[i][c]].push_back(rs.r[i][c]);
     std::vector<double> scratch;
-    for (int c = 0; c < kClassCount; ++c) sigma[c] = by[c].empty() ? 1.0 : std::max(1e-3, calib::robust_sigma(by[c], scratch));  // floor 1 pT: below any instrument
+    for (int c = 0; c < kClassCount; ++c) sigma[c] = by[c].empty() ? 1.0 : std::max(1e-3, robust::mad_sigma(by[c], scratch));  // floor 1 pT: below any instrument
     double loss = 0.0;
     for (std::size_t i = 0; i < obs.size(); ++i)
       for (int c = 0; c < rs.rows[i]; ++c) loss += huber_loss(rs.r[i][c] / sigma[rs.cls[i][c]], o.huber_k);

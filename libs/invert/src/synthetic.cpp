@@ -1,8 +1,10 @@
+// Synthetic observations from the synthesis kernel, for the solver tests and benchmarks.
 #include "fgmcal/invert/synthetic.hpp"
 
 #include <cmath>
 #include <random>
 
+#include "fgmcal/core/frames.hpp"
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/geomag/model.hpp"
 #include "fgmcal/geomag/synthesis.hpp"
@@ -10,7 +12,7 @@
 namespace fgmcal::invert {
 
 std::vector<Observation> synthetic_observations(const SyntheticTruth& t, const SyntheticSpec& spec) {
-  constexpr double kPi = 3.14159265358979323846, kDeg = kPi / 180.0;
+  constexpr double kPi = frames::kPi, kDeg = frames::kDegToRad;
   std::mt19937_64 rng(spec.seed);
   std::uniform_real_distribution<double> u(0.0, 1.0);
   std::normal_distribution<double> g(0.0, 1.0);

@@ -1,8 +1,12 @@
+// The simulated environment: orbit, attitude, the field sources beyond the
+// internal model, and geomagnetic activity consistent with them (see environment.hpp).
 #include "fgmcal/sim/environment.hpp"
 
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+
+#include "fgmcal/geomag/model.hpp"
 
 namespace fgmcal::sim {
 
@@ -51,7 +55,7 @@ Vec3 external_field_itrf(const FieldParams& f, double dst, const Vec3& r_m) {
   const Vec3 m(f.external_dst_coeffs[1], f.external_dst_coeffs[2], f.external_dst_coeffs[0]);
   Vec3 b = -q - dst * m;
   if (std::isfinite(dst) && dst != 0.0) {
-    const double a = 6371.2e3;
+    const double a = geomag::kReferenceRadiusKm * 1e3;
     const double rn = r_m.norm();
     const Vec3 rh = r_m / rn;
     const double k = std::pow(a / rn, 3) * dst * f.q1_induction;

@@ -1,36 +1,19 @@
+// The simulator scenario: defaults and strict JSON reading (config::Section)
+// and writing, with each section's keys listed once.
 #include "fgmcal/sim/scenario.hpp"
 
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "fgmcal/config/section.hpp"
+
 namespace fgmcal::sim {
 namespace {
 
 using nlohmann::json;
 
-// One walker for reading and writing: each section lists its keys once.
-struct Reader {
-  const json* j;
-  std::string path;
-  std::set<std::string> seen;
-  template <class T>
-  void operator()(const char* key, T& v) {
-    seen.insert(key);
-    if (!j->contains(key)) return;
-    try {
-      v = j->at(key).get<T>();
-    } catch (const json::exception&) {
-      throw ScenarioError("scenario key '" + path + key + "' has the wrong type");
-    }
-  }
-  void finish() const {
-    for (const auto& [k, v] : j->items()) {
-      if (!seen.count(k)) throw ScenarioError("unknown scenario key '" + path + k + "'");
-    }
-  }
-};
-
+// One walker for reading (config::Section, strict) and writing: each section lists its keys once.
 struct Writer {
   json* j;
   template <class T>
@@ -167,11 +150,13 @@ Scenario Scenario::from_json(const json& j) {
       [&](const char* name, auto& section, auto&& walker) {
         known.insert(name);
         if (!j.contains(name)) return;
-        const json& sub = j.at(name);
-        if (!sub.is_object()) throw ScenarioError(std::string("scenario key '") + name + "' must be an object");
-        Reader r{&sub, std::string(name) + ".", {}};
-        walker(r, section);
-        r.finish();
+        try {
+          config::Section r(j.at(name), std::string(name) + ".", "scenario");
+          walker(r, section);
+          r.done();
+        } catch (const config::ConfigError& e) {
+          throw ScenarioError(e.what());
+        }
       },
       s);
   for (const auto& [k, v] : j.items()) {

@@ -1,12 +1,16 @@
+// The SQLite store: migrations, and every statement of the system (see store.hpp).
 #include "fgmcal/store/store.hpp"
 
 #include <SQLiteCpp/Statement.h>
 #include <SQLiteCpp/Transaction.h>
+#include <SQLiteCpp/VariadicBind.h>
 
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
 #include <ctime>
+
+#include "fgmcal/core/time.hpp"
 
 namespace fgmcal::store {
 namespace {
@@ -122,19 +126,38 @@ void bind_range(SQLite::Statement& q, const std::string& from, const std::string
   if (!to.empty()) q.bind(":to", to);
 }
 
-}  // namespace
-
-std::string now_utc() {
-  const auto now = std::chrono::system_clock::now();
-  const std::time_t t = std::chrono::system_clock::to_time_t(now);
-  const auto ms = std::chrono::duration_cast<std::chrono::milliseconds>(now.time_since_epoch()).count() % 1000;
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char b[96];
-  std::snprintf(b, sizeof b, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday,
-                tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(ms));
-  return b;
+// One statement with its values bound in order (bool and long as SQLite integers).
+template <class... V>
+void exec_bound(SQLite::Database& db, const std::string& sql, const V&... v) {
+  SQLite::Statement q(db, sql);
+  SQLite::bind(q, v...);
+  q.exec();
 }
+
+// An upsert: INSERT INTO table (columns) VALUES (?, …) and, on a conflict on `key`,
+// every other column from the new row — in its own write transaction.
+template <class... V>
+void upsert(SQLite::Database& db, const char* table, const std::vector<const char*>& columns, const char* key,
+            const V&... v) {
+  std::string cols, marks, set;
+  for (const char* c : columns) {
+    cols += std::string(cols.empty() ? "" : ", ") + c;
+    marks += marks.empty() ? "?" : ", ?";
+    const std::string k = std::string(", ") + key + ",";
+    if (k.find(std::string(" ") + c + ",") == std::string::npos) set += std::string(set.empty() ? "" : ", ") + c + " = excluded." + c;
+  }
+  SQLite::Transaction tx(db, SQLite::TransactionBehavior::IMMEDIATE);
+  exec_bound(db, std::string("INSERT INTO ") + table + " (" + cols + ") VALUES (" + marks + ") ON CONFLICT(" + key +
+                     ") DO UPDATE SET " + set,
+             v...);
+  tx.commit();
+}
+
+std::int64_t i64(long v) { return static_cast<std::int64_t>(v); }
+int flag(bool b) { return b ? 1 : 0; }
+std::string stamp(const std::string& t) { return t.empty() ? time::now_utc() : t; }
+
+}  // namespace
 
 Store::Store(const std::string& path, Mode mode) try
     : path_(path), db_(path, open_flags(mode), 5000), read_only_(mode == Mode::read_only) {
@@ -170,18 +193,8 @@ void Store::migrate() {
 }
 
 void Store::put_ingest_day(const IngestDay& d) {
-  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  SQLite::Statement q(db_,
-                      "INSERT INTO ingest_day (date, counts_json, rejected_json, complete, updated_utc) "
-                      "VALUES (?, ?, ?, ?, ?) ON CONFLICT(date) DO UPDATE SET counts_json = excluded.counts_json, "
-                      "rejected_json = excluded.rejected_json, complete = excluded.complete, updated_utc = excluded.updated_utc");
-  q.bind(1, d.date);
-  q.bind(2, d.counts.dump());
-  q.bind(3, d.rejected.dump());
-  q.bind(4, d.complete ? 1 : 0);
-  q.bind(5, d.updated_utc.empty() ? now_utc() : d.updated_utc);
-  q.exec();
-  tx.commit();
+  upsert(db_, "ingest_day", {"date", "counts_json", "rejected_json", "complete", "updated_utc"}, "date", d.date,
+         d.counts.dump(), d.rejected.dump(), flag(d.complete), stamp(d.updated_utc));
 }
 
 std::vector<IngestDay> Store::ingest_days(const std::string& from, const std::string& to) {
@@ -198,21 +211,9 @@ std::vector<IngestDay> Store::ingest_days(const std::string& from, const std::st
 }
 
 void Store::put_scalar(const ScalarRecord& r) {
-  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  SQLite::Statement q(db_,
-                      "INSERT INTO scalar_day (date, usable, rms_nT, record_json, software_version, config_hash, computed_utc) "
-                      "VALUES (?, ?, ?, ?, ?, ?, ?) ON CONFLICT(date) DO UPDATE SET usable = excluded.usable, "
-                      "rms_nT = excluded.rms_nT, record_json = excluded.record_json, software_version = excluded.software_version, "
-                      "config_hash = excluded.config_hash, computed_utc = excluded.computed_utc");
-  q.bind(1, r.date);
-  q.bind(2, r.record.value("usable", false) ? 1 : 0);
-  q.bind(3, r.record.value("rms_nT", 0.0));
-  q.bind(4, r.record.dump());
-  q.bind(5, r.software_version);
-  q.bind(6, r.config_hash);
-  q.bind(7, r.computed_utc.empty() ? now_utc() : r.computed_utc);
-  q.exec();
-  tx.commit();
+  upsert(db_, "scalar_day", {"date", "usable", "rms_nT", "record_json", "software_version", "config_hash", "computed_utc"},
+         "date", r.date, flag(r.record.value("usable", false)), r.record.value("rms_nT", 0.0), r.record.dump(),
+         r.software_version, r.config_hash, stamp(r.computed_utc));
 }
 
 std::optional<ScalarRecord> Store::scalar(const std::string& date) {
@@ -235,40 +236,18 @@ std::vector<ScalarRecord> Store::scalar_days(const std::string& from, const std:
 
 void Store::put_euler(const EulerRecord& r) {
   SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  SQLite::Statement q(db_,
-                      "INSERT INTO euler_segment (start_utc, end_utc, usable, alpha_deg, beta_deg, gamma_deg, record_json, "
-                      "software_version, config_hash, computed_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?) "
-                      "ON CONFLICT(start_utc) DO UPDATE SET end_utc = excluded.end_utc, usable = excluded.usable, "
-                      "alpha_deg = excluded.alpha_deg, beta_deg = excluded.beta_deg, gamma_deg = excluded.gamma_deg, "
-                      "record_json = excluded.record_json, software_version = excluded.software_version, "
-                      "config_hash = excluded.config_hash, computed_utc = excluded.computed_utc");
-  q.bind(1, r.start_utc);
-  q.bind(2, r.end_utc);
-  q.bind(3, r.record.value("usable", false) ? 1 : 0);
   const auto e = r.record.value("euler_deg", std::vector<double>{0, 0, 0});
-  q.bind(4, e.at(0));
-  q.bind(5, e.at(1));
-  q.bind(6, e.at(2));
-  q.bind(7, r.record.dump());
-  q.bind(8, r.software_version);
-  q.bind(9, r.config_hash);
-  q.bind(10, r.computed_utc.empty() ? now_utc() : r.computed_utc);
-  q.exec();
-  SQLite::Statement del(db_, "DELETE FROM residual_stats WHERE segment_start_utc = ?");
-  del.bind(1, r.start_utc);
-  del.exec();
+  exec_bound(db_,
+             "INSERT OR REPLACE INTO euler_segment (start_utc, end_utc, usable, alpha_deg, beta_deg, gamma_deg, record_json, "
+             "software_version, config_hash, computed_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+             r.start_utc, r.end_utc, flag(r.record.value("usable", false)), e.at(0), e.at(1), e.at(2), r.record.dump(),
+             r.software_version, r.config_hash, stamp(r.computed_utc));
+  exec_bound(db_, "DELETE FROM residual_stats WHERE segment_start_utc = ?", r.start_utc);
   for (const char* kind : {"model", "vfm"}) {
     if (!r.residuals.contains(kind)) continue;
-    for (const auto& [comp, s] : r.residuals[kind].items()) {
-      SQLite::Statement ins(db_, "INSERT INTO residual_stats VALUES (?, ?, ?, ?, ?, ?, ?)");
-      ins.bind(1, r.start_utc);
-      ins.bind(2, kind);
-      ins.bind(3, comp);
-      ins.bind(4, s.value("n", std::int64_t{0}));
-      ins.bind(5, s.value("mean", 0.0));
-      ins.bind(6, s.value("std", 0.0));
-      ins.bind(7, s.value("rms", 0.0));
-      ins.exec();
+    for (const auto& [comp, st] : r.residuals[kind].items()) {
+      exec_bound(db_, "INSERT INTO residual_stats VALUES (?, ?, ?, ?, ?, ?, ?)", r.start_utc, kind, comp,
+                 st.value("n", std::int64_t{0}), st.value("mean", 0.0), st.value("std", 0.0), st.value("rms", 0.0));
     }
   }
   tx.commit();
@@ -300,52 +279,28 @@ std::vector<EulerRecord> Store::euler_segments(const std::string& from, const st
 }
 
 long Store::calibration_version(const std::string& sd, const std::string& sc, const std::string& es, const std::string& ec) {
-  {
+  auto find = [&]() -> std::optional<long> {
     SQLite::Statement q(db_,
                         "SELECT id FROM calibration_version WHERE scalar_date = ? AND scalar_computed_utc = ? AND "
                         "euler_start_utc = ? AND euler_computed_utc = ?");
-    q.bind(1, sd);
-    q.bind(2, sc);
-    q.bind(3, es);
-    q.bind(4, ec);
-    if (q.executeStep()) return q.getColumn(0).getInt64();
-  }
+    SQLite::bind(q, sd, sc, es, ec);
+    if (!q.executeStep()) return std::nullopt;
+    return static_cast<long>(q.getColumn(0).getInt64());
+  };
+  if (const auto id = find()) return *id;
   SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  SQLite::Statement ins(db_,
-                        "INSERT OR IGNORE INTO calibration_version (scalar_date, scalar_computed_utc, euler_start_utc, "
-                        "euler_computed_utc, created_utc) VALUES (?, ?, ?, ?, ?)");
-  ins.bind(1, sd);
-  ins.bind(2, sc);
-  ins.bind(3, es);
-  ins.bind(4, ec);
-  ins.bind(5, now_utc());
-  ins.exec();
-  SQLite::Statement q(db_,
-                      "SELECT id FROM calibration_version WHERE scalar_date = ? AND scalar_computed_utc = ? AND "
-                      "euler_start_utc = ? AND euler_computed_utc = ?");
-  q.bind(1, sd);
-  q.bind(2, sc);
-  q.bind(3, es);
-  q.bind(4, ec);
-  q.executeStep();
-  const long id = q.getColumn(0).getInt64();
+  exec_bound(db_,
+             "INSERT OR IGNORE INTO calibration_version (scalar_date, scalar_computed_utc, euler_start_utc, "
+             "euler_computed_utc, created_utc) VALUES (?, ?, ?, ?, ?)",
+             sd, sc, es, ec, time::now_utc());
+  const long id = find().value();
   tx.commit();
   return id;
 }
 
 void Store::put_product(const ProductRecord& p) {
-  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  SQLite::Statement q(db_,
-                      "INSERT INTO product (date, path, calibration_version, rows, written_utc) VALUES (?, ?, ?, ?, ?) "
-                      "ON CONFLICT(date) DO UPDATE SET path = excluded.path, calibration_version = excluded.calibration_version, "
-                      "rows = excluded.rows, written_utc = excluded.written_utc");
-  q.bind(1, p.date);
-  q.bind(2, p.path);
-  q.bind(3, static_cast<std::int64_t>(p.calibration_version));
-  q.bind(4, static_cast<std::int64_t>(p.rows));
-  q.bind(5, p.written_utc.empty() ? now_utc() : p.written_utc);
-  q.exec();
-  tx.commit();
+  upsert(db_, "product", {"date", "path", "calibration_version", "rows", "written_utc"}, "date", p.date, p.path,
+         i64(p.calibration_version), i64(p.rows), stamp(p.written_utc));
 }
 
 std::vector<ProductRecord> Store::products(const std::string& from, const std::string& to) {
@@ -361,19 +316,8 @@ std::vector<ProductRecord> Store::products(const std::string& from, const std::s
 }
 
 void Store::put_periodogram(const PeriodogramRecord& p) {
-  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  SQLite::Statement q(db_,
-                      "INSERT INTO periodogram (param, n, period_days, power, false_alarm, computed_utc) VALUES (?, ?, ?, ?, ?, ?) "
-                      "ON CONFLICT(param) DO UPDATE SET n = excluded.n, period_days = excluded.period_days, "
-                      "power = excluded.power, false_alarm = excluded.false_alarm, computed_utc = excluded.computed_utc");
-  q.bind(1, p.param);
-  q.bind(2, static_cast<std::int64_t>(p.n));
-  q.bind(3, p.period_days);
-  q.bind(4, p.power);
-  q.bind(5, p.false_alarm);
-  q.bind(6, p.computed_utc.empty() ? now_utc() : p.computed_utc);
-  q.exec();
-  tx.commit();
+  upsert(db_, "periodogram", {"param", "n", "period_days", "power", "false_alarm", "computed_utc"}, "param", p.param,
+         i64(p.n), p.period_days, p.power, p.false_alarm, stamp(p.computed_utc));
 }
 
 std::vector<PeriodogramRecord> Store::periodograms() {
@@ -387,19 +331,8 @@ std::vector<PeriodogramRecord> Store::periodograms() {
 }
 
 void Store::put_index_file(const IndexFileRecord& f) {
-  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  SQLite::Statement q(db_,
-                      "INSERT INTO index_file (path, format, n_values, problems_json, modified, checked_utc) VALUES (?, ?, ?, ?, ?, ?) "
-                      "ON CONFLICT(path) DO UPDATE SET format = excluded.format, n_values = excluded.n_values, "
-                      "problems_json = excluded.problems_json, modified = excluded.modified, checked_utc = excluded.checked_utc");
-  q.bind(1, f.path);
-  q.bind(2, f.format);
-  q.bind(3, static_cast<std::int64_t>(f.values));
-  q.bind(4, f.problems.dump());
-  q.bind(5, f.modified);
-  q.bind(6, f.checked_utc.empty() ? now_utc() : f.checked_utc);
-  q.exec();
-  tx.commit();
+  upsert(db_, "index_file", {"path", "format", "n_values", "problems_json", "modified", "checked_utc"}, "path", f.path,
+         f.format, i64(f.values), f.problems.dump(), f.modified, stamp(f.checked_utc));
 }
 
 std::vector<IndexFileRecord> Store::index_files() {
@@ -413,26 +346,13 @@ std::vector<IndexFileRecord> Store::index_files() {
 }
 
 void Store::put_inversion(const InversionRecord& r) {
-  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  SQLite::Statement q(db_,
-                      "INSERT OR REPLACE INTO inversion (name, period_start, period_end, alpha_deg, beta_deg, gamma_deg, "
-                      "sigma_alpha_arcsec, sigma_beta_arcsec, sigma_gamma_arcsec, converged, iterations, n_values, shc_file, "
-                      "report_json, software_version, computed_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)");
-  int k = 1;
-  q.bind(k++, r.name);
-  q.bind(k++, r.period_start);
-  q.bind(k++, r.period_end);
-  for (double v : r.euler_deg) q.bind(k++, v);
-  for (double v : r.sigma_arcsec) q.bind(k++, v);
-  q.bind(k++, r.converged ? 1 : 0);
-  q.bind(k++, static_cast<std::int64_t>(r.iterations));
-  q.bind(k++, static_cast<std::int64_t>(r.n_values));
-  q.bind(k++, r.shc_file);
-  q.bind(k++, r.report.dump());
-  q.bind(k++, r.software_version);
-  q.bind(k++, r.computed_utc.empty() ? now_utc() : r.computed_utc);
-  q.exec();
-  tx.commit();
+  upsert(db_, "inversion",
+         {"name", "period_start", "period_end", "alpha_deg", "beta_deg", "gamma_deg", "sigma_alpha_arcsec",
+          "sigma_beta_arcsec", "sigma_gamma_arcsec", "converged", "iterations", "n_values", "shc_file", "report_json",
+          "software_version", "computed_utc"},
+         "name, period_start, period_end", r.name, r.period_start, r.period_end, r.euler_deg[0], r.euler_deg[1],
+         r.euler_deg[2], r.sigma_arcsec[0], r.sigma_arcsec[1], r.sigma_arcsec[2], flag(r.converged), i64(r.iterations),
+         i64(r.n_values), r.shc_file, r.report.dump(), r.software_version, stamp(r.computed_utc));
 }
 
 std::vector<InversionRecord> Store::inversions(const std::string& from, const std::string& to) {
@@ -464,16 +384,7 @@ std::vector<InversionRecord> Store::inversions(const std::string& from, const st
 }
 
 void Store::set_cursor(const std::string& service, const std::string& key, const std::string& value) {
-  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  SQLite::Statement q(db_,
-                      "INSERT INTO cursor (service, key, value, updated_utc) VALUES (?, ?, ?, ?) "
-                      "ON CONFLICT(service, key) DO UPDATE SET value = excluded.value, updated_utc = excluded.updated_utc");
-  q.bind(1, service);
-  q.bind(2, key);
-  q.bind(3, value);
-  q.bind(4, now_utc());
-  q.exec();
-  tx.commit();
+  upsert(db_, "cursor", {"service", "key", "value", "updated_utc"}, "service, key", service, key, value, time::now_utc());
 }
 
 std::optional<std::string> Store::cursor(const std::string& service, const std::string& key) {

@@ -1,3 +1,4 @@
+// CCSDS packets of ICD §3: encoding, decoding and the CRC.
 #include "fgmcal/telemetry/packets.hpp"
 
 #include <bit>

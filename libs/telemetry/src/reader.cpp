@@ -1,3 +1,5 @@
+// The streaming packet reader: resynchronisation, duplicates, re-ordering,
+// gaps and counts by reason (see reader.hpp).
 #include "fgmcal/telemetry/reader.hpp"
 
 #include <algorithm>

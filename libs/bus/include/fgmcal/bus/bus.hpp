@@ -7,8 +7,8 @@
 // message whose schema or version it does not understand. The header is
 // JSON: producer, sequence number, sample time (TAI seconds since 1958 of the
 // data the message is about), publish time (UTC ISO-8601). The payload is
-// topic-specific: raw CCSDS packets (ICD §3) for telemetry, JSON for
-// notifications.
+// topic-specific: raw CCSDS packets (ICD §3) for telemetry, JSON of a
+// payload struct of payloads.hpp for notifications.
 #pragma once
 
 #include <chrono>
@@ -20,23 +20,12 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "fgmcal/bus/payloads.hpp"
+
 namespace fgmcal::bus {
 
 inline constexpr int kVersion = 1;
 inline constexpr const char* kSchemaPrefix = "fgmcal-bus/";
-
-/// Topics (frame 1). Subscribers filter on prefixes of these strings.
-namespace topic {
-inline constexpr const char* packets = "tm.packets";         ///< payload: concatenated CCSDS packets
-inline constexpr const char* raw = "tm.raw";                 ///< live input (PUSH → PULL): recorded octets as received
-inline constexpr const char* day_complete = "day.complete";  ///< payload: {"date"}
-inline constexpr const char* late_data = "day.late";         ///< payload: {"date"}: a completed day changed
-inline constexpr const char* indices = "indices.updated";    ///< payload: {"path", "format", "values", "problems"}
-inline constexpr const char* scalar_done = "scalar.done";    ///< payload: {"date", "usable"}
-inline constexpr const char* euler_done = "euler.done";      ///< payload: {"start_utc", "end_utc", "usable"}
-inline constexpr const char* product_done = "product.done";  ///< payload: {"date", "path"}
-inline constexpr const char* heartbeat = "hb";               ///< payload: {"state"}
-}  // namespace topic
 
 struct Header {
   std::string producer;
@@ -50,6 +39,16 @@ struct Message {
   Header header;
   std::vector<std::uint8_t> payload;
   [[nodiscard]] nlohmann::json json() const;  ///< payload parsed as JSON
+  /// The payload as the struct of its topic; throws PayloadError naming the topic and key.
+  template <class T>
+  [[nodiscard]] T as() const {
+    if (topic != T::topic) throw PayloadError("message of topic '" + topic + "' read as '" + T::topic + "'");
+    try {
+      return from_json<T>(json());
+    } catch (const nlohmann::json::exception& e) {
+      throw PayloadError(topic + ": payload is not JSON: " + e.what());
+    }
+  }
 };
 
 /// Frames of a message, and back. decode() returns nullopt for a message of
@@ -66,6 +65,11 @@ class Publisher {
   [[nodiscard]] std::string endpoint() const { return socket_.get(zmq::sockopt::last_endpoint); }
   void send(const std::string& topic, const std::vector<std::uint8_t>& payload, double sample_time = 0.0);
   void send_json(const std::string& topic, const nlohmann::json& payload, double sample_time = 0.0);
+  /// A notification: the payload struct's topic and fields.
+  template <class T>
+  void publish(const T& payload, double sample_time = 0.0) {
+    send_json(T::topic, to_json(payload), sample_time);
+  }
   [[nodiscard]] std::uint64_t sent() const { return sequence_; }
 
  private:

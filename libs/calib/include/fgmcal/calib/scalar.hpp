@@ -115,8 +115,4 @@ ScalarResult calibrate_scalar(std::span<const ScalarPair> pairs, const ScalarOpt
 Eigen::Vector3d calibrated_field(const ScalarParameters& p, const std::array<double, 3>& f_nT, double dt_sensor_degC,
                                  const std::array<double, 5>* hk);
 
-/// Median (reorders `v`) and the MAD-based σ = 1.4826·median|r − median r| (Gaussian-consistent).
-double median_inplace(std::vector<double>& v);
-double robust_sigma(const std::vector<double>& r, std::vector<double>& scratch);
-
 }  // namespace fgmcal::calib

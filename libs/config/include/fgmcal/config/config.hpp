@@ -76,6 +76,8 @@ struct Config {
   void validate() const;
   /// Relative paths resolved against a base folder.
   [[nodiscard]] Config resolved(const std::string& base) const;
+  /// The archive file of a UTC day (YYYY-MM-DD): accepted packets of that day.
+  [[nodiscard]] std::string archive_file(const std::string& date) const;
   /// A short hash of the configuration (stored with every result).
   [[nodiscard]] std::string hash() const;
 };

@@ -17,10 +17,12 @@ class ConfigError : public std::runtime_error {
 
 class Section {
  public:
-  /// `path` is the prefix of the keys in messages: "" at the top, "selection." below.
-  Section(const nlohmann::json& j, std::string path) : j_(j), path_(std::move(path)) {
+  /// `path` is the prefix of the keys in messages: "" at the top, "selection." below;
+  /// `noun` names the document in messages ("configuration key …", "scenario key …").
+  Section(const nlohmann::json& j, std::string path, std::string noun = "configuration")
+      : j_(j), path_(std::move(path)), noun_(std::move(noun)) {
     if (!j_.is_object()) {
-      throw ConfigError("configuration key '" + (path_.empty() ? std::string("(top)") : path_.substr(0, path_.size() - 1)) +
+      throw ConfigError(noun_ + " key '" + (path_.empty() ? std::string("(top)") : path_.substr(0, path_.size() - 1)) +
                         "' must be an object");
     }
   }
@@ -32,7 +34,7 @@ class Section {
     try {
       v = j_.at(key).get<T>();
     } catch (const nlohmann::json::exception&) {
-      throw ConfigError("configuration key '" + path_ + key + "' has the wrong type");
+      throw ConfigError(noun_ + " key '" + path_ + key + "' has the wrong type");
     }
     return *this;
   }
@@ -44,7 +46,7 @@ class Section {
   [[nodiscard]] bool has(const char* key) const { return j_.contains(key); }
   void done() const {
     for (const auto& [k, v] : j_.items()) {
-      if (!seen_.count(k)) throw ConfigError("unknown configuration key '" + path_ + k + "'");
+      if (!seen_.count(k)) throw ConfigError("unknown " + noun_ + " key '" + path_ + k + "'");
     }
   }
   /// The sub-object at `key`, or an empty object.
@@ -55,7 +57,7 @@ class Section {
 
  private:
   const nlohmann::json& j_;
-  std::string path_;
+  std::string path_, noun_;
   std::set<std::string> seen_;
 };
 

@@ -42,6 +42,8 @@ Mat3 r3(double x);
 
 /// R(ε) = R3(γ) R2(β) R3(α); angles in radians.
 Mat3 dcm_from_euler323(const std::array<double, 3>& alpha_beta_gamma);
+/// The same with the angles in degrees.
+Mat3 dcm_from_euler323_deg(const std::array<double, 3>& alpha_beta_gamma_deg);
 /// ∂R/∂α, ∂R/∂β, ∂R/∂γ of dcm_from_euler323.
 std::array<Mat3, 3> dcm_euler323_partials(const std::array<double, 3>& alpha_beta_gamma);
 /// Angles from a rotation matrix: β in [0, π], α and γ in (−π, π]. At β = 0

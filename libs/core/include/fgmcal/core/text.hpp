@@ -1,5 +1,5 @@
-// Small text helpers shared by the file readers: whitespace splitting and
-// strict number parsing (the whole field must be a number).
+// Small text helpers shared by the file readers: whitespace and comma
+// splitting, and strict number parsing (the whole field must be a number).
 #pragma once
 
 #include <charconv>
@@ -27,6 +27,21 @@ inline std::string_view trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
   while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
   return s;
+}
+
+/// Fields separated by commas, empty fields kept; with `trim_fields`, blanks
+/// around each field are dropped.
+inline std::vector<std::string_view> split_csv(std::string_view s, bool trim_fields = false) {
+  std::vector<std::string_view> out;
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t c = s.find(',', start);
+    const std::string_view f = s.substr(start, c == std::string_view::npos ? std::string_view::npos : c - start);
+    out.push_back(trim_fields ? trim(f) : f);
+    if (c == std::string_view::npos) break;
+    start = c + 1;
+  }
+  return out;
 }
 
 /// Parses the whole (trimmed) field as a real; false when it is not one.

@@ -107,4 +107,8 @@ double mjd2000_from_date(int year, int month, int day);
 /// Days in a calendar year (365 or 366).
 int days_in_year(int year);
 
+/// The system clock now, as ISO-8601 UTC with milliseconds (for "computed at"
+/// stamps and message headers; never for deciding what to compute).
+std::string now_utc();
+
 }  // namespace fgmcal::time

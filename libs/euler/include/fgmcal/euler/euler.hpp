@@ -23,9 +23,10 @@
 
 #include "fgmcal/auxdata/indices.hpp"
 #include "fgmcal/auxdata/preflight.hpp"
-#include "fgmcal/calib/scalar.hpp"
+#include "fgmcal/calib/daily.hpp"
 #include "fgmcal/dataset/dataset.hpp"
 #include "fgmcal/geomag/field_model.hpp"
+#include "fgmcal/robust/stats.hpp"
 
 namespace fgmcal::euler {
 
@@ -47,8 +48,8 @@ struct VectorSample {
   std::uint32_t flags = 0;   ///< selection criteria that reject it (bits of Criterion)
 };
 
-/// Scalar calibration in force per UTC day (MJD2000 of the day → parameters).
-using ScalarByDay = std::map<long, calib::ScalarParameters>;
+/// Scalar calibration in force per UTC day (see calib::parameters_by_day).
+using ScalarByDay = calib::ParametersByDay;
 
 struct GeometryOptions {
   double max_attitude_gap_s = 0.0;  ///< 0: 1.5 × the ASC cadence
@@ -117,11 +118,6 @@ struct EulerOptions {
   std::size_t min_samples = 500;
 };
 
-struct ComponentStats {
-  std::size_t n = 0;
-  double mean = 0.0, std = 0.0, rms = 0.0;
-};
-
 struct EulerResult {
   std::array<double, 3> euler_deg{};
   std::array<double, 3> sigma_arcsec{};
@@ -132,7 +128,7 @@ struct EulerResult {
   int iterations = 0;
   bool converged = false, usable = false;
   std::string reason;
-  std::array<ComponentStats, 3> residual_fgm;  ///< per FGM axis [nT]
+  std::array<robust::Summary, 3> residual_fgm;  ///< per FGM axis [nT]
   double robust_sigma_nT = 0.0;
 };
 
@@ -157,10 +153,12 @@ Periodogram lomb_scargle(const std::vector<double>& t_days, const std::vector<do
                          double max_period_days, int n_frequencies = 2000);
 
 // ---- Validation ----------------------------------------------------------------
+/// Per component N, E, C, F [nT]: statistics and a histogram of 0.5 nT bins over ±20 nT.
 struct ResidualStats {
-  std::array<ComponentStats, 4> necf;  ///< N, E, C, F [nT]
-  double bin_width_nT = 0.5, bin_min_nT = -20.0;
-  std::array<std::vector<std::size_t>, 4> histogram;  ///< counts per bin, per component
+  std::array<robust::Accumulator, 4> necf;
+  void merge(const ResidualStats& part) {
+    for (int k = 0; k < 4; ++k) necf[k].merge(part.necf[k]);
+  }
 };
 /// FGM − model in NEC (and F), for the selected samples, with the angles (and external terms) given.
 ResidualStats model_residuals(const std::vector<VectorSample>& s, const EulerResult& r, const EulerOptions& o,

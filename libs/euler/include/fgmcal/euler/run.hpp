@@ -28,10 +28,6 @@ struct SegmentResult {
   ResidualStats model_residuals, vfm_residuals;  ///< of this segment (usable fits)
 };
 
-/// Scalar parameters per day from daily results (usable days only).
-ScalarByDay scalar_by_day(const std::vector<calib::DayResult>& days);
-/// The same from the JSON of `fgmcal calibrate-scalar --json` (or its "days" array).
-ScalarByDay scalar_by_day(const nlohmann::json& j);
 
 /// One segment: samples, selection, fit; residual statistics merged into the totals given.
 SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,
@@ -43,11 +39,25 @@ SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, 
 nlohmann::json run(const dataset::Dataset& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,
                    const geomag::FieldModel& model, const auxdata::GeomagneticIndices& idx, const RunOptions& o);
 
+/// The segment record (what `fgmcal estimate-euler --json` prints per segment and
+/// the Euler service stores), written here and read by read_segment_record only.
+inline constexpr int kSegmentRecordVersion = 2;
 nlohmann::json segment_json(const SegmentResult& s);
+
+/// What the other parts of the system need of a stored segment record.
+struct SegmentSummary {
+  std::string start_utc, end_utc;
+  bool usable = false;
+  std::string reason;                  ///< why not usable
+  std::array<double, 3> euler_deg{};   ///< 3-2-3, ASC → FGM
+  std::array<double, 3> sigma_arcsec{};
+  double ascending_node_mlt_h = std::numeric_limits<double>::quiet_NaN();
+};
+/// Reads a segment record (any version up to kSegmentRecordVersion); throws naming the segment and key.
+SegmentSummary read_segment_record(const nlohmann::json& record);
+
 nlohmann::json residual_json(const ResidualStats& r, bool histogram = true);
 /// Series statistics and periodograms of the usable segments.
 nlohmann::json series_json(const std::vector<SegmentResult>& segs);
-void merge(ResidualStats& into, const ResidualStats& part);
-ResidualStats empty_residuals();
 
 }  // namespace fgmcal::euler

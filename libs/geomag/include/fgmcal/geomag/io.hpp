@@ -1,5 +1,6 @@
 // Model files: SHC (ICD §5, as IGRF and CHAOS are distributed) and NOAA's
-// WMM .COF; writing coefficient sets back to SHC.
+// WMM .COF; writing coefficient sets back to SHC; where the shipped model
+// files are found.
 #pragma once
 
 #include <optional>
@@ -36,5 +37,14 @@ ShModel read_model(const std::string& path, const ShcReadOptions& options = {});
 /// Writes a static coefficient set as a single-epoch SHC file (readable by read_shc and ChaosMagPy).
 void write_shc(const std::string& path, const std::vector<double>& coefficients, int nmin, int nmax,
                double epoch_decimal_year, const std::string& comment);
+
+/// Folder of the shipped model files: `configured` when given, else
+/// $FGMCAL_DATA_DIR/models, else the source tree's config/models, else the
+/// installed share/fgmcal/models. Throws when none exists.
+std::string model_dir(const std::string& configured = "");
+/// A model named in a command or configuration: an existing path as it is, or
+/// the bare name of a file in model_dir(configured). Throws naming the model.
+std::string resolve_model(const std::string& name_or_path, const std::string& configured_dir = "");
+std::vector<std::string> resolve_models(const std::vector<std::string>& names, const std::string& configured_dir = "");
 
 }  // namespace fgmcal::geomag

@@ -1,79 +1,76 @@
-// `fgmcal invert`: configuration, data gathering and selection, and the
-// products of the joint inversion (SHC model, JSON report, CSV tables).
-//
-// Configuration (JSON, unknown keys are errors naming the key):
-//   telemetry [files|folders], preflight, indices (folder), swarm [files|folders],
-//   period {start, end} (UTC dates, end exclusive), degrees {internal, external},
-//   selection {kp_max, mlt_window_h [from, to], dst_abs_max_nT, ddst_dt_abs_max_nT_per_h,
-//              imf_by_abs_max_nT, min_spacing_s, swarm_vector_abs_lat_min_deg,
-//              swarm_scalar_abs_mlat_min_deg, mss1_abs_lat_max_deg},
-//   output (folder); optionally name, q1_induction, euler_segment_days (0: one set),
-//   start_model [files], start_field (model|zero), reference_models {label: [files]}, solver {huber_k,
-//   max_iterations, misfit_tolerance, threads}, histogram {bin_nT, half_range_nT}.
+// `fgmcal invert` end to end: gather the data, solve, and the typed report of
+// the run with its products in the output folder (model.shc when the fit
+// converged, result.json, parameters.csv, residuals.csv, spectrum.csv,
+// histograms.csv). JSON is made only at the edge, by to_json(Report).
 #pragma once
 
 #include <array>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
+#include "fgmcal/invert/config.hpp"
+#include "fgmcal/invert/gather.hpp"
 #include "fgmcal/invert/inversion.hpp"
+#include "fgmcal/robust/stats.hpp"
 
 namespace fgmcal::invert {
 
-struct SelectionConfig {
-  double kp_max = 2.0;                         ///< Kp ≤ (inclusive)
-  std::array<double, 2> mlt_window_h{21.0, 3.0};  ///< [from, to), may wrap midnight
-  double dst_abs_max_nT = 10.0;                ///< |Dst| ≤
-  double ddst_dt_abs_max_nT_per_h = 3.0;       ///< |dDst/dt| <
-  double imf_by_abs_max_nT = 3.0;              ///< |IMF By| <
-  double min_spacing_s = 30.0;                 ///< decimation of each satellite's series
-  double swarm_vector_abs_lat_min_deg = 41.0;  ///< Swarm vector data where |geocentric latitude| ≥
-  double swarm_scalar_abs_mlat_min_deg = 55.0; ///< Swarm F where |dipole latitude| ≥
-  double mss1_abs_lat_max_deg = 41.0;          ///< MSS-1 vector data where |geocentric latitude| ≤
+/// One Euler-angle set of the run.
+struct AngleSet {
+  std::string start_utc, end_utc;
+  std::array<double, 3> euler_deg{}, sigma_arcsec{}, sigma_correlated_arcsec{};
 };
 
-struct InversionConfig {
-  std::string name = "joint-inversion";
-  std::vector<std::string> telemetry;
-  std::string preflight, indices;
-  std::vector<std::string> swarm;
-  std::string start, end;  ///< YYYY-MM-DD, UTC
-  int internal_degree = 19, external_degree = 3;
-  double q1_induction = 0.27;
-  double euler_segment_days = 0.0;
-  SelectionConfig selection;
-  std::string output;
-  std::vector<std::string> start_model{"IGRF13.shc"};  ///< closed-form angles, dipole for MLT; the start field
-  std::string start_field = "model";  ///< "model": the field starts from start_model; "zero": from nothing
-  std::map<std::string, std::vector<std::string>> reference_models{
-      {"IGRF13", {"IGRF13.shc"}}, {"CHAOS7", {"CHAOS-7.18_core.shc", "CHAOS-7_static.shc"}}};
-  SolverOptions solver;
-  double histogram_bin_nT = 0.25, histogram_half_range_nT = 10.0;
-
-  static InversionConfig from_json(const nlohmann::json& j);
-  static InversionConfig read(const std::string& path);
-  /// Applies `f` to every file or folder name of the configuration (for path resolution).
-  void rewrite_paths(const std::function<std::string(const std::string&)>& data,
-                     const std::function<std::string(const std::string&)>& model);
+/// A field parameter with its σ.
+struct Coefficient {
+  std::string name;
+  double value = 0.0, sigma = 0.0, sigma_correlated = 0.0;
 };
 
-/// The observations of a run and how they were selected.
-struct GatheredData {
-  std::vector<Observation> obs;
-  std::vector<std::array<double, 3>> start_euler_rad;  ///< closed-form angles per set
-  std::vector<double> start_internal;                  ///< start_model at the epoch, to the internal degree
-  std::vector<double> set_start_mjd2000;               ///< start of each set
-  double from_mjd2000 = 0.0, to_mjd2000 = 0.0, epoch_mjd2000 = 0.0;
-  nlohmann::json report;                               ///< counts per stage and criterion
+/// Lowes–Mauersberger spectrum at the Earth's surface, next to each reference model's.
+struct SpectrumRow {
+  int n = 0;
+  double r_n = 0.0;                             ///< [nT²] of the estimated model
+  std::map<std::string, double> r_n_reference;  ///< per reference label (degrees it has)
+  std::map<std::string, double> correlation;    ///< degree correlation with each reference
+};
+
+struct Report {
+  std::string name;
+  bool converged = false;
+  int iterations = 0;
+  /// Angles of the whole run: the one set, or the inverse-variance mean of the sets.
+  std::array<double, 3> euler_deg{}, sigma_arcsec{}, sigma_correlated_arcsec{};
+  std::vector<AngleSet> sets;
+  std::vector<std::array<double, 3>> start_euler_deg;
+  std::size_t n_mss1_vector = 0, n_swarm_vector = 0, n_swarm_scalar = 0, n_values = 0, n_downweighted = 0;
+  int n_parameters = 0;
+  /// Residual statistics per satellite ("Swarm", "MSS-1") and component (B_r, B_theta, B_phi, F_polar).
+  std::map<std::string, std::map<std::string, robust::Accumulator>> misfit;
+  std::array<double, kClassCount> class_sigma{}, correlation_time{};
+  double misfit_scale = 0.0, condition = 0.0;
+  std::vector<double> misfit_history;
+  std::optional<std::string> shc_file;  ///< absent when the fit did not converge (no model written)
+  std::string residuals_file, parameters_file, spectrum_file, histograms_file;
+  double epoch_mjd2000 = 0.0, epoch_decimal_year = 0.0;
+  std::string period_start, period_end;
+  int internal_degree = 0, external_degree = 0;
+  double q1_induction = 0.0;
+  std::vector<Coefficient> external, dst;
+  std::vector<SpectrumRow> spectrum;
+  std::map<std::string, std::vector<double>> degree_correlation;
+  Mss1Counts mss1;
+  SwarmCounts swarm;
   std::vector<std::string> warnings;
 };
 
-GatheredData gather(const InversionConfig& c);
+/// Runs the whole inversion, writes the products into c.output and returns the report.
+Report run(const InversionConfig& c);
 
-/// Runs the whole inversion, writes the products into c.output and returns the report
-/// (the JSON `fgmcal invert --json` prints).
-nlohmann::json run(const InversionConfig& c);
+/// The report as `fgmcal invert --json` prints it and result.json holds it.
+nlohmann::json to_json(const Report& r);
 
 }  // namespace fgmcal::invert

@@ -129,7 +129,4 @@ class Store {
   bool read_only_;
 };
 
-/// Current UTC time as ISO-8601 with milliseconds.
-std::string now_utc();
-
 }  // namespace fgmcal::store

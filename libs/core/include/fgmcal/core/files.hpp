@@ -1,0 +1,19 @@
+// Durable file writes: every write, fsync and rename result is checked, and a
+// failure is an exception naming the file and the system's reason.
+#pragma once
+
+#include <cstddef>
+#include <string>
+#include <string_view>
+
+namespace fgmcal::files {
+
+/// Appends `size` octets to `path` (created with mode 0644 if missing) and
+/// fsyncs the file before returning; partial writes and EINTR are retried.
+void append_durable(const std::string& path, const void* data, std::size_t size);
+
+/// Writes `content` to `path` whole or not at all: a temporary file beside it
+/// is written, fsync'd, renamed over `path`, and the folder fsync'd.
+void write_atomic(const std::string& path, std::string_view content);
+
+}  // namespace fgmcal::files

@@ -1,0 +1,71 @@
+// Durable appends and atomic replacement of files (see files.hpp).
+#include "fgmcal/core/files.hpp"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <stdexcept>
+
+namespace fgmcal::files {
+namespace {
+
+[[noreturn]] void fail(const std::string& path, const char* what) {
+  throw std::runtime_error(path + ": " + what + " failed: " + std::strerror(errno));
+}
+
+// Writes all octets to an open descriptor, retrying partial writes and EINTR.
+void write_all(int fd, const std::string& path, const char* p, std::size_t n) {
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) {
+      const int e = errno;
+      ::close(fd);
+      errno = e;
+      fail(path, "write");
+    }
+    p += w;
+    n -= static_cast<std::size_t>(w);
+  }
+}
+
+void sync_and_close(int fd, const std::string& path) {
+  if (::fsync(fd) != 0) {
+    const int e = errno;
+    ::close(fd);
+    errno = e;
+    fail(path, "fsync");
+  }
+  if (::close(fd) != 0) fail(path, "close");
+}
+
+}  // namespace
+
+void append_durable(const std::string& path, const void* data, std::size_t size) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_APPEND | O_CLOEXEC, 0644);
+  if (fd < 0) fail(path, "open");
+  write_all(fd, path, static_cast<const char*>(data), size);
+  sync_and_close(fd, path);
+}
+
+void write_atomic(const std::string& path, std::string_view content) {
+  const std::string tmp = path + ".part";
+  const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd < 0) fail(tmp, "open");
+  write_all(fd, tmp, content.data(), content.size());
+  sync_and_close(fd, tmp);
+  if (::rename(tmp.c_str(), path.c_str()) != 0) fail(path, "rename");
+  const std::string dir = std::filesystem::path(path).parent_path().string();
+  const int dfd = ::open(dir.empty() ? "." : dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (dfd < 0) fail(dir, "open");
+  if (::fsync(dfd) != 0) {
+    ::close(dfd);
+    fail(dir, "fsync");
+  }
+  ::close(dfd);
+}
+
+}  // namespace fgmcal::files

@@ -1,0 +1,30 @@
+// The Euler-estimation service: estimates every segment whose days all have
+// scalar results, when it has none or one older than its days' latest or than
+// the latest index file; stores the segment record (euler::segment_json) and
+// the periodogram of each angle's series so far.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "fgmcal/auxdata/preflight.hpp"
+#include "fgmcal/euler/run.hpp"
+#include "fgmcal/geomag/field_model.hpp"
+#include "fgmcal/pipeline/service.hpp"
+
+namespace fgmcal::pipeline {
+
+class Euler final : public Service {
+ public:
+  explicit Euler(const config::Config& c, zmq::context_t* shared = nullptr);
+
+ private:
+  void work(const bus::Message* m) override;
+  void store_periodograms();
+  void run_segment(double a, double b, const std::vector<std::string>& dates, const std::string& start);
+  auxdata::Preflight pre_;
+  geomag::FieldModel model_;
+  euler::RunOptions o_;
+};
+
+}  // namespace fgmcal::pipeline

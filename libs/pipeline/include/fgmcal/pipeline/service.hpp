@@ -1,0 +1,79 @@
+// The common base of the pipeline services: the store, the bus (one PUB
+// socket, one SUB socket to the upstream services), heartbeats, following the
+// upstream peers' heartbeats, the stop flag and rate-limited logging.
+//
+// Design: the SQLite store is the source of truth and the bus carries
+// triggers. Each service, on a message or on its poll timer, compares what
+// the store says is available with what it has produced, and does the
+// missing work — so a service that was down, or a message dropped by
+// PUB/SUB, costs latency, never data, and a restart repeats nothing that was
+// committed. A service is built from a configuration (store path, folders
+// and endpoints all come from it) and, for in-process use, a ZeroMQ context
+// shared with its peers (then inproc:// endpoints work); step() runs one
+// round, run() loops until stop_requested().
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <map>
+#include <memory>
+#include <string>
+#include <vector>
+#include <zmq.hpp>
+
+#include "fgmcal/bus/bus.hpp"
+#include "fgmcal/config/config.hpp"
+#include "fgmcal/pipeline/rate_limit.hpp"
+#include "fgmcal/store/store.hpp"
+
+namespace fgmcal::pipeline {
+
+/// Set by SIGTERM/SIGINT: finish the current unit of work, commit, exit 0.
+std::atomic<bool>& stop_requested();
+void install_signal_handlers();
+
+class Service {
+ public:
+  /// `pub_endpoint`: where this service publishes; `subs`: upstream publishers;
+  /// `topics`: what it subscribes to (heartbeats are added when it has peers).
+  Service(const config::Config& c, std::string name, const std::string& pub_endpoint, std::vector<std::string> subs,
+          std::vector<std::string> topics, zmq::context_t* shared = nullptr);
+  virtual ~Service() = default;
+  Service(const Service&) = delete;
+  Service& operator=(const Service&) = delete;
+
+  /// Runs rounds until stop_requested(); returns the process exit code.
+  int run();
+  /// One round: waits at most `wait` for a message, does the work due, sends a heartbeat when one is due.
+  void step(std::chrono::milliseconds wait);
+  [[nodiscard]] const std::string& name() const { return name_; }
+  /// The bound publisher endpoint (with the port chosen for a tcp wildcard).
+  [[nodiscard]] std::string endpoint() const { return pub_.endpoint(); }
+
+ protected:
+  /// The service's work for one round; `m` is the message that woke it, if any.
+  virtual void work(const bus::Message* m) = 0;
+  virtual void finish() {}
+
+  config::Config cfg_;
+  std::string name_;
+  store::Store store_;
+  RateLimited log_;
+
+ private:
+  std::unique_ptr<zmq::context_t> own_ctx_;
+
+ protected:
+  zmq::context_t& ctx_;
+  bus::Publisher pub_;
+
+ private:
+  void watch_peers(std::chrono::steady_clock::time_point now);
+  bus::Subscriber sub_;
+  std::size_t peers_;
+  std::map<std::string, std::chrono::steady_clock::time_point> heard_;
+  std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
+  std::chrono::steady_clock::time_point last_heartbeat_ = started_ - std::chrono::hours(1);
+};
+
+}  // namespace fgmcal::pipeline

@@ -1,0 +1,20 @@
+// The product-writer service (see products.hpp).
+#include "fgmcal/pipeline/products.hpp"
+
+namespace fgmcal::pipeline {
+
+Products::Products(const config::Config& c, zmq::context_t* shared)
+    : Service(c, "products", c.endpoints.products, {c.endpoints.euler, c.endpoints.scalar},
+              {bus::topic::euler_done, bus::topic::scalar_done}, shared),
+      writer_(c) {}
+
+void Products::work(const bus::Message*) {
+  for (const auto& due : writer_.plan(store_)) {
+    if (stop_requested()) return;
+    const store::ProductRecord p = writer_.write(store_, due);
+    pub_.publish(bus::ProductDone{p.date, p.path, p.calibration_version});
+    spdlog::info("event=product_done date={} rows={} version={}", p.date, p.rows, p.calibration_version);
+  }
+}
+
+}  // namespace fgmcal::pipeline

@@ -1,0 +1,35 @@
+// The scalar-calibration service (see scalar.hpp).
+#include "fgmcal/pipeline/scalar.hpp"
+
+#include "fgmcal/version.hpp"
+
+namespace fgmcal::pipeline {
+
+Scalar::Scalar(const config::Config& c, zmq::context_t* shared)
+    : Service(c, "scalar", c.endpoints.scalar, {c.endpoints.ingest}, {bus::topic::day_complete, bus::topic::late_data},
+              shared),
+      pre_(auxdata::Preflight::read(c.paths.preflight)) {
+  o_.scalar.time_shift = c.scalar.time_shift;
+  o_.scalar.hk_coupling = c.scalar.hk_coupling;
+  o_.scalar.temperature_terms = c.scalar.temperature_terms;
+  o_.scalar.huber_k = c.scalar.huber_k;
+  o_.scalar.min_pairs = c.scalar.min_pairs;
+}
+
+void Scalar::work(const bus::Message*) {
+  for (const auto& d : store_.ingest_days()) {
+    if (stop_requested()) return;
+    if (!d.complete) continue;
+    const auto s = store_.scalar(d.date);
+    if (s && s->computed_utc >= d.updated_utc) continue;
+    // A day and its neighbours' edges are in the day's archive file.
+    const auto data = dataset::load({cfg_.archive_file(d.date)});
+    const double day = time::TaiTime::parse_iso_utc(d.date).mjd2000_utc();
+    const calib::DayResult r = calib::calibrate_day(data, pre_, o_, day);
+    store_.put_scalar({d.date, calib::day_json(r, o_.scalar), kSoftware, cfg_.hash(), time::now_utc()});
+    pub_.publish(bus::ScalarDone{d.date, r.fit.usable});
+    spdlog::info("event=scalar_done date={} usable={} rms_nT={:.4f}", d.date, r.fit.usable, r.fit.rms_nT);
+  }
+}
+
+}  // namespace fgmcal::pipeline

@@ -1,0 +1,71 @@
+// The service base: loop, heartbeats, peers, stop flag (see service.hpp).
+#include "fgmcal/pipeline/service.hpp"
+
+#include <csignal>
+
+namespace fgmcal::pipeline {
+namespace {
+
+std::vector<std::string> with_heartbeat(std::vector<std::string> t, const std::vector<std::string>& subs) {
+  if (!subs.empty()) t.emplace_back(bus::topic::heartbeat);
+  return t;
+}
+
+void on_signal(int) { stop_requested() = true; }
+
+}  // namespace
+
+std::atomic<bool>& stop_requested() {
+  static std::atomic<bool> flag{false};
+  return flag;
+}
+
+void install_signal_handlers() {
+  std::signal(SIGTERM, on_signal);
+  std::signal(SIGINT, on_signal);
+}
+
+Service::Service(const config::Config& c, std::string name, const std::string& pub_endpoint, std::vector<std::string> subs,
+                 std::vector<std::string> topics, zmq::context_t* shared)
+    : cfg_(c), name_(std::move(name)), store_(c.paths.database), log_(c.logging.max_repeats_per_minute),
+      own_ctx_(shared ? nullptr : std::make_unique<zmq::context_t>()), ctx_(shared ? *shared : *own_ctx_),
+      pub_(ctx_, pub_endpoint, name_), sub_(ctx_, subs, with_heartbeat(std::move(topics), subs)), peers_(subs.size()) {}
+
+int Service::run() {
+  spdlog::info("event=start service={} config_hash={}", name_, cfg_.hash());
+  while (!stop_requested()) step(std::chrono::milliseconds(cfg_.ingest.poll_ms));
+  finish();
+  spdlog::info("event=stop service={}", name_);
+  return 0;
+}
+
+void Service::step(std::chrono::milliseconds wait) {
+  const auto m = sub_.receive(wait);
+  const auto now = std::chrono::steady_clock::now();
+  if (m) heard_[m->header.producer] = now;
+  if (!m || m->topic != bus::topic::heartbeat) {
+    try {
+      work(m ? &*m : nullptr);
+    } catch (const std::exception& e) {
+      log_.warn("work_failed", "service={} error={}", name_, e.what());
+    }
+  }
+  watch_peers(now);
+  if (now - last_heartbeat_ > std::chrono::duration<double>(cfg_.endpoints.heartbeat_s)) {
+    pub_.publish(bus::Heartbeat{name_, "up"});
+    last_heartbeat_ = now;
+  }
+}
+
+// A peer not heard for five heartbeat periods is reported (rate-limited).
+void Service::watch_peers(std::chrono::steady_clock::time_point now) {
+  const auto silent = std::chrono::duration<double>(5.0 * cfg_.endpoints.heartbeat_s);
+  if (peers_ == 0 || now - started_ <= silent) return;
+  if (heard_.empty()) log_.warn("peer_silent", "service={} no upstream heartbeat yet", name_);
+  for (const auto& [peer, t] : heard_) {
+    if (now - t > silent)
+      log_.warn("peer_silent", "service={} peer={} silent_s={:.0f}", name_, peer, std::chrono::duration<double>(now - t).count());
+  }
+}
+
+}  // namespace fgmcal::pipeline

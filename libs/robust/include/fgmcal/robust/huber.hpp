@@ -1,0 +1,91 @@
+// Robust estimation by iteratively reweighted least squares with Huber's ρ
+// (Huber, 1981), shared by the scalar calibration, the Euler-angle estimator
+// and the joint inversion. Each solver keeps its own model and Jacobian; this
+// module holds what they have in common:
+//  * the scale: σ = 1.4826 · median|r − median r| (Gaussian-consistent MAD);
+//  * Huber's weight w(u) = min(1, k/|u|) and loss for a standardised residual u;
+//  * HuberNormal: the weighted normal equations A = Σ w JᵀJ, g = Σ w J r of a
+//    Gauss–Newton step, and, when asked, the two sums of the sandwich
+//    covariance A' = Σ ψ'(r) JᵀJ and B = Σ ψ(r)² JᵀJ, giving
+//    Cov = m/(m − p) · A'⁻¹ B A'⁻¹ (Huber 1981, §7.6);
+//  * the convergence test of the IRLS loops: a step below a fraction of every
+//    parameter's σ.
+#pragma once
+
+#include <Eigen/Core>
+#include <cmath>
+#include <span>
+#include <vector>
+
+namespace fgmcal::robust {
+
+/// Median of `v` (reorders it; the upper median for an even count).
+double median_inplace(std::vector<double>& v);
+/// The MAD scale of `r`, 1.4826 · median|r − median r|; `scratch` is reused storage.
+double mad_sigma(std::span<const double> r, std::vector<double>& scratch);
+/// The same, allocating its own scratch.
+double mad_sigma(std::span<const double> r);
+
+/// Huber weight of a standardised residual u = r/σ with threshold k.
+inline double huber_weight(double u, double k) { return std::abs(u) <= k ? 1.0 : k / std::abs(u); }
+/// Huber loss ρ(u): u²/2 inside the threshold, k|u| − k²/2 outside.
+inline double huber_loss(double u, double k) { return std::abs(u) <= k ? 0.5 * u * u : k * std::abs(u) - 0.5 * k * k; }
+
+/// Huber-weighted normal equations for p parameters, filled one residual at a time.
+class HuberNormal {
+ public:
+  explicit HuberNormal(int parameters = 0) : p_(parameters) {}
+  /// Clears the sums; with `sandwich`, A' and B are accumulated as well.
+  void reset(int parameters, bool sandwich);
+  /// Adds residual r with Jacobian row J (p values) at Huber threshold c (in
+  /// the residual's units: k·σ). Only the lower triangles are filled.
+  void add(const double* J, double r, double c) {
+    const double a = std::abs(r);
+    const bool inside = a <= c;
+    const double w = inside ? 1.0 : c / a;
+    const int n = p_;
+    double* A = A_.data();  // column-major: (i, k) at i + k n
+    double* g = g_.data();
+    for (int i = 0; i < n; ++i) {
+      const double wj = w * J[i];
+      g[i] += wj * r;
+      for (int k = 0; k <= i; ++k) A[i + k * n] += wj * J[k];
+    }
+    if (!sandwich_) return;
+    const double psi2 = inside ? r * r : c * c;
+    double* B = B_.data();
+    for (int i = 0; i < n; ++i) {
+      const double pj = psi2 * J[i];
+      for (int k = 0; k <= i; ++k) B[i + k * n] += pj * J[k];
+    }
+    if (inside) {
+      double* Ap = Ap_.data();
+      for (int i = 0; i < n; ++i)
+        for (int k = 0; k <= i; ++k) Ap[i + k * n] += J[i] * J[k];
+    }
+  }
+  /// Completes the symmetric matrices from their lower triangles; call after the last add().
+  void finish();
+
+  [[nodiscard]] int parameters() const { return p_; }
+  [[nodiscard]] const Eigen::MatrixXd& normal_matrix() const { return A_; }
+  [[nodiscard]] const Eigen::VectorXd& gradient() const { return g_; }
+  /// The Gauss–Newton step −A⁻¹ g (residuals defined as observed − model with J = ∂r/∂x).
+  [[nodiscard]] Eigen::VectorXd step() const;
+  /// σ of each parameter if the data had scale `sigma`: sqrt(σ² diag A⁻¹).
+  [[nodiscard]] Eigen::VectorXd parameter_sigma(double sigma) const;
+  /// True when |dx_i| < fraction · σ_i for every parameter (σ from parameter_sigma).
+  [[nodiscard]] bool step_small(const Eigen::VectorXd& dx, double sigma, double fraction) const;
+  /// The sandwich covariance m/(m − p) A'⁻¹ B A'⁻¹ for m residuals (needs reset(…, true)).
+  [[nodiscard]] Eigen::MatrixXd sandwich_covariance(double m) const;
+  /// Condition number of the Jacobi-scaled normal matrix (∞ when singular).
+  [[nodiscard]] double scaled_condition() const;
+
+ private:
+  int p_ = 0;
+  bool sandwich_ = false;
+  Eigen::MatrixXd A_, B_, Ap_;
+  Eigen::VectorXd g_;
+};
+
+}  // namespace fgmcal::robust
