@@ -256,3 +256,27 @@ TEST_F(InvertSim, BadConfigurationIsAClearError) {
   EXPECT_NE(r.out.find("selection.night_only"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find("bad.json"), std::string::npos) << r.out;
 }
+
+// A fit stopped before convergence is reported as such: non-zero exit, the
+// warning, converged false in the report, and no model file (not even an
+// earlier run's) in its output folder.
+TEST_F(InvertSim, UnconvergedFitWritesNoModel) {
+  ASSERT_EQ(status_, 0);
+  json cfg = test::read_json(dir_ / "invert.json");
+  cfg["solver"]["max_iterations"] = 1;
+  cfg["output"] = "inversion-unconverged";
+  std::ofstream(dir_ / "unconverged.json") << cfg.dump(1);
+  fs::create_directories(dir_ / "inversion-unconverged");
+  fs::copy_file(dir_ / "inversion" / "model.shc", dir_ / "inversion-unconverged" / "model.shc",
+                fs::copy_options::overwrite_existing);
+  const auto r = test::run_command(test::fgmcal_bin() + " invert --config " + (dir_ / "unconverged.json").string() +
+                                   " --root " + dir_.string());
+  EXPECT_NE(r.status, 0) << r.out;
+  EXPECT_NE(r.out.find("NOT converged"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("did not converge"), std::string::npos) << r.out;
+  EXPECT_FALSE(fs::exists(dir_ / "inversion-unconverged" / "model.shc"));
+  const json j = test::read_json(dir_ / "inversion-unconverged" / "result.json");
+  EXPECT_FALSE(j["converged"].get<bool>());
+  EXPECT_TRUE(j["shc_file"].is_null());
+  EXPECT_EQ(j["iterations"].get<int>(), 1);
+}

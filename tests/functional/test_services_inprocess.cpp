@@ -8,6 +8,8 @@
 #include <chrono>
 #include <filesystem>
 
+#include "../support/process.hpp"
+#include "../support/services.hpp"
 #include "../support/sim.hpp"
 #include "fgmcal/pipeline/euler.hpp"
 #include "fgmcal/pipeline/ingest.hpp"
@@ -23,19 +25,7 @@ TEST(ServicesInProcess, TwoDaysThroughAllFourServices) {
   sc["swarm"] = {{"enabled", false}};
   const fs::path dir = test::run_sim("inprocess", 2, 0.5, 21, sc);
   const fs::path work = dir / "work";
-  config::Config c;
-  c.paths.spool = (work / "spool").string();
-  c.paths.archive = (work / "archive").string();
-  c.paths.products = (work / "products").string();
-  c.paths.database = (work / "fgmcal.db").string();
-  c.paths.indices = (dir / "indices").string();
-  c.paths.preflight = (dir / "preflight.json").string();
-  c.paths.models = std::string(FGMCAL_SOURCE_DIR) + "/config/models";
-  c.endpoints.ingest = "inproc://ingest";
-  c.endpoints.scalar = "inproc://scalar";
-  c.endpoints.euler = "inproc://euler";
-  c.endpoints.products = "inproc://products";
-  c.endpoints.input = "inproc://input";
+  config::Config c = test::local_config(dir, work, test::Sockets::inproc);
   c.ingest.idle_complete_s = 0.5;
   c.validate();
   fs::create_directories(c.paths.spool);
@@ -89,4 +79,23 @@ TEST(ServicesInProcess, TwoDaysThroughAllFourServices) {
   // Nothing is due any more: the batch writer (fgmcal products) agrees with the service.
   store::Store rw(c.paths.database);
   EXPECT_TRUE(products::Writer(c).plan(rw).empty());
+}
+
+// The service processes take exactly `--config FILE` (CLI11): anything else is refused with a message.
+TEST(ServiceMains, RefuseUnknownArgumentsAndMissingConfiguration) {
+  for (const char* svc : {"fgmcal-ingest", "fgmcal-scalar", "fgmcal-euler", "fgmcal-products"}) {
+    const std::string exe = std::string(FGMCAL_BIN_DIR) + "/" + svc;
+    auto r = test::run_command(exe + " --config " + FGMCAL_SOURCE_DIR + "/config/mss1a.json --frobnicate 3");
+    EXPECT_NE(r.status, 0) << svc;
+    EXPECT_NE(r.out.find("frobnicate"), std::string::npos) << svc << ": " << r.out;
+    r = test::run_command(exe);
+    EXPECT_NE(r.status, 0) << svc;
+    EXPECT_NE(r.out.find("--config"), std::string::npos) << svc << ": " << r.out;
+    r = test::run_command(exe + " --config /nonexistent/x.json");
+    EXPECT_NE(r.status, 0) << svc;
+    EXPECT_NE(r.out.find("/nonexistent/x.json"), std::string::npos) << svc << ": " << r.out;
+    r = test::run_command(exe + " --version");
+    EXPECT_EQ(r.status, 0) << svc;
+    EXPECT_EQ(r.out.rfind("fgmcal ", 0), 0u) << svc << ": " << r.out;
+  }
 }

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "../support/process.hpp"
+#include "../support/services.hpp"
 #include "../support/sim.hpp"
 #include "fgmcal/config/config.hpp"
 #include "fgmcal/store/store.hpp"
@@ -42,22 +43,9 @@ bool wait_for(const std::string& db, P pred, std::chrono::seconds limit = 120s) 
   return false;
 }
 
-// A configuration for the services in a work folder, with local sockets there.
+// The services' configuration, with local sockets in the work folder.
 fgmcal::config::Config local_config(const fs::path& dir, const fs::path& work) {
-  fgmcal::config::Config c;
-  c.paths.spool = (work / "spool").string();
-  c.paths.archive = (work / "archive").string();
-  c.paths.products = (work / "products").string();
-  c.paths.database = (work / "fgmcal.db").string();
-  c.paths.indices = (dir / "indices").string();
-  c.paths.preflight = (dir / "preflight.json").string();
-  c.paths.models = std::string(FGMCAL_SOURCE_DIR) + "/config/models";
-  const std::string ipc = "ipc://" + work.string() + "/";
-  c.endpoints.ingest = ipc + "ingest.sock";
-  c.endpoints.scalar = ipc + "scalar.sock";
-  c.endpoints.euler = ipc + "euler.sock";
-  c.endpoints.products = ipc + "products.sock";
-  c.endpoints.input = ipc + "input.sock";
+  fgmcal::config::Config c = fgmcal::test::local_config(dir, work);
   c.ingest.idle_complete_s = 3.0;
   c.ingest.poll_ms = 50;
   return c;

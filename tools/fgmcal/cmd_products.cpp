@@ -38,7 +38,7 @@ void register_products(CLI::App& app) {
       ->check(CLI::ExistingFile);
   sub->add_option("--from", a->from, "First UTC day (YYYY-MM-DD)");
   sub->add_option("--to", a->to, "Day after the last (YYYY-MM-DD, exclusive)");
-  sub->footer("Example: fgmcal products --config build/demo/config.json");
+  sub->footer("Example: fgmcal products --config build/demo/work/config.json");
   sub->callback([a] { run_products(*a); });
 }
 

@@ -146,14 +146,13 @@ Report run(const InversionConfig& c) {
   add_angles(g, s, r);
   const std::vector<double> gh(s.parameters.data(), s.parameters.data() + L.ni);
   add_spectra(c, g, gh, r);
-  for (int k = 0; k < L.ne; ++k) {
-    const int i = L.external_at() + k;
-    r.external.push_back({parameter_name(L, i), s.parameters[i], s.sigma[i], s.sigma_correlated[i]});
-  }
-  for (int k = 0; k < L.nd; ++k) {
-    const int i = L.dst_at() + k;
-    r.dst.push_back({parameter_name(L, i), s.parameters[i], s.sigma[i], s.sigma_correlated[i]});
-  }
+  auto coefficients = [&](int from, int count) {
+    std::vector<Coefficient> v;
+    for (int i = from; i < from + count; ++i) v.push_back({parameter_name(L, i), s.parameters[i], s.sigma[i], s.sigma_correlated[i]});
+    return v;
+  };
+  r.external = coefficients(L.external_at(), L.ne);
+  r.dst = coefficients(L.dst_at(), L.nd);
   if (!s.converged) {
     r.warnings.push_back("the fit did not converge in " + std::to_string(s.iterations) +
                          " iterations: no model file is written, and the numbers are those of the last iteration");
