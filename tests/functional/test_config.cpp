@@ -34,6 +34,25 @@ TEST(Config, UnknownKeysAndBadValuesNameTheKey) {
   EXPECT_EQ(error_of({{"euler", {{"segment_days", 3.0}}}}), "");
 }
 
+// Values that once were taken and then broke a service: each is refused, naming the key.
+TEST(Config, ValuesOutOfRangeOrOfTheWrongKindAreRefused) {
+  EXPECT_NE(error_of({{"scalar", {{"min_pairs", -1}}}}).find("'scalar.min_pairs' has the wrong type"), std::string::npos);
+  EXPECT_NE(error_of({{"ingest", {{"poll_ms", true}}}}).find("'ingest.poll_ms' has the wrong type"), std::string::npos);
+  EXPECT_NE(error_of({{"ingest", {{"poll_ms", 2.5}}}}).find("'ingest.poll_ms' has the wrong type"), std::string::npos);
+  EXPECT_NE(error_of({{"scalar", {{"time_shift", 1}}}}).find("'scalar.time_shift' has the wrong type"), std::string::npos);
+  EXPECT_NE(error_of({{"euler", {{"segment_days", 1e-300}}}}).find("'euler.segment_days' must be in [0.0416667, 366]"),
+            std::string::npos);
+  EXPECT_NE(error_of({{"ingest", {{"reorder_window_s", 1e300}}}}).find("'ingest.reorder_window_s' must be in [0, 3600]"),
+            std::string::npos);
+  EXPECT_NE(error_of({{"ingest", {{"poll_ms", 5000}}}}).find("'ingest.poll_ms' must be in [1, 1000]"), std::string::npos);
+  EXPECT_NE(error_of({{"ingest", {{"mission_start", "2023-13-01"}}}}).find("'ingest.mission_start'"), std::string::npos);
+  EXPECT_NE(error_of({{"ingest", {{"mission_end", "2020-01-01"}}}}).find("'ingest.mission_end' must be after"), std::string::npos);
+  // Sockets stay on this host.
+  EXPECT_NE(error_of({{"endpoints", {{"input", "tcp://0.0.0.0:5600"}}}}).find("'endpoints.input'"), std::string::npos);
+  EXPECT_NE(error_of({{"endpoints", {{"ingest", "tcp://192.0.2.7:5601"}}}}).find("not on this host"), std::string::npos);
+  EXPECT_EQ(error_of({{"endpoints", {{"ingest", "tcp://127.0.0.1:5601"}}}}), "");
+}
+
 TEST(Config, RelativePathsResolveAgainstAFolder) {
   const Config c = Config{}.resolved("/srv/fgmcal");
   EXPECT_EQ(c.paths.database, "/srv/fgmcal/fgmcal.db");

@@ -244,3 +244,106 @@ TEST(Reader, RandomCorruptionNeverCrashesAndKeepsGoodPackets) {
   EXPECT_GE(c.packets.size(), 2000u - 300u);
   for (const auto& p : c.packets) EXPECT_GE(p.time.coarse, 10000u);
 }
+
+// ---- exactly once, plausible time, bounded work (regressions) ---------------------------------------
+
+namespace {
+constexpr std::uint32_t kT0 = 2'078'000'000u;  // 2023-11-05, TAI seconds since 1958
+std::vector<Packet> fgm_series(std::size_t n, std::uint32_t t0 = kT0) {
+  std::vector<Packet> v;
+  for (std::size_t i = 0; i < n; ++i) v.push_back(make(Apid::fgm, static_cast<std::uint16_t>(i % 16384), t0 + static_cast<std::uint32_t>(i)));
+  return v;
+}
+}  // namespace
+
+TEST(Reader, TheSameFileDeliveredTwiceIsTakenOnce) {
+  const auto once = stream(fgm_series(10000));
+  Collected c;
+  for (int k = 0; k < 2; ++k) {
+    c.reader.feed(std::span(once.data(), once.size()), k == 0 ? "pass.bin" : "pass-resent.bin");
+    c.reader.end_source();
+  }
+  c.reader.flush();
+  EXPECT_EQ(c.packets.size(), 10000u);
+  EXPECT_EQ(c.reader.stats().of(Apid::fgm).valid, 10000u);
+  EXPECT_EQ(c.reader.stats().of(Apid::fgm).duplicates, 10000u);
+  EXPECT_EQ(c.reader.stats().of(Apid::fgm).conflicts, 0u);
+}
+
+TEST(Reader, SameTimeTagOtherPayloadIsAConflictNotADuplicate) {
+  auto ps = fgm_series(100);
+  Packet other = ps[50];
+  std::get<FgmPayload>(other.payload).f_raw_nT[0] += 1.0;
+  ps.push_back(other);
+  std::vector<RejectEvent> events;
+  std::vector<Packet> got;
+  PacketReader r({}, [&](const Packet& p) { got.push_back(p); }, [&](const RejectEvent& e) { events.push_back(e); });
+  const auto b = stream(ps);
+  r.feed(std::span(b.data(), b.size()), "x");
+  r.flush();
+  EXPECT_EQ(got.size(), 100u);
+  EXPECT_EQ(r.stats().of(Apid::fgm).conflicts, 1u);
+  EXPECT_EQ(r.stats().of(Apid::fgm).duplicates, 0u);
+  ASSERT_EQ(events.size(), 1u);
+  EXPECT_TRUE(events[0].conflict);
+  // The first one stands: the delivered packet is the original.
+  EXPECT_EQ(std::get<FgmPayload>(got[50].payload).f_raw_nT[0], std::get<FgmPayload>(ps[50].payload).f_raw_nT[0]);
+}
+
+TEST(Reader, AnImplausibleTimeTagIsRejectedAndMovesNothing) {
+  for (std::uint32_t bad : {kT0 + 70u * 365u * 86400u, 1000u}) {  // 2094, and 1958
+    auto ps = fgm_series(200);
+    ps.insert(ps.begin() + 100, make(Apid::cdsm, 7, bad));
+    ps.insert(ps.begin() + 2, make(Apid::asc, 8, bad));  // among the first packets too
+    Collected c;
+    c.run(stream(ps));
+    EXPECT_EQ(c.reader.stats().rejected.time, 2u) << bad;
+    EXPECT_EQ(c.packets.size(), 200u) << bad;
+    for (const auto& p : c.packets) EXPECT_NE(p.time.coarse, bad);
+    EXPECT_EQ(c.reader.stats().of(Apid::fgm).last->seconds_since_1958(), kT0 + 199.0);
+  }
+}
+
+TEST(Reader, MissionWindowBoundsTheTimeTags) {
+  ReaderOptions o;
+  o.mission_start_tai = kT0 + 50.0;
+  o.mission_end_tai = kT0 + 150.0;
+  Collected c(o);
+  c.run(stream(fgm_series(200)));
+  EXPECT_EQ(c.packets.size(), 100u);
+  EXPECT_EQ(c.reader.stats().rejected.time, 100u);
+}
+
+TEST(Reader, ARealJumpInTimeAfterAnOutageLosesNothing) {
+  auto ps = fgm_series(100);
+  const auto later = fgm_series(100, kT0 + 3u * 86400u);  // three days of silence, then the stream resumes
+  ps.insert(ps.end(), later.begin(), later.end());
+  Collected c;
+  c.run(stream(ps));
+  EXPECT_EQ(c.packets.size(), 200u);
+  EXPECT_EQ(c.reader.stats().rejected.time, 0u);
+}
+
+TEST(Reader, DescendingTimeTagsAreAllDeliveredInOrderOfRelease) {
+  auto ps = fgm_series(80000);
+  std::reverse(ps.begin(), ps.end());
+  Collected c;
+  c.run(stream(ps), 1 << 16);
+  ASSERT_EQ(c.packets.size(), 80000u);
+  EXPECT_EQ(c.reader.stats().of(Apid::fgm).duplicates, 0u);
+  // Within the 5 s window the first packets come out in order; the rest arrive too late to re-order.
+  EXPECT_GT(c.reader.stats().of(Apid::fgm).late, 79000u);
+}
+
+TEST(Reader, OptionsOutOfRangeAreRefused) {
+  ReaderOptions o;
+  o.reorder_window_s = 1e300;
+  EXPECT_THROW(PacketReader{o}, std::invalid_argument);
+  o = {};
+  o.max_time_jump_s = 0.0;
+  EXPECT_THROW(PacketReader{o}, std::invalid_argument);
+  o = {};
+  o.mission_start_tai = 2e9;
+  o.mission_end_tai = 1e9;
+  EXPECT_THROW(PacketReader{o}, std::invalid_argument);
+}

@@ -13,6 +13,7 @@
 #include "fgmcal/euler/euler.hpp"
 #include "fgmcal/euler/run.hpp"
 #include "fgmcal/store/store.hpp"
+#include "fgmcal/telemetry/reader.hpp"
 
 namespace fgmcal::cli {
 namespace {
@@ -98,14 +99,24 @@ void run_history(const HistoryArgs& a) {
                         v(e.sigma_arcsec[1], 3), v(e.sigma_arcsec[2], 3), v(e.ascending_node_mlt_h, 4)});
     }
   } else if (a.what == "ingest") {
-    t.header = {"date", "complete", "FGM", "CDSM", "ASC", "GPS", "VFM", "HK", "rejected"};
+    // Valid packets per APID, then the packets dropped: duplicates, conflicts, and rejected by reason.
+    static const char* apids[] = {"FGM", "CDSM", "ASC", "GPS", "VFM", "HK"};
+    t.header = {"date", "complete", "FGM", "CDSM", "ASC", "GPS", "VFM", "HK", "dup", "confl"};
+    const auto reasons = telemetry::RejectStats{}.by_reason();
+    for (const auto& [why, n] : reasons) t.header.push_back(why);
     for (const auto& r : s.ingest_days(a.from, a.to)) {
       j.push_back({{"date", r.date}, {"complete", r.complete}, {"apids", r.counts}, {"rejected", r.rejected}});
       std::vector<std::string> row{r.date, r.complete ? "yes" : "no"};
-      for (const char* apid : {"FGM", "CDSM", "ASC", "GPS", "VFM", "HK"}) {
-        row.push_back(r.counts.contains(apid) ? num(r.counts[apid].value("valid", nlohmann::json())) : "");
+      std::uint64_t dup = 0, conflicts = 0;
+      for (const char* apid : apids) {
+        const nlohmann::json c = r.counts.contains(apid) ? r.counts[apid] : nlohmann::json::object();
+        row.push_back(num(c.value("valid", nlohmann::json(0))));
+        dup += c.value("duplicates", std::uint64_t{0});
+        conflicts += c.value("conflicts", std::uint64_t{0});
       }
-      row.push_back(r.rejected.dump());
+      row.push_back(std::to_string(dup));
+      row.push_back(std::to_string(conflicts));
+      for (const auto& [why, n] : reasons) row.push_back(std::to_string(r.rejected.value(why, std::uint64_t{0})));
       t.rows.push_back(row);
     }
   } else if (a.what == "inversions") {
@@ -133,8 +144,15 @@ void run_history(const HistoryArgs& a) {
       j.push_back({{"path", f.path}, {"format", f.format}, {"values", f.values}, {"problems", f.problems}, {"checked_utc", f.checked_utc}});
       t.rows.push_back({f.path, f.format, std::to_string(f.values), std::to_string(f.problems.size()), f.checked_utc});
     }
+  } else if (a.what == "failures") {
+    t.header = {"kind", "unit", "attempts", "first_utc", "last_utc", "reason"};
+    for (const auto& f : s.failures()) {
+      j.push_back({{"kind", f.kind}, {"unit", f.unit}, {"attempts", f.attempts}, {"first_utc", f.first_utc},
+                   {"last_utc", f.last_utc}, {"reason", f.reason}});
+      t.rows.push_back({f.kind, f.unit, std::to_string(f.attempts), f.first_utc, f.last_utc, f.reason});
+    }
   } else {
-    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram, indices or inversions");
+    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram, indices, inversions or failures");
   }
   if (a.format == "json") {
     std::printf("%s\n", j.dump(1).c_str());
@@ -234,7 +252,7 @@ void register_history(CLI::App& app) {
   auto a = std::make_shared<HistoryArgs>();
   CLI::App* sub = app.add_subcommand("history", "Parameter history from the pipeline database");
   sub->add_option("--db", a->db, "Database file")->required();
-  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices or inversions (fgmcal invert --db)")
+  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices, inversions (fgmcal invert --db) or failures (units that failed, with the reason and attempts)")
       ->required();
   sub->add_option("--from", a->from, "First day (YYYY-MM-DD)");
   sub->add_option("--to", a->to, "Day after the last");

@@ -48,11 +48,16 @@ struct InspectArgs {
   std::vector<std::string> files;
   bool json = false;
   double window_s = 5.0;
+  std::string mission_start, mission_end;
+  double max_jump_s = telemetry::ReaderOptions{}.max_time_jump_s;
 };
 
 void run_inspect(const InspectArgs& a) {
   telemetry::ReaderOptions o;
   o.reorder_window_s = a.window_s;
+  o.max_time_jump_s = a.max_jump_s;
+  if (!a.mission_start.empty()) o.mission_start_tai = time::TaiTime::parse_iso_utc(a.mission_start).seconds_since_1958();
+  if (!a.mission_end.empty()) o.mission_end_tai = time::TaiTime::parse_iso_utc(a.mission_end).seconds_since_1958();
   telemetry::PacketReader reader(o);
   telemetry::read_paths(a.files, reader);
   const telemetry::ReaderStats& s = reader.stats();
@@ -64,29 +69,29 @@ void run_inspect(const InspectArgs& a) {
       j["apids"][std::string(telemetry::apid_name(id))] = {
           {"valid", x.valid},     {"first_utc", utc(x.first)},           {"last_utc", utc(x.last)},
           {"gaps", x.gaps},       {"missing_packets", x.missing_packets}, {"duplicates", x.duplicates},
-          {"late", x.late},       {"status_invalid", x.status_invalid}};
+          {"late", x.late},       {"status_invalid", x.status_invalid}, {"conflicts", x.conflicts}};
     }
-    j["rejected"] = {{"crc", s.rejected.crc},         {"length", s.rejected.length},
-                     {"version", s.rejected.version}, {"apid", s.rejected.apid},
-                     {"truncated", s.rejected.truncated}, {"non_finite", s.rejected.non_finite}};
+    j["rejected"] = nlohmann::json::object();
+    for (const auto& [why, n] : s.rejected.by_reason()) j["rejected"][why] = n;
     j["skipped_octets"] = s.rejected.skipped_octets;
     j["bytes"] = s.bytes;
     std::printf("%s\n", j.dump(1).c_str());
     return;
   }
-  std::printf("%-5s %10s  %-24s %-24s %6s %8s %6s %5s\n", "APID", "valid", "first (UTC)", "last (UTC)", "gaps", "missing",
-              "dups", "late");
+  std::printf("%-5s %10s  %-24s %-24s %6s %8s %6s %6s %5s\n", "APID", "valid", "first (UTC)", "last (UTC)", "gaps",
+              "missing", "dups", "confl", "late");
   for (telemetry::Apid id : telemetry::kAllApids) {
     const auto& x = s.of(id);
-    std::printf("%-5s %10llu  %-24s %-24s %6llu %8llu %6llu %5llu\n", std::string(telemetry::apid_name(id)).c_str(),
+    std::printf("%-5s %10llu  %-24s %-24s %6llu %8llu %6llu %6llu %5llu\n", std::string(telemetry::apid_name(id)).c_str(),
                 static_cast<unsigned long long>(x.valid), utc(x.first).c_str(), utc(x.last).c_str(),
                 static_cast<unsigned long long>(x.gaps), static_cast<unsigned long long>(x.missing_packets),
-                static_cast<unsigned long long>(x.duplicates), static_cast<unsigned long long>(x.late));
+                static_cast<unsigned long long>(x.duplicates), static_cast<unsigned long long>(x.conflicts),
+                static_cast<unsigned long long>(x.late));
   }
-  std::printf("rejected: crc %llu, length %llu, version %llu, apid %llu, truncated %llu, non-finite %llu; %llu octets skipped of %llu\n",
-              static_cast<unsigned long long>(s.rejected.crc), static_cast<unsigned long long>(s.rejected.length),
-              static_cast<unsigned long long>(s.rejected.version), static_cast<unsigned long long>(s.rejected.apid),
-              static_cast<unsigned long long>(s.rejected.truncated), static_cast<unsigned long long>(s.rejected.non_finite),
+  std::string rejected;
+  for (const auto& [why, n] : s.rejected.by_reason())
+    rejected += (rejected.empty() ? "" : ", ") + std::string(why) + " " + std::to_string(n);
+  std::printf("rejected: %s; %llu octets skipped of %llu\n", rejected.c_str(),
               static_cast<unsigned long long>(s.rejected.skipped_octets), static_cast<unsigned long long>(s.bytes));
 }
 
@@ -109,7 +114,11 @@ void register_inspect(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("inspect", "Report what telemetry files hold: packets per APID, gaps, rejects");
   sub->add_option("files", a->files, "Packet files or folders")->required();
   sub->add_flag("--json", a->json, "JSON output");
-  sub->add_option("--reorder-window-s", a->window_s, "Re-ordering window [s]")->capture_default_str();
+  sub->add_option("--reorder-window-s", a->window_s, "Re-ordering window [s]")->capture_default_str()->check(CLI::Range(0.0, 3600.0));
+  sub->add_option("--mission-start", a->mission_start, "Packets dated before this UTC day are rejected as 'time'");
+  sub->add_option("--mission-end", a->mission_end, "Packets dated from this UTC day on are rejected as 'time'");
+  sub->add_option("--max-time-jump-s", a->max_jump_s, "Packets this far from the stream's recent time are rejected as 'time'")
+      ->capture_default_str();
   sub->callback([a] { run_inspect(*a); });
 }
 

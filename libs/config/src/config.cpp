@@ -20,6 +20,27 @@ bool endpoint_ok(const std::string& e) {
   return e.rfind("tcp://", 0) == 0 || e.rfind("ipc://", 0) == 0 || e.rfind("inproc://", 0) == 0;
 }
 
+// Loopback tcp, ipc and inproc: the endpoints that stay on this host.
+bool endpoint_local(const std::string& e) {
+  if (e.rfind("tcp://", 0) != 0) return true;
+  const std::string host = e.substr(6, e.rfind(':') == std::string::npos || e.rfind(':') < 6 ? std::string::npos : e.rfind(':') - 6);
+  return host == "127.0.0.1" || host == "localhost" || host == "[::1]" || host.rfind("127.", 0) == 0;
+}
+
+bool date_ok(const std::string& d) {
+  if (d.size() != 10 || d[4] != '-' || d[7] != '-') return false;
+  for (int i : {0, 1, 2, 3, 5, 6, 8, 9})
+    if (d[i] < '0' || d[i] > '9') return false;
+  const int m = std::stoi(d.substr(5, 2)), day = std::stoi(d.substr(8, 2));
+  return m >= 1 && m <= 12 && day >= 1 && day <= 31;
+}
+
+std::string fmt_number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
+
 }  // namespace
 
 Config Config::from_json(const json& j) {
@@ -50,7 +71,8 @@ Config Config::from_json(const json& j) {
     Section s(sub(j, "ingest"), "ingest.");
     s("reorder_window_s", c.ingest.reorder_window_s)("day_grace_s", c.ingest.day_grace_s)("idle_complete_s",
                                                                                          c.ingest.idle_complete_s)(
-        "poll_ms", c.ingest.poll_ms);
+        "poll_ms", c.ingest.poll_ms)("mission_start", c.ingest.mission_start)("mission_end", c.ingest.mission_end)(
+        "max_time_jump_s", c.ingest.max_time_jump_s)("dedup_horizon_s", c.ingest.dedup_horizon_s);
     s.done();
   }
   {
@@ -88,27 +110,43 @@ Config Config::read(const std::string& path) {
 
 void Config::validate() const {
   auto bad = [](const std::string& k, const std::string& why) { throw ConfigError("configuration key '" + k + "' " + why); };
+  // Each number within a range that keeps every loop and buffer bounded; the error names it.
+  auto range = [&](const char* k, double v, double lo, double hi) {
+    if (!(v >= lo && v <= hi)) {
+      bad(k, "must be in [" + fmt_number(lo) + ", " + fmt_number(hi) + "], got " + fmt_number(v));
+    }
+  };
   for (const auto& [k, v] : {std::pair{"endpoints.ingest", endpoints.ingest}, std::pair{"endpoints.scalar", endpoints.scalar},
                              std::pair{"endpoints.euler", endpoints.euler}, std::pair{"endpoints.products", endpoints.products},
                              std::pair{"endpoints.input", endpoints.input}}) {
     if (!endpoint_ok(v)) bad(k, "must be a tcp://, ipc:// or inproc:// endpoint, not '" + v + "'");
+    if (!endpoint_local(v)) {
+      bad(k, "'" + v + "' is not on this host: only loopback tcp://127.0.0.1, ipc:// and inproc:// endpoints are allowed");
+    }
   }
-  if (!(endpoints.heartbeat_s > 0.0)) bad("endpoints.heartbeat_s", "must be positive");
-  if (!(ingest.reorder_window_s >= 0.0)) bad("ingest.reorder_window_s", "must be ≥ 0");
-  if (!(ingest.day_grace_s >= 0.0)) bad("ingest.day_grace_s", "must be ≥ 0");
-  if (!(ingest.idle_complete_s >= 0.0)) bad("ingest.idle_complete_s", "must be ≥ 0");
-  if (ingest.poll_ms < 1) bad("ingest.poll_ms", "must be ≥ 1");
-  if (!(scalar.huber_k > 0.0)) bad("scalar.huber_k", "must be positive");
+  range("endpoints.heartbeat_s", endpoints.heartbeat_s, 0.05, 3600.0);
+  range("ingest.reorder_window_s", ingest.reorder_window_s, 0.0, 3600.0);
+  range("ingest.day_grace_s", ingest.day_grace_s, 0.0, 7 * 86400.0);
+  range("ingest.idle_complete_s", ingest.idle_complete_s, 0.0, 7 * 86400.0);
+  range("ingest.poll_ms", ingest.poll_ms, 1, 1000);  // the stop flag is looked at every poll: SIGTERM within 1 s
+  range("ingest.max_time_jump_s", ingest.max_time_jump_s, 60.0, 366 * 86400.0);
+  range("ingest.dedup_horizon_s", ingest.dedup_horizon_s, 0.0, 30 * 86400.0);
+  for (const auto& [k, v] : {std::pair{"ingest.mission_start", ingest.mission_start}, std::pair{"ingest.mission_end", ingest.mission_end}}) {
+    if (!date_ok(v)) bad(k, "must be a date YYYY-MM-DD, not '" + v + "'");
+  }
+  if (ingest.mission_end <= ingest.mission_start) bad("ingest.mission_end", "must be after ingest.mission_start");
+  range("scalar.huber_k", scalar.huber_k, 0.1, 100.0);
+  range("scalar.min_pairs", static_cast<double>(scalar.min_pairs), 100, 1e8);
   if (euler.models.empty()) bad("euler.models", "must name at least one model file");
-  if (euler.model_nmax < 1) bad("euler.model_nmax", "must be ≥ 1");
-  if (!(euler.segment_days > 0.0)) bad("euler.segment_days", "must be positive");
+  range("euler.model_nmax", euler.model_nmax, 1, 133);
+  range("euler.segment_days", euler.segment_days, 1.0 / 24.0, 366.0);
   if (euler.selection != "paper" && euler.selection != "night" && euler.selection != "none") {
     bad("euler.selection", "must be paper, night or none");
   }
   if (euler.external != "none" && euler.external != "dst") bad("euler.external", "must be none or dst");
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error"};
   if (!levels.count(logging.level)) bad("logging.level", "must be trace, debug, info, warn or error");
-  if (!(logging.max_repeats_per_minute > 0.0)) bad("logging.max_repeats_per_minute", "must be positive");
+  range("logging.max_repeats_per_minute", logging.max_repeats_per_minute, 1, 6000);
   for (const auto& [k, v] : {std::pair{"paths.spool", paths.spool}, std::pair{"paths.indices", paths.indices},
                              std::pair{"paths.preflight", paths.preflight}, std::pair{"paths.archive", paths.archive},
                              std::pair{"paths.products", paths.products}, std::pair{"paths.database", paths.database}}) {
@@ -126,7 +164,9 @@ json Config::to_json() const {
             {"products", endpoints.products}, {"input", endpoints.input}, {"heartbeat_s", endpoints.heartbeat_s}}},
           {"ingest",
            {{"reorder_window_s", ingest.reorder_window_s}, {"day_grace_s", ingest.day_grace_s},
-            {"idle_complete_s", ingest.idle_complete_s}, {"poll_ms", ingest.poll_ms}}},
+            {"idle_complete_s", ingest.idle_complete_s}, {"poll_ms", ingest.poll_ms},
+            {"mission_start", ingest.mission_start}, {"mission_end", ingest.mission_end},
+            {"max_time_jump_s", ingest.max_time_jump_s}, {"dedup_horizon_s", ingest.dedup_horizon_s}}},
           {"scalar",
            {{"time_shift", scalar.time_shift}, {"hk_coupling", scalar.hk_coupling},
             {"temperature_terms", scalar.temperature_terms}, {"huber_k", scalar.huber_k}, {"min_pairs", scalar.min_pairs}}},

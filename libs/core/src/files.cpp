@@ -51,6 +51,18 @@ void append_durable(const std::string& path, const void* data, std::size_t size)
   sync_and_close(fd, path);
 }
 
+void truncate_durable(const std::string& path, std::uint64_t size) {
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CLOEXEC);
+  if (fd < 0) fail(path, "open");
+  if (::ftruncate(fd, static_cast<off_t>(size)) != 0) {
+    const int e = errno;
+    ::close(fd);
+    errno = e;
+    fail(path, "truncate");
+  }
+  sync_and_close(fd, path);
+}
+
 void write_atomic(const std::string& path, std::string_view content) {
   const std::string tmp = path + ".part";
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);

@@ -24,13 +24,13 @@ Euler::Euler(const config::Config& c, zmq::context_t* shared)
 void Euler::work(const bus::Message*) {
   const auto scal = store_.scalar_days();
   if (scal.empty()) return;
-  std::map<std::string, std::string> computed;  // date → computed_utc
-  for (const auto& s : scal) computed[s.date] = s.computed_utc;
-  std::map<std::string, std::string> done;  // segment start → computed_utc
-  for (const auto& e : store_.euler_segments()) done[e.start_utc] = e.computed_utc;
+  std::map<std::string, long> computed;  // date → revision of its scalar result
+  for (const auto& s : scal) computed[s.date] = s.revision;
+  std::map<std::string, long> done;  // segment start → the newest input revision it was computed from
+  for (const auto& e : store_.euler_segments()) done[e.start_utc] = e.source_revision;
   // Index files read after a segment was computed may change its selection: recompute then.
-  std::string indices_changed;
-  for (const auto& f : store_.index_files()) indices_changed = std::max(indices_changed, f.checked_utc);
+  long indices = 0;
+  for (const auto& f : store_.index_files()) indices = std::max(indices, f.revision);
   bool computed_any = false;
   const double first = time::TaiTime::parse_iso_utc(scal.front().date).mjd2000_utc();
   const double last = time::TaiTime::parse_iso_utc(scal.back().date).mjd2000_utc() + 1.0;
@@ -38,7 +38,7 @@ void Euler::work(const bus::Message*) {
     if (stop_requested()) return;
     const double b = a + o_.segment_days;
     std::vector<std::string> dates;
-    std::string newest;
+    long newest = indices;
     bool all = true;
     for (double d = a; d < b - 1e-9; d += 1.0) {
       const std::string date = dates::of_mjd2000(d);
@@ -53,9 +53,8 @@ void Euler::work(const bus::Message*) {
     if (!all) continue;
     const std::string start = time::TaiTime::from_mjd2000_utc(a).iso_utc(0);
     const auto it = done.find(start);
-    if (it != done.end() && it->second >= newest && it->second >= indices_changed) continue;
-    run_segment(a, b, dates, start);
-    computed_any = true;
+    if (it != done.end() && it->second >= newest) continue;
+    computed_any |= attempt("euler_segment", start, [&] { run_segment(a, b, dates, start, newest); });
   }
   if (computed_any) store_periodograms();
 }
@@ -80,7 +79,8 @@ void Euler::store_periodograms() {
   }
 }
 
-void Euler::run_segment(double a, double b, const std::vector<std::string>& dates, const std::string& start) {
+void Euler::run_segment(double a, double b, const std::vector<std::string>& dates, const std::string& start,
+                        long source_revision) {
   std::vector<std::string> files;
   for (const auto& d : dates) files.push_back(cfg_.archive_file(d));
   const auto data = dataset::load(files);
@@ -99,7 +99,8 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
   const euler::SegmentResult seg = euler::run_segment(data, scalar, pre_, model_, idx, a, b, o_, nullptr, nullptr, nullptr);
   const nlohmann::json rec = euler::segment_json(seg);
   const std::string end = rec["end_utc"];
-  store_.put_euler({start, end, rec, rec.value("residuals", nlohmann::json::object()), kSoftware, cfg_.hash(), time::now_utc()});
+  store_.put_euler({start, end, rec, rec.value("residuals", nlohmann::json::object()), kSoftware, cfg_.hash(), time::now_utc(),
+                    source_revision});
   pub_.publish(bus::EulerDone{start, end, seg.fit.usable});
   spdlog::info("event=euler_done start={} usable={} alpha={:.7f} beta={:.7f} gamma={:.7f}", start, seg.fit.usable,
                seg.fit.euler_deg[0], seg.fit.euler_deg[1], seg.fit.euler_deg[2]);

@@ -16,29 +16,146 @@ namespace fgmcal::pipeline {
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
+namespace {
+constexpr std::size_t kIndexDays = 3;  // archive indexes kept in memory (the days the stream is bringing)
+}  // namespace
+
+// ---- the archive index of a day -------------------------------------------------------
+void DayIndex::load(const std::string& path, std::uint64_t octets) {
+  sorted_.clear();
+  recent_.clear();
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return;
+  std::vector<std::uint8_t> buf(static_cast<std::size_t>(octets));
+  in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
+  buf.resize(static_cast<std::size_t>(in.gcount()));
+  telemetry::Packet p;
+  for (std::size_t pos = 0; pos < buf.size();) {
+    const auto r = telemetry::decode(std::span(buf.data() + pos, buf.size() - pos), p);
+    if (r.status != telemetry::DecodeStatus::ok) {
+      throw std::runtime_error(path + ": octet " + std::to_string(pos) + " of the archive is not a valid packet (" +
+                               std::string(telemetry::status_name(r.status)) + ")");
+    }
+    sorted_.emplace_back(telemetry::packet_key(p.apid, p.time), telemetry::payload_hash(std::span(buf.data() + pos, r.octets)));
+    pos += r.octets;
+  }
+  std::sort(sorted_.begin(), sorted_.end());
+}
+
+DayIndex::Verdict DayIndex::insert(std::uint64_t key, std::uint32_t content) {
+  auto verdict = [&](std::uint32_t c) { return c == content ? Verdict::duplicate : Verdict::conflict; };
+  const auto it = std::lower_bound(sorted_.begin(), sorted_.end(), std::pair{key, std::uint32_t{0}});
+  if (it != sorted_.end() && it->first == key) return verdict(it->second);
+  const auto [r, fresh] = recent_.emplace(key, content);
+  return fresh ? Verdict::fresh : verdict(r->second);
+}
+
+void DayIndex::erase(std::uint64_t key) { recent_.erase(key); }
+
+void DayIndex::compact() {
+  if (recent_.size() < 65536) return;
+  const std::size_t n = sorted_.size();
+  sorted_.insert(sorted_.end(), recent_.begin(), recent_.end());
+  std::sort(sorted_.begin() + static_cast<std::ptrdiff_t>(n), sorted_.end());
+  std::inplace_merge(sorted_.begin(), sorted_.begin() + static_cast<std::ptrdiff_t>(n), sorted_.end());
+  recent_.clear();
+}
+
+// ---- the service -------------------------------------------------------------------
+nlohmann::json Ingest::Day::counts() const {
+  nlohmann::json j = nlohmann::json::object();
+  for (telemetry::Apid a : telemetry::kAllApids) {
+    const int k = telemetry::apid_index(a);
+    j[std::string(telemetry::apid_name(a))] = {{"valid", valid[k]}, {"duplicates", duplicates[k]}, {"conflicts", conflicts[k]}};
+  }
+  return j;
+}
+
+nlohmann::json Ingest::Day::rejected_json() const {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [why, n] : telemetry::RejectStats{}.by_reason()) j[why] = rejected.contains(why) ? rejected.at(why) : n;
+  return j;
+}
+
 Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
     : Service(c, "ingest", c.endpoints.ingest, {}, {}, shared), input_(ctx_, zmq::socket_type::pull) {
   fs::create_directories(c.paths.archive);
   fs::create_directories(c.paths.spool);
   input_.set(zmq::sockopt::rcvhwm, 1000);
+  input_.set(zmq::sockopt::maxmsgsize, std::int64_t{64} << 20);  // a live-input message is at most 64 MiB
   input_.bind(c.endpoints.input);
+  reader_options_.reorder_window_s = c.ingest.reorder_window_s;
+  reader_options_.dedup_horizon_s = c.ingest.dedup_horizon_s;
+  reader_options_.max_time_jump_s = c.ingest.max_time_jump_s;
+  reader_options_.mission_start_tai = dates::tai(c.ingest.mission_start);
+  reader_options_.mission_end_tai = dates::tai(c.ingest.mission_end);
+  reader_options_.validate();
   for (const auto& d : store_.ingest_days()) {
+    Day& day = days_[d.date];
     for (telemetry::Apid a : telemetry::kAllApids) {
       const std::string n(telemetry::apid_name(a));
-      if (d.counts.contains(n)) days_[d.date].valid[telemetry::apid_index(a)] = d.counts[n].value("valid", std::uint64_t{0});
+      if (!d.counts.contains(n)) continue;
+      const int k = telemetry::apid_index(a);
+      day.valid[k] = d.counts[n].value("valid", std::uint64_t{0});
+      day.duplicates[k] = d.counts[n].value("duplicates", std::uint64_t{0});
+      day.conflicts[k] = d.counts[n].value("conflicts", std::uint64_t{0});
     }
-    days_[d.date].complete = d.complete;
-    if (d.rejected.is_object() && !d.rejected.empty()) days_[d.date].rejected = d.rejected;
+    day.complete = d.complete;
+    if (d.rejected.is_object())
+      for (const auto& [why, n] : d.rejected.items()) day.rejected[why] = n.get<std::uint64_t>();
   }
   if (auto m = store_.cursor(name_, "max_time")) max_time_ = std::stod(*m);
   for (const auto& f : store_.index_files()) index_seen_[f.path] = f.modified;  // read again only when changed
+  repair_archives();
+}
+
+// An archive longer than its committed size holds an append whose transaction never
+// committed (a crash, a failure while undoing it): cut it back.
+void Ingest::repair_archives() {
+  for (const auto& [date, octets] : store_.archive_sizes()) committed_[date] = octets;
+  for (const auto& e : fs::directory_iterator(cfg_.paths.archive)) {
+    const std::string f = e.path().filename().string();
+    if (!e.is_regular_file() || f.size() != 20 || f.rfind("MSS1A_", 0) != 0) continue;
+    const std::string date = f.substr(6, 10);
+    const auto size = e.file_size();
+    const auto it = committed_.find(date);
+    if (it == committed_.end()) {
+      committed_[date] = size;  // an archive from before sizes were committed: taken as it is
+    } else if (size > it->second) {
+      files::truncate_durable(e.path().string(), it->second);
+      spdlog::warn("event=archive_repaired date={} uncommitted_octets={}", date, size - it->second);
+    }
+  }
+}
+
+DayIndex& Ingest::index_of(const std::string& date) {
+  auto it = index_.find(date);
+  if (it == index_.end()) {
+    DayIndex& d = index_[date];
+    const auto c = committed_.find(date);
+    d.load(cfg_.archive_file(date), c == committed_.end() ? 0 : c->second);
+    while (index_.size() > kIndexDays && !index_lru_.empty()) {
+      index_.erase(index_lru_.back());
+      index_lru_.pop_back();
+    }
+    index_lru_.push_front(date);
+    return d;
+  }
+  if (index_lru_.front() != date) {
+    index_lru_.remove(date);
+    index_lru_.push_front(date);
+  }
+  return it->second;
 }
 
 // Live input: octets as received, appended to a spool file (fsync'd) before anything else
 // happens to them, so the spool path below treats them like any recorded file.
 void Ingest::take_live_input() {
   std::vector<zmq::message_t> frames;
-  while (zmq::recv_multipart(input_, std::back_inserter(frames), zmq::recv_flags::dontwait)) {
+  // At most 1000 messages a round, so the stop flag and the spool are looked at in between.
+  for (int n = 0; n < 1000 && !stop_requested() &&
+                  zmq::recv_multipart(input_, std::back_inserter(frames), zmq::recv_flags::dontwait);
+       ++n) {
     std::string why;
     const auto m = bus::decode(frames, &why);
     frames.clear();
@@ -62,18 +179,20 @@ void Ingest::take_index_files() {
     const std::string stamp = std::to_string(e.file_size()) + "@" +
                               std::to_string(e.last_write_time().time_since_epoch().count());
     if (index_seen_[path] == stamp) continue;
-    index_seen_[path] = stamp;
-    auxdata::GeomagneticIndices probe;
-    auxdata::IndexLoadReport r;
-    try {
-      r = probe.add_file(path);
-    } catch (const std::exception& ex) {
-      r.path = path;
-      r.problems.push_back(ex.what());
-    }
-    for (const auto& p : r.problems) log_.warn("index_file_problem", "{}", p);
-    store_.put_index_file({path, auxdata::format_name(r.format), static_cast<long>(r.values), r.problems, stamp, ""});
-    pub_.publish(bus::IndicesUpdated{path, auxdata::format_name(r.format), r.values, r.problems.size()});
+    attempt("index_file", path, [&] {
+      auxdata::GeomagneticIndices probe;
+      auxdata::IndexLoadReport r;
+      try {
+        r = probe.add_file(path);
+      } catch (const std::exception& ex) {  // an unreadable file is recorded as such, not retried
+        r.path = path;
+        r.problems.push_back(ex.what());
+      }
+      for (const auto& p : r.problems) log_.warn("index_file_problem", "{}", p);
+      store_.put_index_file({path, auxdata::format_name(r.format), static_cast<long>(r.values), r.problems, stamp, ""});
+      index_seen_[path] = stamp;
+      pub_.publish(bus::IndicesUpdated{path, auxdata::format_name(r.format), r.values, r.problems.size()});
+    });
   }
 }
 
@@ -82,24 +201,29 @@ void Ingest::work(const bus::Message*) {
   take_index_files();
   bool any = false;
   std::vector<std::string> files;
-  for (const auto& e : fs::directory_iterator(cfg_.paths.spool)) {
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(cfg_.paths.spool, ec)) {
     if (e.is_regular_file() && e.path().filename().string()[0] != '.') files.push_back(e.path().string());
   }
+  if (ec) throw std::runtime_error(cfg_.paths.spool + ": cannot list the spool folder: " + ec.message());
   std::sort(files.begin(), files.end());
   // Each file to its end before the next (days then complete in order, without
-  // spurious late data); a file whose tail is held back stops the round.
+  // spurious late data); a file whose tail is held back stops the round. A file
+  // that fails (unreadable, a batch that cannot be committed) backs off alone.
   bool held = false;
   for (const auto& f : files) {
-    while (!stop_requested()) {
-      const Read r = read_new_bytes(f);
-      if (r == Read::none) break;
-      any = true;
-      if (r == Read::held) {
-        held = true;
-        break;
+    attempt("spool", fs::path(f).filename().string(), [&] {
+      while (!stop_requested()) {
+        const Read r = read_new_bytes(f);
+        if (r == Read::none) break;
+        any = true;
+        if (r == Read::held) {
+          held = true;
+          break;
+        }
       }
-    }
-    if (held) break;
+    });
+    if (held || stop_requested()) break;
   }
   const auto now = std::chrono::steady_clock::now();
   if (any) last_data_ = now;
@@ -115,17 +239,17 @@ void Ingest::work(const bus::Message*) {
   }
   for (auto& [date, d] : days_) {
     if (!d.dirty) continue;
-    store_.put_ingest_day({date, d.counts(), d.rejected, d.complete, ""});
+    store_.put_ingest_day({date, d.counts(), d.rejected_json(), d.complete, ""});
     d.dirty = false;
     if (complete_now_.count(date)) {
       pub_.publish(bus::DayComplete{date});
       spdlog::info("event=day_complete date={}", date);
+      complete_now_.erase(date);
     } else if (d.complete) {
       pub_.publish(bus::LateData{date});
       spdlog::info("event=late_data date={}", date);
     }
   }
-  complete_now_.clear();
 }
 
 Ingest::Read Ingest::read_new_bytes(const std::string& path) {
@@ -136,9 +260,11 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   const auto size = fs::file_size(path, ec);
   if (ec || size <= offset) return Read::none;
   std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open the spool file");
   in.seekg(static_cast<std::streamoff>(offset));
   std::vector<std::uint8_t> buf(std::min<std::uint64_t>(size - offset, 8u << 20));
   in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
+  if (in.bad()) throw std::runtime_error(path + ": read error");
   buf.resize(static_cast<std::size_t>(in.gcount()));
   // A file whose size changed within the last second may still grow: leave its
   // last two packets' worth of octets for later, so no packet is cut in two.
@@ -150,53 +276,122 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   const bool at_end = offset + buf.size() == size;
   if (growing && at_end) usable = buf.size() > 132 ? buf.size() - 132 : 0;
   if (usable == 0) return Read::held;
-  std::map<std::string, std::vector<std::uint8_t>> out;  // per day: accepted packets
-  std::vector<std::uint8_t> published;
-  telemetry::ReaderOptions ro;
-  ro.reorder_window_s = cfg_.ingest.reorder_window_s;
-  telemetry::PacketReader reader(ro, [&](const telemetry::Packet& p) {
+
+  // The batch: what it adds to each day, and the archive index entries it made (to undo).
+  std::map<std::string, std::vector<std::uint8_t>> out;  // per day: packets to archive
+  std::map<std::string, Day> delta;
+  std::vector<std::pair<std::string, std::uint64_t>> inserted;
+  double batch_max_time = max_time_;
+  std::string batch_last_date = last_date_;
+  std::vector<std::uint8_t> encoded;
+  telemetry::PacketReader reader(reader_options_, [&](const telemetry::Packet& p) {
     const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
     const std::string date = dates::of_tai(t);
-    telemetry::encode(p, out[date]);
-    Day& day = days_[date];
-    ++day.valid[telemetry::apid_index(p.apid)];
-    day.dirty = true;
-    last_date_ = date;
-    max_time_ = std::max(max_time_, t);
+    encoded.clear();
+    telemetry::encode(p, encoded);
+    const std::uint64_t k = telemetry::packet_key(p.apid, p.time);
+    const int a = telemetry::apid_index(p.apid);
+    Day& d = delta[date];
+    switch (index_of(date).insert(k, telemetry::payload_hash(encoded))) {
+      case DayIndex::Verdict::duplicate: ++d.duplicates[a]; return;
+      case DayIndex::Verdict::conflict:
+        ++d.conflicts[a];
+        log_.warn("packet_conflict", "file={} apid={} time={}: an archived packet has this time tag and another payload",
+                  path, telemetry::apid_name(p.apid), time::TaiTime::from_cuc(p.time).iso_utc(6));
+        return;
+      case DayIndex::Verdict::fresh: break;
+    }
+    inserted.emplace_back(date, k);
+    auto& o = out[date];
+    o.insert(o.end(), encoded.begin(), encoded.end());
+    ++d.valid[a];
+    batch_last_date = date;
+    batch_max_time = std::max(batch_max_time, t);
   }, [&](const telemetry::RejectEvent& e) {
-    log_.warn("packet_rejected", "file={} offset={} reason={}", path, offset + e.offset, telemetry::status_name(e.reason));
+    if (e.conflict) {
+      log_.warn("packet_conflict", "file={} offset={}: a packet with the time tag of another and another payload", path,
+                offset + e.offset);
+    } else {
+      log_.warn("packet_rejected", "file={} offset={} reason={}", path, offset + e.offset, telemetry::status_name(e.reason));
+    }
   });
-  reader.feed(std::span(buf.data(), usable), path);
-  // At the end of a file that no longer grows, a cut packet is truncated for good;
-  // otherwise the octets of an incomplete packet wait for the next read.
-  if (at_end && !growing) reader.end_source();
+  try {
+    reader.feed(std::span(buf.data(), usable), path);
+    // At the end of a file that no longer grows, a cut packet is truncated for good;
+    // otherwise the octets of an incomplete packet wait for the next read.
+    if (at_end && !growing) reader.end_source();
+    reader.release_decoded();
+  } catch (...) {
+    for (const auto& [date, k] : inserted) index_of(date).erase(k);
+    throw;
+  }
   const std::size_t consumed = usable - reader.unconsumed_octets();
-  reader.release_decoded();
-  // Accepted packets are durable before the offset moves (fsync), so a crash repeats at most this batch,
-  // whose duplicates every reader downstream drops.
-  for (const auto& [date, bytes] : out) {
-    files::append_durable(cfg_.archive_file(date), bytes.data(), bytes.size());
-    pub_.send(bus::topic::packets, bytes, dates::tai(date));
-    if (days_[date].complete) days_[date].dirty = true;  // late data for a completed day
-  }
-  // A rejected stretch has no trustworthy time tag: it is counted on the day of
-  // the batch's last accepted packet (the day its file or stream was bringing).
+  // What the reader itself dropped: its duplicates and conflicts by APID on the batch's last
+  // day; a rejected stretch has no trustworthy time tag and is counted there too.
   const auto& st = reader.stats();
-  if (st.rejected.total() > 0 && !last_date_.empty()) {
-    auto& r = days_[last_date_].rejected;
-    r["crc"] = r.value("crc", std::uint64_t{0}) + st.rejected.crc;
-    r["length"] = r.value("length", std::uint64_t{0}) + st.rejected.length;
-    r["version"] = r.value("version", std::uint64_t{0}) + st.rejected.version;
-    r["apid"] = r.value("apid", std::uint64_t{0}) + st.rejected.apid;
-    r["truncated"] = r.value("truncated", std::uint64_t{0}) + st.rejected.truncated;
-    r["non_finite"] = r.value("non_finite", std::uint64_t{0}) + st.rejected.non_finite;
-    days_[last_date_].dirty = true;
+  if (!batch_last_date.empty()) {
+    Day& d = delta[batch_last_date];
+    for (telemetry::Apid a : telemetry::kAllApids) {
+      d.duplicates[telemetry::apid_index(a)] += st.of(a).duplicates;
+      d.conflicts[telemetry::apid_index(a)] += st.of(a).conflicts;
+    }
+    for (const auto& [why, n] : st.rejected.by_reason())
+      if (n > 0) d.rejected[why] += n;
   }
-  store_.set_cursor(name_, key, std::to_string(offset + consumed));
-  store_.set_cursor(name_, "max_time", std::to_string(max_time_));
+
+  // Commit: the appends (fsync'd), then one transaction; undone together on any failure.
+  store::IngestBatch batch;
+  std::vector<std::pair<std::string, std::uint64_t>> appended;  // date, size before
+  std::map<std::string, Day> after;
+  for (const auto& [date, d] : delta) {
+    Day n = days_.count(date) ? days_.at(date) : Day{};
+    for (int k = 0; k < 6; ++k) {
+      n.valid[k] += d.valid[k];
+      n.duplicates[k] += d.duplicates[k];
+      n.conflicts[k] += d.conflicts[k];
+    }
+    for (const auto& [why, c] : d.rejected) n.rejected[why] += c;
+    after[date] = n;
+    batch.days.push_back({date, n.counts(), n.rejected_json(), n.complete, ""});
+  }
+  try {
+    for (const auto& [date, bytes] : out) {
+      const std::string f = cfg_.archive_file(date);
+      const std::uint64_t before = committed_.count(date) ? committed_.at(date) : 0;
+      std::error_code e2;
+      const auto on_disk = fs::exists(f, e2) ? fs::file_size(f, e2) : 0;
+      if (on_disk > before) files::truncate_durable(f, before);  // an earlier undo that did not finish
+      appended.emplace_back(date, before);
+      files::append_durable(f, bytes.data(), bytes.size());
+      batch.archive_octets.emplace_back(date, before + bytes.size());
+    }
+    batch.cursors = {{key, std::to_string(offset + consumed)}, {"max_time", std::to_string(batch_max_time)}};
+    store_.commit_ingest(name_, batch);
+  } catch (...) {
+    for (const auto& [date, before] : appended) {
+      try {
+        files::truncate_durable(cfg_.archive_file(date), before);
+      } catch (const std::exception& e) {  // repaired before the next append, or at start-up
+        log_.warn("archive_undo_failed", "date={} error={}", date, e.what());
+      }
+    }
+    for (const auto& [date, k] : inserted) index_of(date).erase(k);
+    throw;
+  }
+  // Committed: the in-memory state follows.
+  for (auto& [date, n] : after) {
+    const bool was_complete = days_[date].complete;
+    n.complete = was_complete;
+    n.dirty = was_complete && out.count(date);  // late data for a completed day
+    days_[date] = n;
+    index_of(date).compact();
+  }
+  for (const auto& [date, octets] : batch.archive_octets) committed_[date] = octets;
+  max_time_ = batch_max_time;
+  last_date_ = batch_last_date;
+  for (const auto& [date, bytes] : out) pub_.send(bus::topic::packets, bytes, dates::tai(date));
   if (consumed == 0) return Read::held;
   return consumed < buf.size() ? (at_end ? Read::held : Read::all) : Read::all;
 }
-
 
 }  // namespace fgmcal::pipeline

@@ -11,9 +11,11 @@ Products::Products(const config::Config& c, zmq::context_t* shared)
 void Products::work(const bus::Message*) {
   for (const auto& due : writer_.plan(store_)) {
     if (stop_requested()) return;
-    const store::ProductRecord p = writer_.write(store_, due);
-    pub_.publish(bus::ProductDone{p.date, p.path, p.calibration_version});
-    spdlog::info("event=product_done date={} rows={} version={}", p.date, p.rows, p.calibration_version);
+    attempt("product", due.scalar.date, [&] {
+      const store::ProductRecord p = writer_.write(store_, due);
+      pub_.publish(bus::ProductDone{p.date, p.path, p.calibration_version});
+      spdlog::info("event=product_done date={} rows={} version={}", p.date, p.rows, p.calibration_version);
+    });
   }
 }
 

@@ -1,6 +1,8 @@
 // The scalar-calibration service (see scalar.hpp).
 #include "fgmcal/pipeline/scalar.hpp"
 
+#include <map>
+
 #include "fgmcal/version.hpp"
 
 namespace fgmcal::pipeline {
@@ -17,18 +19,22 @@ Scalar::Scalar(const config::Config& c, zmq::context_t* shared)
 }
 
 void Scalar::work(const bus::Message*) {
+  std::map<std::string, long> done;  // date → the ingest revision its result was computed from
+  for (const auto& s : store_.scalar_days()) done[s.date] = s.source_revision;
   for (const auto& d : store_.ingest_days()) {
     if (stop_requested()) return;
     if (!d.complete) continue;
-    const auto s = store_.scalar(d.date);
-    if (s && s->computed_utc >= d.updated_utc) continue;
-    // A day and its neighbours' edges are in the day's archive file.
-    const auto data = dataset::load({cfg_.archive_file(d.date)});
-    const double day = time::TaiTime::parse_iso_utc(d.date).mjd2000_utc();
-    const calib::DayResult r = calib::calibrate_day(data, pre_, o_, day);
-    store_.put_scalar({d.date, calib::day_json(r, o_.scalar), kSoftware, cfg_.hash(), time::now_utc()});
-    pub_.publish(bus::ScalarDone{d.date, r.fit.usable});
-    spdlog::info("event=scalar_done date={} usable={} rms_nT={:.4f}", d.date, r.fit.usable, r.fit.rms_nT);
+    // Fresh when computed from the day's current revision (data arriving meanwhile raise it).
+    const auto it = done.find(d.date);
+    if (it != done.end() && it->second >= d.revision) continue;
+    attempt("scalar_day", d.date, [&] {
+      const auto data = dataset::load({cfg_.archive_file(d.date)});
+      const double day = time::TaiTime::parse_iso_utc(d.date).mjd2000_utc();
+      const calib::DayResult r = calib::calibrate_day(data, pre_, o_, day);
+      store_.put_scalar({d.date, calib::day_json(r, o_.scalar), kSoftware, cfg_.hash(), time::now_utc(), d.revision});
+      pub_.publish(bus::ScalarDone{d.date, r.fit.usable});
+      spdlog::info("event=scalar_done date={} usable={} rms_nT={:.4f}", d.date, r.fit.usable, r.fit.rms_nT);
+    });
   }
 }
 

@@ -1,6 +1,7 @@
 // The service base: loop, heartbeats, peers, stop flag (see service.hpp).
 #include "fgmcal/pipeline/service.hpp"
 
+#include <cmath>
 #include <csignal>
 
 namespace fgmcal::pipeline {
@@ -29,7 +30,10 @@ Service::Service(const config::Config& c, std::string name, const std::string& p
                  std::vector<std::string> topics, zmq::context_t* shared)
     : cfg_(c), name_(std::move(name)), store_(c.paths.database), log_(c.logging.max_repeats_per_minute),
       own_ctx_(shared ? nullptr : std::make_unique<zmq::context_t>()), ctx_(shared ? *shared : *own_ctx_),
-      pub_(ctx_, pub_endpoint, name_), sub_(ctx_, subs, with_heartbeat(std::move(topics), subs)), peers_(subs.size()) {}
+      pub_(ctx_, pub_endpoint, name_), sub_(ctx_, subs, with_heartbeat(std::move(topics), subs)), peers_(subs.size()) {
+  // Units that failed before a restart are tried again at once, and cleared when they succeed.
+  for (const auto& f : store_.failures()) backoff_[f.kind + "/" + f.unit] = {static_cast<int>(f.attempts), started_};
+}
 
 int Service::run() {
   spdlog::info("event=start service={} config_hash={}", name_, cfg_.hash());
@@ -55,6 +59,39 @@ void Service::step(std::chrono::milliseconds wait) {
     pub_.publish(bus::Heartbeat{name_, "up"});
     last_heartbeat_ = now;
   }
+}
+
+bool Service::attempt(const std::string& kind, const std::string& unit, const std::function<void()>& f) {
+  const std::string id = kind + "/" + unit;
+  const auto now = std::chrono::steady_clock::now();
+  auto it = backoff_.find(id);
+  if (it != backoff_.end() && now < it->second.next) return false;
+  try {
+    f();
+  } catch (const std::exception& e) {
+    Backoff& b = backoff_[id];
+    ++b.attempts;
+    const double delay = std::min(300.0, std::ldexp(1.0, std::min(b.attempts - 1, 16)));
+    b.next = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(delay));
+    log_.warn("unit_failed", "service={} kind={} unit={} attempt={} retry_in_s={:.0f} error={}", name_, kind, unit,
+              b.attempts, delay, e.what());
+    try {
+      store_.record_failure(kind, unit, e.what());
+    } catch (const std::exception& e2) {
+      log_.warn("store_unavailable", "service={} error={}", name_, e2.what());
+    }
+    return false;
+  }
+  if (it != backoff_.end()) {
+    backoff_.erase(it);
+    try {
+      store_.clear_failure(kind, unit);
+      spdlog::info("event=unit_recovered service={} kind={} unit={}", name_, kind, unit);
+    } catch (const std::exception& e2) {
+      log_.warn("store_unavailable", "service={} error={}", name_, e2.what());
+    }
+  }
+  return true;
 }
 
 // A peer not heard for five heartbeat periods is reported (rate-limited).

@@ -108,6 +108,30 @@ CREATE TABLE inversion (
   PRIMARY KEY (name, period_start, period_end)
 );
 )sql",
+    R"sql(
+ALTER TABLE ingest_day ADD COLUMN revision INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE scalar_day ADD COLUMN source_revision INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE scalar_day ADD COLUMN revision INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE euler_segment ADD COLUMN source_revision INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE euler_segment ADD COLUMN revision INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE index_file ADD COLUMN revision INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE counter (name TEXT PRIMARY KEY, value INTEGER NOT NULL);
+INSERT INTO counter VALUES ('revision', 0);
+CREATE TABLE archive_file (
+  date TEXT PRIMARY KEY,
+  octets INTEGER NOT NULL,
+  updated_utc TEXT NOT NULL
+);
+CREATE TABLE unit_failure (
+  kind TEXT NOT NULL,
+  unit TEXT NOT NULL,
+  attempts INTEGER NOT NULL,
+  reason TEXT NOT NULL,
+  first_utc TEXT NOT NULL,
+  last_utc TEXT NOT NULL,
+  PRIMARY KEY (kind, unit)
+);
+)sql",
 };
 
 int open_flags(Store::Mode m) {
@@ -135,25 +159,37 @@ void exec_bound(SQLite::Database& db, const std::string& sql, const V&... v) {
 }
 
 // An upsert: INSERT INTO table (columns) VALUES (?, …) and, on a conflict on `key`,
-// every other column from the new row — in its own write transaction.
-template <class... V>
-void upsert(SQLite::Database& db, const char* table, const std::vector<const char*>& columns, const char* key,
-            const V&... v) {
+// every other column from the new row.
+std::string upsert_sql(const char* table, const std::vector<const char*>& columns, const char* key) {
   std::string cols, marks, set;
+  const std::string k = std::string(", ") + key + ",";
   for (const char* c : columns) {
     cols += std::string(cols.empty() ? "" : ", ") + c;
     marks += marks.empty() ? "?" : ", ?";
-    const std::string k = std::string(", ") + key + ",";
     if (k.find(std::string(" ") + c + ",") == std::string::npos) set += std::string(set.empty() ? "" : ", ") + c + " = excluded." + c;
   }
+  return std::string("INSERT INTO ") + table + " (" + cols + ") VALUES (" + marks + ") ON CONFLICT(" + key +
+         ") DO UPDATE SET " + set;
+}
+
+// An upsert in its own write transaction.
+template <class... V>
+void upsert(SQLite::Database& db, const char* table, const std::vector<const char*>& columns, const char* key,
+            const V&... v) {
   SQLite::Transaction tx(db, SQLite::TransactionBehavior::IMMEDIATE);
-  exec_bound(db, std::string("INSERT INTO ") + table + " (" + cols + ") VALUES (" + marks + ") ON CONFLICT(" + key +
-                     ") DO UPDATE SET " + set,
-             v...);
+  exec_bound(db, upsert_sql(table, columns, key), v...);
   tx.commit();
 }
 
 std::int64_t i64(long v) { return static_cast<std::int64_t>(v); }
+// JSON text of a value; octets that are not UTF-8 (from a bad input file) become U+FFFD rather than an error.
+std::string text(const nlohmann::json& j) { return j.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace); }
+
+// The next revision, inside the caller's write transaction.
+std::int64_t next_revision(SQLite::Database& db) {
+  db.exec("UPDATE counter SET value = value + 1 WHERE name = 'revision'");
+  return db.execAndGet("SELECT value FROM counter WHERE name = 'revision'").getInt64();
+}
 int flag(bool b) { return b ? 1 : 0; }
 std::string stamp(const std::string& t) { return t.empty() ? time::now_utc() : t; }
 
@@ -192,28 +228,92 @@ void Store::migrate() {
   }
 }
 
+namespace {
+const std::vector<const char*> kIngestColumns{"date", "counts_json", "rejected_json", "complete", "updated_utc", "revision"};
+}  // namespace
+
 void Store::put_ingest_day(const IngestDay& d) {
-  upsert(db_, "ingest_day", {"date", "counts_json", "rejected_json", "complete", "updated_utc"}, "date", d.date,
-         d.counts.dump(), d.rejected.dump(), flag(d.complete), stamp(d.updated_utc));
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  exec_bound(db_, upsert_sql("ingest_day", kIngestColumns, "date"), d.date, text(d.counts), text(d.rejected),
+             flag(d.complete), stamp(d.updated_utc), next_revision(db_));
+  tx.commit();
+}
+
+void Store::commit_ingest(const std::string& service, const IngestBatch& b) {
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  const std::string now = time::now_utc();
+  for (const auto& d : b.days) {
+    exec_bound(db_, upsert_sql("ingest_day", kIngestColumns, "date"), d.date, text(d.counts), text(d.rejected),
+               flag(d.complete), now, next_revision(db_));
+  }
+  for (const auto& [date, octets] : b.archive_octets) {
+    exec_bound(db_, upsert_sql("archive_file", {"date", "octets", "updated_utc"}, "date"), date,
+               static_cast<std::int64_t>(octets), now);
+  }
+  for (const auto& [key, value] : b.cursors) {
+    exec_bound(db_, upsert_sql("cursor", {"service", "key", "value", "updated_utc"}, "service, key"), service, key, value, now);
+  }
+  tx.commit();
+}
+
+std::vector<std::pair<std::string, std::uint64_t>> Store::archive_sizes() {
+  SQLite::Statement q(db_, "SELECT date, octets FROM archive_file ORDER BY date");
+  std::vector<std::pair<std::string, std::uint64_t>> out;
+  while (q.executeStep()) out.emplace_back(q.getColumn(0).getString(), static_cast<std::uint64_t>(q.getColumn(1).getInt64()));
+  return out;
+}
+
+long Store::revision() { return static_cast<long>(db_.execAndGet("SELECT value FROM counter WHERE name = 'revision'").getInt64()); }
+
+void Store::record_failure(const std::string& kind, const std::string& unit, const std::string& reason) {
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  const std::string now = time::now_utc();
+  exec_bound(db_,
+             "INSERT INTO unit_failure (kind, unit, attempts, reason, first_utc, last_utc) VALUES (?, ?, 1, ?, ?, ?) "
+             "ON CONFLICT(kind, unit) DO UPDATE SET attempts = attempts + 1, reason = excluded.reason, last_utc = excluded.last_utc",
+             kind, unit, reason, now, now);
+  tx.commit();
+}
+
+void Store::clear_failure(const std::string& kind, const std::string& unit) {
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  exec_bound(db_, "DELETE FROM unit_failure WHERE kind = ? AND unit = ?", kind, unit);
+  tx.commit();
+}
+
+std::vector<UnitFailure> Store::failures() {
+  SQLite::Statement q(db_, "SELECT kind, unit, reason, attempts, first_utc, last_utc FROM unit_failure ORDER BY kind, unit");
+  std::vector<UnitFailure> out;
+  while (q.executeStep()) {
+    out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), q.getColumn(2).getString(),
+                   static_cast<long>(q.getColumn(3).getInt64()), q.getColumn(4).getString(), q.getColumn(5).getString()});
+  }
+  return out;
 }
 
 std::vector<IngestDay> Store::ingest_days(const std::string& from, const std::string& to) {
-  SQLite::Statement q(db_, "SELECT date, counts_json, rejected_json, complete, updated_utc FROM ingest_day WHERE 1=1" +
+  SQLite::Statement q(db_, "SELECT date, counts_json, rejected_json, complete, updated_utc, revision FROM ingest_day WHERE 1=1" +
                                range_sql("date", from, to) + " ORDER BY date");
   bind_range(q, from, to);
   std::vector<IngestDay> out;
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), nlohmann::json::parse(q.getColumn(1).getString()),
                    nlohmann::json::parse(q.getColumn(2).getString()), q.getColumn(3).getInt() != 0,
-                   q.getColumn(4).getString()});
+                   q.getColumn(4).getString(), static_cast<long>(q.getColumn(5).getInt64())});
   }
   return out;
 }
 
 void Store::put_scalar(const ScalarRecord& r) {
-  upsert(db_, "scalar_day", {"date", "usable", "rms_nT", "record_json", "software_version", "config_hash", "computed_utc"},
-         "date", r.date, flag(r.record.value("usable", false)), r.record.value("rms_nT", 0.0), r.record.dump(),
-         r.software_version, r.config_hash, stamp(r.computed_utc));
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  exec_bound(db_,
+             upsert_sql("scalar_day",
+                        {"date", "usable", "rms_nT", "record_json", "software_version", "config_hash", "computed_utc",
+                         "source_revision", "revision"},
+                        "date"),
+             r.date, flag(r.record.value("usable", false)), r.record.value("rms_nT", 0.0), text(r.record),
+             r.software_version, r.config_hash, stamp(r.computed_utc), i64(r.source_revision), next_revision(db_));
+  tx.commit();
 }
 
 std::optional<ScalarRecord> Store::scalar(const std::string& date) {
@@ -223,13 +323,14 @@ std::optional<ScalarRecord> Store::scalar(const std::string& date) {
 }
 
 std::vector<ScalarRecord> Store::scalar_days(const std::string& from, const std::string& to) {
-  SQLite::Statement q(db_, "SELECT date, record_json, software_version, config_hash, computed_utc FROM scalar_day WHERE 1=1" +
-                               range_sql("date", from, to) + " ORDER BY date");
+  SQLite::Statement q(db_, "SELECT date, record_json, software_version, config_hash, computed_utc, source_revision, revision "
+                           "FROM scalar_day WHERE 1=1" + range_sql("date", from, to) + " ORDER BY date");
   bind_range(q, from, to);
   std::vector<ScalarRecord> out;
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), nlohmann::json::parse(q.getColumn(1).getString()),
-                   q.getColumn(2).getString(), q.getColumn(3).getString(), q.getColumn(4).getString()});
+                   q.getColumn(2).getString(), q.getColumn(3).getString(), q.getColumn(4).getString(),
+                   static_cast<long>(q.getColumn(5).getInt64()), static_cast<long>(q.getColumn(6).getInt64())});
   }
   return out;
 }
@@ -239,9 +340,9 @@ void Store::put_euler(const EulerRecord& r) {
   const auto e = r.record.value("euler_deg", std::vector<double>{0, 0, 0});
   exec_bound(db_,
              "INSERT OR REPLACE INTO euler_segment (start_utc, end_utc, usable, alpha_deg, beta_deg, gamma_deg, record_json, "
-             "software_version, config_hash, computed_utc) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-             r.start_utc, r.end_utc, flag(r.record.value("usable", false)), e.at(0), e.at(1), e.at(2), r.record.dump(),
-             r.software_version, r.config_hash, stamp(r.computed_utc));
+             "software_version, config_hash, computed_utc, source_revision, revision) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+             r.start_utc, r.end_utc, flag(r.record.value("usable", false)), e.at(0), e.at(1), e.at(2), text(r.record),
+             r.software_version, r.config_hash, stamp(r.computed_utc), i64(r.source_revision), next_revision(db_));
   exec_bound(db_, "DELETE FROM residual_stats WHERE segment_start_utc = ?", r.start_utc);
   for (const char* kind : {"model", "vfm"}) {
     if (!r.residuals.contains(kind)) continue;
@@ -254,8 +355,9 @@ void Store::put_euler(const EulerRecord& r) {
 }
 
 std::vector<EulerRecord> Store::euler_segments(const std::string& from, const std::string& to) {
-  SQLite::Statement q(db_, "SELECT start_utc, end_utc, record_json, software_version, config_hash, computed_utc FROM "
-                           "euler_segment WHERE 1=1" + range_sql("start_utc", from, to) + " ORDER BY start_utc");
+  SQLite::Statement q(db_, "SELECT start_utc, end_utc, record_json, software_version, config_hash, computed_utc, "
+                           "source_revision, revision FROM euler_segment WHERE 1=1" +
+                               range_sql("start_utc", from, to) + " ORDER BY start_utc");
   bind_range(q, from, to);
   std::vector<EulerRecord> out;
   while (q.executeStep()) {
@@ -266,6 +368,8 @@ std::vector<EulerRecord> Store::euler_segments(const std::string& from, const st
     r.software_version = q.getColumn(3).getString();
     r.config_hash = q.getColumn(4).getString();
     r.computed_utc = q.getColumn(5).getString();
+    r.source_revision = static_cast<long>(q.getColumn(6).getInt64());
+    r.revision = static_cast<long>(q.getColumn(7).getInt64());
     SQLite::Statement rs(db_, "SELECT kind, component, n, mean, std, rms FROM residual_stats WHERE segment_start_utc = ?");
     rs.bind(1, r.start_utc);
     while (rs.executeStep()) {
@@ -331,16 +435,22 @@ std::vector<PeriodogramRecord> Store::periodograms() {
 }
 
 void Store::put_index_file(const IndexFileRecord& f) {
-  upsert(db_, "index_file", {"path", "format", "n_values", "problems_json", "modified", "checked_utc"}, "path", f.path,
-         f.format, i64(f.values), f.problems.dump(), f.modified, stamp(f.checked_utc));
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  exec_bound(db_,
+             upsert_sql("index_file", {"path", "format", "n_values", "problems_json", "modified", "checked_utc", "revision"},
+                        "path"),
+             f.path, f.format, i64(f.values), text(f.problems), f.modified, stamp(f.checked_utc), next_revision(db_));
+  tx.commit();
 }
 
 std::vector<IndexFileRecord> Store::index_files() {
-  SQLite::Statement q(db_, "SELECT path, format, n_values, problems_json, modified, checked_utc FROM index_file ORDER BY path");
+  SQLite::Statement q(db_, "SELECT path, format, n_values, problems_json, modified, checked_utc, revision FROM index_file "
+                           "ORDER BY path");
   std::vector<IndexFileRecord> out;
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), static_cast<long>(q.getColumn(2).getInt64()),
-                   nlohmann::json::parse(q.getColumn(3).getString()), q.getColumn(4).getString(), q.getColumn(5).getString()});
+                   nlohmann::json::parse(q.getColumn(3).getString()), q.getColumn(4).getString(), q.getColumn(5).getString(),
+                   static_cast<long>(q.getColumn(6).getInt64())});
   }
   return out;
 }
@@ -352,7 +462,7 @@ void Store::put_inversion(const InversionRecord& r) {
           "software_version", "computed_utc"},
          "name, period_start, period_end", r.name, r.period_start, r.period_end, r.euler_deg[0], r.euler_deg[1],
          r.euler_deg[2], r.sigma_arcsec[0], r.sigma_arcsec[1], r.sigma_arcsec[2], flag(r.converged), i64(r.iterations),
-         i64(r.n_values), r.shc_file, r.report.dump(), r.software_version, stamp(r.computed_utc));
+         i64(r.n_values), r.shc_file, text(r.report), r.software_version, stamp(r.computed_utc));
 }
 
 std::vector<InversionRecord> Store::inversions(const std::string& from, const std::string& to) {

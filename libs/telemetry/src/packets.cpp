@@ -208,6 +208,7 @@ std::string_view status_name(DecodeStatus s) {
     case DecodeStatus::length: return "length";
     case DecodeStatus::crc: return "crc";
     case DecodeStatus::version: return "version";
+    case DecodeStatus::time: return "time";
   }
   return "?";
 }
@@ -282,6 +283,13 @@ DecodeResult decode(std::span<const std::uint8_t> data, Packet& out) {
     }
   }
   return {DecodeStatus::ok, total};
+}
+
+std::uint32_t payload_hash(std::span<const std::uint8_t> packet) {
+  std::uint32_t h = 2166136261u;
+  if (packet.size() < kHeaderOctets + kCrcOctets) return h;
+  for (std::size_t i = kHeaderOctets; i + kCrcOctets < packet.size(); ++i) h = (h ^ packet[i]) * 16777619u;
+  return h;
 }
 
 }  // namespace fgmcal::telemetry

@@ -27,12 +27,60 @@ bool plausible_header(const std::uint8_t* p, std::size_t avail) {
   return apid && total == packet_octets(*apid);
 }
 
+constexpr std::size_t kWarmup = 5;  // packets judged together at the start of a stream
+
+// Heap order: the smallest time tag on top.
+bool later(const auto& a, const auto& b) { return a.ticks > b.ticks; }
+
 }  // namespace
+
+void ReaderOptions::validate() const {
+  // Bounds in seconds that fit the 2^-16 s tick count with a wide margin.
+  constexpr double kMaxSeconds = 1e9;
+  auto in = [](double v, double lo, double hi, const char* name) {
+    if (!(v >= lo && v <= hi)) {
+      throw std::invalid_argument(std::string(name) + " must be in [" + std::to_string(lo) + ", " + std::to_string(hi) +
+                                  "], got " + std::to_string(v));
+    }
+  };
+  in(reorder_window_s, 0.0, 3600.0, "reorder_window_s");
+  in(max_interval_s, 1e-3, kMaxSeconds, "max_interval_s");
+  in(dedup_horizon_s, 0.0, 30 * 86400.0, "dedup_horizon_s");
+  in(max_time_jump_s, 1.0, kMaxSeconds, "max_time_jump_s");
+  in(mission_start_tai, 0.0, 4.3e9, "mission_start_tai");
+  in(mission_end_tai, 0.0, 4.3e9, "mission_end_tai");
+  if (mission_end_tai > 0.0 && mission_end_tai <= mission_start_tai) {
+    throw std::invalid_argument("mission_end_tai must be after mission_start_tai");
+  }
+}
 
 PacketReader::PacketReader(ReaderOptions options, Sink sink, RejectSink on_reject)
     : opt_(options), sink_(std::move(sink)), on_reject_(std::move(on_reject)) {
-  if (!(opt_.reorder_window_s >= 0.0)) throw std::invalid_argument("reorder_window_s must be ≥ 0");
-  if (!(opt_.max_interval_s > 0.0)) throw std::invalid_argument("max_interval_s must be > 0");
+  opt_.validate();
+}
+
+PacketReader::Seen::Result PacketReader::Seen::insert(std::int64_t ticks, std::uint32_t content) {
+  auto verdict = [&](std::uint32_t c) { return c == content ? Result::duplicate : Result::conflict; };
+  if (ordered_.size() == start_ || ticks > ordered_.back().first) {
+    const auto l = late_.find(ticks);
+    if (l != late_.end()) return verdict(l->second);
+    ordered_.emplace_back(ticks, content);
+    return Result::fresh;
+  }
+  const auto it = std::lower_bound(ordered_.begin() + static_cast<std::ptrdiff_t>(start_), ordered_.end(), ticks,
+                                   [](const auto& e, std::int64_t t) { return e.first < t; });
+  if (it != ordered_.end() && it->first == ticks) return verdict(it->second);
+  const auto [l, fresh] = late_.emplace(ticks, content);
+  return fresh ? Result::fresh : verdict(l->second);
+}
+
+void PacketReader::Seen::prune_before(std::int64_t ticks) {
+  while (start_ < ordered_.size() && ordered_[start_].first < ticks) ++start_;
+  if (start_ > 4096 && start_ * 2 > ordered_.size()) {
+    ordered_.erase(ordered_.begin(), ordered_.begin() + static_cast<std::ptrdiff_t>(start_));
+    start_ = 0;
+  }
+  late_.erase(late_.begin(), late_.lower_bound(ticks));
 }
 
 void PacketReader::reject(DecodeStatus why, std::uint64_t offset, std::optional<Apid> apid) {
@@ -44,6 +92,7 @@ void PacketReader::reject(DecodeStatus why, std::uint64_t offset, std::optional<
     case DecodeStatus::version: ++stats_.rejected.version; break;
     case DecodeStatus::truncated: ++stats_.rejected.truncated; break;
     case DecodeStatus::ok: ++stats_.rejected.non_finite; break;
+    case DecodeStatus::time: ++stats_.rejected.time; break;
   }
   if (on_reject_) on_reject_({source_, offset, why == DecodeStatus::header ? DecodeStatus::crc : why, apid});
 }
@@ -88,12 +137,13 @@ void PacketReader::scan(bool final) {
     switch (r.status) {
       case DecodeStatus::ok:
         in_junk_ = false;
+        accept(p, payload_hash(std::span(data + pos_, r.octets)), offset);
         pos_ += r.octets;
-        accept(p);
         continue;
       case DecodeStatus::apid:
       case DecodeStatus::length:
       case DecodeStatus::version:
+      case DecodeStatus::time:  // (not a decode() verdict)
         // The CRC vouches for the octets: a real packet of a kind we must not guess at.
         in_junk_ = false;
         reject(r.status, offset, std::nullopt);
@@ -142,37 +192,102 @@ void PacketReader::scan(bool final) {
   }
 }
 
-void PacketReader::accept(const Packet& p) {
+std::int64_t PacketReader::recent_median() const {
+  const std::size_t n = std::min(recent_n_, recent_.size());
+  std::array<std::int64_t, 15> v{};
+  std::copy(recent_.begin(), recent_.begin() + static_cast<std::ptrdiff_t>(n), v.begin());
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n / 2), v.begin() + static_cast<std::ptrdiff_t>(n));
+  return v[n / 2];
+}
+
+bool PacketReader::plausible(std::int64_t t) const {
+  const double s = static_cast<double>(t) / 65536.0;
+  if (opt_.mission_start_tai > 0.0 && s < opt_.mission_start_tai) return false;
+  if (opt_.mission_end_tai > 0.0 && s >= opt_.mission_end_tai) return false;
+  const double jump = static_cast<double>(std::llabs(t - recent_median())) / 65536.0;
+  return jump <= opt_.max_time_jump_s;
+}
+
+// A CRC-valid packet: its time judged against the stream's recent time (the first
+// kWarmup packets together, once there are that many), then admitted.
+void PacketReader::accept(const Packet& p, std::uint32_t content, std::uint64_t offset) {
+  const std::int64_t t = ticks_of(p.time);
+  recent_[recent_n_++ % recent_.size()] = t;
+  if (!settled_) {
+    warmup_.push_back({p, content, offset});
+    if (warmup_.size() >= kWarmup) settle();
+    return;
+  }
+  if (!plausible(t)) {
+    suspects_.push_back({p, content, offset});
+    if (suspects_.size() > recent_.size()) {
+      reject(DecodeStatus::time, suspects_.front().offset, suspects_.front().packet.apid);
+      suspects_.erase(suspects_.begin());
+    }
+    return;
+  }
+  admit(p, content, offset);
+  if (!suspects_.empty()) judge_suspects(false);
+}
+
+void PacketReader::judge_suspects(bool final) {
+  std::vector<Held> keep;
+  for (const auto& h : suspects_) {
+    if (plausible(ticks_of(h.packet.time))) {
+      admit(h.packet, h.content, h.offset);
+    } else if (final) {
+      reject(DecodeStatus::time, h.offset, h.packet.apid);
+    } else {
+      keep.push_back(h);
+    }
+  }
+  suspects_.swap(keep);
+}
+
+void PacketReader::settle() {
+  settled_ = true;
+  std::vector<Held> held;
+  held.swap(warmup_);
+  for (const auto& h : held) {
+    if (!plausible(ticks_of(h.packet.time))) {
+      reject(DecodeStatus::time, h.offset, h.packet.apid);
+    } else {
+      admit(h.packet, h.content, h.offset);
+    }
+  }
+}
+
+void PacketReader::admit(const Packet& p, std::uint32_t content, std::uint64_t offset) {
   const std::int64_t t = ticks_of(p.time);
   PerApid& a = per_[apid_index(p.apid)];
   ApidStats& s = stats_.apids[apid_index(p.apid)];
-  // Duplicate of something still pending? (search from the back: arrivals are mostly in order)
-  std::size_t i = a.pending.size();
-  while (i > a.head && a.pending[i - 1].ticks > t) --i;
-  if (i > a.head && a.pending[i - 1].ticks == t) {
-    ++s.duplicates;
-    return;
+  switch (a.seen.insert(t, content)) {
+    case Seen::Result::duplicate: ++s.duplicates; return;
+    case Seen::Result::conflict:
+      ++s.conflicts;
+      if (on_reject_) on_reject_({source_, offset, DecodeStatus::ok, p.apid, true});
+      return;
+    case Seen::Result::fresh: break;
   }
-  // Duplicate of something already released?
-  if (a.last_released && t <= *a.last_released) {
-    const std::size_t k = std::min<std::size_t>(a.recent_n, a.recent.size());
-    for (std::size_t j = 0; j < k; ++j) {
-      if (a.recent[j] == t) {
-        ++s.duplicates;
-        return;
-      }
-    }
-  }
-  a.pending.insert(a.pending.begin() + static_cast<std::ptrdiff_t>(i), Pending{t, p});
+  a.pending.push_back(Pending{t, p});
+  std::push_heap(a.pending.begin(), a.pending.end(), [](const Pending& x, const Pending& y) { return later(x, y); });
   newest_ticks_ = std::max(newest_ticks_, t);
   const auto window = static_cast<std::int64_t>(std::llround(opt_.reorder_window_s * 65536.0));
   release_older_than(newest_ticks_ - window);
+  // The duplicate index reaches dedup_horizon_s back from the newest time (pruned every ~minute of data).
+  const auto horizon = static_cast<std::int64_t>(std::llround(opt_.dedup_horizon_s * 65536.0));
+  if (newest_ticks_ - pruned_at_ > (std::int64_t{60} << 16)) {
+    for (auto& x : per_) x.seen.prune_before(newest_ticks_ - horizon);
+    pruned_at_ = newest_ticks_;
+  }
 }
 
 void PacketReader::emit(std::size_t idx) {
   PerApid& a = per_[idx];
   ApidStats& s = stats_.apids[idx];
-  const Pending& e = a.pending[a.head];
+  std::pop_heap(a.pending.begin(), a.pending.end(), [](const Pending& x, const Pending& y) { return later(x, y); });
+  const Pending e = std::move(a.pending.back());
+  a.pending.pop_back();
   const Packet& p = e.packet;
   if (a.last_released && e.ticks < *a.last_released) ++s.late;
   // Gaps: sequence count breaks and long time steps between consecutive CRC-valid packets.
@@ -192,7 +307,6 @@ void PacketReader::emit(std::size_t idx) {
   a.seq_started = true;
   a.last_seq = p.sequence_count;
   if (!a.last_released || e.ticks > *a.last_released) a.last_released = e.ticks;
-  a.recent[a.recent_n++ % a.recent.size()] = e.ticks;
   if (p.has_non_finite()) {
     reject(DecodeStatus::ok, 0, p.apid);
   } else {
@@ -203,11 +317,6 @@ void PacketReader::emit(std::size_t idx) {
     if (!s.last || t > *s.last) s.last = t;
     if (sink_) sink_(p);
   }
-  ++a.head;
-  if (a.head > 4096 && a.head * 2 > a.pending.size()) {
-    a.pending.erase(a.pending.begin(), a.pending.begin() + static_cast<std::ptrdiff_t>(a.head));
-    a.head = 0;
-  }
 }
 
 void PacketReader::release_older_than(std::int64_t ticks) {
@@ -217,8 +326,8 @@ void PacketReader::release_older_than(std::int64_t ticks) {
     std::int64_t best_t = ticks;
     for (std::size_t k = 0; k < per_.size(); ++k) {
       const PerApid& a = per_[k];
-      if (a.head < a.pending.size() && a.pending[a.head].ticks < best_t) {
-        best_t = a.pending[a.head].ticks;
+      if (!a.pending.empty() && a.pending.front().ticks < best_t) {
+        best_t = a.pending.front().ticks;
         best = k;
       }
     }
@@ -227,10 +336,16 @@ void PacketReader::release_older_than(std::int64_t ticks) {
   }
 }
 
-void PacketReader::release_decoded() { release_older_than(INT64_MAX); }
+void PacketReader::release_decoded() {
+  if (!settled_) settle();
+  judge_suspects(true);
+  release_older_than(INT64_MAX);
+}
 
 void PacketReader::flush() {
   if (pos_ < buf_.size()) end_source();
+  if (!settled_) settle();
+  judge_suspects(true);
   release_older_than(INT64_MAX);
 }
 

@@ -39,6 +39,10 @@ struct Ingest {
   double day_grace_s = 600.0;  ///< a day is complete when data this far into the next day has arrived
   double idle_complete_s = 0.0; ///< > 0: every day seen is complete after the spool is idle this long (replays)
   int poll_ms = 200;
+  /// The mission window (UTC dates, end exclusive): packets dated outside are rejected as `time`.
+  std::string mission_start = "2023-05-21", mission_end = "2043-01-01";
+  double max_time_jump_s = 86400.0;  ///< packets this far from the stream's recent time are rejected as `time`
+  double dedup_horizon_s = 86400.0;  ///< how far back the reader recognises duplicates by itself
 };
 
 struct Scalar {

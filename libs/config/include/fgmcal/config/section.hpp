@@ -3,10 +3,12 @@
 // naming the full key path ("selection.kp_max").
 #pragma once
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 
 namespace fgmcal::config {
 
@@ -26,13 +28,31 @@ class Section {
                         "' must be an object");
     }
   }
-  /// Reads `key` into v when present (v keeps its default otherwise).
+  /// Reads `key` into v when present (v keeps its default otherwise). Types are
+  /// strict: a number is not a bool nor a bool a number, an integer key takes no
+  /// fraction, an unsigned key no sign, and a real must be finite.
   template <class T>
   Section& operator()(const char* key, T& v) {
     seen_.insert(key);
     if (!j_.contains(key)) return *this;
+    const nlohmann::json& x = j_.at(key);
+    auto wrong = [&](const char* want) {
+      throw ConfigError(noun_ + " key '" + path_ + key + "' has the wrong type (" + want + " expected, got " +
+                        x.dump(-1, ' ', false, nlohmann::json::error_handler_t::replace) + ")");
+    };
+    if constexpr (std::is_same_v<T, bool>) {
+      if (!x.is_boolean()) wrong("true or false");
+    } else if constexpr (std::is_integral_v<T> && std::is_unsigned_v<T>) {
+      if (!x.is_number_unsigned()) wrong("a whole number >= 0");
+    } else if constexpr (std::is_integral_v<T>) {
+      if (!x.is_number_integer()) wrong("a whole number");
+    } else if constexpr (std::is_floating_point_v<T>) {
+      if (!x.is_number() || !std::isfinite(x.get<double>())) wrong("a finite number");
+    } else if constexpr (std::is_same_v<T, std::string>) {
+      if (!x.is_string()) wrong("a string");
+    }
     try {
-      v = j_.at(key).get<T>();
+      v = x.get<T>();
     } catch (const nlohmann::json::exception&) {
       throw ConfigError(noun_ + " key '" + path_ + key + "' has the wrong type");
     }

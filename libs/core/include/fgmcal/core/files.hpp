@@ -3,6 +3,7 @@
 #pragma once
 
 #include <cstddef>
+#include <cstdint>
 #include <string>
 #include <string_view>
 
@@ -11,6 +12,9 @@ namespace fgmcal::files {
 /// Appends `size` octets to `path` (created with mode 0644 if missing) and
 /// fsyncs the file before returning; partial writes and EINTR are retried.
 void append_durable(const std::string& path, const void* data, std::size_t size);
+
+/// Cuts `path` back to `size` octets (an append that was not committed) and fsyncs it.
+void truncate_durable(const std::string& path, std::uint64_t size);
 
 /// Writes `content` to `path` whole or not at all: a temporary file beside it
 /// is written, fsync'd, renamed over `path`, and the folder fsync'd.

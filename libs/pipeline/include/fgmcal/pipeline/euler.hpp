@@ -1,6 +1,6 @@
 // The Euler-estimation service: estimates every segment whose days all have
-// scalar results, when it has none or one older than its days' latest or than
-// the latest index file; stores the segment record (euler::segment_json) and
+// scalar results, when it has none or its inputs (the days' scalar results,
+// the index files) have a newer revision than the one it was computed from; stores the segment record (euler::segment_json) and
 // the periodogram of each angle's series so far.
 #pragma once
 
@@ -21,7 +21,7 @@ class Euler final : public Service {
  private:
   void work(const bus::Message* m) override;
   void store_periodograms();
-  void run_segment(double a, double b, const std::vector<std::string>& dates, const std::string& start);
+  void run_segment(double a, double b, const std::vector<std::string>& dates, const std::string& start, long source_revision);
   auxdata::Preflight pre_;
   geomag::FieldModel model_;
   euler::RunOptions o_;

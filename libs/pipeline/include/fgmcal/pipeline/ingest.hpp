@@ -1,25 +1,54 @@
 // The ingest service: reads new octets of the spool files (offsets in the
 // store) and of the live input (ZeroMQ PULL, appended to the spool first),
 // validates them with the ICD §3 reader, appends accepted packets to the
-// daily archive (fsync'd before the offset moves), publishes them, records
-// per-day counts and declares days complete: when data `day_grace_s` into the
-// next day has arrived, or when the spool has been idle `idle_complete_s`.
-// It also watches the index folder: each new or rewritten file is read,
-// recorded with its problems, and announced (indices.updated).
+// daily archive, publishes them, records per-day counts and declares days
+// complete: when data `day_grace_s` into the next day has arrived, or when
+// the spool has been idle `idle_complete_s`. It also watches the index
+// folder: each new or rewritten file is read, recorded with its problems,
+// and announced (indices.updated).
+//
+// Exactly once: a packet is archived once per (APID, time tag, payload). The
+// archive of each day is its own duplicate index (loaded when the day is
+// touched, kept for the last few days), so copies are recognised across
+// batches, files and restarts; a copy with another payload is a conflict,
+// counted and logged. A batch is committed in two steps that undo each
+// other: the archive appends (fsync'd), then one store transaction with the
+// day counts, the archive sizes and the cursors. If the transaction fails the
+// appends are cut back; at start-up every archive is cut back to its
+// committed size. So a failure anywhere (locked database, full disk, a crash
+// at any instruction) neither loses nor repeats a packet.
 #pragma once
 
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <list>
 #include <map>
-#include <nlohmann/json.hpp>
 #include <set>
 #include <string>
+#include <unordered_map>
+#include <utility>
+#include <vector>
 
 #include "fgmcal/pipeline/service.hpp"
-#include "fgmcal/telemetry/packets.hpp"
+#include "fgmcal/telemetry/reader.hpp"
 
 namespace fgmcal::pipeline {
+
+/// The packets of one day's archive: (APID, time tag) → payload hash.
+class DayIndex {
+ public:
+  enum class Verdict { fresh, duplicate, conflict };
+  /// Reads the first `octets` of an archive file (missing file: empty).
+  void load(const std::string& path, std::uint64_t octets);
+  Verdict insert(std::uint64_t key, std::uint32_t content);
+  void erase(std::uint64_t key);  ///< undoes an insert of the current batch
+  void compact();                 ///< folds the batch's inserts into the sorted part
+
+ private:
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> sorted_;
+  std::unordered_map<std::uint64_t, std::uint32_t> recent_;
+};
 
 class Ingest final : public Service {
  public:
@@ -27,15 +56,12 @@ class Ingest final : public Service {
 
  private:
   struct Day {
-    std::array<std::uint64_t, 6> valid{};  // per APID, in the order of kAllApids
-    nlohmann::json rejected = {{"crc", 0}, {"length", 0}, {"version", 0}, {"apid", 0}, {"truncated", 0}, {"non_finite", 0}};
+    std::array<std::uint64_t, 6> valid{}, duplicates{}, conflicts{};  // per APID, in the order of kAllApids
+    std::map<std::string, std::uint64_t> rejected;                      // by reason
     bool complete = false;
     bool dirty = false;
-    [[nodiscard]] nlohmann::json counts() const {
-      nlohmann::json j = nlohmann::json::object();
-      for (telemetry::Apid a : telemetry::kAllApids) j[std::string(telemetry::apid_name(a))] = {{"valid", valid[telemetry::apid_index(a)]}};
-      return j;
-    }
+    [[nodiscard]] nlohmann::json counts() const;
+    [[nodiscard]] nlohmann::json rejected_json() const;
   };
   enum class Read { none, all, held };
 
@@ -43,8 +69,13 @@ class Ingest final : public Service {
   void take_live_input();
   void take_index_files();
   Read read_new_bytes(const std::string& path);
+  void repair_archives();
+  DayIndex& index_of(const std::string& date);
 
   std::map<std::string, Day> days_;
+  std::map<std::string, std::uint64_t> committed_;  // date → committed archive size
+  std::map<std::string, DayIndex> index_;           // the days whose archive index is loaded
+  std::list<std::string> index_lru_;                // most recently used first
   std::map<std::string, std::pair<std::uintmax_t, std::chrono::steady_clock::time_point>> sizes_;  // size, since when
   std::set<std::string> complete_now_;
   std::string last_date_;  // day of the last accepted packet
@@ -52,6 +83,7 @@ class Ingest final : public Service {
   std::chrono::steady_clock::time_point last_data_ = std::chrono::steady_clock::now();
   zmq::socket_t input_;
   std::map<std::string, std::string> index_seen_;  // path → size@mtime read last
+  telemetry::ReaderOptions reader_options_;
 };
 
 }  // namespace fgmcal::pipeline

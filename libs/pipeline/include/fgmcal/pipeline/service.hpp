@@ -15,6 +15,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <functional>
 #include <map>
 #include <memory>
 #include <string>
@@ -55,6 +56,13 @@ class Service {
   virtual void work(const bus::Message* m) = 0;
   virtual void finish() {}
 
+  /// Runs one unit of work (a day, a segment, a product, a spool file). A failure
+  /// is logged, recorded in the store with its reason and attempt count, and the
+  /// unit is retried with back-off (1 s, doubling, at most 5 min) without holding
+  /// back the other units; a success clears the record. Returns true on success;
+  /// false when the unit failed or is still backing off.
+  bool attempt(const std::string& kind, const std::string& unit, const std::function<void()>& f);
+
   config::Config cfg_;
   std::string name_;
   store::Store store_;
@@ -74,6 +82,11 @@ class Service {
   std::map<std::string, std::chrono::steady_clock::time_point> heard_;
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point last_heartbeat_ = started_ - std::chrono::hours(1);
+  struct Backoff {
+    int attempts = 0;
+    std::chrono::steady_clock::time_point next{};
+  };
+  std::map<std::string, Backoff> backoff_;  // by kind/unit
 };
 
 }  // namespace fgmcal::pipeline

@@ -10,13 +10,15 @@
 
 #include <nlohmann/json.hpp>
 #include <array>
+#include <cstdint>
+#include <utility>
 #include <optional>
 #include <string>
 #include <vector>
 
 namespace fgmcal::store {
 
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 struct IngestDay {
   std::string date;           ///< YYYY-MM-DD (UTC)
@@ -24,12 +26,15 @@ struct IngestDay {
   nlohmann::json rejected;    ///< by reason
   bool complete = false;      ///< the day was declared complete
   std::string updated_utc;
+  long revision = 0;          ///< set by the store: raised whenever the day's data change
 };
 
 struct ScalarRecord {
   std::string date;
   nlohmann::json record;      ///< the day's JSON (keys of `fgmcal calibrate-scalar --json`)
   std::string software_version, config_hash, computed_utc;
+  long source_revision = 0;   ///< the ingest day's revision the result was computed from
+  long revision = 0;          ///< set by the store when the record is written
 };
 
 struct EulerRecord {
@@ -37,6 +42,8 @@ struct EulerRecord {
   nlohmann::json record;      ///< the segment's JSON (keys of `fgmcal estimate-euler --json`)
   nlohmann::json residuals;   ///< model and VFM residual statistics of the segment
   std::string software_version, config_hash, computed_utc;
+  long source_revision = 0;   ///< the newest revision among its inputs (scalar days, index files) when read
+  long revision = 0;          ///< set by the store when the record is written
 };
 
 struct ProductRecord {
@@ -58,6 +65,21 @@ struct IndexFileRecord {
   long values = 0;
   nlohmann::json problems = nlohmann::json::array();
   std::string modified, checked_utc;
+  long revision = 0;  ///< set by the store when the record is written
+};
+
+/// What one ingest batch changes, committed as one transaction.
+struct IngestBatch {
+  std::vector<IngestDay> days;                            ///< the days touched, with their new totals
+  std::vector<std::pair<std::string, std::uint64_t>> archive_octets;  ///< date → archive size after the append
+  std::vector<std::pair<std::string, std::string>> cursors;           ///< the ingest service's cursors
+};
+
+/// A unit of work (a day, a segment, a product, a spool file) whose computation failed.
+struct UnitFailure {
+  std::string kind, unit, reason;
+  long attempts = 0;
+  std::string first_utc, last_utc;
 };
 
 /// One joint inversion (`fgmcal invert --db`): the angles with σ and the whole report.
@@ -88,6 +110,19 @@ class Store {
   // Ingest.
   void put_ingest_day(const IngestDay& d);
   std::vector<IngestDay> ingest_days(const std::string& from = "", const std::string& to = "");
+  /// The days, the archive sizes and the cursors of one batch in one transaction
+  /// (each day's revision raised): all of it is committed, or none.
+  void commit_ingest(const std::string& service, const IngestBatch& b);
+  /// The committed size of every day's archive file (date → octets).
+  std::vector<std::pair<std::string, std::uint64_t>> archive_sizes();
+
+  /// The newest revision given out so far (every write of a day, result or index file takes the next).
+  long revision();
+
+  // Units whose computation failed: recorded with the reason and the attempt count, cleared on success.
+  void record_failure(const std::string& kind, const std::string& unit, const std::string& reason);
+  void clear_failure(const std::string& kind, const std::string& unit);
+  std::vector<UnitFailure> failures();
 
   // Scalar calibration per day (replaces the day's previous record).
   void put_scalar(const ScalarRecord& r);

@@ -121,6 +121,7 @@ enum class DecodeStatus {
   length,     ///< CRC valid, data length not that of the APID
   crc,        ///< CRC mismatch
   version,    ///< CRC valid, payload format version (or spare) not as ICD §3
+  time,       ///< (the stream reader's verdict) CRC valid, time tag implausible
 };
 std::string_view status_name(DecodeStatus s);
 
@@ -131,5 +132,13 @@ struct DecodeResult {
 
 /// Decodes one packet at the start of `data` (CRC, length, version and APID checked).
 DecodeResult decode(std::span<const std::uint8_t> data, Packet& out);
+
+/// The identity of a packet for duplicate checks: APID and time tag in one number.
+inline std::uint64_t packet_key(Apid a, const time::Cuc& t) {
+  return (static_cast<std::uint64_t>(apid_index(a)) << 48) | (static_cast<std::uint64_t>(t.coarse) << 16) | t.fine;
+}
+/// The content of an encoded packet for duplicate checks: FNV-1a of its payload octets
+/// (between the secondary header and the CRC; the sequence count is not content).
+std::uint32_t payload_hash(std::span<const std::uint8_t> packet);
 
 }  // namespace fgmcal::telemetry

@@ -9,9 +9,19 @@
 //    is right but whose APID, length or payload version is wrong is counted
 //    under that reason and skipped whole; a packet cut by the end of a
 //    source is `truncated`.
-//  * Duplicates (same APID and time tag) are dropped and counted.
+//  * Duplicates (same APID, time tag and payload) are dropped and counted,
+//    within `dedup_horizon_s` of the newest time seen (across sources and
+//    chunks); a second packet with the same APID and time tag but another
+//    payload is a `conflict`: counted, reported, not delivered.
+//  * Implausible time tags: outside the mission window, or further than
+//    `max_time_jump_s` from the stream's recent time (the median of the
+//    last CRC-valid tags; the first few packets of a stream are judged
+//    together), are rejected as `time`; they move nothing. A suspect is
+//    judged again while the next 15 packets arrive, so a real jump in time
+//    (after an outage) costs no data.
 //  * Packets are released in time order once they are older than the
-//    newest time seen minus the reorder window; a packet arriving after its
+//    newest time seen minus the reorder window (a heap per APID: O(log n)
+//    per packet whatever the arrival order); a packet arriving after its
 //    APID has moved past it is still delivered ("late"), never lost.
 //  * Gaps per APID: a break in the 14-bit sequence count, or a time step
 //    above `max_interval_s`, among the CRC-valid packets.
@@ -22,6 +32,7 @@
 #include <array>
 #include <cstdint>
 #include <functional>
+#include <map>
 #include <optional>
 #include <span>
 #include <string>
@@ -35,6 +46,12 @@ struct ReaderOptions {
   double reorder_window_s = 5.0;  ///< how far back in time packets are re-ordered
   double max_interval_s = 10.0;   ///< a time step above this is a gap even with a continuous count
   std::size_t max_gap_records = 10000;
+  double dedup_horizon_s = 86400.0;  ///< duplicates are recognised this far back from the newest time
+  /// Mission window [TAI s since 1958]: tags outside are rejected as `time` (0: no bound).
+  double mission_start_tai = 0.0, mission_end_tai = 0.0;
+  double max_time_jump_s = 86400.0;  ///< a tag this far from the stream's recent time is rejected as `time`
+  /// Throws std::invalid_argument naming the first value out of range.
+  void validate() const;
 };
 
 struct Gap {
@@ -46,7 +63,8 @@ struct Gap {
 
 struct ApidStats {
   std::uint64_t valid = 0;       ///< delivered packets
-  std::uint64_t duplicates = 0;  ///< dropped as duplicates
+  std::uint64_t duplicates = 0;  ///< dropped as duplicates (same time tag and payload)
+  std::uint64_t conflicts = 0;   ///< dropped: same time tag as an accepted packet, other payload
   std::uint64_t gaps = 0;
   std::uint64_t missing_packets = 0;
   std::uint64_t late = 0;             ///< delivered out of time order (beyond the window)
@@ -55,9 +73,14 @@ struct ApidStats {
 };
 
 struct RejectStats {
-  std::uint64_t crc = 0, length = 0, version = 0, apid = 0, truncated = 0, non_finite = 0;
+  std::uint64_t crc = 0, length = 0, version = 0, apid = 0, truncated = 0, non_finite = 0, time = 0;
   std::uint64_t skipped_octets = 0;  ///< octets outside any accepted or counted packet
-  [[nodiscard]] std::uint64_t total() const { return crc + length + version + apid + truncated + non_finite; }
+  [[nodiscard]] std::uint64_t total() const { return crc + length + version + apid + truncated + non_finite + time; }
+  /// Every reason with its count, in a fixed order (the names of inspect, the store and the logs).
+  [[nodiscard]] std::array<std::pair<const char*, std::uint64_t>, 7> by_reason() const {
+    return {{{"crc", crc}, {"length", length}, {"version", version}, {"apid", apid}, {"truncated", truncated},
+             {"non_finite", non_finite}, {"time", time}}};
+  }
 };
 
 struct ReaderStats {
@@ -72,8 +95,9 @@ struct ReaderStats {
 struct RejectEvent {
   std::string source;
   std::uint64_t offset;  ///< octet offset in the source
-  DecodeStatus reason;   ///< ok is used for non_finite payloads
+  DecodeStatus reason;   ///< ok is used for non_finite payloads, time for implausible time tags
   std::optional<Apid> apid;
+  bool conflict = false;  ///< a packet with the time tag of an accepted one and another payload
 };
 
 class PacketReader {
@@ -99,7 +123,10 @@ class PacketReader {
 
  private:
   void scan(bool final);
-  void accept(const Packet& p);
+  void accept(const Packet& p, std::uint32_t content, std::uint64_t offset);
+  void admit(const Packet& p, std::uint32_t content, std::uint64_t offset);
+  bool plausible(std::int64_t ticks) const;
+  void settle();
   void release_older_than(std::int64_t ticks);
   void emit(std::size_t apid_idx);
   void reject(DecodeStatus why, std::uint64_t offset, std::optional<Apid> apid);
@@ -118,17 +145,45 @@ class PacketReader {
     std::int64_t ticks;  // CUC time in 2^-16 s
     Packet packet;
   };
+  /// Time tags and payload hashes of the packets taken (pending or released):
+  /// ascending tags in a vector, the few that arrive out of order in a map.
+  class Seen {
+   public:
+    enum class Result { fresh, duplicate, conflict };
+    Result insert(std::int64_t ticks, std::uint32_t content);
+    void prune_before(std::int64_t ticks);
+
+   private:
+    std::vector<std::pair<std::int64_t, std::uint32_t>> ordered_;
+    std::size_t start_ = 0;  // entries before start_ are pruned
+    std::map<std::int64_t, std::uint32_t> late_;
+  };
   struct PerApid {
-    std::vector<Pending> pending;  // sorted by ticks, front at index head
-    std::size_t head = 0;
+    std::vector<Pending> pending;  // a min-heap on ticks
     std::optional<std::int64_t> last_released;
     std::uint16_t last_seq = 0;
     bool seq_started = false;
-    std::array<std::int64_t, 64> recent{};  // ring of released time tags (duplicate check)
-    std::size_t recent_n = 0;
+    Seen seen;
   };
   std::array<PerApid, 6> per_;
   std::int64_t newest_ticks_ = INT64_MIN;
+  std::int64_t pruned_at_ = INT64_MIN;
+  // The stream's recent time: the last CRC-valid tags; the first packets wait until there are a few.
+  std::array<std::int64_t, 15> recent_{};
+  std::size_t recent_n_ = 0;
+  struct Held {
+    Packet packet;
+    std::uint32_t content;
+    std::uint64_t offset;
+  };
+  std::vector<Held> warmup_;
+  bool settled_ = false;
+  // Packets whose time looked implausible: judged again as the recent time moves (a real
+  // jump, after a long outage, moves the median within a few packets); dropped when
+  // pushed out or at the end of the input.
+  std::vector<Held> suspects_;
+  void judge_suspects(bool final);
+  [[nodiscard]] std::int64_t recent_median() const;
 };
 
 /// Feeds whole files (or every file of a folder, sorted by name) through a
