@@ -48,6 +48,18 @@ TEST(ModelFiles, MalformedShcNamesFileAndLine) {
   EXPECT_NE(error_of(cof).find("bad.COF:2:"), std::string::npos) << error_of(cof);
 }
 
+// Small headers that asked for huge allocations (790 MB, 16 GB) are refused before anything is allocated.
+TEST(ModelFiles, HeaderAskingForMoreThanTheFileHoldsIsRefused) {
+  std::string pad(700, '#');
+  const auto wide = temp_file("wide.shc", "# " + pad + "\n1 1000 100 1 1\n2000\n");
+  EXPECT_NE(error_of(wide).find("wide.shc:2: the header asks for degrees 1-1000 at 100 epochs"), std::string::npos)
+      << error_of(wide);
+  const auto order = temp_file("order.shc", "1 1 2 2000000000 1\n2000 2005\n");
+  EXPECT_NE(error_of(order).find("order.shc:1: spline order must be in 1..20"), std::string::npos) << error_of(order);
+  const auto epochs = temp_file("epochs.shc", "1 1 2000000000 2 1\n2000 2005\n");
+  EXPECT_NE(error_of(epochs).find("more than the file's"), std::string::npos) << error_of(epochs);
+}
+
 TEST(ModelFiles, ValidityWindow) {
   const auto m = geomag::FieldModel::load({shared_data("models/IGRF14.shc")});
   const geomag::FieldPoint p{time::mjd2000_from_decimal_year_calendar(2031.0), 6800.0, 1.0, 1.0};

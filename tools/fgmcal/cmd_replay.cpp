@@ -1,5 +1,7 @@
 // `fgmcal replay`: feeds a recorded telemetry stream into the pipeline's
 // spool folder, in time order, at X times real time or as fast as possible.
+#include <algorithm>
+#include <array>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -17,6 +19,28 @@
 namespace fgmcal::cli {
 namespace {
 namespace fs = std::filesystem;
+
+// The pace of a replay: the median of the last packets' time tags, never going back,
+// so that one packet with an implausible time tag (dated 2094, or 1958) moves nothing.
+class Pacer {
+ public:
+  /// Seconds of stream time since the start for a packet tagged t.
+  double operator()(double t) {
+    ring_[n_++ % ring_.size()] = t;
+    std::array<double, 15> v{};
+    const std::size_t k = std::min(n_, ring_.size());
+    std::copy(ring_.begin(), ring_.begin() + static_cast<std::ptrdiff_t>(k), v.begin());
+    std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k / 2), v.begin() + static_cast<std::ptrdiff_t>(k));
+    if (n_ <= 5) first_ = v[k / 2];  // anchored on the median of the first few tags
+    pace_ = std::max(pace_, v[k / 2] - first_);
+    return pace_;
+  }
+
+ private:
+  std::array<double, 15> ring_{};
+  std::size_t n_ = 0;
+  double first_ = 0.0, pace_ = 0.0;
+};
 
 struct ReplayArgs {
   std::vector<std::string> input;
@@ -42,7 +66,7 @@ void run_replay(const ReplayArgs& a) {
       std::ifstream in(f, std::ios::binary);
       const std::vector<std::uint8_t> raw((std::istreambuf_iterator<char>(in)), {});
       const auto wall0 = std::chrono::steady_clock::now();
-      double t_first = -1.0;
+      Pacer pace;
       telemetry::Packet p;
       constexpr std::size_t chunk = 64 * 1024;
       for (std::size_t at = 0; at < raw.size(); at += chunk) {
@@ -51,9 +75,8 @@ void run_replay(const ReplayArgs& a) {
           for (std::size_t k = at; k < at + n; ++k) {
             if (telemetry::decode(std::span(raw.data() + k, raw.size() - k), p).status != telemetry::DecodeStatus::ok) continue;
             const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
-            if (t_first < 0.0) t_first = t;
             std::this_thread::sleep_until(wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                                      std::chrono::duration<double>((t - t_first) / a.speed)));
+                                                      std::chrono::duration<double>(pace(t) / a.speed)));
             break;
           }
         }
@@ -87,7 +110,7 @@ void run_replay(const ReplayArgs& a) {
     const std::vector<std::uint8_t> raw((std::istreambuf_iterator<char>(in)), {});
     std::ofstream out(dst, std::ios::binary | std::ios::app);
     const auto wall0 = std::chrono::steady_clock::now();
-    double t_first = -1.0;
+    Pacer pace;
     std::size_t pos = 0, written = 0;
     telemetry::Packet p;
     while (pos < raw.size()) {
@@ -97,9 +120,8 @@ void run_replay(const ReplayArgs& a) {
         continue;
       }
       const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
-      if (t_first < 0.0) t_first = t;
       const auto due = wall0 + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                                   std::chrono::duration<double>((t - t_first) / a.speed));
+                                   std::chrono::duration<double>(pace(t) / a.speed));
       if (std::chrono::steady_clock::now() < due && pos > written) {
         out.write(reinterpret_cast<const char*>(raw.data() + written), static_cast<std::streamsize>(pos - written));
         out.flush();

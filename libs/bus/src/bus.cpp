@@ -3,6 +3,7 @@
 #include "fgmcal/bus/bus.hpp"
 
 #include <cerrno>
+#include <stdexcept>
 #include <map>
 #include <zmq_addon.hpp>
 
@@ -53,18 +54,36 @@ std::optional<Message> decode(std::vector<zmq::message_t>& f, std::string* why) 
 
 Publisher::Publisher(zmq::context_t& ctx, const std::string& endpoint, std::string producer)
     : socket_(ctx, zmq::socket_type::pub), producer_(std::move(producer)) {
-  socket_.set(zmq::sockopt::sndhwm, 100000);  // buffer bursts; consumers catch up from the archive anyway
+  socket_.set(zmq::sockopt::sndhwm, kQueueMessages);  // beyond it PUB drops: consumers catch up from the store
   socket_.set(zmq::sockopt::linger, 1000);
   socket_.bind(endpoint);
 }
 
 void Publisher::send(const std::string& t, const std::vector<std::uint8_t>& payload, double sample_time) {
+  if (payload.size() > kMaxPayloadOctets) {
+    throw std::length_error("bus: a " + t + " payload of " + std::to_string(payload.size()) + " octets exceeds the limit of " +
+                            std::to_string(kMaxPayloadOctets));
+  }
   Message m;
   m.topic = t;
   m.header = {producer_, ++sequence_, sample_time, time::now_utc()};
   m.payload = payload;
   auto frames = encode(m);
   zmq::send_multipart(socket_, frames);
+}
+
+void Publisher::send_packets(const std::vector<std::uint8_t>& b, double sample_time) {
+  std::size_t from = 0, at = 0;
+  while (at < b.size()) {
+    // Each packet's length is in its primary header: data length + 7 octets (ICD §3).
+    const std::size_t len = at + 6 <= b.size() ? static_cast<std::size_t>((b[at + 4] << 8) | b[at + 5]) + 7 : b.size() - at;
+    if (at + len - from > kMaxPayloadOctets && at > from) {
+      send(topic::packets, std::vector<std::uint8_t>(b.begin() + static_cast<std::ptrdiff_t>(from), b.begin() + static_cast<std::ptrdiff_t>(at)), sample_time);
+      from = at;
+    }
+    at = std::min(b.size(), at + len);
+  }
+  if (at > from) send(topic::packets, std::vector<std::uint8_t>(b.begin() + static_cast<std::ptrdiff_t>(from), b.end()), sample_time);
 }
 
 void Publisher::send_json(const std::string& t, const nlohmann::json& payload, double sample_time) {
@@ -74,7 +93,8 @@ void Publisher::send_json(const std::string& t, const nlohmann::json& payload, d
 
 Subscriber::Subscriber(zmq::context_t& ctx, const std::vector<std::string>& endpoints, const std::vector<std::string>& topics)
     : socket_(ctx, zmq::socket_type::sub) {
-  socket_.set(zmq::sockopt::rcvhwm, 100000);
+  socket_.set(zmq::sockopt::rcvhwm, kQueueMessages);
+  socket_.set(zmq::sockopt::maxmsgsize, kMaxMessageOctets);
   for (const auto& t : topics) socket_.set(zmq::sockopt::subscribe, t);
   for (const auto& e : endpoints) socket_.connect(e);
 }
@@ -92,9 +112,11 @@ std::optional<Message> Subscriber::receive(std::chrono::milliseconds timeout) {
     }
     std::vector<zmq::message_t> frames;
     if (!zmq::recv_multipart(socket_, std::back_inserter(frames), zmq::recv_flags::dontwait)) continue;
-    auto m = decode(frames);
+    std::string why;
+    auto m = decode(frames, &why);
     if (!m) {
       ++stats_.rejected;
+      if (on_reject_) on_reject_(why);
       continue;
     }
     ++stats_.received;

@@ -2,6 +2,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <array>
 #include <sstream>
@@ -60,6 +61,20 @@ ShModel read_shc(const std::string& path, const ShcReadOptions& options) {
   }
   if (nmin < 1 || nmax < nmin || nmax > 1000) lines.fail(hline, "bad degree range");
   if (ntimes < 1) lines.fail(hline, "N_times must be at least 1");
+  if (order < 1 || order > 20) lines.fail(hline, "spline order must be in 1..20, got " + std::to_string(order));
+  if (step < 0 || step > std::max(order, 1)) lines.fail(hline, "step must be in 0..order, got " + std::to_string(step));
+  // What the header asks for must fit in the file: every coefficient row has 2 + N_times
+  // fields of at least one character and a separator each. Checked before anything is allocated.
+  {
+    std::error_code ec;
+    const double octets = static_cast<double>(std::filesystem::file_size(path, ec));
+    const double rows = static_cast<double>(coefficient_count(nmax) - coefficient_count(nmin - 1));
+    if (ec || rows * (2.0 + ntimes) * 2.0 > octets) {
+      lines.fail(hline, "the header asks for degrees " + std::to_string(nmin) + "-" + std::to_string(nmax) + " at " +
+                            std::to_string(ntimes) + " epochs, more than the file's " +
+                            std::to_string(static_cast<long long>(octets)) + " octets can hold");
+    }
+  }
   std::optional<double> t_start, t_end;
   if (h.size() == 7) {
     double a = 0.0, b = 0.0;

@@ -81,8 +81,9 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
     : Service(c, "ingest", c.endpoints.ingest, {}, {}, shared), input_(ctx_, zmq::socket_type::pull) {
   fs::create_directories(c.paths.archive);
   fs::create_directories(c.paths.spool);
-  input_.set(zmq::sockopt::rcvhwm, 1000);
-  input_.set(zmq::sockopt::maxmsgsize, std::int64_t{64} << 20);  // a live-input message is at most 64 MiB
+  // Bounded: a live-input frame of at most 1 MiB (a sender of more is disconnected), 256 queued.
+  input_.set(zmq::sockopt::rcvhwm, 256);
+  input_.set(zmq::sockopt::maxmsgsize, std::int64_t{1} << 20);
   input_.bind(c.endpoints.input);
   reader_options_.reorder_window_s = c.ingest.reorder_window_s;
   reader_options_.dedup_horizon_s = c.ingest.dedup_horizon_s;
@@ -389,7 +390,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   for (const auto& [date, octets] : batch.archive_octets) committed_[date] = octets;
   max_time_ = batch_max_time;
   last_date_ = batch_last_date;
-  for (const auto& [date, bytes] : out) pub_.send(bus::topic::packets, bytes, dates::tai(date));
+  for (const auto& [date, bytes] : out) pub_.send_packets(bytes, dates::tai(date));
   if (consumed == 0) return Read::held;
   return consumed < buf.size() ? (at_end ? Read::held : Read::all) : Read::all;
 }

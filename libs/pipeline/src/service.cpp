@@ -28,9 +28,11 @@ void install_signal_handlers() {
 
 Service::Service(const config::Config& c, std::string name, const std::string& pub_endpoint, std::vector<std::string> subs,
                  std::vector<std::string> topics, zmq::context_t* shared)
-    : cfg_(c), name_(std::move(name)), store_(c.paths.database), log_(c.logging.max_repeats_per_minute),
+    : cfg_(c), name_(std::move(name)), store_(c.paths.database, store::Store::Mode::read_write, kBusyTimeoutMs),
+      log_(c.logging.max_repeats_per_minute),
       own_ctx_(shared ? nullptr : std::make_unique<zmq::context_t>()), ctx_(shared ? *shared : *own_ctx_),
       pub_(ctx_, pub_endpoint, name_), sub_(ctx_, subs, with_heartbeat(std::move(topics), subs)), peers_(subs.size()) {
+  sub_.on_reject([this](const std::string& why) { log_.warn("bus_message_rejected", "service={} reason={}", name_, why); });
   // Units that failed before a restart are tried again at once, and cleared when they succeed.
   for (const auto& f : store_.failures()) backoff_[f.kind + "/" + f.unit] = {static_cast<int>(f.attempts), started_};
 }
@@ -64,11 +66,18 @@ void Service::step(std::chrono::milliseconds wait) {
 bool Service::attempt(const std::string& kind, const std::string& unit, const std::function<void()>& f) {
   const std::string id = kind + "/" + unit;
   const auto now = std::chrono::steady_clock::now();
+  if (now < store_busy_until_) return false;  // the database is locked: the round waits, no unit is blamed
   auto it = backoff_.find(id);
   if (it != backoff_.end() && now < it->second.next) return false;
   try {
     f();
   } catch (const std::exception& e) {
+    if (store::Store::is_busy(e)) {
+      // Another process holds the write lock: not this unit's fault. Every unit waits a second.
+      store_busy_until_ = now + std::chrono::seconds(1);
+      log_.warn("store_locked", "service={} kind={} unit={} error={}: retrying in 1 s", name_, kind, unit, e.what());
+      return false;
+    }
     Backoff& b = backoff_[id];
     ++b.attempts;
     const double delay = std::min(300.0, std::ldexp(1.0, std::min(b.attempts - 1, 16)));

@@ -4,6 +4,7 @@
 #include <SQLiteCpp/Statement.h>
 #include <SQLiteCpp/Transaction.h>
 #include <SQLiteCpp/VariadicBind.h>
+#include <sqlite3.h>
 
 #include <chrono>
 #include <cstdint>
@@ -195,8 +196,13 @@ std::string stamp(const std::string& t) { return t.empty() ? time::now_utc() : t
 
 }  // namespace
 
-Store::Store(const std::string& path, Mode mode) try
-    : path_(path), db_(path, open_flags(mode), 5000), read_only_(mode == Mode::read_only) {
+bool Store::is_busy(const std::exception& e) {
+  const auto* s = dynamic_cast<const SQLite::Exception*>(&e);
+  return s && (s->getErrorCode() == SQLITE_BUSY || s->getErrorCode() == SQLITE_LOCKED);
+}
+
+Store::Store(const std::string& path, Mode mode, int busy_timeout_ms) try
+    : path_(path), db_(path, open_flags(mode), busy_timeout_ms), read_only_(mode == Mode::read_only) {
   if (!read_only_) {
     db_.exec("PRAGMA journal_mode=WAL");
     db_.exec("PRAGMA synchronous=NORMAL");

@@ -13,6 +13,7 @@
 
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -25,6 +26,15 @@
 namespace fgmcal::bus {
 
 inline constexpr int kVersion = 1;
+
+/// Resource bounds. A message's payload is at most kMaxPayloadOctets (larger
+/// payloads are refused by send(); packets are published in chunks of at most
+/// that size); a subscriber drops the connection of a peer that sends more than
+/// kMaxMessageOctets in one frame. Queues hold at most kQueueMessages messages
+/// per peer, so a queue never holds more than kQueueMessages × kMaxMessageOctets.
+inline constexpr std::size_t kMaxPayloadOctets = 256 * 1024;
+inline constexpr std::int64_t kMaxMessageOctets = 512 * 1024;
+inline constexpr int kQueueMessages = 1024;
 inline constexpr const char* kSchemaPrefix = "fgmcal-bus/";
 
 struct Header {
@@ -71,6 +81,9 @@ class Publisher {
     send_json(T::topic, to_json(payload), sample_time);
   }
   [[nodiscard]] std::uint64_t sent() const { return sequence_; }
+  /// Concatenated CCSDS packets of any length, as tm.packets messages of at most
+  /// kMaxPayloadOctets each, cut at packet boundaries.
+  void send_packets(const std::vector<std::uint8_t>& packets, double sample_time);
 
  private:
   zmq::socket_t socket_;
@@ -80,7 +93,7 @@ class Publisher {
 
 struct SubscriberStats {
   std::uint64_t received = 0;
-  std::uint64_t rejected = 0;       ///< wrong schema/version or malformed
+  std::uint64_t rejected = 0;       ///< wrong schema/version or malformed (each logged, rate-limited, by the caller's log)
   std::uint64_t sequence_gaps = 0;  ///< per producer: messages lost in transit (PUB/SUB drops)
 };
 
@@ -92,11 +105,14 @@ class Subscriber {
   std::optional<Message> receive(std::chrono::milliseconds timeout);
   [[nodiscard]] const SubscriberStats& stats() const { return stats_; }
   zmq::socket_t& socket() { return socket_; }
+  /// Called with the reason of every message rejected (to log it).
+  void on_reject(std::function<void(const std::string&)> f) { on_reject_ = std::move(f); }
 
  private:
   zmq::socket_t socket_;
   SubscriberStats stats_;
   std::map<std::string, std::uint64_t> last_sequence_;
+  std::function<void(const std::string&)> on_reject_;
 };
 
 }  // namespace fgmcal::bus

@@ -87,6 +87,8 @@ class Service {
     std::chrono::steady_clock::time_point next{};
   };
   std::map<std::string, Backoff> backoff_;  // by kind/unit
+  std::chrono::steady_clock::time_point store_busy_until_{};
+  static constexpr int kBusyTimeoutMs = 500;  // a locked database is waited for this long per write, then retried
 };
 
 }  // namespace fgmcal::pipeline

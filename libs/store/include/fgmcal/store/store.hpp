@@ -102,7 +102,11 @@ class Store {
  public:
   enum class Mode { read_write, read_only };
   /// Opens (and in read-write mode creates and migrates) the database.
-  explicit Store(const std::string& path, Mode mode = Mode::read_write);
+  /// `busy_timeout_ms`: how long a write waits for another writer's lock before it fails
+  /// with "database is locked" (services keep it short, to stay responsive, and retry).
+  explicit Store(const std::string& path, Mode mode = Mode::read_write, int busy_timeout_ms = 5000);
+  /// True when `e` is the failure of a write that found the database locked.
+  static bool is_busy(const std::exception& e);
 
   [[nodiscard]] int schema_version();
   [[nodiscard]] const std::string& path() const { return path_; }

@@ -1,0 +1,199 @@
+// Exactly-once ingest and failure isolation, with the services driven in
+// process: the same pass delivered twice, a database write-locked past the
+// busy timeout while a batch commits, an append that was never committed (a
+// crash), an implausible time tag, and a day whose archive is missing. Each
+// was a reproduced defect; each is checked against the packets that exist.
+#include <gtest/gtest.h>
+
+#include <SQLiteCpp/Database.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <thread>
+
+#include "../support/services.hpp"
+#include "../support/sim.hpp"
+#include "fgmcal/core/time.hpp"
+#include "fgmcal/pipeline/ingest.hpp"
+#include "fgmcal/pipeline/scalar.hpp"
+#include "fgmcal/telemetry/reader.hpp"
+
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+using namespace fgmcal;
+
+namespace {
+
+struct Counts {
+  telemetry::ReaderStats stats;
+  std::uint64_t valid(telemetry::Apid a) const { return stats.of(a).valid; }
+};
+
+// What a file (or folder) holds, read by a fresh reader.
+Counts inspect(const fs::path& p) {
+  telemetry::PacketReader r;
+  telemetry::read_paths({p.string()}, r);
+  return {r.stats()};
+}
+
+std::vector<std::uint8_t> read_all(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  return {std::istreambuf_iterator<char>(in), {}};
+}
+
+void write_all(const fs::path& p, const std::vector<std::uint8_t>& b) {
+  std::ofstream(p, std::ios::binary).write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
+}
+
+// Steps the services until `done` holds or the time-out passes.
+template <class P>
+bool run_until(std::vector<pipeline::Service*> services, P done, std::chrono::seconds limit = 120s) {
+  const auto deadline = std::chrono::steady_clock::now() + limit;
+  while (std::chrono::steady_clock::now() < deadline) {
+    for (auto* s : services) s->step(5ms);
+    if (done()) return true;
+  }
+  return false;
+}
+
+class IngestReliability : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    nlohmann::json sc = test::no_faults();
+    sc = {{"faults", sc}, {"swarm", {{"enabled", false}}}};
+    sim_ = test::run_sim("ingest-reliability", 2, 0.5, 31, sc);
+  }
+  void SetUp() override {
+    work_ = sim_ / ("work-" + std::string(::testing::UnitTest::GetInstance()->current_test_info()->name()));
+    fs::remove_all(work_);
+    c_ = test::local_config(sim_, work_, test::Sockets::inproc);
+    c_.ingest.idle_complete_s = 0.5;
+    fs::create_directories(c_.paths.spool);
+  }
+  fs::path day_file(int k) const { return sim_ / "telemetry" / (k == 0 ? "MSS1A_TM_20231120.bin" : "MSS1A_TM_20231121.bin"); }
+  fs::path archive(const std::string& date) const { return fs::path(c_.paths.archive) / ("MSS1A_" + date + ".bin"); }
+  static fs::path sim_;
+  fs::path work_;
+  config::Config c_;
+  zmq::context_t ctx_;
+};
+fs::path IngestReliability::sim_;
+
+}  // namespace
+
+TEST_F(IngestReliability, TheSamePassTwiceAndALockedDatabaseGiveEachPacketOnce) {
+  const Counts truth = inspect(day_file(0));
+  ASSERT_GT(truth.valid(telemetry::Apid::fgm), 40000u);
+  pipeline::Ingest ingest(c_, &ctx_);
+  // Another process holds the write lock longer than the busy timeout (5 s) while the first batch commits.
+  SQLite::Database locker(c_.paths.database, SQLite::OPEN_READWRITE);
+  locker.exec("BEGIN EXCLUSIVE");
+  fs::copy_file(day_file(0), fs::path(c_.paths.spool) / "a_pass.bin");
+  fs::copy_file(day_file(0), fs::path(c_.paths.spool) / "b_pass_resent.bin");
+  ingest.step(5ms);  // the batch fails to commit and is undone
+  EXPECT_FALSE(fs::exists(archive("2023-11-20")) && fs::file_size(archive("2023-11-20")) > 0)
+      << "an append whose transaction failed is cut back";
+  locker.exec("COMMIT");
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  ASSERT_TRUE(run_until({&ingest}, [&] {
+    const auto d = db.ingest_days();
+    return !d.empty() && d.front().complete && db.cursor("ingest", "offset:b_pass_resent.bin").has_value() &&
+           std::stoull(*db.cursor("ingest", "offset:b_pass_resent.bin")) == fs::file_size(day_file(0));
+  }));
+  // The archive holds each packet once, and the day's counts say where the copies went.
+  const Counts a = inspect(archive("2023-11-20"));
+  for (telemetry::Apid id : telemetry::kAllApids) {
+    EXPECT_EQ(a.valid(id), truth.valid(id)) << telemetry::apid_name(id);
+    EXPECT_EQ(a.stats.of(id).duplicates, 0u);
+  }
+  const auto day = db.ingest_days().front();
+  EXPECT_EQ(day.counts["FGM"]["valid"].get<std::uint64_t>(), truth.valid(telemetry::Apid::fgm));
+  EXPECT_EQ(day.counts["FGM"]["duplicates"].get<std::uint64_t>(), truth.valid(telemetry::Apid::fgm));
+  // A locked database is no unit's failure: nothing stays recorded against a unit.
+  EXPECT_TRUE(db.failures().empty());
+}
+
+TEST_F(IngestReliability, AnAppendThatWasNeverCommittedIsCutBackAtStart) {
+  const Counts truth = inspect(day_file(0));
+  {
+    pipeline::Ingest ingest(c_, &ctx_);
+    fs::copy_file(day_file(0), fs::path(c_.paths.spool) / "a.bin");
+    store::Store db(c_.paths.database, store::Store::Mode::read_only);
+    ASSERT_TRUE(run_until({&ingest}, [&] { return db.cursor("ingest", "offset:a.bin").value_or("0") == std::to_string(fs::file_size(day_file(0))); }));
+  }
+  // A crash between the append and its transaction: the archive has octets the store never committed.
+  const auto committed = fs::file_size(archive("2023-11-20"));
+  {
+    std::ofstream out(archive("2023-11-20"), std::ios::binary | std::ios::app);
+    const auto b = read_all(day_file(0));
+    out.write(reinterpret_cast<const char*>(b.data()), 50000);
+  }
+  pipeline::Ingest restarted(c_, &ctx_);
+  EXPECT_EQ(fs::file_size(archive("2023-11-20")), committed);
+  // The same pass again, under another name: nothing is added.
+  fs::copy_file(day_file(0), fs::path(c_.paths.spool) / "c.bin");
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  ASSERT_TRUE(run_until({&restarted}, [&] { return db.cursor("ingest", "offset:c.bin").value_or("0") == std::to_string(fs::file_size(day_file(0))); }));
+  EXPECT_EQ(fs::file_size(archive("2023-11-20")), committed);
+  EXPECT_EQ(inspect(archive("2023-11-20")).valid(telemetry::Apid::fgm), truth.valid(telemetry::Apid::fgm));
+}
+
+TEST_F(IngestReliability, AnImplausibleTimeTagCreatesNoDayAndMovesNothing) {
+  // One CRC-valid CDSM packet dated 2094 in the middle of a real pass.
+  auto bytes = read_all(day_file(0));
+  telemetry::Packet p;
+  std::size_t pos = 0;
+  telemetry::DecodeResult r;
+  for (int k = 0; k < 1000; ++k) {  // some way into the file
+    r = telemetry::decode(std::span(bytes.data() + pos, bytes.size() - pos), p);
+    ASSERT_EQ(r.status, telemetry::DecodeStatus::ok);
+    pos += r.octets;
+  }
+  p.time.coarse += 70u * 365u * 86400u;
+  std::vector<std::uint8_t> bad;
+  telemetry::encode(p, bad);
+  bytes.insert(bytes.begin() + static_cast<std::ptrdiff_t>(pos), bad.begin(), bad.end());
+  write_all(fs::path(c_.paths.spool) / "pass.bin", bytes);
+  pipeline::Ingest ingest(c_, &ctx_);
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  ASSERT_TRUE(run_until({&ingest}, [&] {
+    const auto d = db.ingest_days();
+    return !d.empty() && d.back().complete;
+  }));
+  const auto days = db.ingest_days();
+  ASSERT_EQ(days.size(), 1u);
+  EXPECT_EQ(days[0].date, "2023-11-20");
+  EXPECT_EQ(days[0].rejected["time"].get<int>(), 1);
+  for (const auto& e : fs::directory_iterator(c_.paths.archive)) EXPECT_EQ(e.path().filename().string(), "MSS1A_2023-11-20.bin");
+  const double max_time = std::stod(db.cursor("ingest", "max_time").value());
+  EXPECT_LT(max_time, time::TaiTime::parse_iso_utc("2023-11-22").seconds_since_1958());
+}
+
+TEST_F(IngestReliability, ADayThatFailsHoldsBackNoOtherDayAndIsDoneWhenTheCauseIsGone) {
+  pipeline::Ingest ingest(c_, &ctx_);
+  pipeline::Scalar scalar(c_, &ctx_);
+  fs::copy_file(day_file(0), fs::path(c_.paths.spool) / "a.bin");
+  fs::copy_file(day_file(1), fs::path(c_.paths.spool) / "b.bin");
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  ASSERT_TRUE(run_until({&ingest}, [&] {
+    const auto d = db.ingest_days();
+    return d.size() == 2 && d[0].complete && d[1].complete;
+  }));
+  // The first day's archive goes missing (a disk fault, an operator): its calibration fails.
+  const fs::path hidden = work_ / "hidden.bin";
+  fs::rename(archive("2023-11-20"), hidden);
+  ASSERT_TRUE(run_until({&scalar}, [&] { return db.scalar("2023-11-21").has_value() && !db.failures().empty(); }));
+  EXPECT_FALSE(db.scalar("2023-11-20").has_value());
+  const auto f = db.failures();
+  ASSERT_EQ(f.size(), 1u);
+  EXPECT_EQ(f[0].kind, "scalar_day");
+  EXPECT_EQ(f[0].unit, "2023-11-20");
+  EXPECT_NE(f[0].reason.find("MSS1A_2023-11-20.bin"), std::string::npos) << f[0].reason;
+  EXPECT_GE(f[0].attempts, 1);
+  // The cause is gone: the day is done by itself (after its back-off) and the failure cleared.
+  fs::rename(hidden, archive("2023-11-20"));
+  ASSERT_TRUE(run_until({&scalar}, [&] { return db.scalar("2023-11-20").has_value(); }, 60s));
+  EXPECT_TRUE(db.failures().empty());
+  EXPECT_TRUE(db.scalar("2023-11-20")->record["usable"].get<bool>());
+}
