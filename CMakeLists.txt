@@ -26,6 +26,15 @@ option(FGMCAL_WERROR "Treat compiler warnings as errors" ${_werror_default})
 option(FGMCAL_BUILD_TESTS "Build the test suite" ON)
 option(FGMCAL_BUILD_BENCH "Build the benchmarks (needs libbenchmark-dev, libgeographiclib-dev)" ON)
 
+option(FGMCAL_FUZZ "Build the libFuzzer harnesses (clang): every library instrumented with ASan, UBSan and fuzzer coverage" OFF)
+if(FGMCAL_FUZZ)
+  if(NOT CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    message(FATAL_ERROR "FGMCAL_FUZZ needs clang (CMAKE_CXX_COMPILER=clang++)")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_library(fgmcal_warnings INTERFACE)
 target_compile_options(fgmcal_warnings INTERFACE -Wall -Wextra -Wpedantic
   $<$<BOOL:${FGMCAL_WERROR}>:-Werror>)

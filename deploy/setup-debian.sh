@@ -15,6 +15,7 @@ packages=(
   liberfa-dev
   libcli11-dev
   libgeographiclib-dev   # benchmark peer only
+  clang libclang-rt-14-dev   # the fuzz harnesses (libFuzzer, sanitizers)
 )
 
 missing=()

@@ -1,4 +1,5 @@
 add_subdirectory(fgmcal)
+add_subdirectory(fuzz)
 if(FGMCAL_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

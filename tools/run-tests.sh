@@ -1,6 +1,10 @@
 #!/usr/bin/env bash
-# Set-up, build and the whole test suite, on a fresh Debian 12 machine as root.
-# Usage: bash tools/run-tests.sh   (BUILD_DIR=… to choose the build folder)
+# Set-up, build and the whole test suite, on a fresh Debian 12 machine as root:
+#  1. the Release build and its test suite;
+#  2. the same suite under AddressSanitizer and UndefinedBehaviorSanitizer
+#     (the asan preset; all but the longest system test);
+#  3. a fuzzing campaign of FUZZ_SECONDS (default 30) per harness (clang, libFuzzer).
+# Usage: bash tools/run-tests.sh   (BUILD_DIR=…; FGMCAL_QUICK=1 for step 1 alone)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/setup-debian.sh
@@ -9,4 +13,14 @@ werror=OFF
 [ "${CI:-}" = "true" ] && werror=ON
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DFGMCAL_WERROR="$werror"
 cmake --build "$build" -j2
+if [ "${FGMCAL_QUICK:-}" != 1 ]; then
+  echo "== the test suite under ASan + UBSan (build-asan/)"
+  cmake --preset asan -DFGMCAL_WERROR="$werror" >/dev/null
+  cmake --build --preset asan
+  ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+    ctest --preset asan -j2 -E '^InvertPresets\.' 
+  echo "== fuzzing: ${FUZZ_SECONDS:-30} s per harness"
+  MAIN_BUILD="$build" bash tools/fuzz/run.sh "${FUZZ_SECONDS:-30}"
+fi
+echo "== the test suite (Release, $build/)"
 ctest --test-dir "$build" --output-on-failure -j2

@@ -142,7 +142,8 @@ T from_json(const nlohmann::json& j) {
     ++known;
   });
   if (known != j.size()) {
-    for (const auto& [k, v] : j.items()) {
+    for (const auto& item : j.items()) {
+      const std::string k = item.key();
       bool listed = false;
       T::fields(p, [&](const char* key, auto&, const char*) { listed = listed || k == key; });
       if (!listed) throw PayloadError(std::string(T::topic) + ": unknown field '" + k + "'");
