@@ -1,10 +1,11 @@
 #!/usr/bin/env bash
 # Set-up, build and the whole test suite, on a fresh Debian 12 machine as root:
-#  1. the Release build and its test suite;
-#  2. the same suite under AddressSanitizer and UndefinedBehaviorSanitizer
-#     (the asan preset; all but the longest system test);
-#  3. a fuzzing campaign of FUZZ_SECONDS (default 30) per harness (clang, libFuzzer).
-# Usage: bash tools/run-tests.sh   (BUILD_DIR=…; FGMCAL_QUICK=1 for step 1 alone)
+#  1. the Release build;
+#  2. a fuzzing campaign of FUZZ_SECONDS (default 30) per harness (clang, libFuzzer, ASan + UBSan);
+#  3. the test suite (the fuzz harnesses replay their seeds and regressions in it);
+#  4. with FGMCAL_ASAN=1, the suite again under AddressSanitizer and UndefinedBehaviorSanitizer
+#     (the asan preset; all but the longest system test).
+# Usage: bash tools/run-tests.sh   (BUILD_DIR=…; FUZZ_SECONDS=0 skips the campaign)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 bash deploy/setup-debian.sh
@@ -13,14 +14,16 @@ werror=OFF
 [ "${CI:-}" = "true" ] && werror=ON
 cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release -DFGMCAL_WERROR="$werror"
 cmake --build "$build" -j2
-if [ "${FGMCAL_QUICK:-}" != 1 ]; then
+if [ "${FUZZ_SECONDS:-30}" != 0 ]; then
+  echo "== fuzzing: ${FUZZ_SECONDS:-30} s per harness"
+  MAIN_BUILD="$build" bash tools/fuzz/run.sh "${FUZZ_SECONDS:-30}"
+fi
+if [ "${FGMCAL_ASAN:-}" = 1 ]; then
   echo "== the test suite under ASan + UBSan (build-asan/)"
   cmake --preset asan -DFGMCAL_WERROR="$werror" >/dev/null
   cmake --build --preset asan
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    ctest --preset asan -j2 -E '^InvertPresets\.' 
-  echo "== fuzzing: ${FUZZ_SECONDS:-30} s per harness"
-  MAIN_BUILD="$build" bash tools/fuzz/run.sh "${FUZZ_SECONDS:-30}"
+    ctest --preset asan -j2 -E '^InvertPresets\.'
 fi
 echo "== the test suite (Release, $build/)"
 ctest --test-dir "$build" --output-on-failure -j2

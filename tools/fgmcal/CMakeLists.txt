@@ -11,6 +11,7 @@ add_executable(fgmcal
   cmd_replay.cpp
   cmd_invert.cpp
   cmd_products.cpp
+  cmd_keygen.cpp
   paths.cpp
 )
 target_link_libraries(fgmcal PRIVATE fgmcal::products fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)

@@ -2,6 +2,7 @@
 // and the subscriber with reject and loss counts (see bus.hpp).
 #include "fgmcal/bus/bus.hpp"
 
+#include <algorithm>
 #include <cerrno>
 #include <stdexcept>
 #include <map>
@@ -52,8 +53,19 @@ std::optional<Message> decode(std::vector<zmq::message_t>& f, std::string* why) 
   return m;
 }
 
-Publisher::Publisher(zmq::context_t& ctx, const std::string& endpoint, std::string producer)
+namespace {
+// A socket that binds to or connects to a non-local endpoint needs CURVE keys.
+void require_curve(const std::string& endpoint, const Curve* curve) {
+  if (!is_local_endpoint(endpoint) && !curve) {
+    throw std::invalid_argument("bus endpoint " + endpoint + " is not on this host: it needs CURVE keys (security.key)");
+  }
+}
+}  // namespace
+
+Publisher::Publisher(zmq::context_t& ctx, const std::string& endpoint, std::string producer, const Curve* curve)
     : socket_(ctx, zmq::socket_type::pub), producer_(std::move(producer)) {
+  require_curve(endpoint, curve);
+  if (!is_local_endpoint(endpoint)) make_curve_server(socket_, curve->own);
   socket_.set(zmq::sockopt::sndhwm, kQueueMessages);  // beyond it PUB drops: consumers catch up from the store
   socket_.set(zmq::sockopt::linger, 1000);
   socket_.bind(endpoint);
@@ -91,8 +103,18 @@ void Publisher::send_json(const std::string& t, const nlohmann::json& payload, d
   send(t, std::vector<std::uint8_t>(s.begin(), s.end()), sample_time);
 }
 
-Subscriber::Subscriber(zmq::context_t& ctx, const std::vector<std::string>& endpoints, const std::vector<std::string>& topics)
+Subscriber::Subscriber(zmq::context_t& ctx, const std::vector<std::string>& endpoints, const std::vector<std::string>& topics,
+                       const Curve* curve)
     : socket_(ctx, zmq::socket_type::sub) {
+  // CURVE is a property of the socket: its endpoints are all on this host, or all reached with CURVE.
+  const auto remote = std::count_if(endpoints.begin(), endpoints.end(), [](const auto& e) { return !is_local_endpoint(e); });
+  if (remote > 0) {
+    if (static_cast<std::size_t>(remote) != endpoints.size()) {
+      throw std::invalid_argument("bus: a subscriber's endpoints must be all on this host or all remote (CURVE)");
+    }
+    require_curve(endpoints.front(), curve);
+    make_curve_client(socket_, curve->own, curve->server_public);
+  }
   socket_.set(zmq::sockopt::rcvhwm, kQueueMessages);
   socket_.set(zmq::sockopt::maxmsgsize, kMaxMessageOctets);
   for (const auto& t : topics) socket_.set(zmq::sockopt::subscribe, t);

@@ -50,7 +50,7 @@ Config Config::from_json(const json& j) {
   std::string mission = c.mission;
   json dummy;
   top("mission", mission);
-  for (const char* s : {"paths", "endpoints", "ingest", "scalar", "euler", "logging"}) top(s, dummy);
+  for (const char* s : {"paths", "endpoints", "ingest", "scalar", "euler", "security", "logging"}) top(s, dummy);
   top.done();
   c.mission = mission;
   {
@@ -88,6 +88,11 @@ Config Config::from_json(const json& j) {
     s.done();
   }
   {
+    Section s(sub(j, "security"), "security.");
+    s("key", c.security.key)("server_public_key", c.security.server_public_key)("authorized_keys", c.security.authorized_keys);
+    s.done();
+  }
+  {
     Section s(sub(j, "logging"), "logging.");
     s("level", c.logging.level)("max_repeats_per_minute", c.logging.max_repeats_per_minute);
     s.done();
@@ -120,8 +125,13 @@ void Config::validate() const {
                              std::pair{"endpoints.euler", endpoints.euler}, std::pair{"endpoints.products", endpoints.products},
                              std::pair{"endpoints.input", endpoints.input}}) {
     if (!endpoint_ok(v)) bad(k, "must be a tcp://, ipc:// or inproc:// endpoint, not '" + v + "'");
-    if (!endpoint_local(v)) {
-      bad(k, "'" + v + "' is not on this host: only loopback tcp://127.0.0.1, ipc:// and inproc:// endpoints are allowed");
+    if (!endpoint_local(v) && (security.key.empty() || security.authorized_keys.empty())) {
+      bad(k, "'" + v + "' is not on this host: it needs CURVE keys (security.key and security.authorized_keys; "
+                       "fgmcal keygen DIR writes them)");
+    }
+    if (!endpoint_local(v) && k != std::string("endpoints.input") && k != std::string("endpoints.products") &&
+        security.server_public_key.empty()) {
+      bad(k, "'" + v + "' is connected to by the other services: it needs security.server_public_key");
     }
   }
   range("endpoints.heartbeat_s", endpoints.heartbeat_s, 0.05, 3600.0);
@@ -173,6 +183,9 @@ json Config::to_json() const {
           {"euler",
            {{"models", euler.models}, {"model_nmax", euler.model_nmax}, {"segment_days", euler.segment_days},
             {"selection", euler.selection}, {"external", euler.external}}},
+          {"security",
+           {{"key", security.key}, {"server_public_key", security.server_public_key},
+            {"authorized_keys", security.authorized_keys}}},
           {"logging", {{"level", logging.level}, {"max_repeats_per_minute", logging.max_repeats_per_minute}}}};
 }
 
@@ -183,9 +196,10 @@ Config Config::resolved(const std::string& base) const {
     if (!p.empty() && fs::path(p).is_relative()) p = (fs::path(base) / p).lexically_normal().string();
   };
   for (std::string* p : {&c.paths.spool, &c.paths.indices, &c.paths.preflight, &c.paths.archive, &c.paths.products,
-                         &c.paths.database, &c.paths.models}) {
+                         &c.paths.database, &c.paths.models, &c.security.key, &c.security.server_public_key}) {
     fix(*p);
   }
+  for (auto& p : c.security.authorized_keys) fix(p);
   return c;
 }
 

@@ -84,6 +84,10 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
   // Bounded: a live-input frame of at most 1 MiB (a sender of more is disconnected), 256 queued.
   input_.set(zmq::sockopt::rcvhwm, 256);
   input_.set(zmq::sockopt::maxmsgsize, std::int64_t{1} << 20);
+  if (!bus::is_local_endpoint(c.endpoints.input)) {
+    if (!curve_) throw std::invalid_argument("endpoints.input " + c.endpoints.input + " is not on this host: it needs security.key");
+    bus::make_curve_server(input_, curve_->own);  // the ground-station feed: admitted keys only
+  }
   input_.bind(c.endpoints.input);
   reader_options_.reorder_window_s = c.ingest.reorder_window_s;
   reader_options_.dedup_horizon_s = c.ingest.dedup_horizon_s;

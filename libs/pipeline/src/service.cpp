@@ -14,6 +14,21 @@ std::vector<std::string> with_heartbeat(std::vector<std::string> t, const std::v
 
 void on_signal(int) { stop_requested() = true; }
 
+std::optional<bus::Curve> curve_of(const config::Security& s) {
+  if (s.key.empty()) return std::nullopt;
+  bus::Curve c{bus::read_key_pair(s.key), s.server_public_key.empty() ? "" : bus::read_public_key(s.server_public_key)};
+  return c;
+}
+
+std::unique_ptr<bus::Authenticator> authenticator(zmq::context_t& ctx, const config::Security& s, const std::string& service) {
+  std::vector<std::string> allowed;
+  for (const auto& f : s.authorized_keys) allowed.push_back(bus::read_public_key(f));
+  // Runs on the handler's thread (spdlog is thread-safe; the handler limits the rate itself).
+  return std::make_unique<bus::Authenticator>(ctx, allowed, [service](const std::string& who) {
+    spdlog::warn("event=curve_refused service={} {}", service, who);
+  });
+}
+
 }  // namespace
 
 std::atomic<bool>& stop_requested() {
@@ -31,7 +46,9 @@ Service::Service(const config::Config& c, std::string name, const std::string& p
     : cfg_(c), name_(std::move(name)), store_(c.paths.database, store::Store::Mode::read_write, kBusyTimeoutMs),
       log_(c.logging.max_repeats_per_minute),
       own_ctx_(shared ? nullptr : std::make_unique<zmq::context_t>()), ctx_(shared ? *shared : *own_ctx_),
-      pub_(ctx_, pub_endpoint, name_), sub_(ctx_, subs, with_heartbeat(std::move(topics), subs)), peers_(subs.size()) {
+      curve_(curve_of(c.security)), auth_(own_ctx_ && curve_ ? authenticator(ctx_, c.security, name_) : nullptr),
+      pub_(ctx_, pub_endpoint, name_, curve_ ? &*curve_ : nullptr),
+      sub_(ctx_, subs, with_heartbeat(std::move(topics), subs), curve_ ? &*curve_ : nullptr), peers_(subs.size()) {
   sub_.on_reject([this](const std::string& why) { log_.warn("bus_message_rejected", "service={} reason={}", name_, why); });
   // Units that failed before a restart are tried again at once, and cleared when they succeed.
   for (const auto& f : store_.failures()) backoff_[f.kind + "/" + f.unit] = {static_cast<int>(f.attempts), started_};

@@ -21,6 +21,7 @@
 #include <vector>
 #include <zmq.hpp>
 
+#include "fgmcal/bus/curve.hpp"
 #include "fgmcal/bus/payloads.hpp"
 
 namespace fgmcal::bus {
@@ -69,8 +70,9 @@ std::optional<Message> decode(std::vector<zmq::message_t>& frames, std::string* 
 class Publisher {
  public:
   /// Binds a PUB socket (tcp://127.0.0.1:port, ipc://path or inproc://name;
-  /// tcp://127.0.0.1:* picks a free port, see endpoint()).
-  Publisher(zmq::context_t& ctx, const std::string& endpoint, std::string producer);
+  /// tcp://127.0.0.1:* picks a free port, see endpoint()). A tcp endpoint that is
+  /// not loopback is a CURVE server with `curve`'s key pair (required then).
+  Publisher(zmq::context_t& ctx, const std::string& endpoint, std::string producer, const Curve* curve = nullptr);
   /// The bound endpoint (with the port chosen for a wildcard).
   [[nodiscard]] std::string endpoint() const { return socket_.get(zmq::sockopt::last_endpoint); }
   void send(const std::string& topic, const std::vector<std::uint8_t>& payload, double sample_time = 0.0);
@@ -99,8 +101,10 @@ struct SubscriberStats {
 
 class Subscriber {
  public:
-  /// Connects a SUB socket to each endpoint and subscribes to the topic prefixes.
-  Subscriber(zmq::context_t& ctx, const std::vector<std::string>& endpoints, const std::vector<std::string>& topics);
+  /// Connects a SUB socket to each endpoint and subscribes to the topic prefixes; a
+  /// tcp endpoint that is not loopback is reached as a CURVE client with `curve`.
+  Subscriber(zmq::context_t& ctx, const std::vector<std::string>& endpoints, const std::vector<std::string>& topics,
+             const Curve* curve = nullptr);
   /// Next message, waiting at most `timeout`; nullopt on time-out. Rejected messages are counted and skipped.
   std::optional<Message> receive(std::chrono::milliseconds timeout);
   [[nodiscard]] const SubscriberStats& stats() const { return stats_; }

@@ -59,6 +59,14 @@ struct Euler {
   std::string external = "dst";     ///< none or dst
 };
 
+/// CURVE authentication of the endpoints that are not on this host (ZeroMQ CURVE;
+/// key files from `fgmcal keygen DIR`). Loopback, ipc and inproc need none.
+struct Security {
+  std::string key;                 ///< this host's key pair (NAME.key_secret): server of its binds, client of its connects
+  std::string server_public_key;   ///< NAME.key of the remote servers this host connects to
+  std::vector<std::string> authorized_keys;  ///< NAME.key files of the clients admitted (everyone else is refused)
+};
+
 struct Logging {
   std::string level = "info";       ///< trace, debug, info, warn, error
   double max_repeats_per_minute = 10;  ///< the same event is logged at most this often
@@ -71,6 +79,7 @@ struct Config {
   Ingest ingest;
   Scalar scalar;
   Euler euler;
+  Security security;
   Logging logging;
 
   static Config from_json(const nlohmann::json& j);

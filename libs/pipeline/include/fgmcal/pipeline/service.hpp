@@ -10,13 +10,17 @@
 // committed. A service is built from a configuration (store path, folders
 // and endpoints all come from it) and, for in-process use, a ZeroMQ context
 // shared with its peers (then inproc:// endpoints work); step() runs one
-// round, run() loops until stop_requested().
+// round, run() loops until stop_requested(). With security.key, endpoints not
+// on this host use CURVE, and a service that owns its context runs the ZAP
+// handler that admits the security.authorized_keys (a shared context's owner
+// runs it instead).
 #pragma once
 
 #include <atomic>
 #include <chrono>
 #include <functional>
 #include <map>
+#include <optional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -73,6 +77,12 @@ class Service {
 
  protected:
   zmq::context_t& ctx_;
+  std::optional<bus::Curve> curve_;  // with security.key: CURVE for the endpoints not on this host
+
+ private:
+  std::unique_ptr<bus::Authenticator> auth_;  // the ZAP handler of the context this service owns
+
+ protected:
   bus::Publisher pub_;
 
  private:

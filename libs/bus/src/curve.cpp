@@ -1,0 +1,147 @@
+// CURVE key pairs, key files, and the ZAP handler (see curve.hpp).
+#include "fgmcal/bus/curve.hpp"
+
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+#include <zmq_addon.hpp>
+
+namespace fgmcal::bus {
+namespace {
+
+constexpr const char* kZapEndpoint = "inproc://zeromq.zap.01";
+
+std::string field(const std::string& file, const std::string& name) {
+  std::ifstream in(file);
+  if (!in) throw std::runtime_error(file + ": cannot open the key file");
+  std::string line;
+  int no = 0;
+  while (std::getline(in, line)) {
+    ++no;
+    if (line.rfind(name + " = \"", 0) != 0) continue;
+    const auto a = name.size() + 4, b = line.find('"', a);
+    const std::string v = b == std::string::npos ? "" : line.substr(a, b - a);
+    if (v.size() != 40) throw std::runtime_error(file + ":" + std::to_string(no) + ": " + name + " must be 40 Z85 characters");
+    return v;
+  }
+  throw std::runtime_error(file + ": no " + name + " line");
+}
+
+}  // namespace
+
+KeyPair generate_key_pair() {
+  char pub[41], sec[41];
+  if (zmq_curve_keypair(pub, sec) != 0) throw std::runtime_error("zmq_curve_keypair failed: libzmq without CURVE support");
+  return {pub, sec};
+}
+
+std::pair<std::string, std::string> write_key_pair(const std::string& dir, const std::string& name, const KeyPair& k) {
+  namespace fs = std::filesystem;
+  fs::create_directories(dir);
+  const std::string pub = (fs::path(dir) / (name + ".key")).string(), sec = pub + "_secret";
+  {
+    std::ofstream out(pub);
+    out << "# fgmcal CURVE public key of '" << name << "' (ZeroMQ Z85): give it to the peers that admit it\n"
+        << "public-key = \"" << k.public_z85 << "\"\n";
+    if (!out) throw std::runtime_error(pub + ": write failed");
+  }
+  {
+    const mode_t old = ::umask(077);
+    std::ofstream out(sec);
+    ::umask(old);
+    out << "# fgmcal CURVE key pair of '" << name << "' (ZeroMQ Z85): keep it secret\n"
+        << "public-key = \"" << k.public_z85 << "\"\n"
+        << "secret-key = \"" << k.secret_z85 << "\"\n";
+    if (!out) throw std::runtime_error(sec + ": write failed");
+  }
+  fs::permissions(sec, fs::perms::owner_read | fs::perms::owner_write);
+  return {pub, sec};
+}
+
+KeyPair read_key_pair(const std::string& f) { return {field(f, "public-key"), field(f, "secret-key")}; }
+
+std::string read_public_key(const std::string& f) { return field(f, "public-key"); }
+
+bool is_local_endpoint(const std::string& e) {
+  if (e.rfind("tcp://", 0) != 0) return true;
+  const auto colon = e.rfind(':');
+  const std::string host = e.substr(6, colon == std::string::npos || colon < 6 ? std::string::npos : colon - 6);
+  return host == "localhost" || host == "[::1]" || host.rfind("127.", 0) == 0;
+}
+
+void make_curve_server(zmq::socket_t& s, const KeyPair& server) {
+  s.set(zmq::sockopt::curve_server, 1);
+  s.set(zmq::sockopt::curve_secretkey, server.secret_z85);
+  s.set(zmq::sockopt::zap_domain, "fgmcal");
+}
+
+void make_curve_client(zmq::socket_t& s, const KeyPair& client, const std::string& server_public) {
+  s.set(zmq::sockopt::curve_serverkey, server_public);
+  s.set(zmq::sockopt::curve_publickey, client.public_z85);
+  s.set(zmq::sockopt::curve_secretkey, client.secret_z85);
+}
+
+Authenticator::Authenticator(zmq::context_t& ctx, std::vector<std::string> allowed,
+                             std::function<void(const std::string&)> log)
+    : socket_(ctx, zmq::socket_type::rep), allowed_(std::move(allowed)), log_(std::move(log)) {
+  socket_.set(zmq::sockopt::linger, 0);
+  socket_.bind(kZapEndpoint);
+  thread_ = std::thread([this] { serve(); });
+}
+
+Authenticator::~Authenticator() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+}
+
+// ZAP (RFC 27): request [version, request id, domain, address, identity, mechanism, credentials…],
+// reply [version, request id, status code, status text, user id, metadata].
+void Authenticator::serve() {
+  while (!stop_) {
+    zmq::pollitem_t item{socket_.handle(), 0, ZMQ_POLLIN, 0};
+    try {
+      if (zmq::poll(&item, 1, std::chrono::milliseconds(100)) == 0) continue;
+      std::vector<zmq::message_t> req;
+      if (!zmq::recv_multipart(socket_, std::back_inserter(req), zmq::recv_flags::dontwait)) continue;
+      const std::string version = req.size() > 0 ? req[0].to_string() : "";
+      const std::string id = req.size() > 1 ? req[1].to_string() : "";
+      const std::string address = req.size() > 3 ? req[3].to_string() : "?";
+      const std::string mechanism = req.size() > 5 ? req[5].to_string() : "";
+      bool ok = false;
+      std::string who = "no key";
+      if (version == "1.0" && mechanism == "CURVE" && req.size() > 6 && req[6].size() == 32) {
+        char z85[41];
+        zmq_z85_encode(z85, static_cast<const std::uint8_t*>(req[6].data()), 32);
+        who = z85;
+        ok = std::find(allowed_.begin(), allowed_.end(), who) != allowed_.end();
+      } else if (!mechanism.empty()) {
+        who = "mechanism " + mechanism;
+      }
+      if (ok) {
+        ++admitted_;
+      } else {
+        // Every refusal is counted; logged at most 10 times a minute, with the count since the last line.
+        ++refused_;
+        const auto now = std::chrono::steady_clock::now();
+        if (now - window_ > std::chrono::minutes(1)) {
+          window_ = now;
+          logged_ = 0;
+        }
+        if (log_ && logged_++ < 10) {
+          log_("address=" + address + " key=" + who + " refused_total=" + std::to_string(refused_.load()));
+        }
+      }
+      const std::string code = ok ? "200" : "400", text = ok ? "OK" : "key not admitted", user = ok ? who : "";
+      std::array<zmq::const_buffer, 6> reply{zmq::str_buffer("1.0"), zmq::buffer(id),   zmq::buffer(code),
+                                             zmq::buffer(text),       zmq::buffer(user), zmq::const_buffer()};
+      zmq::send_multipart(socket_, reply);
+    } catch (const zmq::error_t& e) {
+      if (e.num() == ETERM) return;
+    }
+  }
+}
+
+}  // namespace fgmcal::bus
