@@ -276,7 +276,7 @@ void PacketReader::admit(const Packet& p, std::uint32_t content, std::uint64_t o
   release_older_than(newest_ticks_ - window);
   // The duplicate index reaches dedup_horizon_s back from the newest time (pruned every ~minute of data).
   const auto horizon = static_cast<std::int64_t>(std::llround(opt_.dedup_horizon_s * 65536.0));
-  if (newest_ticks_ - pruned_at_ > (std::int64_t{60} << 16)) {
+  if (pruned_at_ == INT64_MIN || newest_ticks_ - pruned_at_ > (std::int64_t{60} << 16)) {
     for (auto& x : per_) x.seen.prune_before(newest_ticks_ - horizon);
     pruned_at_ = newest_ticks_;
   }
