@@ -7,7 +7,7 @@ set -euo pipefail
 packages=(
   cmake g++ make pkg-config python3
   libeigen3-dev libceres-dev
-  libzmq3-dev cppzmq-dev
+  libzmq3-dev cppzmq-dev libsodium-dev
   nlohmann-json3-dev
   libsqlite3-dev sqlite3 libsqlitecpp-dev
   libspdlog-dev libfmt-dev
@@ -16,6 +16,7 @@ packages=(
   libcli11-dev
   libgeographiclib-dev   # benchmark peer only
   clang libclang-rt-14-dev   # the fuzz harnesses (libFuzzer, sanitizers)
+  libjcdf-java default-jre-headless   # the users' CDF reader, in the product tests
 )
 
 missing=()

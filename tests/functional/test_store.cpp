@@ -61,13 +61,19 @@ TEST(Store, RecordsReplaceAndListInOrder) {
   EXPECT_DOUBLE_EQ(seg[0].record["euler_deg"][1].get<double>(), 55.33);
   EXPECT_DOUBLE_EQ(seg[0].residuals["model"]["N"]["rms"].get<double>(), 0.41);
 
-  const long v1 = s.calibration_version("2023-11-20", "t1", "2023-11-20T00:00:00Z", "t2");
-  const long v2 = s.calibration_version("2023-11-20", "t1", "2023-11-20T00:00:00Z", "t2");
-  const long v3 = s.calibration_version("2023-11-20", "t3", "2023-11-20T00:00:00Z", "t2");
-  EXPECT_EQ(v1, v2);
-  EXPECT_NE(v1, v3);
-  s.put_product({"2023-11-20", "/x/p.csv", v1, 86400, ""});
+  // Versions count per day from 1, one per distinct set of inputs.
+  const long v1 = s.product_version("2023-11-20", "f1", {{"scalar", 1}});
+  const long v2 = s.product_version("2023-11-20", "f1", {{"scalar", 1}});
+  const long v3 = s.product_version("2023-11-20", "f2", {{"scalar", 2}});
+  const long w1 = s.product_version("2023-11-21", "f2", {{"scalar", 2}});
+  EXPECT_EQ(v1, 1);
+  EXPECT_EQ(v2, 1);
+  EXPECT_EQ(v3, 2);
+  EXPECT_EQ(w1, 1);
+  s.put_product({"2023-11-20", "/x/p.cdf", v1, 86400, "", "ab12", {{{"kind", "cdf"}, {"path", "/x/p.cdf"}}}});
   EXPECT_EQ(s.products().at(0).calibration_version, v1);
+  EXPECT_EQ(s.products().at(0).sha256, "ab12");
+  EXPECT_EQ(s.products().at(0).files.at(0).at("kind"), "cdf");
 }
 
 TEST(Store, CursorsAndReadOnlyAccessWhileWriting) {

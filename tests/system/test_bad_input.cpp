@@ -80,8 +80,10 @@ TEST(BadInput, ServicesKeepRunningAndGoodDataIsProcessed) {
   EXPECT_TRUE(eul[0]["usable"].get<bool>());
   EXPECT_TRUE(eul[1]["usable"].get<bool>());
   EXPECT_FALSE(eul[2]["usable"].get<bool>());
-  EXPECT_TRUE(fs::exists(work / "products" / "MSS1A_FGM_CAL_2023-11-20.csv"));
-  EXPECT_TRUE(fs::exists(work / "products" / "MSS1A_FGM_CAL_2023-11-21.csv"));
+  // Every day has a product; the jump's day applies its neighbour's angles (Flags_B bit 3).
+  const json prods = json::parse(run_command(fgmcal_bin() + " history --db " + db + " products --format json", false).out);
+  ASSERT_EQ(prods.size(), 3u);
+  for (const auto& p : prods) EXPECT_TRUE(fs::exists(p["path"].get<std::string>())) << p;
   // The problems are in the logs, by event name.
   auto log = [&](const char* svc) {
     std::ifstream f(work / "logs" / (std::string(svc) + ".log"));

@@ -66,12 +66,12 @@ bool copy_retrying(const fs::path& from, const fs::path& to) {
 
 json cli_json(const std::string& args) { return json::parse(run_command(fgmcal_bin() + " " + args, false).out); }
 
-// Product rows without the first line (which names the computation times).
-std::string product_rows(const std::string& path) {
-  std::ifstream in(path);
-  std::string line, all;
-  std::getline(in, line);
-  while (std::getline(in, line)) all += line + "\n";
+// A product's bytes with its Generation_date (the only part that names when it was made) blanked.
+std::string product_bytes(const std::string& path, const std::string& generated) {
+  std::ifstream in(path, std::ios::binary);
+  std::string all((std::istreambuf_iterator<char>(in)), {});
+  const auto at = all.find(generated);
+  if (at != std::string::npos) all.replace(at, generated.size(), std::string(generated.size(), '.'));
   return all;
 }
 
@@ -193,12 +193,13 @@ TEST(FaultInjection, KillsLocksAndAFullDiskChangeNothing) {
   const json ib = cli_json("inspect --json " + (work / "archive").string());
   EXPECT_EQ(ib, ia);
   for (const auto& [apid, s] : ib["apids"].items()) EXPECT_EQ(s["duplicates"].get<int>(), 0) << apid;
-  // The same products, row for row.
+  // The same products, byte for byte apart from the generation date.
   fgmcal::store::Store sa(a, fgmcal::store::Store::Mode::read_only), sb(b, fgmcal::store::Store::Mode::read_only);
   const auto pa = sa.products(), pb = sb.products();
   ASSERT_EQ(pa.size(), pb.size());
   for (std::size_t i = 0; i < pa.size(); ++i) {
     EXPECT_EQ(pb[i].date, pa[i].date);
-    EXPECT_EQ(product_rows(pb[i].path), product_rows(pa[i].path)) << pa[i].date;
+    EXPECT_EQ(pb[i].calibration_version, pa[i].calibration_version) << pa[i].date;
+    EXPECT_EQ(product_bytes(pb[i].path, pb[i].written_utc), product_bytes(pa[i].path, pa[i].written_utc)) << pa[i].date;
   }
 }

@@ -7,7 +7,9 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "../support/jcdf.hpp"
 #include "../support/process.hpp"
+#include "fgmcal/core/sha256.hpp"
 #include "../support/sim.hpp"
 
 using nlohmann::json;
@@ -45,18 +47,24 @@ TEST(Pipeline, ReplayThroughTheServicesEqualsTheBatchTools) {
       EXPECT_NEAR(eh[i]["euler_deg"][k].get<double>(), eb["segments"][i]["euler_deg"][k].get<double>(), 1e-10);
     }
   }
-  // Products for every day, each naming its calibration version.
-  for (const char* d : {"2023-11-20", "2023-11-21", "2023-11-22"}) {
-    const fs::path f = work / "products" / (std::string("MSS1A_FGM_CAL_") + d + ".csv");
-    ASSERT_TRUE(fs::exists(f)) << f;
-    std::ifstream in(f);
-    std::string comment, header, first;
-    std::getline(in, comment);
-    std::getline(in, header);
-    std::getline(in, first);
-    EXPECT_NE(comment.find("calibration version"), std::string::npos);
-    EXPECT_EQ(header.rfind("time_utc,mjd2000,lat_deg,lon_deg,r_km,B_FGM_1", 0), 0u);
-    EXPECT_EQ(first.rfind(d, 0), 0u);
+  // Products for every day (ICD §7), as the users' reader sees them: the file of the day named
+  // with its calibration version, each FGM sample once, the version and SHA-256 the store holds.
+  const json prods = json::parse(run_command(fgmcal_bin() + " history --db " + db + " products --format json", false).out);
+  ASSERT_EQ(prods.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    const std::string d = prods[i]["date"], compact = d.substr(0, 4) + d.substr(5, 2) + d.substr(8, 2);
+    const fs::path f = prods[i]["path"].get<std::string>();
+    char v[8];
+    std::snprintf(v, sizeof v, "%04ld", prods[i]["calibration_version"].get<long>());
+    EXPECT_EQ(f.filename().string(), "MSS1A_FGM_LR_1B_" + compact + "T000000_" + compact + "T235959_" + v + ".cdf");
+    const auto l = fgmcal::test::jcdf_list(f.string());
+    EXPECT_EQ(l.globals.at("Calibration_version").at(0), std::to_string(prods[i]["calibration_version"].get<long>()));
+    const auto& ts = l.var("Timestamp").records;
+    ASSERT_EQ(static_cast<long>(ts.size()), prods[i]["rows"].get<long>());
+    EXPECT_EQ(ts.front().rfind(d, 0), 0u);
+    for (std::size_t k = 1; k < ts.size(); ++k) ASSERT_LT(ts[k - 1], ts[k]) << d;
+    EXPECT_EQ(prods[i]["sha256"], fgmcal::sha256::of_file(f.string()));
+    EXPECT_TRUE(fs::exists(f.parent_path() / ("MSS1A_FGM_CAL_1B_" + compact + "T000000_" + compact + "T235959_" + v + ".json")));
   }
   // Each day processed exactly once: no late data in an in-order replay.
   const json ing = json::parse(run_command(fgmcal_bin() + " history --db " + db + " ingest --format json", false).out);

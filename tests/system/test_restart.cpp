@@ -12,6 +12,7 @@
 #include <nlohmann/json.hpp>
 #include <thread>
 
+#include "../support/jcdf.hpp"
 #include "../support/process.hpp"
 #include "../support/services.hpp"
 #include "../support/sim.hpp"
@@ -134,26 +135,16 @@ TEST(Restart, KillEveryServiceInTurnNothingLostOrRepeated) {
     for (int k = 0; k < 3; ++k)
       EXPECT_NEAR(eh[i]["euler_deg"][k].get<double>(), eb["segments"][i]["euler_deg"][k].get<double>(), 1e-10);
   // Products: one per day, every sample once — time tags strictly increasing (an archive
-  // batch repeated after a crash is de-duplicated by the reader), and no more rows than
-  // the day's FGM samples (samples without attitude or position are left out).
+  // batch repeated after a crash is de-duplicated by the reader), one row per FGM sample.
   fgmcal::store::Store s(db, fgmcal::store::Store::Mode::read_only);
   const auto products = s.products();
   ASSERT_EQ(products.size(), 3u);
   for (std::size_t i = 0; i < 3; ++i) {
-    std::ifstream in(products[i].path);
-    std::string line, prev;
-    long rows = 0;
-    std::getline(in, line);
-    std::getline(in, line);
-    while (std::getline(in, line)) {
-      const std::string t = line.substr(0, line.find(','));
-      EXPECT_LT(prev, t) << products[i].date;
-      prev = t;
-      ++rows;
-    }
-    EXPECT_EQ(rows, products[i].rows);
-    EXPECT_LE(rows, hist[i]["n_fgm"].get<long>());
-    EXPECT_GT(rows, hist[i]["n_fgm"].get<long>() * 99 / 100);
+    const auto l = fgmcal::test::jcdf_list(products[i].path);
+    const auto& ts = l.var("Timestamp").records;
+    for (std::size_t k = 1; k < ts.size(); ++k) ASSERT_LT(ts[k - 1], ts[k]) << products[i].date;
+    EXPECT_EQ(static_cast<long>(ts.size()), products[i].rows);
+    EXPECT_EQ(products[i].rows, hist[i]["n_fgm"].get<long>());
   }
   fs::remove_all(dir);
 }

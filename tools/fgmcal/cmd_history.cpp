@@ -3,6 +3,7 @@
 // `fgmcal periodogram`.
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -144,6 +145,14 @@ void run_history(const HistoryArgs& a) {
       j.push_back({{"path", f.path}, {"format", f.format}, {"values", f.values}, {"problems", f.problems}, {"checked_utc", f.checked_utc}});
       t.rows.push_back({f.path, f.format, std::to_string(f.values), std::to_string(f.problems.size()), f.checked_utc});
     }
+  } else if (a.what == "products") {
+    t.header = {"date", "version", "rows", "file", "sha256", "written_utc"};
+    for (const auto& p : s.products(a.from, a.to)) {
+      j.push_back({{"date", p.date}, {"calibration_version", p.calibration_version}, {"rows", p.rows}, {"path", p.path},
+                   {"sha256", p.sha256}, {"files", p.files}, {"written_utc", p.written_utc}});
+      t.rows.push_back({p.date, std::to_string(p.calibration_version), std::to_string(p.rows),
+                        std::filesystem::path(p.path).filename().string(), p.sha256.substr(0, 12), p.written_utc});
+    }
   } else if (a.what == "failures") {
     t.header = {"kind", "unit", "attempts", "first_utc", "last_utc", "reason"};
     for (const auto& f : s.failures()) {
@@ -152,7 +161,7 @@ void run_history(const HistoryArgs& a) {
       t.rows.push_back({f.kind, f.unit, std::to_string(f.attempts), f.first_utc, f.last_utc, f.reason});
     }
   } else {
-    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram, indices, inversions or failures");
+    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram, indices, inversions, products or failures");
   }
   if (a.format == "json") {
     std::printf("%s\n", j.dump(1).c_str());
@@ -252,7 +261,7 @@ void register_history(CLI::App& app) {
   auto a = std::make_shared<HistoryArgs>();
   CLI::App* sub = app.add_subcommand("history", "Parameter history from the pipeline database");
   sub->add_option("--db", a->db, "Database file")->required();
-  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices, inversions (fgmcal invert --db) or failures (units that failed, with the reason and attempts)")
+  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices, inversions (fgmcal invert --db), products (files, calibration versions, SHA-256) or failures (units that failed, with the reason and attempts)")
       ->required();
   sub->add_option("--from", a->from, "First day (YYYY-MM-DD)");
   sub->add_option("--to", a->to, "Day after the last");

@@ -1,7 +1,8 @@
-// `fgmcal products`: the daily calibrated products of the days that are due,
-// from the pipeline database and archive, outside the running pipeline (the
-// same writer as the products service: fgmcal::products).
+// `fgmcal products`: the daily products of the stored history, in batch
+// (reprocessing), outside the running pipeline (the same library as the
+// products service: fgmcal::products).
 #include <cstdio>
+#include <filesystem>
 #include <memory>
 
 #include "commands.hpp"
@@ -12,34 +13,58 @@ namespace fgmcal::cli {
 namespace {
 
 struct ProductsArgs {
-  std::string config, from, to;
+  std::string config, db, out, from, to, format;
 };
 
-void run_products(const ProductsArgs& a) {
-  const config::Config c = config::Config::read(a.config);
+int run_products(const ProductsArgs& a) {
+  config::Config c;
+  if (!a.config.empty()) {
+    c = config::Config::read(a.config);
+  } else {
+    if (a.db.empty()) throw std::runtime_error("fgmcal products: give --db (or --config)");
+    store::Store s(a.db, store::Store::Mode::read_only);
+    const auto stored = s.cursor("pipeline", "config");
+    if (!stored)
+      throw std::runtime_error(a.db + ": no pipeline configuration stored (no service has run on it); give --config");
+    c = config::Config::from_json(nlohmann::json::parse(*stored));
+  }
+  if (!a.db.empty()) c.paths.database = a.db;
+  if (!a.out.empty()) c.paths.products = a.out;
+  if (!a.format.empty()) c.products.format = a.format;
+  c.validate();
   store::Store s(c.paths.database);
-  const products::Writer w(c);
+  products::Writer w(c);
   const auto due = w.plan(s, a.from, a.to);
-  std::printf("%-10s  %8s  %7s  %s\n", "date", "samples", "version", "file");
+  std::printf("%-10s  %8s  %7s  %-9s  %-12s  %s\n", "date", "rows", "version", "no att.", "not quiet", "file");
   for (const auto& d : due) {
     const store::ProductRecord p = w.write(s, d);
-    std::printf("%-10s  %8ld  %7ld  %s\n", p.date.c_str(), p.rows, p.calibration_version, p.path.c_str());
+    const auto& n = w.last_counts();
+    std::printf("%-10s  %8ld  %7ld  %9zu  %12zu  %s\n", p.date.c_str(), p.rows, p.calibration_version, n.at("no_attitude"),
+                n.at("not_quiet"), std::filesystem::path(p.path).filename().c_str());
   }
-  std::printf("%zu products written; the other days are up to date or have no usable calibration\n", due.size());
+  std::printf("%zu products written to %s; the other days are up to date or have no usable calibration yet\n", due.size(),
+              c.paths.products.c_str());
+  return 0;
 }
 
 }  // namespace
 
 void register_products(CLI::App& app) {
   auto a = std::make_shared<ProductsArgs>();
-  CLI::App* sub = app.add_subcommand("products", "Write the daily calibrated products that are due (missing or out of date)");
-  sub->add_option("--config", a->config, "Pipeline configuration (JSON): database, archive and product folders")
-      ->required()
+  CLI::App* sub = app.add_subcommand(
+      "products", "Write the daily products (ICD 7) of the stored history that are missing or out of date");
+  sub->add_option("--db", a->db, "Pipeline database (the configuration stored in it names the archive, models, indices)");
+  sub->add_option("--out", a->out, "Folder of the products (default: the configuration's paths.products)");
+  sub->add_option("--config", a->config, "Pipeline configuration (JSON) instead of the one stored in the database")
       ->check(CLI::ExistingFile);
   sub->add_option("--from", a->from, "First UTC day (YYYY-MM-DD)");
   sub->add_option("--to", a->to, "Day after the last (YYYY-MM-DD, exclusive)");
-  sub->footer("Example: fgmcal products --config build/demo/work/config.json");
-  sub->callback([a] { run_products(*a); });
+  sub->add_option("--format", a->format, "cdf (ICD 7) or csv (default: the configuration's products.format)")
+      ->check(CLI::IsMember({"cdf", "csv"}));
+  sub->footer("Example: fgmcal products --db build/demo/work/fgmcal.db --out /tmp/products --from 2023-11-20");
+  sub->callback([a] {
+    if (const int rc = run_products(*a); rc != 0) throw CLI::RuntimeError(rc);
+  });
 }
 
 }  // namespace fgmcal::cli

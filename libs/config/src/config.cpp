@@ -50,7 +50,7 @@ Config Config::from_json(const json& j) {
   std::string mission = c.mission;
   json dummy;
   top("mission", mission);
-  for (const char* s : {"paths", "endpoints", "ingest", "scalar", "euler", "security", "logging"}) top(s, dummy);
+  for (const char* s : {"paths", "endpoints", "ingest", "scalar", "euler", "products", "security", "logging"}) top(s, dummy);
   top.done();
   c.mission = mission;
   {
@@ -85,6 +85,11 @@ Config Config::from_json(const json& j) {
     Section s(sub(j, "euler"), "euler.");
     s("models", c.euler.models)("model_nmax", c.euler.model_nmax)("segment_days", c.euler.segment_days)(
         "selection", c.euler.selection)("external", c.euler.external);
+    s.done();
+  }
+  {
+    Section s(sub(j, "products"), "products.");
+    s("format", c.products.format);
     s.done();
   }
   {
@@ -154,6 +159,7 @@ void Config::validate() const {
     bad("euler.selection", "must be paper, night or none");
   }
   if (euler.external != "none" && euler.external != "dst") bad("euler.external", "must be none or dst");
+  if (products.format != "cdf" && products.format != "csv") bad("products.format", "must be cdf or csv");
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error"};
   if (!levels.count(logging.level)) bad("logging.level", "must be trace, debug, info, warn or error");
   range("logging.max_repeats_per_minute", logging.max_repeats_per_minute, 1, 6000);
@@ -183,6 +189,7 @@ json Config::to_json() const {
           {"euler",
            {{"models", euler.models}, {"model_nmax", euler.model_nmax}, {"segment_days", euler.segment_days},
             {"selection", euler.selection}, {"external", euler.external}}},
+          {"products", {{"format", products.format}}},
           {"security",
            {{"key", security.key}, {"server_public_key", security.server_public_key},
             {"authorized_keys", security.authorized_keys}}},

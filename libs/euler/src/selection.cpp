@@ -35,33 +35,39 @@ Selection Selection::preset(const std::string& name) {
   throw std::invalid_argument("unknown selection preset '" + name + "' (paper, night or none)");
 }
 
-std::map<std::string, std::size_t> apply_selection(std::vector<VectorSample>& v, const Selection& sel) {
-  std::map<std::string, std::size_t> counts;
-  for (Criterion c : {kKp, kDst, kDstRate, kImfBy, kMlt, kIndexMissing, kLatitude, kSza}) counts[criterion_name(c)] = 0;
+std::uint32_t selection_flags(const Selection& sel, double kp, double dst, double ddst_dt, double imf_by, double mlt_h,
+                              double mlat_deg, double sza_deg) {
   auto in_window = [](double x, const std::array<double, 2>& w) {
     return w[0] <= w[1] ? (x >= w[0] && x < w[1]) : (x >= w[0] || x < w[1]);
   };
+  std::uint32_t f = 0;
+  bool missing = false;
+  auto check = [&](double value, bool bad, Criterion c) {
+    if (!std::isfinite(value)) {
+      missing = true;
+    } else if (bad) {
+      f |= c;
+    }
+  };
+  if (sel.kp_max) check(kp, sel.kp_strict ? !(kp < *sel.kp_max) : !(kp <= *sel.kp_max), kKp);
+  if (sel.dst_abs_max_nT)
+    check(dst, sel.dst_inclusive ? !(std::abs(dst) <= *sel.dst_abs_max_nT) : !(std::abs(dst) < *sel.dst_abs_max_nT), kDst);
+  if (sel.ddst_dt_abs_max_nT_per_h) check(ddst_dt, !(std::abs(ddst_dt) < *sel.ddst_dt_abs_max_nT_per_h), kDstRate);
+  if (sel.imf_by_abs_max_nT) check(imf_by, !(std::abs(imf_by) < *sel.imf_by_abs_max_nT), kImfBy);
+  if (sel.mlt_window_h && !in_window(mlt_h, *sel.mlt_window_h)) f |= kMlt;
+  if (sel.abs_mlat_max_deg && std::abs(mlat_deg) > *sel.abs_mlat_max_deg) f |= kLatitude;
+  if (sel.sza_min_deg && sza_deg < *sel.sza_min_deg) f |= kSza;
+  if (missing) f |= kIndexMissing;
+  return f;
+}
+
+std::map<std::string, std::size_t> apply_selection(std::vector<VectorSample>& v, const Selection& sel) {
+  std::map<std::string, std::size_t> counts;
+  for (Criterion c : {kKp, kDst, kDstRate, kImfBy, kMlt, kIndexMissing, kLatitude, kSza}) counts[criterion_name(c)] = 0;
   for (auto& s : v) {
-    std::uint32_t f = 0;
-    bool missing = false;
-    auto check = [&](double value, bool bad, Criterion c) {
-      if (!std::isfinite(value)) {
-        missing = true;
-      } else if (bad) {
-        f |= c;
-      }
-    };
-    if (sel.kp_max) check(s.kp, sel.kp_strict ? !(s.kp < *sel.kp_max) : !(s.kp <= *sel.kp_max), kKp);
-    if (sel.dst_abs_max_nT) check(s.dst, sel.dst_inclusive ? !(std::abs(s.dst) <= *sel.dst_abs_max_nT) : !(std::abs(s.dst) < *sel.dst_abs_max_nT), kDst);
-    if (sel.ddst_dt_abs_max_nT_per_h) check(s.ddst_dt, !(std::abs(s.ddst_dt) < *sel.ddst_dt_abs_max_nT_per_h), kDstRate);
-    if (sel.imf_by_abs_max_nT) check(s.imf_by, !(std::abs(s.imf_by) < *sel.imf_by_abs_max_nT), kImfBy);
-    if (sel.mlt_window_h && !in_window(s.mlt_h, *sel.mlt_window_h)) f |= kMlt;
-    if (sel.abs_mlat_max_deg && std::abs(s.mlat_deg) > *sel.abs_mlat_max_deg) f |= kLatitude;
-    if (sel.sza_min_deg && s.sza_deg < *sel.sza_min_deg) f |= kSza;
-    if (missing) f |= kIndexMissing;
-    s.flags = f;
+    s.flags = selection_flags(sel, s.kp, s.dst, s.ddst_dt, s.imf_by, s.mlt_h, s.mlat_deg, s.sza_deg);
     for (Criterion c : {kKp, kDst, kDstRate, kImfBy, kMlt, kIndexMissing, kLatitude, kSza}) {
-      if (f & c) ++counts[criterion_name(c)];
+      if (s.flags & c) ++counts[criterion_name(c)];
     }
   }
   return counts;

@@ -11,7 +11,7 @@ Products::Products(const config::Config& c, zmq::context_t* shared)
 void Products::work(const bus::Message*) {
   for (const auto& due : writer_.plan(store_)) {
     if (stop_requested()) return;
-    attempt("product", due.scalar.date, [&] {
+    attempt("product", due.date, [&] {
       const store::ProductRecord p = writer_.write(store_, due);
       pub_.publish(bus::ProductDone{p.date, p.path, p.calibration_version});
       spdlog::info("event=product_done date={} rows={} version={}", p.date, p.rows, p.calibration_version);

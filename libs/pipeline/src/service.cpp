@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <csignal>
+#include <filesystem>
 
 namespace fgmcal::pipeline {
 namespace {
@@ -52,6 +53,13 @@ Service::Service(const config::Config& c, std::string name, const std::string& p
   sub_.on_reject([this](const std::string& why) { log_.warn("bus_message_rejected", "service={} reason={}", name_, why); });
   // Units that failed before a restart are tried again at once, and cleared when they succeed.
   for (const auto& f : store_.failures()) backoff_[f.kind + "/" + f.unit] = {static_cast<int>(f.attempts), started_};
+  // The configuration in force, with absolute paths: batch tools (fgmcal products --db) find
+  // the archive, pre-flight file, models and indices from the database alone.
+  try {
+    store_.set_cursor("pipeline", "config", cfg_.resolved(std::filesystem::current_path().string()).to_json().dump());
+  } catch (const std::exception& e) {
+    log_.warn("config_not_stored", "service={} error={}", name_, e.what());
+  }
 }
 
 int Service::run() {

@@ -1,93 +1,276 @@
-// The daily calibrated product (see writer.hpp): CSV with the calibrated
-// field in the FGM frame and in NEC, the model residuals, flags and the
-// calibration version.
+// Which days need a product, and writing one (see writer.hpp).
 #include "fgmcal/products/writer.hpp"
+
 
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <map>
 #include <sstream>
 
 #include "fgmcal/calib/daily.hpp"
 #include "fgmcal/core/files.hpp"
 #include "fgmcal/core/frames.hpp"
-#include "fgmcal/core/rotation.hpp"
+#include "fgmcal/core/sha256.hpp"
 #include "fgmcal/core/time.hpp"
+#include "fgmcal/dataset/dataset.hpp"
+#include "fgmcal/euler/run.hpp"
 #include "fgmcal/geomag/io.hpp"
+#include "fgmcal/products/files.hpp"
 #include "fgmcal/version.hpp"
 
 namespace fgmcal::products {
 namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace {
+
+double tai_of(const std::string& iso) {
+  return time::TaiTime::parse_iso_utc(iso).seconds_since_1958();
+}
+
+long day_number(const std::string& date) {
+  return static_cast<long>(std::floor(time::TaiTime::parse_iso_utc(date).mjd2000_utc() + 1e-9));
+}
+
+// The index values the day's Flags_Q depend on, every 10 minutes from an hour before to an hour after.
+std::string index_values_sha256(const auxdata::GeomagneticIndices& idx, double day_mjd) {
+  std::vector<double> v;
+  for (int k = -6; k <= 150; ++k) {
+    const double m = day_mjd + k / 144.0;
+    for (double x : {idx.kp(m), idx.dst(m), idx.ddst_dt(m), idx.imf_by(m)}) v.push_back(std::isfinite(x) ? x : -9.999e99);
+  }
+  return sha256::of(v.data(), v.size() * sizeof(double));
+}
+
+std::string folder_signature(const std::string& dir) {
+  std::ostringstream s;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(dir, ec)) {
+    if (!e.is_regular_file()) continue;
+    s << e.path().filename().string() << ':' << e.file_size() << ':'
+      << e.last_write_time().time_since_epoch().count() << ';';
+  }
+  return s.str();
+}
+
+}  // namespace
 
 Writer::Writer(const config::Config& c)
-    : cfg_(c), pre_(auxdata::Preflight::read(c.paths.preflight)),
-      model_(geomag::FieldModel::load(geomag::resolve_models(c.euler.models, c.paths.models))) {
+    : cfg_(c),
+      pre_(auxdata::Preflight::read(c.paths.preflight)),
+      model_files_(geomag::resolve_models(c.euler.models, c.paths.models)) {
+  model_ = geomag::FieldModel::load(model_files_);
   fs::create_directories(c.paths.products);
 }
 
-std::string Writer::path(const std::string& date) const {
-  return (fs::path(cfg_.paths.products) / ("MSS1A_FGM_CAL_" + date + ".csv")).string();
+std::string Writer::path(const std::string& date, long version) const {
+  return (fs::path(cfg_.paths.products) / product_file_name("FGM_LR_1B", date, version, cfg_.products.format)).string();
 }
 
-std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const std::string& to) const {
-  const auto segs = s.euler_segments();
-  std::map<std::string, long> have;
-  for (const auto& p : s.products(from, to)) have[p.date] = p.calibration_version;
+std::string Writer::file_sha256(const std::string& p) {
+  std::error_code ec;
+  const auto size = fs::file_size(p, ec);
+  const auto mtime = fs::last_write_time(p, ec).time_since_epoch().count();
+  const std::string key = std::to_string(size) + ":" + std::to_string(mtime);
+  auto it = hash_cache_.find(p);
+  if (it != hash_cache_.end() && it->second.first == key) return it->second.second;
+  const std::string h = sha256::of_file(p);
+  hash_cache_[p] = {key, h};
+  return h;
+}
+
+json Writer::input_files(const std::string& date) {
+  json files = json::array();
+  const std::string archive = cfg_.archive_file(date);
+  std::error_code ec;
+  files.push_back({{"kind", "telemetry"}, {"name", fs::path(archive).filename().string()},
+                   {"octets", static_cast<std::int64_t>(fs::file_size(archive, ec))}});
+  std::vector<std::string> idx;
+  for (const auto& e : fs::directory_iterator(cfg_.paths.indices, ec))
+    if (e.is_regular_file()) idx.push_back(e.path().string());
+  std::sort(idx.begin(), idx.end());
+  for (const auto& p : idx) files.push_back({{"kind", "indices"}, {"name", fs::path(p).filename().string()}});
+  files.push_back({{"kind", "preflight"}, {"name", fs::path(cfg_.paths.preflight).filename().string()},
+                   {"sha256", file_sha256(cfg_.paths.preflight)}});
+  for (const auto& m : model_files_)
+    files.push_back({{"kind", "model"}, {"name", fs::path(m).filename().string()}, {"sha256", file_sha256(m)}});
+  return files;
+}
+
+std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const std::string& to) {
+  // Indices may have been updated since the last plan.
+  const std::string sig = folder_signature(cfg_.paths.indices);
+  if (index_signature_ != sig || sig.empty()) {
+    idx_ = auxdata::GeomagneticIndices();
+    idx_.add_folder(cfg_.paths.indices);
+    index_signature_ = sig;
+  }
+  // Usable segments, and every segment made (usable or not).
+  struct Seg {
+    store::EulerRecord rec;
+    euler::SegmentSummary sum;
+    double t0, t1;
+  };
+  std::vector<Seg> segs;
+  for (auto& e : s.euler_segments()) {
+    const auto sum = euler::read_segment_record(e.record);
+    segs.push_back({e, sum, tai_of(e.start_utc), tai_of(e.end_utc)});
+  }
+  // Usable scalar days, by day number.
+  std::map<long, std::pair<store::ScalarRecord, calib::DayRecord>> usable;
+  const auto all_days = s.scalar_days();
+  for (const auto& d : all_days) {
+    calib::DayRecord r = calib::read_day_record(d.record);
+    if (r.usable) usable.emplace(day_number(d.date), std::pair{d, r});
+  }
+  std::map<std::string, store::ProductRecord> have;
+  for (auto& p : s.products(from, to)) have[p.date] = p;
+
   std::vector<DueDay> due;
   for (const auto& day : s.scalar_days(from, to)) {
-    if (!day.record.value("usable", false)) continue;
-    // The usable Euler segment holding the day.
-    const store::EulerRecord* seg = nullptr;
-    for (const auto& e : segs) {
-      const euler::SegmentSummary sum = euler::read_segment_record(e.record);
-      if (e.start_utc.substr(0, 10) <= day.date && day.date < e.end_utc.substr(0, 10) && sum.usable) seg = &e;
+    std::error_code ec;
+    if (!fs::exists(cfg_.archive_file(day.date), ec)) continue;
+    const double t0 = time::TaiTime::parse_iso_utc(day.date).seconds_since_1958(), t1 = t0 + 86400.0;
+    DueDay d;
+    d.date = day.date;
+    // The scalar calibration applied: the day's own, or the nearest usable day's.
+    const calib::DayRecord own = calib::read_day_record(day.record);
+    const long n = day_number(day.date);
+    const std::pair<store::ScalarRecord, calib::DayRecord>* applied = nullptr;
+    if (own.usable) {
+      applied = &usable.at(n);
+    } else {
+      long best = LONG_MAX;
+      for (const auto& [k, v] : usable)
+        if (std::labs(k - n) < best) {  // ties: the earlier day (map order)
+          best = std::labs(k - n);
+          applied = &v;
+        }
+      d.scalar_reason = own.reason.empty() ? "not usable" : own.reason;
     }
-    if (!seg) continue;
-    const long version = s.calibration_version(day.date, day.computed_utc, seg->start_utc, seg->computed_utc);
-    const auto it = have.find(day.date);
-    if (it != have.end() && it->second == version) continue;
-    due.push_back({day, *seg, version});
+    if (!applied) continue;  // no usable scalar calibration anywhere yet
+    d.scalar = {applied->second.date, own.usable, applied->second.parameters, applied->second.sigma};
+    d.scalar_record = applied->first.record;
+    // Euler: wait until a segment overlapping the day has been made; apply the usable ones
+    // overlapping it, and the nearest usable before and after it for the samples not covered.
+    bool made = false;
+    const Seg* before = nullptr;
+    const Seg* after = nullptr;
+    std::vector<const Seg*> use;
+    for (const auto& g : segs) {
+      if (g.t0 < t1 && g.t1 > t0) {
+        made = true;
+        if (g.sum.usable) use.push_back(&g);
+      } else if (g.sum.usable && g.t1 <= t0 && (!before || g.t1 > before->t1)) {
+        before = &g;
+      } else if (g.sum.usable && g.t0 >= t1 && (!after || g.t0 < after->t0)) {
+        after = &g;
+      }
+    }
+    if (!made) continue;
+    // Neighbours only where the overlapping usable segments leave part of the day uncovered.
+    std::vector<std::pair<double, double>> cover;
+    for (const Seg* g : use) cover.emplace_back(g->t0, g->t1);
+    std::sort(cover.begin(), cover.end());
+    double reach = t0;
+    for (const auto& [a, b] : cover)
+      if (a <= reach) reach = std::max(reach, b);
+    if (reach < t1) {
+      if (before) use.insert(use.begin(), before);
+      if (after) use.push_back(after);
+    }
+    if (use.empty()) continue;  // no usable segment anywhere yet
+    json seg_records = json::array();
+    for (const Seg* g : use) {
+      d.segments.push_back({g->t0, g->t1, g->rec.start_utc, g->rec.end_utc, g->sum.euler_deg, g->sum.sigma_arcsec});
+      d.segment_records.push_back(g->rec);
+      seg_records.push_back(g->rec.record);
+    }
+    d.inputs = {{"layout", kProductLayout},
+                {"format", cfg_.products.format},
+                {"date", d.date},
+                {"scalar", {{"applied_day", d.scalar.date}, {"record", d.scalar_record}}},
+                {"segments", seg_records},
+                {"index_values_sha256", index_values_sha256(idx_, static_cast<double>(n))},
+                {"selection", cfg_.euler.selection},
+                {"model_nmax", cfg_.euler.model_nmax},
+                {"files", input_files(d.date)}};
+    d.fingerprint = sha256::of(d.inputs.dump());
+    d.calibration_version = s.product_version(d.date, d.fingerprint, d.inputs);
+    const auto it = have.find(d.date);
+    if (it != have.end() && it->second.calibration_version == d.calibration_version && fs::exists(it->second.path, ec))
+      continue;
+    due.push_back(std::move(d));
   }
   return due;
 }
 
-store::ProductRecord Writer::write(store::Store& s, const DueDay& d) const {
-  const std::string& date = d.scalar.date;
-  const auto data = dataset::load({cfg_.archive_file(date)});
-  const auto scalar = calib::parameters_by_day(nlohmann::json::array({d.scalar.record}));
-  auxdata::GeomagneticIndices idx;
-  idx.add_folder(cfg_.paths.indices);
-  euler::GeometryStats st;
-  euler::GeometryOptions go;
-  go.model_nmax = cfg_.euler.model_nmax;
-  const double t0 = time::TaiTime::parse_iso_utc(date).seconds_since_1958();
-  const auto samples = euler::build_samples(data, scalar, pre_, model_, idx, t0, t0 + 86400.0, go, st);
-  const euler::SegmentSummary seg = euler::read_segment_record(d.segment.record);
-  const euler::Mat3 R = rotation::dcm_from_euler323_deg(seg.euler_deg);
-  std::ostringstream out;
-  out << "# MSS-1A FGM calibrated data, " << date << "; calibration version " << d.calibration_version << " (scalar "
-      << d.scalar.computed_utc << ", Euler segment " << d.segment.start_utc << " computed " << d.segment.computed_utc
-      << "), " << kSoftware << "\n";
-  out << "time_utc,mjd2000,lat_deg,lon_deg,r_km,B_FGM_1,B_FGM_2,B_FGM_3,B_N,B_E,B_C,F,dB_N,dB_E,dB_C,flags,calibration_version\n";
-  char line[512];
-  for (const auto& x : samples) {
-    const frames::Spherical sp = frames::spherical_from_cartesian(x.r_itrf_m);
-    const euler::Mat3 nec = frames::dcm_nec_from_itrf(sp);
-    const euler::Vec3 b = nec * (x.dcm_asc_itrf.transpose() * (R.transpose() * x.b_fgm));
-    const euler::Vec3 m = nec * x.b_model_itrf;
-    const auto w = static_cast<std::int64_t>(std::floor(x.t));
-    std::snprintf(line, sizeof line, "%s,%.8f,%.5f,%.5f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%.4f,%u,%ld\n",
-                  time::TaiTime::from_seconds(w, x.t - static_cast<double>(w)).iso_utc(3).c_str(), x.mjd2000,
-                  90.0 - sp.theta * frames::kRadToDeg, sp.phi * frames::kRadToDeg, sp.r / 1000.0, x.b_fgm.x(),
-                  x.b_fgm.y(), x.b_fgm.z(), b.x(), b.y(), b.z(), x.b_fgm.norm(), b.x() - m.x(), b.y() - m.y(),
-                  b.z() - m.z(), x.flags, d.calibration_version);
-    out << line;
+store::ProductRecord Writer::write(store::Store& s, const DueDay& d) {
+  const double t0 = time::TaiTime::parse_iso_utc(d.date).seconds_since_1958(), t1 = t0 + 86400.0;
+  const double m0 = static_cast<double>(day_number(d.date));
+  dataset::LoadOptions lo;
+  lo.from_mjd2000 = m0 - 1.0 / 1440.0;  // a minute either side: attitude and CDSM neighbours at midnight
+  lo.to_mjd2000 = m0 + 1.0 + 1.0 / 1440.0;
+  const dataset::Dataset data = dataset::load({cfg_.archive_file(d.date)}, lo);
+  DayInputs in;
+  in.data = &data;
+  in.preflight = &pre_;
+  in.indices = &idx_;
+  in.scalar = d.scalar;
+  in.segments = d.segments;
+  in.selection = euler::Selection::preset(cfg_.euler.selection);
+  geomag::EvalOptions lenient;
+  lenient.extrapolate = true;
+  const auto g = model_.coefficients(geomag::Source::internal, m0, lenient);
+  if (g.size() >= 3) in.dipole_axis = frames::dipole_axis(g[0], g[1], g[2]);
+  const DayColumns cols = compute_day(in, t0, t1);
+  last_counts_ = cols.counts;
+
+  ProductMeta meta;
+  meta.date = d.date;
+  meta.calibration_version = d.calibration_version;
+  meta.generation_date = time::now_utc();
+  meta.input_files = d.inputs.at("files");
+  meta.scalar = d.scalar;
+  meta.scalar_reason = d.scalar_reason;
+  meta.segments = d.segments;
+  meta.segment_records = d.segment_records;
+  meta.selection_name = cfg_.euler.selection;
+  meta.selection = in.selection;
+  for (const auto& m : model_files_) meta.model_files.push_back(fs::path(m).filename().string());
+  meta.model_nmax = cfg_.euler.model_nmax;
+
+  json files = json::array();
+  const std::string main = path(d.date, d.calibration_version);
+  std::string main_sha;
+  if (cfg_.products.format == "cdf") {
+    main_sha = write_product_cdf(main, cols, meta);
+    files.push_back({{"kind", "cdf"}, {"path", main}, {"sha256", main_sha}});
+  } else {
+    main_sha = write_product_csv(main, cols, meta);
+    files.push_back({{"kind", "csv"}, {"path", main}, {"sha256", main_sha}});
   }
-  const std::string file = path(date);
-  files::write_atomic(file, out.str());  // the product appears whole or not at all
-  const store::ProductRecord rec{date, file, d.calibration_version, static_cast<long>(samples.size()), ""};
+  const fs::path dir = cfg_.paths.products;
+  const std::string cal_cdf = (dir / product_file_name("FGM_CAL_1B", d.date, d.calibration_version, "cdf")).string();
+  const std::string cal_json = (dir / product_file_name("FGM_CAL_1B", d.date, d.calibration_version, "json")).string();
+  meta.product_file = fs::path(main).filename().string();
+  meta.product_sha256 = main_sha;
+  files.push_back({{"kind", "calibration_cdf"}, {"path", cal_cdf}, {"sha256", write_calibration_cdf(cal_cdf, cols, meta)}});
+  files.push_back({{"kind", "calibration_json"}, {"path", cal_json}, {"sha256", write_calibration_json(cal_json, cols, meta)}});
+
+  // Recorded in one transaction; then the files of the version it supersedes go.
+  std::vector<std::string> old;
+  for (const auto& p : s.products(d.date, d.date + "~"))
+    if (p.date == d.date)
+      for (const auto& f : p.files.empty() ? json::array({{{"path", p.path}}}) : p.files) old.push_back(f.at("path"));
+  store::ProductRecord rec{d.date, main, d.calibration_version, static_cast<long>(cols.n), meta.generation_date, main_sha, files};
   s.put_product(rec);
+  for (const auto& o : old) {
+    bool current = false;
+    for (const auto& f : files) current = current || f.at("path") == o;
+    std::error_code ec;
+    if (!current) fs::remove(o, ec);
+  }
   return rec;
 }
 

@@ -133,6 +133,31 @@ CREATE TABLE unit_failure (
   PRIMARY KEY (kind, unit)
 );
 )sql",
+    R"sql(
+CREATE TABLE product_version (
+  date TEXT NOT NULL,
+  fingerprint TEXT NOT NULL,
+  version INTEGER NOT NULL,
+  inputs_json TEXT NOT NULL,
+  created_utc TEXT NOT NULL,
+  PRIMARY KEY (date, fingerprint),
+  UNIQUE (date, version)
+);
+CREATE TABLE product_v5 (
+  date TEXT PRIMARY KEY,
+  path TEXT NOT NULL,
+  calibration_version INTEGER NOT NULL,
+  rows INTEGER NOT NULL,
+  written_utc TEXT NOT NULL,
+  sha256 TEXT NOT NULL DEFAULT '',
+  files_json TEXT NOT NULL DEFAULT '[]'
+);
+INSERT INTO product_v5 (date, path, calibration_version, rows, written_utc)
+  SELECT date, path, calibration_version, rows, written_utc FROM product;
+DROP TABLE product;
+ALTER TABLE product_v5 RENAME TO product;
+DROP TABLE calibration_version;
+)sql",
 };
 
 int open_flags(Store::Mode m) {
@@ -388,39 +413,41 @@ std::vector<EulerRecord> Store::euler_segments(const std::string& from, const st
   return out;
 }
 
-long Store::calibration_version(const std::string& sd, const std::string& sc, const std::string& es, const std::string& ec) {
+long Store::product_version(const std::string& date, const std::string& fingerprint, const nlohmann::json& inputs) {
   auto find = [&]() -> std::optional<long> {
-    SQLite::Statement q(db_,
-                        "SELECT id FROM calibration_version WHERE scalar_date = ? AND scalar_computed_utc = ? AND "
-                        "euler_start_utc = ? AND euler_computed_utc = ?");
-    SQLite::bind(q, sd, sc, es, ec);
+    SQLite::Statement q(db_, "SELECT version FROM product_version WHERE date = ? AND fingerprint = ?");
+    SQLite::bind(q, date, fingerprint);
     if (!q.executeStep()) return std::nullopt;
     return static_cast<long>(q.getColumn(0).getInt64());
   };
-  if (const auto id = find()) return *id;
+  if (const auto v = find()) return *v;
   SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  exec_bound(db_,
-             "INSERT OR IGNORE INTO calibration_version (scalar_date, scalar_computed_utc, euler_start_utc, "
-             "euler_computed_utc, created_utc) VALUES (?, ?, ?, ?, ?)",
-             sd, sc, es, ec, time::now_utc());
-  const long id = find().value();
+  if (const auto v = find()) return *v;  // another writer got there first
+  SQLite::Statement q(db_, "SELECT COALESCE(MAX(version), 0) + 1 FROM product_version WHERE date = ?");
+  q.bind(1, date);
+  q.executeStep();
+  const long v = static_cast<long>(q.getColumn(0).getInt64());
+  exec_bound(db_, "INSERT INTO product_version (date, fingerprint, version, inputs_json, created_utc) VALUES (?, ?, ?, ?, ?)",
+             date, fingerprint, i64(v), text(inputs), time::now_utc());
   tx.commit();
-  return id;
+  return v;
 }
 
 void Store::put_product(const ProductRecord& p) {
-  upsert(db_, "product", {"date", "path", "calibration_version", "rows", "written_utc"}, "date", p.date, p.path,
-         i64(p.calibration_version), i64(p.rows), stamp(p.written_utc));
+  upsert(db_, "product", {"date", "path", "calibration_version", "rows", "written_utc", "sha256", "files_json"}, "date",
+         p.date, p.path, i64(p.calibration_version), i64(p.rows), stamp(p.written_utc), p.sha256, text(p.files));
 }
 
 std::vector<ProductRecord> Store::products(const std::string& from, const std::string& to) {
-  SQLite::Statement q(db_, "SELECT date, path, calibration_version, rows, written_utc FROM product WHERE 1=1" +
-                               range_sql("date", from, to) + " ORDER BY date");
+  SQLite::Statement q(db_,
+                      "SELECT date, path, calibration_version, rows, written_utc, sha256, files_json FROM product WHERE 1=1" +
+                          range_sql("date", from, to) + " ORDER BY date");
   bind_range(q, from, to);
   std::vector<ProductRecord> out;
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), static_cast<long>(q.getColumn(2).getInt64()),
-                   static_cast<long>(q.getColumn(3).getInt64()), q.getColumn(4).getString()});
+                   static_cast<long>(q.getColumn(3).getInt64()), q.getColumn(4).getString(), q.getColumn(5).getString(),
+                   nlohmann::json::parse(q.getColumn(6).getString())});
   }
   return out;
 }

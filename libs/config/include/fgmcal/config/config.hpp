@@ -59,6 +59,11 @@ struct Euler {
   std::string external = "dst";     ///< none or dst
 };
 
+/// The daily products (ICD §7).
+struct Products {
+  std::string format = "cdf";  ///< cdf (ICD §7) or csv (the same columns as text)
+};
+
 /// CURVE authentication of the endpoints that are not on this host (ZeroMQ CURVE;
 /// key files from `fgmcal keygen DIR`). Loopback, ipc and inproc need none.
 struct Security {
@@ -79,6 +84,7 @@ struct Config {
   Ingest ingest;
   Scalar scalar;
   Euler euler;
+  Products products;
   Security security;
   Logging logging;
 

@@ -20,4 +20,26 @@ void truncate_durable(const std::string& path, std::uint64_t size);
 /// is written, fsync'd, renamed over `path`, and the folder fsync'd.
 void write_atomic(const std::string& path, std::string_view content);
 
+/// A file written whole or not at all, streamed: octets go to `path.part`
+/// through a buffer; commit() flushes, fsyncs, renames it over `path` and
+/// fsyncs the folder. Destroyed uncommitted, the temporary file is removed.
+class AtomicFile {
+ public:
+  explicit AtomicFile(std::string path);
+  ~AtomicFile();
+  AtomicFile(const AtomicFile&) = delete;
+  AtomicFile& operator=(const AtomicFile&) = delete;
+  void write(const void* data, std::size_t size);
+  void commit();
+  [[nodiscard]] std::uint64_t size() const { return written_; }
+
+ private:
+  void flush();
+  std::string path_, tmp_;
+  int fd_ = -1;
+  std::string buffer_;
+  std::uint64_t written_ = 0;
+  bool committed_ = false;
+};
+
 }  // namespace fgmcal::files

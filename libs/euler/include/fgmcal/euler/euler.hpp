@@ -106,6 +106,10 @@ struct Selection {
   static Selection preset(const std::string& name);
 };
 
+/// The criteria (bits of Criterion) one sample fails; a missing index sets kIndexMissing.
+std::uint32_t selection_flags(const Selection& sel, double kp, double dst, double ddst_dt, double imf_by, double mlt_h,
+                              double mlat_deg, double sza_deg);
+
 /// Sets the flags of each sample; returns the count of samples each criterion rejects.
 std::map<std::string, std::size_t> apply_selection(std::vector<VectorSample>& s, const Selection& sel);
 

@@ -1,44 +1,72 @@
-// The daily calibrated FGM product. A day has a product when it has a usable
-// scalar calibration and a usable Euler segment covering it; the product is
-// (re)written when it is missing or was made from an older calibration
-// version (a (scalar day, Euler segment) pair as computed). The store is the
-// source of truth: plan() reads what is due, write() makes one day's file
-// (written whole under a temporary name, fsync'd, renamed) and records it.
+// The daily products (ICD §7): the calibrated FGM file of a UTC day in CDF
+// (MSS1A_FGM_LR_1B_…_VVVV.cdf, or the CSV equivalent), and beside it the
+// calibration product of the day (MSS1A_FGM_CAL_1B_…_VVVV.cdf and .json).
+//
+// A day has a product when its archive holds FGM data, its scalar fit has
+// been made (usable or not), an Euler segment overlapping it has been made,
+// and some usable scalar day and usable segment exist to apply. The
+// calibration version VVVV counts per day (1, 2, …) one per distinct set of
+// inputs: the scalar record and segment records applied, the day's archive
+// (name and size), the index values over the day, the pre-flight file, the
+// field model, the selection and the product layout. The store is the source
+// of truth: plan() says what is due, write() makes one day's files (each
+// written whole under a temporary name, fsync'd, renamed) and records them
+// with their SHA-256 in one transaction, then removes the superseded ones.
 #pragma once
 
+#include <map>
 #include <string>
 #include <vector>
 
+#include "fgmcal/auxdata/indices.hpp"
 #include "fgmcal/auxdata/preflight.hpp"
 #include "fgmcal/config/config.hpp"
-#include "fgmcal/euler/run.hpp"
 #include "fgmcal/geomag/field_model.hpp"
+#include "fgmcal/products/day.hpp"
 #include "fgmcal/store/store.hpp"
 
 namespace fgmcal::products {
 
+/// Layout version of the product files (part of every calibration version's inputs).
+inline constexpr const char* kProductLayout = "MSS1A_FGM_LR_1B/1";
+
 /// A day whose product is due, with what it is made from.
 struct DueDay {
-  store::ScalarRecord scalar;
-  store::EulerRecord segment;
+  std::string date;
+  AppliedScalar scalar;
+  std::string scalar_reason;               ///< why the day's own fit is not applied ("" if it is)
+  nlohmann::json scalar_record;            ///< the record applied
+  std::vector<AppliedSegment> segments;    ///< usable segments that may apply (covering or nearest)
+  std::vector<store::EulerRecord> segment_records;
+  nlohmann::json inputs;                   ///< what the calibration version identifies
+  std::string fingerprint;                 ///< SHA-256 of `inputs`
   long calibration_version = 0;
 };
 
 class Writer {
  public:
-  /// Reads the pre-flight file and the reference model of the configuration.
+  /// Reads the pre-flight file, the reference model and the indices of the configuration.
   explicit Writer(const config::Config& c);
   /// Days in [from, to) (UTC dates; empty: no bound) whose product is missing or out of date.
-  std::vector<DueDay> plan(store::Store& s, const std::string& from = "", const std::string& to = "") const;
-  /// Writes the product of one day and records it in the store.
-  store::ProductRecord write(store::Store& s, const DueDay& d) const;
-  /// The file name of a day's product.
-  [[nodiscard]] std::string path(const std::string& date) const;
+  std::vector<DueDay> plan(store::Store& s, const std::string& from = "", const std::string& to = "");
+  /// Writes the product of one day and records it in the store; returns the record.
+  store::ProductRecord write(store::Store& s, const DueDay& d);
+  /// The file name of a day's product of a calibration version (ICD §7).
+  [[nodiscard]] std::string path(const std::string& date, long version) const;
+  /// Flag counts of the last day written (rows per flag name).
+  [[nodiscard]] const std::map<std::string, std::size_t>& last_counts() const { return last_counts_; }
 
  private:
+  std::string file_sha256(const std::string& path);
+  nlohmann::json input_files(const std::string& date);
   config::Config cfg_;
   auxdata::Preflight pre_;
   geomag::FieldModel model_;
+  std::vector<std::string> model_files_;
+  auxdata::GeomagneticIndices idx_;
+  std::string index_signature_;
+  std::map<std::string, std::pair<std::string, std::string>> hash_cache_;  // path → (size:mtime, sha256)
+  std::map<std::string, std::size_t> last_counts_;
 };
 
 }  // namespace fgmcal::products

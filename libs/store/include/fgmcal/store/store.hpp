@@ -18,7 +18,7 @@
 
 namespace fgmcal::store {
 
-inline constexpr int kSchemaVersion = 4;
+inline constexpr int kSchemaVersion = 5;
 
 struct IngestDay {
   std::string date;           ///< YYYY-MM-DD (UTC)
@@ -47,10 +47,12 @@ struct EulerRecord {
 };
 
 struct ProductRecord {
-  std::string date, path;
+  std::string date, path;      ///< path: the day's main product file
   long calibration_version = 0;
   long rows = 0;
   std::string written_utc;
+  std::string sha256;          ///< of the main file
+  nlohmann::json files = nlohmann::json::array();  ///< every file of the day: {kind, path, sha256}
 };
 
 struct PeriodogramRecord {
@@ -139,8 +141,9 @@ class Store {
 
   /// The calibration version for a (scalar day, Euler segment) pair as computed
   /// at the given times: an existing id, or a new one.
-  long calibration_version(const std::string& scalar_date, const std::string& scalar_computed_utc,
-                           const std::string& euler_start_utc, const std::string& euler_computed_utc);
+  /// The calibration version of a day's product made from the inputs of `fingerprint`
+  /// (described by `inputs`): the version recorded for them, or the day's next (1, 2, …).
+  long product_version(const std::string& date, const std::string& fingerprint, const nlohmann::json& inputs);
 
   void put_product(const ProductRecord& p);
   std::vector<ProductRecord> products(const std::string& from = "", const std::string& to = "");

@@ -1,0 +1,89 @@
+// The content of a day's calibrated product (ICD §7): one row per valid FGM
+// sample of the UTC day, as columns ready for the CDF and CSV writers, with
+// the flags of ICD §7.2 set from the data actually available.
+//
+// Conventions (ICD §2): B_FGM = calibrated sensor output in the orthogonal
+// FGM frame; B_ASC = R(ε)ᵀ B_FGM; B_CRF = R(q)ᵀ B_ASC with q the star-tracker
+// attitude at the sample; B_ITRF = C2T · B_CRF (IAU 2006/2000A); B_NEC from
+// the geocentric spherical frame at the GPS position. q_NEC_CRF is the unit
+// quaternion (scalar first, q0 ≥ 0) with R(q_NEC_CRF) = R_NEC_ITRF · C2T.
+// Geometry (attitude, position, Earth rotation) is evaluated at the tag plus
+// the scalar calibration's time shift, as in the Euler estimation.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "fgmcal/auxdata/indices.hpp"
+#include "fgmcal/auxdata/preflight.hpp"
+#include "fgmcal/calib/scalar.hpp"
+#include "fgmcal/dataset/dataset.hpp"
+#include "fgmcal/euler/euler.hpp"
+
+namespace fgmcal::products {
+
+inline constexpr double kFillDouble = -1.0e31;
+inline constexpr std::uint32_t kFillUint4 = 4294967295u;
+
+/// Flags_B bits (ICD §7.2).
+enum FlagB : std::uint32_t {
+  kNoAttitude = 1u << 0,
+  kAttitudeInterpolated = 1u << 1,
+  kScalarFromOtherDay = 1u << 2,
+  kEulerFromOtherSegment = 1u << 3,
+  kDfSpike = 1u << 4,
+};
+/// Flags_F bit 0: no CDSM sample within ±1 s.
+inline constexpr std::uint32_t kNoCdsm = 1u << 0;
+/// Flags_Q: the selection criteria (bits 0–5 of euler::Criterion).
+inline constexpr std::uint32_t kFlagsQMask = 0x3Fu;
+
+/// Thresholds of ICD §7.2.
+inline constexpr double kAttitudeGapInterpolatedS = 1.0;  ///< gaps longer than this are flagged interpolated
+inline constexpr double kAttitudeGapMaxS = 10.0;          ///< gaps longer than this: no attitude
+inline constexpr double kCdsmWindowS = 1.0;               ///< a CDSM sample within ±this, or F is FILLVAL
+inline constexpr double kSpikeSigmas = 5.0;               ///< |dF| > this × the robust σ of the day's dF
+/// GPS positions are interpolated (cubic Hermite with the velocities) across gaps up to this.
+inline constexpr double kPositionGapMaxS = 60.0;
+
+/// The scalar calibration applied to the day.
+struct AppliedScalar {
+  std::string date;                  ///< the day whose fit is applied
+  bool own_day = true;               ///< false: the nearest usable day's (Flags_B bit 2)
+  calib::ScalarParameters parameters, sigma;
+};
+
+/// A usable Euler segment that may be applied.
+struct AppliedSegment {
+  double t0 = 0.0, t1 = 0.0;         ///< [s] TAI since 1958, [t0, t1)
+  std::string start_utc, end_utc;
+  std::array<double, 3> euler_deg{}, sigma_arcsec{};
+};
+
+struct DayInputs {
+  const dataset::Dataset* data = nullptr;
+  const auxdata::Preflight* preflight = nullptr;
+  const auxdata::GeomagneticIndices* indices = nullptr;
+  AppliedScalar scalar;
+  std::vector<AppliedSegment> segments;  ///< at least one
+  euler::Selection selection;
+  euler::Vec3 dipole_axis = euler::Vec3::UnitZ();  ///< of the reference model (for MLT)
+};
+
+struct DayColumns {
+  std::size_t n = 0;
+  std::vector<double> mjd2000, epoch, latitude_deg, longitude_deg, radius_m, f_nT, df_nT;
+  std::vector<double> b_fgm, b_nec, q_nec_crf;  ///< 3, 3 and 4 values per row
+  std::vector<std::uint32_t> flags_b, flags_f, flags_q;
+  std::vector<std::size_t> segment;  ///< index into DayInputs::segments applied to each row
+  double df_robust_sigma_nT = 0.0;   ///< of the day's dF (the spike threshold / kSpikeSigmas)
+  std::map<std::string, std::size_t> counts;  ///< rows per flag name
+};
+
+/// The product rows of the FGM samples in [t_from, t_to) (TAI seconds since 1958).
+DayColumns compute_day(const DayInputs& in, double t_from, double t_to);
+
+}  // namespace fgmcal::products

@@ -1,0 +1,409 @@
+// The daily product (ICD §7) on a simulated day: every flag bit against the
+// simulator's truth and the gaps and faults put in, and every variable and
+// attribute of the CDF as the users' reader (jcdf) lists it.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "fgmcal/calib/daily.hpp"
+#include "fgmcal/cdf/writer.hpp"
+#include "fgmcal/core/frames.hpp"
+#include "fgmcal/core/rotation.hpp"
+#include "fgmcal/core/sha256.hpp"
+#include "fgmcal/geomag/field_model.hpp"
+#include "fgmcal/products/day.hpp"
+#include "fgmcal/products/files.hpp"
+#include "../support/jcdf.hpp"
+#include "../support/csv.hpp"
+#include "../support/sim.hpp"
+
+namespace fs = std::filesystem;
+using namespace fgmcal;
+using nlohmann::json;
+
+namespace {
+
+constexpr double kT0 = 0.0;  // offsets of the stretches below, from the first FGM tag [s]
+constexpr double kAscOutFrom = 20000, kAscOutTo = 20120;        // ASC removed: a 121 s gap
+constexpr double kAscThinFrom = 30000, kAscThinTo = 30600;      // every ASC sample but one in five: 5 s gaps
+constexpr double kCdsmOutFrom = 40000, kCdsmOutTo = 40060;      // CDSM removed
+const std::set<long> kSpikes{5000, 50001, 70000};                // FGM samples scaled by 1.001 (~40 nT in |B|)
+
+struct Day {
+  dataset::Dataset data;
+  auxdata::Preflight pre;
+  auxdata::GeomagneticIndices idx;
+  json truth;
+  calib::DayResult fit;
+  double t0 = 0;       // 00:00 UTC of the day (TAI seconds)
+  double first = 0;    // first FGM tag
+};
+
+// One simulated day at 1 Hz without link faults; the stretches above taken out afterwards.
+const Day& day() {
+  static const Day d = [] {
+    Day x;
+    json sc;
+    sc["swarm"] = {{"enabled", false}};
+    sc["faults"] = test::no_faults();
+    const fs::path dir = test::run_sim("products", 1, 1.0, 21, sc);
+    x.data = dataset::load({(dir / "telemetry").string()});
+    x.pre = auxdata::Preflight::read((dir / "preflight.json").string());
+    x.idx.add_folder((dir / "indices").string());
+    x.truth = test::read_json(dir / "truth.json");
+    fs::remove_all(dir);
+    x.fit = calib::calibrate_days(x.data, x.pre, {}).at(0);
+    x.t0 = time::TaiTime::parse_iso_utc("2023-11-20").seconds_since_1958();
+    x.first = x.data.fgm.front().t;
+    auto out = [&](auto& series, double a, double b, int keep_every) {
+      std::erase_if(series, [&, k = 0](const auto& s) mutable {
+        if (s.t < x.first + a || s.t >= x.first + b) return false;
+        return keep_every == 0 || (k++ % keep_every) != 0;
+      });
+    };
+    out(x.data.asc, kAscOutFrom, kAscOutTo, 0);
+    out(x.data.asc, kAscThinFrom, kAscThinTo, 5);
+    out(x.data.cdsm, kCdsmOutFrom, kCdsmOutTo, 0);
+    for (long i : kSpikes)
+      for (double& v : x.data.fgm[static_cast<std::size_t>(i)].f_raw_nT) v *= 1.001;
+    return x;
+  }();
+  return d;
+}
+
+products::DayInputs inputs(const Day& d, bool own_day, double segment_end) {
+  products::DayInputs in;
+  in.data = &d.data;
+  in.preflight = &d.pre;
+  in.indices = &d.idx;
+  in.scalar = {"2023-11-20", own_day, d.fit.fit.parameters, d.fit.fit.sigma};
+  const auto e = d.truth["euler_deg"].get<std::array<double, 3>>();
+  in.segments.push_back({d.t0, segment_end, "2023-11-20T00:00:00Z", "2023-11-20T12:00:00Z", e, {0.1, 0.2, 0.3}});
+  in.selection = euler::Selection::preset("night");
+  const std::string models = std::string(FGMCAL_SOURCE_DIR) + "/config/models/";
+  const auto model = geomag::FieldModel::load({models + "CHAOS-7.18_core.shc", models + "CHAOS-7_static.shc"});
+  geomag::EvalOptions lenient;
+  lenient.extrapolate = true;
+  const auto g = model.coefficients(geomag::Source::internal, 8724.0, lenient);
+  in.dipole_axis = frames::dipole_axis(g[0], g[1], g[2]);
+  return in;
+}
+
+// Distance from t to the nearest sample of a series.
+template <class S>
+double nearest(const std::vector<S>& v, double t) {
+  const std::size_t k = dataset::lower_index(v, t);
+  double d = INFINITY;
+  if (k < v.size()) d = v[k].t - t;
+  if (k > 0) d = std::min(d, t - v[k - 1].t);
+  return d;
+}
+
+}  // namespace
+
+TEST(ProductDay, EveryFlagBitIsSetExactlyWhereTheTruthSaysSo) {
+  const Day& d = day();
+  const double half = d.t0 + 43200.0;
+  const auto c = products::compute_day(inputs(d, true, half), d.t0, d.t0 + 86400.0);
+  ASSERT_EQ(c.n, d.data.fgm.size());
+  std::map<std::string, std::size_t> seen;
+  for (std::size_t i = 0; i < c.n; ++i) {
+    const double t = d.data.fgm[i].t, rel = t - d.first;
+    // Attitude: the gap around the sample between two valid star-tracker samples.
+    const std::size_t k = dataset::lower_index(d.data.asc, t - 1e-6);
+    const bool at_tag = k < d.data.asc.size() && std::abs(d.data.asc[k].t - t) < 1e-6;
+    const double gap = (k == 0 || k >= d.data.asc.size()) ? INFINITY : d.data.asc[k].t - d.data.asc[k - 1].t;
+    const bool no_att = !at_tag && gap > 10.0;
+    const bool interp = !at_tag && gap > 1.0 && gap <= 10.0;
+    // The stretches put in are exactly where these apply.
+    if (no_att) {
+      EXPECT_TRUE(rel > kAscOutFrom - 1 && rel < kAscOutTo) << i;
+    }
+    if (interp) {
+      EXPECT_TRUE(rel > kAscThinFrom - 1 && rel < kAscThinTo + 5) << i;
+    }
+    const bool no_cdsm = nearest(d.data.cdsm, t) > 1.0 + 1e-6;
+    if (no_cdsm) {
+      EXPECT_TRUE(rel > kCdsmOutFrom && rel < kCdsmOutTo - 1) << i;
+    }
+    std::uint32_t want_b = (no_att ? 1u : 0u) | (interp ? 2u : 0u) | (t >= half ? 8u : 0u) |
+                           (kSpikes.count(static_cast<long>(i)) ? 16u : 0u);
+    EXPECT_EQ(c.flags_b[i], want_b) << "row " << i << " t+" << rel;
+    EXPECT_EQ(c.flags_f[i], no_cdsm ? 1u : 0u) << "row " << i;
+    if (no_att) {
+      EXPECT_EQ(c.b_nec[3 * i], products::kFillDouble);
+      EXPECT_EQ(c.q_nec_crf[4 * i], products::kFillDouble);
+    } else {
+      EXPECT_NE(c.b_nec[3 * i], products::kFillDouble);
+    }
+    EXPECT_EQ(c.f_nT[i] == products::kFillDouble, no_cdsm);
+    // Flags_Q from the indices and the night selection (Kp < 2, |Dst| < 15 nT, |By| < 3 nT, MLT 21–03 h).
+    const double m = c.mjd2000[i];
+    const double kp = d.idx.kp(m), dst = d.idx.dst(m), by = d.idx.imf_by(m);
+    std::uint32_t want_q = 0;
+    if (!std::isfinite(kp) || !std::isfinite(dst) || !std::isfinite(by)) want_q |= 32u;
+    if (std::isfinite(kp) && !(kp < 2.0)) want_q |= 1u;
+    if (std::isfinite(dst) && !(std::abs(dst) < 15.0)) want_q |= 2u;
+    if (std::isfinite(by) && !(std::abs(by) < 3.0)) want_q |= 8u;
+    EXPECT_EQ(c.flags_q[i] & ~16u, want_q) << "row " << i;
+    static const char* kQ[] = {"q0", "q1", "q2", "q3", "q4", "q5"};
+    static const char* kB[] = {"b0", "b1", "b2", "b3", "b4"};
+    for (std::uint32_t bit = 0; bit < 6; ++bit)
+      if (c.flags_q[i] & (1u << bit)) ++seen[kQ[bit]];
+    for (std::uint32_t bit = 0; bit < 5; ++bit)
+      if (c.flags_b[i] & (1u << bit)) ++seen[kB[bit]];
+  }
+  // Each bit of Flags_B occurs, and the counts are those of the stretches.
+  EXPECT_EQ(seen["b0"], 120u);  // tags 20000…20119 lie strictly inside the 121 s gap
+  EXPECT_GT(seen["b1"], 400u);
+  EXPECT_EQ(seen["b3"], c.n - static_cast<std::size_t>(std::count_if(d.data.fgm.begin(), d.data.fgm.end(),
+                                                                        [&](const auto& f) { return f.t < half; })));
+  EXPECT_EQ(seen["b4"], kSpikes.size());
+  EXPECT_GT(seen["q4"], 0u);  // day side
+  EXPECT_LT(seen["q4"], c.n);
+  EXPECT_EQ(c.counts.at("no_cdsm"), 58u);  // tags 40001…40058: the neighbours 40000−1 and 40060 are > 1 s away
+  // The day's own fit not usable: every row says so.
+  const auto other = products::compute_day(inputs(d, false, d.t0 + 86400.0), d.t0, d.t0 + 86400.0);
+  for (std::size_t i = 0; i < other.n; ++i) ASSERT_EQ(other.flags_b[i] & 12u, 4u) << i;
+}
+
+TEST(ProductDay, VectorsFollowTheFramesOfTheIcd) {
+  const Day& d = day();
+  const auto c = products::compute_day(inputs(d, true, d.t0 + 86400.0), d.t0, d.t0 + 86400.0);
+  const auto e = d.truth["euler_deg"].get<std::array<double, 3>>();
+  const double r = frames::kDegToRad;
+  const euler::Mat3 RE = rotation::dcm_from_euler323({e[0] * r, e[1] * r, e[2] * r});
+  int checked = 0;
+  for (std::size_t i = 0; i < c.n; i += 1013) {
+    if (c.flags_b[i] & 3u) continue;
+    const double t = d.data.fgm[i].t;
+    const auto& a = d.data.asc[dataset::lower_index(d.data.asc, t - 1e-6)];
+    ASSERT_NEAR(a.t, t, 1e-6);
+    const double q0 = a.q[0], q1 = a.q[1], q2 = a.q[2], q3 = a.q[3];
+    euler::Mat3 Rq;  // ICD §2, typed in
+    Rq << 1 - 2 * (q2 * q2 + q3 * q3), 2 * (q1 * q2 + q0 * q3), 2 * (q1 * q3 - q0 * q2), 2 * (q1 * q2 - q0 * q3),
+        1 - 2 * (q1 * q1 + q3 * q3), 2 * (q2 * q3 + q0 * q1), 2 * (q1 * q3 + q0 * q2), 2 * (q2 * q3 - q0 * q1),
+        1 - 2 * (q1 * q1 + q2 * q2);
+    const auto& g = d.data.gps[dataset::lower_index(d.data.gps, t - 1e-6)];
+    const euler::Vec3 pos(g.r_itrf_m[0], g.r_itrf_m[1], g.r_itrf_m[2]);
+    const auto w = static_cast<std::int64_t>(t);
+    const euler::Mat3 C = frames::dcm_itrf_from_crf(time::TaiTime::from_seconds(w, t - w));  // full eraC2t06a
+    // NEC by hand: N = −θ̂, E = φ̂, C = −r̂.
+    const double th = std::acos(pos.z() / pos.norm()), ph = std::atan2(pos.y(), pos.x());
+    const euler::Vec3 rh(std::sin(th) * std::cos(ph), std::sin(th) * std::sin(ph), std::cos(th));
+    const euler::Vec3 thh(std::cos(th) * std::cos(ph), std::cos(th) * std::sin(ph), -std::sin(th)), phh(-std::sin(ph), std::cos(ph), 0);
+    euler::Mat3 nec;
+    nec.row(0) = -thh;
+    nec.row(1) = phh;
+    nec.row(2) = -rh;
+    const euler::Vec3 bf(c.b_fgm[3 * i], c.b_fgm[3 * i + 1], c.b_fgm[3 * i + 2]);
+    const euler::Vec3 want = nec * C * Rq.transpose() * RE.transpose() * bf;
+    // Cached C2T (< 1e-11 rad) of a 50 µT field: 1e-6 nT; 1e-5 nT leaves room for rounding.
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(c.b_nec[3 * i + k], want[k], 1e-5) << i;
+    // R(q_NEC_CRF) with the ICD's formula equals NEC · C2T.
+    const double p0 = c.q_nec_crf[4 * i], p1 = c.q_nec_crf[4 * i + 1], p2 = c.q_nec_crf[4 * i + 2], p3 = c.q_nec_crf[4 * i + 3];
+    euler::Mat3 Rp;
+    Rp << 1 - 2 * (p2 * p2 + p3 * p3), 2 * (p1 * p2 + p0 * p3), 2 * (p1 * p3 - p0 * p2), 2 * (p1 * p2 - p0 * p3),
+        1 - 2 * (p1 * p1 + p3 * p3), 2 * (p2 * p3 + p0 * p1), 2 * (p1 * p3 + p0 * p2), 2 * (p2 * p3 - p0 * p1),
+        1 - 2 * (p1 * p1 + p2 * p2);
+    EXPECT_LT((Rp - nec * C).cwiseAbs().maxCoeff(), 1e-9) << i;
+    EXPECT_GE(p0, 0.0);
+    EXPECT_NEAR(p0 * p0 + p1 * p1 + p2 * p2 + p3 * p3, 1.0, 1e-12);
+    // Position: geocentric latitude, longitude −180…180, radius.
+    EXPECT_NEAR(c.latitude_deg[i], 90.0 - th / r, 1e-9);
+    EXPECT_NEAR(c.longitude_deg[i], ph / r, 1e-9);
+    EXPECT_NEAR(c.radius_m[i], pos.norm(), 1e-6);
+    // F: the CDSM sample of the same tag (1 Hz, aligned); dF = F − |B_FGM|.
+    const auto& f = d.data.cdsm[dataset::lower_index(d.data.cdsm, t - 1e-6)];
+    if (std::abs(f.t - t) < 1e-6) {
+      EXPECT_EQ(c.f_nT[i], f.f_nT);
+      EXPECT_NEAR(c.df_nT[i], f.f_nT - bf.norm(), 1e-9);
+    }
+    ++checked;
+  }
+  EXPECT_GT(checked, 60);
+}
+
+namespace {
+
+// What the ICD says each zVariable is: CDF type (as jcdf names it), dimensions, units.
+struct Expect {
+  const char* name;
+  const char* type;
+  const char* dims;
+  const char* units;
+};
+const Expect kVariables[] = {
+    {"Timestamp", "EPOCH", "0:[]", "ms"},     {"Latitude", "DOUBLE", "0:[]", "deg"}, {"Longitude", "DOUBLE", "0:[]", "deg"},
+    {"Radius", "DOUBLE", "0:[]", "m"},        {"F", "DOUBLE", "0:[]", "nT"},         {"dF", "DOUBLE", "0:[]", "nT"},
+    {"B_FGM", "DOUBLE", "1:[3]", "nT"},       {"B_NEC", "DOUBLE", "1:[3]", "nT"},    {"q_NEC_CRF", "DOUBLE", "1:[4]", "-"},
+    {"Flags_B", "UINT4", "0:[]", "-"},        {"Flags_F", "UINT4", "0:[]", "-"},     {"Flags_Q", "UINT4", "0:[]", "-"},
+};
+
+}  // namespace
+
+TEST(ProductCdf, TheUsersReaderListsEveryVariableAndAttributeAsMeant) {
+  const Day& d = day();
+  const auto c = products::compute_day(inputs(d, true, d.t0 + 43200.0), d.t0, d.t0 + 86400.0);
+  products::ProductMeta m;
+  m.date = "2023-11-20";
+  m.calibration_version = 7;
+  m.generation_date = "2026-01-02T03:04:05.000Z";
+  m.input_files = json::array({{{"kind", "telemetry"}, {"name", "MSS1A_2023-11-20.bin"}, {"octets", 123}}});
+  m.scalar = inputs(d, true, 0).scalar;
+  m.segments = inputs(d, true, d.t0 + 43200.0).segments;
+  m.selection_name = "night";
+  m.selection = euler::Selection::preset("night");
+  m.model_files = {"CHAOS-7.18_core.shc", "CHAOS-7_static.shc"};
+  m.model_nmax = 60;
+  const fs::path dir = fs::temp_directory_path() / "fgmcal-test-product-cdf";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const std::string name = products::product_file_name("FGM_LR_1B", m.date, m.calibration_version, "cdf");
+  EXPECT_EQ(name, "MSS1A_FGM_LR_1B_20231120T000000_20231120T235959_0007.cdf");
+  const std::string path = (dir / name).string();
+  const std::string sha = products::write_product_cdf(path, c, m);
+  EXPECT_EQ(sha, sha256::of_file(path));
+  EXPECT_FALSE(fs::exists(path + ".part"));
+
+  const test::JcdfListing l = test::jcdf_list(path);
+  // Global attributes of ICD §7.3.
+  for (const char* g : {"Project", "Mission", "Satellite", "Instrument", "Product_type", "Calibration_version",
+                        "Software_version", "Generation_date", "Input_files", "Scalar_parameters", "Euler_angles_deg",
+                        "Reference_model", "Selection"}) {
+    ASSERT_TRUE(l.globals.count(g)) << g;
+    EXPECT_FALSE(l.globals.at(g).empty()) << g;
+  }
+  EXPECT_EQ(l.globals.at("Mission"), std::vector<std::string>{"MSS-1"});
+  EXPECT_EQ(l.globals.at("Satellite"), std::vector<std::string>{"A"});
+  EXPECT_EQ(l.globals.at("Instrument"), std::vector<std::string>{"FGM"});
+  EXPECT_EQ(l.globals.at("Product_type"), std::vector<std::string>{"FGM_LR_1B"});
+  EXPECT_EQ(l.globals.at("Calibration_version"), std::vector<std::string>{"7"});
+  EXPECT_EQ(l.globals.at("Generation_date"), std::vector<std::string>{m.generation_date});
+  EXPECT_EQ(l.globals.at("Input_files"), products::input_file_entries(m));
+  EXPECT_EQ(l.globals.at("Scalar_parameters"), products::scalar_parameter_entries(m));
+  EXPECT_EQ(l.globals.at("Euler_angles_deg").size(), 1u);
+  EXPECT_NE(l.globals.at("Euler_angles_deg")[0].find("2023-11-20T00:00:00Z to 2023-11-20T12:00:00Z"), std::string::npos);
+
+  ASSERT_EQ(l.variables.size(), std::size(kVariables));
+  for (std::size_t k = 0; k < std::size(kVariables); ++k) {
+    const auto& e = kVariables[k];
+    const auto& v = l.variables[k];
+    SCOPED_TRACE(e.name);
+    EXPECT_EQ(v.name, e.name);
+    EXPECT_EQ(v.type, e.type);
+    EXPECT_EQ(v.dims, e.dims);
+    EXPECT_EQ(v.attrs.at("UNITS"), e.units);
+    EXPECT_EQ(v.attrs.at("FIELDNAM"), e.name);
+    EXPECT_FALSE(v.attrs.at("CATDESC").empty());
+    EXPECT_TRUE(v.attrs.at("VAR_TYPE") == "data" || v.attrs.at("VAR_TYPE") == "support_data");
+    if (k == 0) {
+      EXPECT_EQ(v.attrs.count("DEPEND_0"), 0u);
+    } else {
+      EXPECT_EQ(v.attrs.at("DEPEND_0"), "Timestamp");
+    }
+    for (const char* a : {"FILLVAL", "VALIDMIN", "VALIDMAX", "FORMAT", "LABLAXIS"}) EXPECT_TRUE(v.attrs.count(a)) << a;
+    if (std::string(e.type) == "DOUBLE") {
+      EXPECT_EQ(v.attrs.at("FILLVAL"), "-1.0E31");
+    }
+    if (std::string(e.type) == "UINT4") {
+      EXPECT_EQ(v.attrs.at("FILLVAL"), "4294967295");
+    }
+    ASSERT_EQ(v.records.size(), c.n);
+  }
+  // Every value, as the reader gives it back (Java prints doubles so that they parse back exactly).
+  auto col = [&](const char* n, const std::vector<double>& x, std::size_t width) {
+    const auto& v = l.var(n);
+    for (std::size_t i = 0; i < c.n; ++i) {
+      const auto got = test::jcdf_numbers(v.records[i]);
+      ASSERT_EQ(got.size(), width) << n << " " << i;
+      for (std::size_t k = 0; k < width; ++k) ASSERT_EQ(got[k], x[width * i + k]) << n << " row " << i;
+    }
+  };
+  col("Latitude", c.latitude_deg, 1);
+  col("Longitude", c.longitude_deg, 1);
+  col("Radius", c.radius_m, 1);
+  col("F", c.f_nT, 1);
+  col("dF", c.df_nT, 1);
+  col("B_FGM", c.b_fgm, 3);
+  col("B_NEC", c.b_nec, 3);
+  col("q_NEC_CRF", c.q_nec_crf, 4);
+  for (const auto& [n, x] : {std::pair{"Flags_B", &c.flags_b}, std::pair{"Flags_F", &c.flags_f}, std::pair{"Flags_Q", &c.flags_q}}) {
+    const auto& v = l.var(n);
+    for (std::size_t i = 0; i < c.n; ++i) ASSERT_EQ(v.records[i], std::to_string((*x)[i])) << n << " row " << i;
+  }
+  // Timestamps: jcdf prints CDF_EPOCH to the millisecond; the samples are on whole seconds.
+  const auto& ts = l.var("Timestamp");
+  for (std::size_t i = 0; i < c.n; i += 577) {
+    const std::string iso = ts.records[i] + "Z";
+    EXPECT_EQ(time::TaiTime::parse_iso_utc(iso).iso_utc(3), time::TaiTime::from_mjd2000_utc(c.mjd2000[i]).iso_utc(3)) << i;
+  }
+  // The same inputs give the same bytes.
+  fs::create_directories(dir / "again");
+  EXPECT_EQ(products::write_product_cdf((dir / "again" / name).string(), c, m), sha);
+
+  // The calibration product beside it, read the same way.
+  m.product_file = name;
+  m.product_sha256 = sha;
+  const std::string cal = (dir / products::product_file_name("FGM_CAL_1B", m.date, 7, "cdf")).string();
+  products::write_calibration_cdf(cal, c, m);
+  const test::JcdfListing lc = test::jcdf_list(cal);
+  EXPECT_EQ(lc.globals.at("Product_file"), std::vector<std::string>{name});
+  const auto off = test::jcdf_numbers(lc.var("Offsets").records.at(0));
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(off[k], d.fit.fit.parameters.offsets_nT[k]);
+  const auto sig = test::jcdf_numbers(lc.var("Offsets_sigma").records.at(0));
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(sig[k], d.fit.fit.sigma.offsets_nT[k]);
+  const auto eu = test::jcdf_numbers(lc.var("Euler_angles").records.at(0));
+  for (int k = 0; k < 3; ++k) EXPECT_EQ(eu[k], m.segments[0].euler_deg[k]);
+  EXPECT_EQ(lc.var("Euler_angles").attrs.at("DEPEND_0"), "Segment_start");
+  EXPECT_EQ(lc.var("HK_coupling").dims, "2:[3,5]");
+  const json cj = products::calibration_json(c, m);
+  EXPECT_EQ(cj["scalar"]["offsets_nT"][0].get<double>(), d.fit.fit.parameters.offsets_nT[0]);
+  EXPECT_EQ(cj["product"]["rows"].get<std::size_t>(), c.n);
+  fs::remove_all(dir);
+}
+
+TEST(ProductCsv, SameRowsFlagsAndRealF) {
+  const Day& d = day();
+  const auto c = products::compute_day(inputs(d, true, d.t0 + 86400.0), d.t0, d.t0 + 86400.0);
+  products::ProductMeta m;
+  m.date = "2023-11-20";
+  m.calibration_version = 1;
+  m.scalar = inputs(d, true, 0).scalar;
+  m.selection = euler::Selection::preset("night");
+  const fs::path p = fs::temp_directory_path() / "fgmcal-test-product.csv";
+  products::write_product_csv(p.string(), c, m);
+  std::ifstream in(p);
+  std::string line;
+  std::size_t rows = 0, comments = 0;
+  bool header = false;
+  while (std::getline(in, line)) {
+    if (line[0] == '#') {
+      ++comments;
+      continue;
+    }
+    if (!header) {
+      EXPECT_EQ(line, "Timestamp,Latitude,Longitude,Radius,F,dF,B_FGM_1,B_FGM_2,B_FGM_3,B_N,B_E,B_C,q0,q1,q2,q3,Flags_B,Flags_F,Flags_Q");
+      header = true;
+      continue;
+    }
+    const auto f = test::split(line, ',');
+    ASSERT_EQ(f.size(), 19u);
+    const double F = std::stod(f[4]);
+    if (c.f_nT[rows] == products::kFillDouble) {
+      EXPECT_EQ(f[4], "-1.0E31");
+    } else {
+      EXPECT_NEAR(F, c.f_nT[rows], 5e-5);  // printed to 0.1 pT
+    }
+    EXPECT_EQ(std::stoul(f[16]), c.flags_b[rows]);
+    EXPECT_EQ(std::stoul(f[17]), c.flags_f[rows]);
+    EXPECT_EQ(std::stoul(f[18]), c.flags_q[rows]);
+    ++rows;
+  }
+  EXPECT_EQ(rows, c.n);
+  EXPECT_GE(comments, 3u);
+  fs::remove(p);
+}
