@@ -21,3 +21,7 @@ target_compile_definitions(bench-euler PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE
 add_executable(bench-invert bench_invert.cpp)
 target_link_libraries(bench-invert PRIVATE fgmcal::invert fgmcal::geomag fgmcal::warnings)
 target_compile_definitions(bench-invert PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(bench-products bench_products.cpp)
+target_link_libraries(bench-products PRIVATE fgmcal::products fgmcal::calib fgmcal::sim fgmcal::warnings)
+target_compile_definitions(bench-products PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
