@@ -7,7 +7,8 @@ set -euo pipefail
 packages=(
   cmake g++ make pkg-config python3
   libeigen3-dev libceres-dev
-  libzmq3-dev cppzmq-dev libsodium-dev
+  libzmq3-dev cppzmq-dev
+  libssl-dev   # SHA-256 of the products
   nlohmann-json3-dev
   libsqlite3-dev sqlite3 libsqlitecpp-dev
   libspdlog-dev libfmt-dev

@@ -11,4 +11,4 @@ add_library(fgmcal_core
 )
 add_library(fgmcal::core ALIAS fgmcal_core)
 target_include_directories(fgmcal_core PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
-target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen PRIVATE PkgConfig::ERFA PkgConfig::SODIUM fgmcal::warnings)
+target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen PRIVATE PkgConfig::ERFA OpenSSL::Crypto fgmcal::warnings)

@@ -333,10 +333,24 @@ std::string Writer::write(const std::string& path) const {
       const std::size_t m = std::min(kBlock, n - i);
       block.resize(m * es);
       if constexpr (std::endian::native == std::endian::little) {
-        for (std::size_t k = 0; k < m; ++k) {
-          const unsigned char* s = src + (i + k) * es;
-          unsigned char* d = block.data() + k * es;
-          for (std::size_t j = 0; j < es; ++j) d[j] = s[es - 1 - j];
+        const unsigned char* s = src + i * es;
+        unsigned char* d = block.data();
+        if (es == 8) {
+          for (std::size_t k = 0; k < m; ++k) {
+            std::uint64_t u;
+            std::memcpy(&u, s + 8 * k, 8);
+            u = __builtin_bswap64(u);
+            std::memcpy(d + 8 * k, &u, 8);
+          }
+        } else if (es == 4) {
+          for (std::size_t k = 0; k < m; ++k) {
+            std::uint32_t u;
+            std::memcpy(&u, s + 4 * k, 4);
+            u = __builtin_bswap32(u);
+            std::memcpy(d + 4 * k, &u, 4);
+          }
+        } else {
+          std::memcpy(d, s, m * es);  // one-octet elements
         }
       } else {
         std::memcpy(block.data(), src + i * es, m * es);

@@ -67,11 +67,25 @@ Mat3 CrfToItrf::operator()(const time::TaiTime& t, const time::EopValue& eop) {
     }
     c2i_b_ = c2i_at(static_cast<double>(slot + 1) * step_s_);
     slot_ = slot;
+    // TAI − UTC over the slot: constant unless a leap second falls inside it.
+    const double a = time::TaiTime::from_seconds(static_cast<std::int64_t>(std::floor(slot * step_s_))).tai_minus_utc();
+    const double b = time::TaiTime::from_seconds(static_cast<std::int64_t>(std::ceil((slot + 1) * step_s_))).tai_minus_utc();
+    slot_tai_minus_utc_ = a == b ? a : NAN;
   }
   const double w = (secs - static_cast<double>(slot) * step_s_) / step_s_;
   const Mat3 c2i = c2i_a_ + w * (c2i_b_ - c2i_a_);
-  const time::JulianDate tt = t.tt_jd();
-  const time::JulianDate ut1 = t.ut1_jd(eop.dut1_s);
+  // TT and UT1 as two-part Julian dates from TAI seconds (ERFA's eraTaitt and eraUtcut1 do the
+  // same sums); the exact conversions where a leap second falls in the slot.
+  // Whole days in integers, the rest of the day in a double: no precision lost.
+  auto jd = [&t](double offset_s) {
+    const std::int64_t w = t.whole_seconds();
+    const std::int64_t days = (w >= 0 ? w : w - 86399) / 86400;
+    return time::JulianDate{2436204.5 + static_cast<double>(days),
+                            (static_cast<double>(w - days * 86400) + t.fraction() + offset_s) / 86400.0};
+  };
+  const bool plain = std::isfinite(slot_tai_minus_utc_);
+  const time::JulianDate tt = plain ? jd(32.184) : t.tt_jd();
+  const time::JulianDate ut1 = plain ? jd(eop.dut1_s - slot_tai_minus_utc_) : t.ut1_jd(eop.dut1_s);
   const double era = eraEra00(ut1.jd1, ut1.jd2);
   double rpom[3][3], c2i_arr[3][3], rc2t[3][3];
   eraPom00(eop.xp_rad, eop.yp_rad, eraSp00(tt.jd1, tt.jd2), rpom);

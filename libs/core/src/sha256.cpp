@@ -1,7 +1,8 @@
-// SHA-256 through libsodium (see sha256.hpp).
+// SHA-256 through OpenSSL's EVP interface (which uses the CPU's SHA
+// instructions where there are any; see sha256.hpp).
 #include "fgmcal/core/sha256.hpp"
 
-#include <sodium.h>
+#include <openssl/evp.h>
 
 #include <cerrno>
 #include <cstdio>
@@ -11,24 +12,31 @@
 namespace fgmcal::sha256 {
 
 struct Hasher::State {
-  crypto_hash_sha256_state st;
+  EVP_MD_CTX* ctx = nullptr;
+  ~State() { EVP_MD_CTX_free(ctx); }
 };
 
 Hasher::Hasher() : s_(std::make_unique<State>()) {
-  if (sodium_init() < 0) throw std::runtime_error("libsodium could not be initialised");
-  crypto_hash_sha256_init(&s_->st);
+  s_->ctx = EVP_MD_CTX_new();
+  if (!s_->ctx || EVP_DigestInit_ex(s_->ctx, EVP_sha256(), nullptr) != 1)
+    throw std::runtime_error("SHA-256: OpenSSL digest could not be initialised");
 }
 Hasher::~Hasher() = default;
 
 void Hasher::update(const void* data, std::size_t size) {
-  crypto_hash_sha256_update(&s_->st, static_cast<const unsigned char*>(data), size);
+  if (EVP_DigestUpdate(s_->ctx, data, size) != 1) throw std::runtime_error("SHA-256: digest update failed");
 }
 
 std::string Hasher::hex() {
-  unsigned char d[crypto_hash_sha256_BYTES];
-  crypto_hash_sha256_final(&s_->st, d);
-  char out[2 * crypto_hash_sha256_BYTES + 1];
-  sodium_bin2hex(out, sizeof out, d, sizeof d);
+  unsigned char d[EVP_MAX_MD_SIZE];
+  unsigned int n = 0;
+  if (EVP_DigestFinal_ex(s_->ctx, d, &n) != 1) throw std::runtime_error("SHA-256: digest failed");
+  static const char* kHex = "0123456789abcdef";
+  std::string out(2 * n, '0');
+  for (unsigned int i = 0; i < n; ++i) {
+    out[2 * i] = kHex[d[i] >> 4];
+    out[2 * i + 1] = kHex[d[i] & 15];
+  }
   return out;
 }
 

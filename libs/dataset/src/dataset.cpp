@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 namespace fgmcal::dataset {
 
@@ -61,6 +62,23 @@ std::string utc_date(double tai_seconds) {
 
 Dataset load(const std::vector<std::string>& paths, const LoadOptions& o) {
   Dataset d;
+  // Room for as many samples of each kind as the files could hold (packet sizes of ICD §3),
+  // so that the series never regrow. Reserved pages that are never written cost no memory;
+  // beyond 1 GiB of files the series grow as they go.
+  std::uintmax_t octets = 0;
+  for (const auto& f : telemetry::expand_paths(paths)) {
+    std::error_code ec;
+    const auto n = std::filesystem::file_size(f, ec);
+    if (!ec) octets += n;
+  }
+  if (octets > 0 && octets < (std::uintmax_t{1} << 30)) {
+    d.fgm.reserve(octets / 50);
+    d.cdsm.reserve(octets / 26);
+    d.asc.reserve(octets / 50);
+    d.gps.reserve(octets / 66);
+    d.vfm.reserve(octets / 42);
+    d.hk.reserve(octets / 38);
+  }
   const double lo = o.from_mjd2000 ? day_start_tai(*o.from_mjd2000) : -1e300;
   const double hi = o.to_mjd2000 ? day_start_tai(*o.to_mjd2000) : 1e300;
   telemetry::PacketReader reader(o.reader, [&](const telemetry::Packet& p) {

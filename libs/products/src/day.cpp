@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <climits>
 #include <cmath>
+#include <thread>
 
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/cdf/writer.hpp"
@@ -67,154 +68,179 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   std::vector<Mat3> r_euler_t(in.segments.size());  // R(ε)ᵀ: FGM → ASC
   for (std::size_t k = 0; k < in.segments.size(); ++k)
     r_euler_t[k] = rotation::dcm_from_euler323_deg(in.segments[k].euler_deg).transpose();
-  frames::CrfToItrf c2t;
-  frames::SunDirection sun;
-  std::size_t ia = dataset::lower_index(d.asc, t_from - 60.0), ig = dataset::lower_index(d.gps, t_from - 120.0);
-  std::size_t ic = dataset::lower_index(d.cdsm, t_from - 10.0), ih = dataset::lower_index(d.hk, t_from - 3600.0);
-  // Indices change on the scale of hours: looked up once per second of time.
-  std::int64_t idx_second = INT64_MIN;
-  double kp = NAN, dst = NAN, ddst = NAN, by = NAN;
-  constexpr double eps = 1e-6;
+  // MJD2000 from the TAI tag: a constant offset over the period unless a leap second falls in it.
+  const double m_from = time::TaiTime::from_seconds(static_cast<std::int64_t>(std::floor(t_from)),
+                                                    t_from - std::floor(t_from)).mjd2000_utc();
+  const bool plain_utc =
+      time::TaiTime::from_seconds(static_cast<std::int64_t>(std::floor(t_from))).tai_minus_utc() ==
+      time::TaiTime::from_seconds(static_cast<std::int64_t>(std::ceil(t_to))).tai_minus_utc();
+  std::atomic<bool> cancelled{false};
+  // Rows [r0, r1): each range has its own cursors and caches, so ranges run in parallel.
+  auto rows = [&](std::size_t r0, std::size_t r1) {
+    if (r0 >= r1) return;
+    frames::CrfToItrf c2t;
+    frames::SunDirection sun;
+    const double t_first = d.fgm[i0 + r0].t;
+    std::size_t ia = dataset::lower_index(d.asc, t_first - 60.0), ig = dataset::lower_index(d.gps, t_first - 120.0);
+    std::size_t ic = dataset::lower_index(d.cdsm, t_first - 10.0), ih = dataset::lower_index(d.hk, t_first - 3600.0);
+    // Indices change on the scale of hours: looked up once per second of time.
+    std::int64_t idx_second = INT64_MIN;
+    double kp = NAN, dst = NAN, ddst = NAN, by = NAN;
+    constexpr double eps = 1e-6;
 
-  for (std::size_t row = 0; row < n; ++row) {
-    const dataset::FgmSample& f = d.fgm[i0 + row];
-    const auto whole = static_cast<std::int64_t>(std::floor(f.t));
-    const time::TaiTime tag = time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole));
-    const double mjd = tag.mjd2000_utc();
-    c.mjd2000[row] = mjd;
-    c.epoch[row] = cdf::epoch_from_mjd2000(mjd);
-    std::uint32_t fb = in.scalar.own_day ? 0u : kScalarFromOtherDay;
-    const double t = f.t + sp.time_shift_s;  // geometry at the time of validity
+    for (std::size_t row = r0; row < r1; ++row) {
+      if ((row & 16383u) == 0 && in.cancel && in.cancel->load()) {
+        cancelled = true;
+        return;
+      }
+      const dataset::FgmSample& f = d.fgm[i0 + row];
+      const auto whole = static_cast<std::int64_t>(std::floor(f.t));
+      const time::TaiTime tag = time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole));
+      const double mjd = plain_utc ? m_from + (f.t - t_from) / 86400.0 : tag.mjd2000_utc();
+      c.mjd2000[row] = mjd;
+      c.epoch[row] = cdf::epoch_from_mjd2000(mjd);
+      std::uint32_t fb = in.scalar.own_day ? 0u : kScalarFromOtherDay;
+      const double t = f.t + sp.time_shift_s;  // geometry at the time of validity
 
-    // Calibrated vector (HK: the sample at or before the tag, when the coupling is estimated).
-    const std::array<double, 5>* hk = nullptr;
-    static const std::array<double, 5> kNoHk{};
-    if (hk_used) {
-      while (ih + 1 < d.hk.size() && d.hk[ih + 1].t <= f.t + eps) ++ih;
-      hk = !d.hk.empty() && d.hk[ih].t <= f.t + eps ? &d.hk[ih].values : &kNoHk;
-    }
-    const Vec3 b = calib::calibrated_field(sp, in.preflight->apply(f.f_raw_nT, f.t_sensor_degC, f.t_electronics_degC),
-                                           f.t_sensor_degC - in.preflight->reference_temperature_sensor_degC, hk);
-    for (int k = 0; k < 3; ++k) c.b_fgm[3 * row + k] = b[k];
+      // Calibrated vector (HK: the sample at or before the tag, when the coupling is estimated).
+      const std::array<double, 5>* hk = nullptr;
+      static const std::array<double, 5> kNoHk{};
+      if (hk_used) {
+        while (ih + 1 < d.hk.size() && d.hk[ih + 1].t <= f.t + eps) ++ih;
+        hk = !d.hk.empty() && d.hk[ih].t <= f.t + eps ? &d.hk[ih].values : &kNoHk;
+      }
+      const Vec3 b = calib::calibrated_field(sp, in.preflight->apply(f.f_raw_nT, f.t_sensor_degC, f.t_electronics_degC),
+                                             f.t_sensor_degC - in.preflight->reference_temperature_sensor_degC, hk);
+      for (int k = 0; k < 3; ++k) c.b_fgm[3 * row + k] = b[k];
 
-    // Euler segment.
-    bool covered = false;
-    const std::size_t seg = segment_at(in.segments, t, covered);
-    c.segment[row] = seg;
-    if (!covered) fb |= kEulerFromOtherSegment;
+      // Euler segment.
+      bool covered = false;
+      const std::size_t seg = segment_at(in.segments, t, covered);
+      c.segment[row] = seg;
+      if (!covered) fb |= kEulerFromOtherSegment;
 
-    // Attitude: the sample at the tag, or slerp across the gap between its neighbours.
-    std::optional<rotation::Quaternion> q;
-    while (ia + 1 < d.asc.size() && d.asc[ia + 1].t <= t + eps) ++ia;
-    if (!d.asc.empty() && d.asc[ia].t <= t + eps) {
-      const auto& a0 = d.asc[ia];
-      if (std::abs(a0.t - t) <= eps) {
-        q = rotation::Quaternion{a0.q[0], a0.q[1], a0.q[2], a0.q[3]};
-      } else if (ia + 1 < d.asc.size()) {
-        const auto& a1 = d.asc[ia + 1];
-        const double gap = a1.t - a0.t;
-        if (gap <= kAttitudeGapMaxS + eps) {
-          q = rotation::slerp({a0.q[0], a0.q[1], a0.q[2], a0.q[3]}, {a1.q[0], a1.q[1], a1.q[2], a1.q[3]}, (t - a0.t) / gap);
-          if (gap > kAttitudeGapInterpolatedS + eps) fb |= kAttitudeInterpolated;
+      // Attitude: the sample at the tag, or slerp across the gap between its neighbours.
+      std::optional<rotation::Quaternion> q;
+      while (ia + 1 < d.asc.size() && d.asc[ia + 1].t <= t + eps) ++ia;
+      if (!d.asc.empty() && d.asc[ia].t <= t + eps) {
+        const auto& a0 = d.asc[ia];
+        if (std::abs(a0.t - t) <= eps) {
+          q = rotation::Quaternion{a0.q[0], a0.q[1], a0.q[2], a0.q[3]};
+        } else if (ia + 1 < d.asc.size()) {
+          const auto& a1 = d.asc[ia + 1];
+          const double gap = a1.t - a0.t;
+          if (gap <= kAttitudeGapMaxS + eps) {
+            q = rotation::slerp({a0.q[0], a0.q[1], a0.q[2], a0.q[3]}, {a1.q[0], a1.q[1], a1.q[2], a1.q[3]}, (t - a0.t) / gap);
+            if (gap > kAttitudeGapInterpolatedS + eps) fb |= kAttitudeInterpolated;
+          }
         }
       }
-    }
 
-    // Position: the GPS sample at the tag, or cubic Hermite with the velocities.
-    std::optional<Vec3> r;
-    while (ig + 1 < d.gps.size() && d.gps[ig + 1].t <= t + eps) ++ig;
-    if (!d.gps.empty() && d.gps[ig].t <= t + eps) {
-      const auto& g0 = d.gps[ig];
-      const Vec3 p0(g0.r_itrf_m[0], g0.r_itrf_m[1], g0.r_itrf_m[2]);
-      if (std::abs(g0.t - t) <= eps) {
-        r = p0;
-      } else if (ig + 1 < d.gps.size() && d.gps[ig + 1].t - g0.t <= kPositionGapMaxS + eps) {
-        const auto& g1 = d.gps[ig + 1];
-        const double h = g1.t - g0.t, u = (t - g0.t) / h, u2 = u * u, u3 = u2 * u;
-        const Vec3 p1(g1.r_itrf_m[0], g1.r_itrf_m[1], g1.r_itrf_m[2]);
-        const Vec3 v0(g0.v_itrf_m_s[0], g0.v_itrf_m_s[1], g0.v_itrf_m_s[2]);
-        const Vec3 v1(g1.v_itrf_m_s[0], g1.v_itrf_m_s[1], g1.v_itrf_m_s[2]);
-        r = (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * v0 + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * h * v1;
-      }
-    }
-
-    const time::TaiTime te = tag.plus_seconds(sp.time_shift_s);
-    double mlt = NAN;
-    if (r) {
-      const frames::Spherical s = frames::spherical_from_cartesian(*r);
-      c.latitude_deg[row] = 90.0 - s.theta * frames::kRadToDeg;
-      double lon = s.phi * frames::kRadToDeg;
-      if (lon > 180.0) lon -= 360.0;
-      c.longitude_deg[row] = lon;
-      c.radius_m[row] = s.r;
-      const Mat3 C = c2t(te);  // CRF → ITRF
-      mlt = frames::magnetic_local_time_h(*r, C * sun(te), in.dipole_axis);
-      if (q) {
-        const Mat3 nec_crf = frames::dcm_nec_from_itrf(s) * C;
-        const Vec3 bn = nec_crf * (rotation::dcm_from_quaternion(*q).transpose() * (r_euler_t[seg] * b));
-        for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = bn[k];
-        const rotation::Quaternion qn = rotation::quaternion_from_dcm(nec_crf);
-        c.q_nec_crf[4 * row + 0] = qn.q0;
-        c.q_nec_crf[4 * row + 1] = qn.q1;
-        c.q_nec_crf[4 * row + 2] = qn.q2;
-        c.q_nec_crf[4 * row + 3] = qn.q3;
-      }
-    } else {
-      c.latitude_deg[row] = c.longitude_deg[row] = c.radius_m[row] = kFillDouble;
-    }
-    if (!r || !q) {
-      fb = (fb | kNoAttitude) & ~kAttitudeInterpolated;
-      for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = kFillDouble;
-      for (int k = 0; k < 4; ++k) c.q_nec_crf[4 * row + k] = kFillDouble;
-    }
-
-    // F: the CDSM magnitude at the time of validity, as the scalar calibration pairs it
-    // (the sample at the tag, or linear between neighbours at most 1.5 cadences apart).
-    while (ic + 1 < d.cdsm.size() && d.cdsm[ic + 1].t <= t + eps) ++ic;
-    double F = NAN;
-    if (!d.cdsm.empty()) {
-      const bool before = d.cdsm[ic].t <= t + eps;
-      const std::size_t kb = ic, ka = before ? ic + 1 : ic;  // at/before, after
-      const bool has_b = before, has_a = ka < d.cdsm.size() && d.cdsm[ka].t > t + eps;
-      const double db = has_b ? t - d.cdsm[kb].t : INFINITY, da = has_a ? d.cdsm[ka].t - t : INFINITY;
-      if (std::min(db, da) <= kCdsmWindowS + eps) {
-        if (db <= eps) {
-          F = d.cdsm[kb].f_nT;
-        } else if (has_b && has_a && d.cdsm[ka].t - d.cdsm[kb].t <= std::max(cdsm_gap, 2.0 * kCdsmWindowS) + eps) {
-          const double w = db / (d.cdsm[ka].t - d.cdsm[kb].t);
-          F = d.cdsm[kb].f_nT + w * (d.cdsm[ka].f_nT - d.cdsm[kb].f_nT);
-        } else {
-          // One neighbour within ±1 s: linear from it and the next sample on its side, when
-          // those are close enough (the rate of the field), else its value.
-          const bool use_b = db <= da;
-          const std::size_t k = use_b ? kb : ka;
-          const std::size_t k2 = use_b ? (kb > 0 ? kb - 1 : kb) : (ka + 1 < d.cdsm.size() ? ka + 1 : ka);
-          F = d.cdsm[k].f_nT;
-          const double h = d.cdsm[k].t - d.cdsm[k2].t;
-          if (k2 != k && std::abs(h) <= cdsm_gap + eps) F += (d.cdsm[k].f_nT - d.cdsm[k2].f_nT) / h * (t - d.cdsm[k].t);
+      // Position: the GPS sample at the tag, or cubic Hermite with the velocities.
+      std::optional<Vec3> r;
+      while (ig + 1 < d.gps.size() && d.gps[ig + 1].t <= t + eps) ++ig;
+      if (!d.gps.empty() && d.gps[ig].t <= t + eps) {
+        const auto& g0 = d.gps[ig];
+        const Vec3 p0(g0.r_itrf_m[0], g0.r_itrf_m[1], g0.r_itrf_m[2]);
+        if (std::abs(g0.t - t) <= eps) {
+          r = p0;
+        } else if (ig + 1 < d.gps.size() && d.gps[ig + 1].t - g0.t <= kPositionGapMaxS + eps) {
+          const auto& g1 = d.gps[ig + 1];
+          const double h = g1.t - g0.t, u = (t - g0.t) / h, u2 = u * u, u3 = u2 * u;
+          const Vec3 p1(g1.r_itrf_m[0], g1.r_itrf_m[1], g1.r_itrf_m[2]);
+          const Vec3 v0(g0.v_itrf_m_s[0], g0.v_itrf_m_s[1], g0.v_itrf_m_s[2]);
+          const Vec3 v1(g1.v_itrf_m_s[0], g1.v_itrf_m_s[1], g1.v_itrf_m_s[2]);
+          r = (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * v0 + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * h * v1;
         }
       }
-    }
-    if (std::isfinite(F)) {
-      c.f_nT[row] = F;
-      c.df_nT[row] = F - b.norm();
-    } else {
-      c.f_nT[row] = c.df_nT[row] = kFillDouble;
-      c.flags_f[row] = kNoCdsm;
+
+      const time::TaiTime te = tag.plus_seconds(sp.time_shift_s);
+      double mlt = NAN;
+      if (r) {
+        const frames::Spherical s = frames::spherical_from_cartesian(*r);
+        c.latitude_deg[row] = 90.0 - s.theta * frames::kRadToDeg;
+        double lon = s.phi * frames::kRadToDeg;
+        if (lon > 180.0) lon -= 360.0;
+        c.longitude_deg[row] = lon;
+        c.radius_m[row] = s.r;
+        const Mat3 C = c2t(te);  // CRF → ITRF
+        mlt = frames::magnetic_local_time_h(*r, C * sun(te), in.dipole_axis);
+        if (q) {
+          const Mat3 nec_crf = frames::dcm_nec_from_itrf(s) * C;
+          const Vec3 bn = nec_crf * (rotation::dcm_from_quaternion(*q).transpose() * (r_euler_t[seg] * b));
+          for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = bn[k];
+          const rotation::Quaternion qn = rotation::quaternion_from_dcm(nec_crf);
+          c.q_nec_crf[4 * row + 0] = qn.q0;
+          c.q_nec_crf[4 * row + 1] = qn.q1;
+          c.q_nec_crf[4 * row + 2] = qn.q2;
+          c.q_nec_crf[4 * row + 3] = qn.q3;
+        }
+      } else {
+        c.latitude_deg[row] = c.longitude_deg[row] = c.radius_m[row] = kFillDouble;
+      }
+      if (!r || !q) {
+        fb = (fb | kNoAttitude) & ~kAttitudeInterpolated;
+        for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = kFillDouble;
+        for (int k = 0; k < 4; ++k) c.q_nec_crf[4 * row + k] = kFillDouble;
+      }
+
+      // F: the CDSM magnitude at the time of validity, as the scalar calibration pairs it
+      // (the sample at the tag, or linear between neighbours at most 1.5 cadences apart).
+      while (ic + 1 < d.cdsm.size() && d.cdsm[ic + 1].t <= t + eps) ++ic;
+      double F = NAN;
+      if (!d.cdsm.empty()) {
+        const bool before = d.cdsm[ic].t <= t + eps;
+        const std::size_t kb = ic, ka = before ? ic + 1 : ic;  // at/before, after
+        const bool has_b = before, has_a = ka < d.cdsm.size() && d.cdsm[ka].t > t + eps;
+        const double db = has_b ? t - d.cdsm[kb].t : INFINITY, da = has_a ? d.cdsm[ka].t - t : INFINITY;
+        if (std::min(db, da) <= kCdsmWindowS + eps) {
+          if (db <= eps) {
+            F = d.cdsm[kb].f_nT;
+          } else if (has_b && has_a && d.cdsm[ka].t - d.cdsm[kb].t <= std::max(cdsm_gap, 2.0 * kCdsmWindowS) + eps) {
+            const double w = db / (d.cdsm[ka].t - d.cdsm[kb].t);
+            F = d.cdsm[kb].f_nT + w * (d.cdsm[ka].f_nT - d.cdsm[kb].f_nT);
+          } else {
+            // One neighbour within ±1 s: linear from it and the next sample on its side, when
+            // those are close enough (the rate of the field), else its value.
+            const bool use_b = db <= da;
+            const std::size_t k = use_b ? kb : ka;
+            const std::size_t k2 = use_b ? (kb > 0 ? kb - 1 : kb) : (ka + 1 < d.cdsm.size() ? ka + 1 : ka);
+            F = d.cdsm[k].f_nT;
+            const double h = d.cdsm[k].t - d.cdsm[k2].t;
+            if (k2 != k && std::abs(h) <= cdsm_gap + eps) F += (d.cdsm[k].f_nT - d.cdsm[k2].f_nT) / h * (t - d.cdsm[k].t);
+          }
+        }
+      }
+      if (std::isfinite(F)) {
+        c.f_nT[row] = F;
+        c.df_nT[row] = F - b.norm();
+      } else {
+        c.f_nT[row] = c.df_nT[row] = kFillDouble;
+        c.flags_f[row] = kNoCdsm;
+      }
+
+      // Quiet-time selection in force.
+      if (whole != idx_second) {
+        idx_second = whole;
+        kp = in.indices->kp(mjd);
+        dst = in.indices->dst(mjd);
+        ddst = in.indices->ddst_dt(mjd);
+        by = in.indices->imf_by(mjd);
+      }
+      c.flags_q[row] = euler::selection_flags(in.selection, kp, dst, ddst, by, mlt, 0.0, 180.0) & kFlagsQMask;
+      c.flags_b[row] = fb;
     }
 
-    // Quiet-time selection in force.
-    if (whole != idx_second) {
-      idx_second = whole;
-      kp = in.indices->kp(mjd);
-      dst = in.indices->dst(mjd);
-      ddst = in.indices->ddst_dt(mjd);
-      by = in.indices->imf_by(mjd);
-    }
-    c.flags_q[row] = euler::selection_flags(in.selection, kp, dst, ddst, by, mlt, 0.0, 180.0) & kFlagsQMask;
-    c.flags_b[row] = fb;
+  };
+  // Two threads on a long day (the products service has the machine's second core to itself).
+  if (n >= 200000) {
+    std::thread other(rows, n / 2, n);
+    rows(0, n / 2);
+    other.join();
+  } else {
+    rows(0, n);
   }
-
+  if (cancelled) throw Cancelled{};
   // Spikes: |dF| beyond kSpikeSigmas robust standard deviations of the day's dF.
   std::vector<double> dfs;
   dfs.reserve(n);

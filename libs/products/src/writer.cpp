@@ -205,7 +205,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
   return due;
 }
 
-store::ProductRecord Writer::write(store::Store& s, const DueDay& d) {
+store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::atomic<bool>* cancel) {
   const double t0 = time::TaiTime::parse_iso_utc(d.date).seconds_since_1958(), t1 = t0 + 86400.0;
   const double m0 = static_cast<double>(day_number(d.date));
   dataset::LoadOptions lo;
@@ -219,6 +219,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d) {
   in.scalar = d.scalar;
   in.segments = d.segments;
   in.selection = euler::Selection::preset(cfg_.euler.selection);
+  in.cancel = cancel;
   geomag::EvalOptions lenient;
   lenient.extrapolate = true;
   const auto g = model_.coefficients(geomag::Source::internal, m0, lenient);

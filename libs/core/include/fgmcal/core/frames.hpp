@@ -55,6 +55,7 @@ class CrfToItrf {
   double step_s_;
   std::int64_t slot_ = INT64_MIN;
   Mat3 c2i_a_, c2i_b_;
+  double slot_tai_minus_utc_ = 0.0;  ///< NaN when a leap second falls in the slot
 };
 
 /// Unit vector from the Earth to the Sun in the CRF (ERFA eraEpv00, geocentric, no aberration).

@@ -1,4 +1,4 @@
-// SHA-256 (libsodium's crypto_hash_sha256): of octets streamed in, or of a file.
+// SHA-256 (OpenSSL): of octets streamed in, or of a file.
 #pragma once
 
 #include <cstddef>

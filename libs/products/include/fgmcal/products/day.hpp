@@ -12,6 +12,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <string>
@@ -63,6 +64,9 @@ struct AppliedSegment {
   std::array<double, 3> euler_deg{}, sigma_arcsec{};
 };
 
+/// Thrown by compute_day when its cancel flag is raised (a service stopping): not a failure of the day.
+struct Cancelled {};
+
 struct DayInputs {
   const dataset::Dataset* data = nullptr;
   const auxdata::Preflight* preflight = nullptr;
@@ -71,6 +75,7 @@ struct DayInputs {
   std::vector<AppliedSegment> segments;  ///< at least one
   euler::Selection selection;
   euler::Vec3 dipole_axis = euler::Vec3::UnitZ();  ///< of the reference model (for MLT)
+  const std::atomic<bool>* cancel = nullptr;       ///< looked at every 16 384 rows; raised: throws Cancelled
 };
 
 struct DayColumns {

@@ -49,8 +49,9 @@ class Writer {
   explicit Writer(const config::Config& c);
   /// Days in [from, to) (UTC dates; empty: no bound) whose product is missing or out of date.
   std::vector<DueDay> plan(store::Store& s, const std::string& from = "", const std::string& to = "");
-  /// Writes the product of one day and records it in the store; returns the record.
-  store::ProductRecord write(store::Store& s, const DueDay& d);
+  /// Writes the product of one day and records it in the store; returns the record. With a
+  /// cancel flag, throws Cancelled (nothing written) when it is raised during the work.
+  store::ProductRecord write(store::Store& s, const DueDay& d, const std::atomic<bool>* cancel = nullptr);
   /// The file name of a day's product of a calibration version (ICD §7).
   [[nodiscard]] std::string path(const std::string& date, long version) const;
   /// Flag counts of the last day written (rows per flag name).
