@@ -66,6 +66,24 @@ TEST(Pipeline, ReplayThroughTheServicesEqualsTheBatchTools) {
     EXPECT_EQ(prods[i]["sha256"], fgmcal::sha256::of_file(f.string()));
     EXPECT_TRUE(fs::exists(f.parent_path() / ("MSS1A_FGM_CAL_1B_" + compact + "T000000_" + compact + "T235959_" + v + ".json")));
   }
+  // Reprocessing in batch into another folder, as CSV, from the database alone: the same rows,
+  // the same calibration versions; the pipeline's own files stay.
+  const fs::path again = work / "reprocessed";
+  const auto rp = run_command(fgmcal_bin() + " products --db " + db + " --out " + again.string() + " --format csv");
+  ASSERT_EQ(rp.status, 0) << rp.out;
+  EXPECT_NE(rp.out.find("3 products written"), std::string::npos) << rp.out;
+  const json reprocessed = json::parse(run_command(fgmcal_bin() + " history --db " + db + " products --format json", false).out);
+  ASSERT_EQ(reprocessed.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(reprocessed[i]["calibration_version"], prods[i]["calibration_version"]);
+    EXPECT_TRUE(fs::exists(prods[i]["path"].get<std::string>()));
+    const fs::path csv = reprocessed[i]["path"].get<std::string>();
+    EXPECT_EQ(csv.parent_path(), again);
+    std::ifstream in(csv);
+    long rows = 0;
+    for (std::string line; std::getline(in, line);) rows += line[0] != '#' && line.rfind("Timestamp,", 0) != 0;
+    EXPECT_EQ(rows, prods[i]["rows"].get<long>());
+  }
   // Each day processed exactly once: no late data in an in-order replay.
   const json ing = json::parse(run_command(fgmcal_bin() + " history --db " + db + " ingest --format json", false).out);
   ASSERT_EQ(ing.size(), 3u);

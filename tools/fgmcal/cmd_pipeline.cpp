@@ -56,26 +56,27 @@ pid_t spawn(const std::string& exe, const std::string& cfg, const std::string& l
   return pid;
 }
 
-// Every complete day has its scalar result; usable days their Euler segment; usable segments their product.
+// Every complete day has its scalar result and an Euler segment over it, and then its product
+// (which applies the nearest usable fit or segment where the day's own is not usable), unless
+// nothing usable exists yet to apply.
 bool all_done(store::Store& s, std::size_t expected_days, std::string& state) {
   const auto ingest = s.ingest_days();
   const auto scalar = s.scalar_days();
   const auto euler = s.euler_segments();
   const auto products = s.products();
+  const bool any_fit = std::any_of(scalar.begin(), scalar.end(), [](const auto& r) { return calib::read_day_record(r.record).usable; });
+  const bool any_segment =
+      std::any_of(euler.begin(), euler.end(), [](const auto& e) { return euler::read_segment_record(e.record).usable; });
   std::size_t done = 0;
   for (const auto& d : ingest) {
     if (!d.complete) continue;
     const auto sc = std::find_if(scalar.begin(), scalar.end(), [&](const auto& r) { return r.date == d.date; });
     if (sc == scalar.end()) continue;
-    if (!calib::read_day_record(sc->record).usable) {
-      ++done;
-      continue;
-    }
     const auto seg = std::find_if(euler.begin(), euler.end(), [&](const auto& e) {
       return e.start_utc.substr(0, 10) <= d.date && d.date < e.end_utc.substr(0, 10);
     });
-    if (seg == euler.end()) continue;
-    if (!euler::read_segment_record(seg->record).usable) {
+    if (seg == euler.end() && any_fit) continue;
+    if (!any_fit || !any_segment) {
       ++done;
       continue;
     }

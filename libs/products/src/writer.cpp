@@ -187,7 +187,6 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
       seg_records.push_back(g->rec.record);
     }
     d.inputs = {{"layout", kProductLayout},
-                {"format", cfg_.products.format},
                 {"date", d.date},
                 {"scalar", {{"applied_day", d.scalar.date}, {"record", d.scalar_record}}},
                 {"segments", seg_records},
@@ -197,8 +196,10 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
                 {"files", input_files(d.date)}};
     d.fingerprint = sha256::of(d.inputs.dump());
     d.calibration_version = s.product_version(d.date, d.fingerprint, d.inputs);
+    // Up to date: this version, in this folder and format, on disk.
     const auto it = have.find(d.date);
-    if (it != have.end() && it->second.calibration_version == d.calibration_version && fs::exists(it->second.path, ec))
+    if (it != have.end() && it->second.calibration_version == d.calibration_version &&
+        it->second.path == path(d.date, d.calibration_version) && fs::exists(it->second.path, ec))
       continue;
     due.push_back(std::move(d));
   }
@@ -266,11 +267,13 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
       for (const auto& f : p.files.empty() ? json::array({{{"path", p.path}}}) : p.files) old.push_back(f.at("path"));
   store::ProductRecord rec{d.date, main, d.calibration_version, static_cast<long>(cols.n), meta.generation_date, main_sha, files};
   s.put_product(rec);
+  // Only files of this products folder are superseded (a reprocessing into another folder
+  // leaves the pipeline's files alone).
   for (const auto& o : old) {
     bool current = false;
     for (const auto& f : files) current = current || f.at("path") == o;
     std::error_code ec;
-    if (!current) fs::remove(o, ec);
+    if (!current && fs::equivalent(fs::path(o).parent_path(), fs::path(cfg_.paths.products), ec)) fs::remove(o, ec);
   }
   return rec;
 }
