@@ -3,7 +3,8 @@
 # machine as root: simulate ten days of MSS-1A telemetry (with injected link
 # faults) and its index files, run the four pipeline services as separate
 # processes over real sockets, replay the period through them, wait until the
-# last day's product is written, print the summary and stop the services.
+# last day's product is written, print the summary, stop the services, and
+# measure the results against the simulation's truth (fgmcal verdict).
 # Outputs: <build>/demo/ (simulation) and <build>/demo/work/ (database,
 # archive, products, logs).
 # Usage: bash tools/run-main.sh   (BUILD_DIR=…, DAYS=… to change the defaults)
@@ -21,7 +22,9 @@ rm -rf "$demo"
 echo; echo "== the pipeline: ingest, scalar calibration, Euler angles, products"
 "$fgmcal" pipeline --telemetry "$demo/telemetry" --indices "$demo/indices" --preflight "$demo/preflight.json" \
   --workdir "$demo/work" --timeout 1800
-echo; echo "== operators' view of the database (truth: Euler angles 89.93 55.33 0.41 deg, see $demo/truth.json)"
+echo; echo "== operators' view of the database"
 "$fgmcal" trend --db "$demo/work/fgmcal.db" --param S1
 "$fgmcal" trend --db "$demo/work/fgmcal.db" --param alpha
 "$fgmcal" history --db "$demo/work/fgmcal.db" ingest
+echo; echo "== the run against the simulation's truth"
+"$fgmcal" verdict --db "$demo/work/fgmcal.db" --truth "$demo/truth.json"

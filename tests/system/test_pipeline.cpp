@@ -66,6 +66,15 @@ TEST(Pipeline, ReplayThroughTheServicesEqualsTheBatchTools) {
     EXPECT_EQ(prods[i]["sha256"], fgmcal::sha256::of_file(f.string()));
     EXPECT_TRUE(fs::exists(f.parent_path() / ("MSS1A_FGM_CAL_1B_" + compact + "T000000_" + compact + "T235959_" + v + ".json")));
   }
+  // The verdict against the simulation's truth: every injected link fault found.
+  const auto v = run_command(fgmcal_bin() + " verdict --db " + db + " --truth " + (dir / "truth.json").string());
+  for (const char* line : {"scalar calibration, 3 usable days", "offsets b1 b2 b3", "alpha beta gamma", "products: 3 days in"})
+    EXPECT_NE(v.out.find(line), std::string::npos) << line << "\n" << v.out;
+  for (const char* fault : {"corrupted packets", "duplicated packets", "NaN samples"}) {
+    const auto at = v.out.find(fault);
+    ASSERT_NE(at, std::string::npos) << v.out;
+    EXPECT_EQ(v.out.substr(at, v.out.find('\n', at) - at).find("MISS"), std::string::npos) << v.out;
+  }
   // Reprocessing in batch into another folder, as CSV, from the database alone: the same rows,
   // the same calibration versions; the pipeline's own files stay.
   const fs::path again = work / "reprocessed";

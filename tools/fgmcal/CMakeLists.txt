@@ -12,6 +12,7 @@ add_executable(fgmcal
   cmd_invert.cpp
   cmd_products.cpp
   cmd_keygen.cpp
+  cmd_verdict.cpp
   paths.cpp
 )
 target_link_libraries(fgmcal PRIVATE fgmcal::products fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)

@@ -1,0 +1,145 @@
+// `fgmcal verdict`: how close a pipeline run on simulated data came to the
+// simulation's truth (truth.json of `fgmcal simulate`): per scalar parameter
+// the worst error over the days, per Euler angle the worst error against the
+// reported σ, the link faults the reader found against those injected, and
+// where the products are. Exits 1 when a result misses its tolerance.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+
+#include "commands.hpp"
+#include "fgmcal/calib/daily.hpp"
+#include "fgmcal/core/time.hpp"
+#include "fgmcal/euler/run.hpp"
+#include "fgmcal/store/store.hpp"
+
+namespace fgmcal::cli {
+namespace {
+
+struct VerdictArgs {
+  std::string db, truth;
+};
+
+// Tolerances of the verdict: a few σ of a day's fit at 1 Hz (docs/calibration.md); a result
+// beyond them is reported as a miss.
+constexpr double kOffsetTolNt = 0.1, kSensitivityTolPpm = 5.0, kAngleTolDeg = 1e-3, kEulerTolSigma = 5.0;
+
+int run_verdict(const VerdictArgs& a) {
+  std::ifstream in(a.truth);
+  if (!in) throw std::runtime_error(a.truth + ": cannot open the simulation's truth");
+  const nlohmann::json truth = nlohmann::json::parse(in);
+  store::Store s(a.db, store::Store::Mode::read_only);
+  std::map<std::string, nlohmann::json> by_date;
+  for (const auto& d : truth.at("per_day")) by_date[d.at("date").get<std::string>()] = d;
+  bool ok = true;
+
+  // Scalar parameters: worst |estimate − truth| over the usable days.
+  std::array<double, 3> wb{}, ws{}, wu{}, sb{}, ss{}, su{};
+  int usable = 0, unusable = 0;
+  for (const auto& rec : s.scalar_days()) {
+    const calib::DayRecord r = calib::read_day_record(rec.record);
+    const auto t = by_date.find(r.date);
+    if (t == by_date.end()) continue;
+    if (!r.usable) {
+      ++unusable;
+      continue;
+    }
+    ++usable;
+    for (int k = 0; k < 3; ++k) {
+      const double eb = std::abs(r.parameters.offsets_nT[k] - t->second.at("offsets_nT")[k].get<double>());
+      const double es = std::abs(r.parameters.sensitivities[k] - t->second.at("sensitivities")[k].get<double>()) * 1e6;
+      const double eu = std::abs(r.parameters.nonorthogonality_deg[k] - t->second.at("nonorthogonality_deg")[k].get<double>());
+      if (eb > wb[k]) wb[k] = eb, sb[k] = r.sigma.offsets_nT[k];
+      if (es > ws[k]) ws[k] = es, ss[k] = r.sigma.sensitivities[k] * 1e6;
+      if (eu > wu[k]) wu[k] = eu, su[k] = r.sigma.nonorthogonality_deg[k];
+    }
+  }
+  auto miss = [&](bool bad) {
+    ok = ok && !bad;
+    return bad ? "  MISS" : "";
+  };
+  std::printf("verdict against the simulation's truth (%s)\n", a.truth.c_str());
+  std::printf("  scalar calibration, %d usable days (%d not usable); worst error over the days (σ of that day):\n", usable,
+              unusable);
+  std::printf("    offsets b1 b2 b3             %8.4f %8.4f %8.4f nT    (σ %.4f %.4f %.4f)%s\n", wb[0], wb[1], wb[2], sb[0],
+              sb[1], sb[2], miss(std::max({wb[0], wb[1], wb[2]}) > kOffsetTolNt || usable == 0));
+  std::printf("    sensitivities S1 S2 S3       %8.3f %8.3f %8.3f ppm   (σ %.3f %.3f %.3f)%s\n", ws[0], ws[1], ws[2], ss[0],
+              ss[1], ss[2], miss(std::max({ws[0], ws[1], ws[2]}) > kSensitivityTolPpm));
+  std::printf("    non-orthogonality u1 u2 u3   %8.6f %8.6f %8.6f deg   (σ %.6f %.6f %.6f)%s\n", wu[0], wu[1], wu[2], su[0],
+              su[1], su[2], miss(std::max({wu[0], wu[1], wu[2]}) > kAngleTolDeg));
+
+  // Euler angles: worst error in arcseconds and in units of the reported σ.
+  const auto e_true = truth.at("euler_deg").get<std::array<double, 3>>();
+  std::array<double, 3> we{}, wz{};
+  int segs = 0, bad_segs = 0;
+  std::string reasons;
+  for (const auto& rec : s.euler_segments()) {
+    const euler::SegmentSummary g = euler::read_segment_record(rec.record);
+    if (!g.usable) {
+      ++bad_segs;
+      reasons += (reasons.empty() ? "" : "; ") + g.start_utc.substr(0, 10) + ": " + g.reason;
+      continue;
+    }
+    ++segs;
+    for (int k = 0; k < 3; ++k) {
+      const double e = std::abs(g.euler_deg[k] - e_true[k]) * 3600.0;
+      we[k] = std::max(we[k], e);
+      if (g.sigma_arcsec[k] > 0) wz[k] = std::max(wz[k], e / g.sigma_arcsec[k]);
+    }
+  }
+  std::printf("  Euler angles, %d usable segments (%d not usable%s%s); worst error:\n", segs, bad_segs,
+              reasons.empty() ? "" : ": ", reasons.c_str());
+  std::printf("    alpha beta gamma             %8.3f %8.3f %8.3f arcsec (%.1f %.1f %.1f times the reported σ)%s\n", we[0],
+              we[1], we[2], wz[0], wz[1], wz[2], miss(std::max({wz[0], wz[1], wz[2]}) > kEulerTolSigma || segs == 0));
+
+  // Link faults: injected (truth) against found (the reader's counts in the ingest history).
+  long crc = 0, non_finite = 0, dup = 0;
+  for (const auto& d : s.ingest_days()) {
+    for (const char* r : {"crc", "length", "version", "apid", "truncated"}) crc += d.rejected.value(r, 0L);
+    non_finite += d.rejected.value("non_finite", 0L);
+    for (const auto& [apid, c] : d.counts.items()) dup += c.value("duplicates", 0L);
+  }
+  long inj_corrupt = 0, inj_nan = 0, inj_dup = 0;
+  const auto& fc = truth.at("fault_counts");
+  auto sum = [&](const char* k) {
+    long n = 0;
+    if (fc.contains(k))
+      for (const auto& [apid, v] : fc.at(k).items()) n += v.get<long>();
+    return n;
+  };
+  inj_corrupt = sum("corrupt");
+  inj_nan = sum("nan");
+  inj_dup = sum("duplicate");
+  std::printf("  link faults, injected -> found by the reader:\n");
+  std::printf("    corrupted packets %4ld -> %4ld rejected (CRC, length, version, APID, truncated)%s\n", inj_corrupt, crc,
+              miss(crc < inj_corrupt));
+  std::printf("    duplicated packets %3ld -> %4ld dropped as duplicates%s\n", inj_dup, dup, miss(dup != inj_dup));
+  std::printf("    NaN samples        %3ld -> %4ld rejected as non-finite%s\n", inj_nan, non_finite, miss(non_finite != inj_nan));
+
+  const auto prods = s.products();
+  if (!prods.empty()) {
+    std::printf("  products: %zu days in %s (ICD 7 CDF; read with jcdf, cdflib, SpacePy; docs/products.md)\n", prods.size(),
+                std::filesystem::path(prods.front().path).parent_path().c_str());
+  } else {
+    std::printf("  products: none written%s\n", miss(true));
+  }
+  std::printf("  %s\n", ok ? "every result within its tolerance" : "some results miss their tolerance (MISS above)");
+  return ok ? 0 : 1;
+}
+
+}  // namespace
+
+void register_verdict(CLI::App& app) {
+  auto a = std::make_shared<VerdictArgs>();
+  CLI::App* sub = app.add_subcommand("verdict", "How close a pipeline run on simulated data came to the simulation's truth");
+  sub->add_option("--db", a->db, "Pipeline database")->required()->check(CLI::ExistingFile);
+  sub->add_option("--truth", a->truth, "truth.json written by fgmcal simulate")->required()->check(CLI::ExistingFile);
+  sub->footer("Example: fgmcal verdict --db build/demo/work/fgmcal.db --truth build/demo/truth.json");
+  sub->callback([a] {
+    if (const int rc = run_verdict(*a); rc != 0) throw CLI::RuntimeError(rc);
+  });
+}
+
+}  // namespace fgmcal::cli
