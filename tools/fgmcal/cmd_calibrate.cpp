@@ -84,6 +84,7 @@ void run_calibrate(const CalibrateArgs& a) {
 void register_calibrate_scalar(CLI::App& app) {
   auto a = std::make_shared<CalibrateArgs>();
   CLI::App* sub = app.add_subcommand("calibrate-scalar", "Daily scalar calibration of the FGM against the CDSM");
+  sub->footer("Example: build/bin/fgmcal calibrate-scalar --telemetry build/demo/telemetry --preflight build/demo/preflight.json --from 2023-11-20 --to 2023-11-22");
   sub->add_option("--telemetry", a->telemetry, "Packet files or folders")->required();
   sub->add_option("--preflight", a->preflight, "Pre-flight calibration file (ICD §6)")->required();
   sub->add_option("--from", a->from, "First UTC day (YYYY-MM-DD)");

@@ -114,6 +114,7 @@ void run_euler(const EulerArgs& a) {
 void register_estimate_euler(CLI::App& app) {
   auto a = std::make_shared<EulerArgs>();
   CLI::App* sub = app.add_subcommand("estimate-euler", "Euler angles FGM ← star tracker against a reference model");
+  sub->footer("Example: build/bin/fgmcal estimate-euler --telemetry build/demo/telemetry --preflight build/demo/preflight.json --indices build/demo/indices --external dst");
   sub->add_option("--telemetry", a->telemetry, "Packet files or folders")->required();
   sub->add_option("--preflight", a->preflight, "Pre-flight calibration file")->required();
   sub->add_option("--indices", a->indices, "Folder of Kp, Dst and OMNI2 files")->required();

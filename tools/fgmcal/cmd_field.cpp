@@ -157,6 +157,7 @@ void run_spectrum(const SpectrumArgs& a) {
 void register_field(CLI::App& app) {
   auto args = std::make_shared<FieldArgs>();
   CLI::App* sub = app.add_subcommand("field", "Evaluate field models at the points of a CSV file (B in nT)");
+  sub->footer("Example: printf 'time_utc,lat_deg,lon_deg,r_km\\n2023-11-20T00:00:00Z,30,120,6821.2\\n' > /tmp/points.csv && build/bin/fgmcal field --model CHAOS-7.18_core.shc,CHAOS-7_static.shc --points /tmp/points.csv");
   sub->add_option("--model", args->models, "Model files (SHC or COF), comma-separated; summed")->required();
   sub->add_option("--points", args->points,
                   "CSV: <mjd2000|decimal_year|time_utc>,lat_deg,lon_deg,r_km (geocentric) or ...,height_km with --geodetic")
@@ -171,6 +172,7 @@ void register_field(CLI::App& app) {
 void register_spectrum(CLI::App& app) {
   auto args = std::make_shared<SpectrumArgs>();
   CLI::App* sub = app.add_subcommand("spectrum", "Lowes–Mauersberger spectrum R_n of a model's internal field");
+  sub->footer("Example: build/bin/fgmcal spectrum --model CHAOS-7.18_core.shc --time 2023-11-20");
   sub->add_option("--model", args->models, "Model files, comma-separated; their internal parts are summed")->required();
   sub->add_option("--time", args->time, "ISO-8601 UTC time or calendar decimal year")->required();
   sub->add_option("--radius-km", args->radius_km, "Radius [km] (default a = 6371.2)")->check(CLI::PositiveNumber);

@@ -260,6 +260,7 @@ void run_periodogram(const TrendArgs& a) {
 void register_history(CLI::App& app) {
   auto a = std::make_shared<HistoryArgs>();
   CLI::App* sub = app.add_subcommand("history", "Parameter history from the pipeline database");
+  sub->footer("Example: build/bin/fgmcal history --db build/demo/work/fgmcal.db ingest");
   sub->add_option("--db", a->db, "Database file")->required();
   sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices, inversions (fgmcal invert --db), products (files, calibration versions, SHA-256) or failures (units that failed, with the reason and attempts)")
       ->required();
@@ -270,6 +271,7 @@ void register_history(CLI::App& app) {
 
   auto t = std::make_shared<TrendArgs>();
   CLI::App* tr = app.add_subcommand("trend", "Linear trend of a parameter (S1, b2, u3, alpha, …)");
+  tr->footer("Example: build/bin/fgmcal trend --db build/demo/work/fgmcal.db --param S1");
   tr->add_option("--db", t->db, "Database file")->required();
   tr->add_option("--param", t->param, "S1..S3, b1..b3, u1..u3, alpha, beta, gamma")->required();
   tr->add_option("--from", t->from, "First day");
@@ -279,6 +281,7 @@ void register_history(CLI::App& app) {
 
   auto p = std::make_shared<TrendArgs>();
   CLI::App* pg = app.add_subcommand("periodogram", "Lomb–Scargle periodogram of an Euler angle's series");
+  pg->footer("Example: build/bin/fgmcal periodogram --db build/demo/work/fgmcal.db --param alpha");
   pg->add_option("--db", p->db, "Database file")->required();
   pg->add_option("--param", p->param, "alpha, beta or gamma")->required();
   pg->add_option("--from", p->from, "First day");

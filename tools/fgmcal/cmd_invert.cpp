@@ -67,6 +67,7 @@ void run_invert(const InvertArgs& a) {
 void register_invert(CLI::App& app) {
   auto a = std::make_shared<InvertArgs>();
   CLI::App* sub = app.add_subcommand("invert", "Joint estimation of the Euler angles and a field model (MSS-1 + Swarm)");
+  sub->footer("Example: build/bin/fgmcal invert --config config/invert/24a.json --root build/demo");
   sub->add_option("--config", a->config, "Inversion configuration (JSON)")->required()->check(CLI::ExistingFile);
   sub->add_option("--root", a->root, "Folder that relative data paths of the configuration start from (default: the current one)");
   sub->add_flag("--json", a->json, "Print the full report as JSON");

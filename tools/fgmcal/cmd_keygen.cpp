@@ -13,7 +13,7 @@ void register_keygen(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("keygen", "Write a CURVE key pair (NAME.key public, NAME.key_secret private) into DIR");
   sub->add_option("dir", *dir, "Folder of the key files")->required();
   sub->add_option("--name", *name, "Name of the key pair (a host or a peer)")->capture_default_str();
-  sub->footer("Example: fgmcal keygen build/demo/keys --name ground-station");
+  sub->footer("Example: build/bin/fgmcal keygen build/demo/keys --name ground-station");
   sub->callback([dir, name] {
     const auto [pub, sec] = bus::write_key_pair(*dir, *name, bus::generate_key_pair());
     std::printf("public key: %s\nkey pair (keep secret, mode 0600): %s\n", pub.c_str(), sec.c_str());

@@ -102,6 +102,7 @@ void run_orbit(const OrbitArgs& a) {
 void register_orbit_field(CLI::App& app) {
   auto args = std::make_shared<OrbitArgs>();
   CLI::App* sub = app.add_subcommand("orbit-field", "Field model along a circular MSS-1-like orbit");
+  sub->footer("Example: build/bin/fgmcal orbit-field --hours 2 --out /tmp/orbit.csv");
   sub->add_option("--start", args->start, "Start (ISO-8601 UTC)")->capture_default_str();
   sub->add_option("--hours", args->hours, "Duration [h]")->capture_default_str();
   sub->add_option("--step-s", args->step_s, "Sampling interval [s]")->capture_default_str();

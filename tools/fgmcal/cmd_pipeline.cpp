@@ -199,6 +199,7 @@ void run_pipeline(const PipelineArgs& a) {
 void register_pipeline(CLI::App& app) {
   auto a = std::make_shared<PipelineArgs>();
   CLI::App* sub = app.add_subcommand("pipeline", "Run the four services on recorded data until every day is processed");
+  sub->footer("Example: build/bin/fgmcal pipeline --telemetry build/demo/telemetry --indices build/demo/indices --preflight build/demo/preflight.json --workdir /tmp/work");
   sub->add_option("--telemetry", a->telemetry, "Folder (or file) of packet files")->required();
   sub->add_option("--indices", a->indices, "Folder of index files")->required();
   sub->add_option("--preflight", a->preflight, "Pre-flight file")->required();

@@ -61,7 +61,7 @@ void register_products(CLI::App& app) {
   sub->add_option("--to", a->to, "Day after the last (YYYY-MM-DD, exclusive)");
   sub->add_option("--format", a->format, "cdf (ICD 7) or csv (default: the configuration's products.format)")
       ->check(CLI::IsMember({"cdf", "csv"}));
-  sub->footer("Example: fgmcal products --db build/demo/work/fgmcal.db --out /tmp/products --from 2023-11-20");
+  sub->footer("Example: build/bin/fgmcal products --db build/demo/work/fgmcal.db --out /tmp/products --from 2023-11-20");
   sub->callback([a] {
     if (const int rc = run_products(*a); rc != 0) throw CLI::RuntimeError(rc);
   });

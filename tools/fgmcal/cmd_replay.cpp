@@ -141,6 +141,7 @@ void run_replay(const ReplayArgs& a) {
 void register_replay(CLI::App& app) {
   auto a = std::make_shared<ReplayArgs>();
   CLI::App* sub = app.add_subcommand("replay", "Feed a recorded telemetry stream into a pipeline spool folder");
+  sub->footer("Example: build/bin/fgmcal replay --input build/demo/telemetry --spool /tmp/spool --max");
   sub->add_option("--input", a->input, "Packet files or folders")->required();
   sub->add_option("--spool", a->spool, "The ingest service's spool folder");
   sub->add_option("--to", a->to, "The ingest service's live input endpoint (endpoints.input)");

@@ -100,6 +100,7 @@ void run_inspect(const InspectArgs& a) {
 void register_simulate(CLI::App& app) {
   auto a = std::make_shared<SimulateArgs>();
   CLI::App* sub = app.add_subcommand("simulate", "Simulate an MSS-1A mission in the ICD formats, with its truth");
+  sub->footer("Example: build/bin/fgmcal simulate --start 2023-11-20 --days 2 --out /tmp/sim");
   sub->add_option("--start", a->start, "First UTC day, YYYY-MM-DD")->required();
   sub->add_option("--days", a->days, "Number of days")->required()->check(CLI::PositiveNumber);
   sub->add_option("--out", a->out, "Output folder")->required();
@@ -112,6 +113,7 @@ void register_simulate(CLI::App& app) {
 void register_inspect(CLI::App& app) {
   auto a = std::make_shared<InspectArgs>();
   CLI::App* sub = app.add_subcommand("inspect", "Report what telemetry files hold: packets per APID, gaps, rejects");
+  sub->footer("Example: build/bin/fgmcal inspect build/demo/telemetry");
   sub->add_option("files", a->files, "Packet files or folders")->required();
   sub->add_flag("--json", a->json, "JSON output");
   sub->add_option("--reorder-window-s", a->window_s, "Re-ordering window [s]")->capture_default_str()->check(CLI::Range(0.0, 3600.0));

@@ -136,7 +136,7 @@ void register_verdict(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("verdict", "How close a pipeline run on simulated data came to the simulation's truth");
   sub->add_option("--db", a->db, "Pipeline database")->required()->check(CLI::ExistingFile);
   sub->add_option("--truth", a->truth, "truth.json written by fgmcal simulate")->required()->check(CLI::ExistingFile);
-  sub->footer("Example: fgmcal verdict --db build/demo/work/fgmcal.db --truth build/demo/truth.json");
+  sub->footer("Example: build/bin/fgmcal verdict --db build/demo/work/fgmcal.db --truth build/demo/truth.json");
   sub->callback([a] {
     if (const int rc = run_verdict(*a); rc != 0) throw CLI::RuntimeError(rc);
   });
