@@ -64,3 +64,24 @@ TEST(CliScalarEuler, JsonOutputsOnASimulatedPass) {
   }
   std::filesystem::remove_all(dir);
 }
+
+// No usable data: a message with the reason and a non-zero exit, never an estimate printed as numbers.
+TEST(CliScalarEuler, NoUsableDataExitsNonZeroWithTheReason) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  const auto dir = fgmcal::test::run_sim("cli-se-empty", 1, 0.05, 5, sc);
+  const std::string bin = std::string(FGMCAL_BIN_DIR) + "/fgmcal";
+  const std::string pf = (dir / "preflight.json").string(), ix = (dir / "indices").string();
+  const auto empty = dir / "empty";
+  std::filesystem::create_directories(empty);
+  std::ofstream(empty / "none.bin").put('\0');  // one octet of junk: no packet at all
+  const auto s = fgmcal::test::run_command(bin + " calibrate-scalar --telemetry " + empty.string() + " --preflight " + pf);
+  EXPECT_EQ(s.status, 2) << s.out;
+  EXPECT_NE(s.out.find("no usable day"), std::string::npos) << s.out;
+  const auto e = fgmcal::test::run_command(bin + " estimate-euler --telemetry " + empty.string() + " --preflight " + pf +
+                                           " --indices " + ix);
+  EXPECT_EQ(e.status, 2) << e.out;
+  EXPECT_NE(e.out.find("no usable segment"), std::string::npos) << e.out;
+  EXPECT_EQ(e.out.find("0.0000000"), std::string::npos) << e.out;
+  std::filesystem::remove_all(dir);
+}

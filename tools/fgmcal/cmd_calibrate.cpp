@@ -46,12 +46,26 @@ void run_calibrate(const CalibrateArgs& a) {
     const std::string hash = std::to_string(std::hash<std::string>{}(pre.to_json().dump() + day_options(o.scalar)));
     for (const auto& r : days) s.put_scalar({r.date, calib::day_json(r, o.scalar), kSoftware, hash, ""});
   }
+  // No usable day: say why, and exit non-zero (after the output, which shows each day's reason).
+  std::size_t usable = 0;
+  std::string why;
+  for (const auto& r : days) {
+    usable += r.fit.usable ? 1 : 0;
+    if (!r.fit.usable && why.empty()) why = r.date + ": " + r.fit.reason;
+  }
+  auto verdict = [&] {
+    if (usable > 0) return;
+    std::fprintf(stderr, "fgmcal calibrate-scalar: no usable day (%zu days with FGM data%s%s)\n", days.size(),
+                 why.empty() ? "" : "; first: ", why.c_str());
+    throw CLI::RuntimeError(2);
+  };
   if (a.json) {
     nlohmann::json j;
     j["days"] = nlohmann::json::array();
     for (const auto& r : days) j["days"].push_back(calib::day_json(r, o.scalar));
     j["stability"] = calib::stability_json(days, o.scalar);
     std::printf("%s\n", j.dump(1).c_str());
+    verdict();
     return;
   }
   std::printf("%-10s %7s %5s %5s %4s %8s  %-30s %-33s %-27s\n", "date", "used", "rej", "unp", "ok", "rms nT",
@@ -59,11 +73,15 @@ void run_calibrate(const CalibrateArgs& a) {
   for (const auto& r : days) {
     const auto& f = r.fit;
     const auto& p = f.parameters;
-    std::printf("%-10s %7zu %5zu %5zu %4s %8.4f  %9.4f %9.4f %9.4f  %10.7f %10.7f %10.7f  %8.5f %8.5f %8.5f%s%s\n",
-                r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, f.usable ? "yes" : "NO", f.rms_nT,
-                p.offsets_nT[0], p.offsets_nT[1], p.offsets_nT[2], p.sensitivities[0], p.sensitivities[1],
-                p.sensitivities[2], p.nonorthogonality_deg[0], p.nonorthogonality_deg[1], p.nonorthogonality_deg[2],
-                f.usable ? "" : "  ", f.usable ? "" : f.reason.c_str());
+    if (!f.usable) {  // an unusable fit is never shown as numbers
+      std::printf("%-10s %7zu %5zu %5zu %4s %8s  not usable: %s\n", r.date.c_str(), f.n_used, f.n_rejected,
+                  r.pairing.unpaired, "NO", "-", f.reason.c_str());
+      continue;
+    }
+    std::printf("%-10s %7zu %5zu %5zu %4s %8.4f  %9.4f %9.4f %9.4f  %10.7f %10.7f %10.7f  %8.5f %8.5f %8.5f\n",
+                r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, "yes", f.rms_nT, p.offsets_nT[0],
+                p.offsets_nT[1], p.offsets_nT[2], p.sensitivities[0], p.sensitivities[1], p.sensitivities[2],
+                p.nonorthogonality_deg[0], p.nonorthogonality_deg[1], p.nonorthogonality_deg[2]);
     if (a.time_shift) std::printf("%-10s time shift %.5f ± %.5f s\n", "", p.time_shift_s, f.sigma.time_shift_s);
   }
   const nlohmann::json s = calib::stability_json(days, o.scalar);
@@ -77,6 +95,7 @@ void run_calibrate(const CalibrateArgs& a) {
       }
     }
   }
+  verdict();
 }
 
 }  // namespace

@@ -83,14 +83,35 @@ void run_euler(const EulerArgs& a) {
                    kSoftware, hash, ""});
     }
   }
+  // No usable segment: say why, and exit non-zero (after the output, which shows each segment's reason).
+  std::size_t usable = 0;
+  std::string why;
+  for (const auto& s : j["segments"]) {
+    usable += s["usable"].get<bool>() ? 1 : 0;
+    if (!s["usable"].get<bool>() && why.empty())
+      why = s["start_utc"].get<std::string>() + ": " + s.value("reason", std::string("not usable"));
+  }
+  auto verdict = [&] {
+    if (usable > 0) return;
+    std::fprintf(stderr, "fgmcal estimate-euler: no usable segment (%zu segments%s%s)\n", j["segments"].size(),
+                 why.empty() ? "" : "; first: ", why.c_str());
+    throw CLI::RuntimeError(2);
+  };
   if (a.json) {
     std::printf("%s\n", j.dump(1).c_str());
+    verdict();
     return;
   }
   std::printf("%-20s %-20s %7s %7s %13s %13s %13s %8s %8s %8s %6s\n", "start (UTC)", "end", "used", "rej", "alpha [deg]",
               "beta [deg]", "gamma [deg]", "sa [\"]", "sb [\"]", "sg [\"]", "MLT");
   for (const auto& s : j["segments"]) {
     const bool ok = s["usable"].get<bool>();
+    if (!ok) {  // an unusable estimate is never shown as numbers
+      std::printf("%-20s %-20s %7zu %7zu  not usable: %s\n", s["start_utc"].get<std::string>().c_str(),
+                  s["end_utc"].get<std::string>().c_str(), s["n_used"].get<std::size_t>(), s["n_rejected"].get<std::size_t>(),
+                  s.value("reason", std::string()).c_str());
+      continue;
+    }
     std::printf("%-20s %-20s %7zu %7zu %13.7f %13.7f %13.7f %8.2f %8.2f %8.2f %6.2f%s\n",
                 s["start_utc"].get<std::string>().c_str(), s["end_utc"].get<std::string>().c_str(),
                 s["n_used"].get<std::size_t>(), s["n_rejected"].get<std::size_t>(), s["euler_deg"][0].get<double>(),
@@ -99,8 +120,10 @@ void run_euler(const EulerArgs& a) {
                 s["ascending_node_mlt_h"].is_null() ? 0.0 : s["ascending_node_mlt_h"].get<double>(),
                 ok ? "" : ("  " + s.value("reason", std::string())).c_str());
   }
-  std::printf("mean: %.7f %.7f %.7f deg, scatter %.2f %.2f %.2f arcsec\n", j["mean_euler_deg"][0].get<double>(),
-              j["mean_euler_deg"][1].get<double>(), j["mean_euler_deg"][2].get<double>(), j["scatter_arcsec"][0].get<double>(),
+  verdict();
+  std::printf("mean of %zu usable segments: %.7f %.7f %.7f deg, scatter %.2f %.2f %.2f arcsec\n", usable,
+              j["mean_euler_deg"][0].get<double>(), j["mean_euler_deg"][1].get<double>(),
+              j["mean_euler_deg"][2].get<double>(), j["scatter_arcsec"][0].get<double>(),
               j["scatter_arcsec"][1].get<double>(), j["scatter_arcsec"][2].get<double>());
   for (const char* c : {"N", "E", "C", "F"}) {
     const auto& m = j["residuals"]["model"][c];
