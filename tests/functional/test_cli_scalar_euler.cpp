@@ -7,6 +7,8 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <sstream>
+#include <algorithm>
 #include <nlohmann/json.hpp>
 
 #include "../support/process.hpp"
@@ -83,5 +85,33 @@ TEST(CliScalarEuler, NoUsableDataExitsNonZeroWithTheReason) {
   EXPECT_EQ(e.status, 2) << e.out;
   EXPECT_NE(e.out.find("no usable segment"), std::string::npos) << e.out;
   EXPECT_EQ(e.out.find("0.0000000"), std::string::npos) << e.out;
+  std::filesystem::remove_all(dir);
+}
+
+// Tables for people fit 100 columns; --format csv gives scripts one row per day or segment.
+TEST(CliScalarEuler, TablesFitAHundredColumnsAndCsvHasARowPerUnit) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  const auto dir = fgmcal::test::run_sim("cli-se-tables", 2, 0.2, 78, sc);
+  const std::string bin = std::string(FGMCAL_BIN_DIR) + "/fgmcal";
+  const std::string args = " --telemetry " + (dir / "telemetry").string() + " --preflight " + (dir / "preflight.json").string();
+  const std::string ix = " --indices " + (dir / "indices").string();
+  for (const std::string& cmd : {bin + " calibrate-scalar" + args, bin + " estimate-euler" + args + ix}) {
+    const auto t = fgmcal::test::run_command(cmd, false);
+    ASSERT_EQ(t.status, 0) << t.out;
+    std::istringstream in(t.out);
+    for (std::string line; std::getline(in, line);) EXPECT_LE(line.size(), 100u) << line;
+    const auto c = fgmcal::test::run_command(cmd + " --format csv", false);
+    ASSERT_EQ(c.status, 0) << c.out;
+    std::istringstream rows(c.out);
+    std::string header, line;
+    std::getline(rows, header);
+    std::size_t n = 0, fields = std::count(header.begin(), header.end(), ',');
+    while (std::getline(rows, line)) {
+      EXPECT_EQ(static_cast<std::size_t>(std::count(line.begin(), line.end(), ',')), fields) << line;
+      ++n;
+    }
+    EXPECT_EQ(n, 2u) << c.out;  // two days, two one-day segments
+  }
   std::filesystem::remove_all(dir);
 }

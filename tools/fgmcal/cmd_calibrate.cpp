@@ -15,6 +15,7 @@ struct CalibrateArgs {
   std::vector<std::string> telemetry;
   std::string preflight, from, to, db;
   bool time_shift = false, hk = false, temperature = false, json = false;
+  std::string format = "table";
   double huber_k = 1.5;
 };
 
@@ -59,7 +60,7 @@ void run_calibrate(const CalibrateArgs& a) {
                  why.empty() ? "" : "; first: ", why.c_str());
     throw CLI::RuntimeError(2);
   };
-  if (a.json) {
+  if (a.json || a.format == "json") {
     nlohmann::json j;
     j["days"] = nlohmann::json::array();
     for (const auto& r : days) j["days"].push_back(calib::day_json(r, o.scalar));
@@ -68,19 +69,43 @@ void run_calibrate(const CalibrateArgs& a) {
     verdict();
     return;
   }
-  std::printf("%-10s %7s %5s %5s %4s %8s  %-30s %-33s %-27s\n", "date", "used", "rej", "unp", "ok", "rms nT",
-              "offsets b1 b2 b3 [nT]", "sensitivities S1 S2 S3", "angles u1 u2 u3 [deg]");
+  if (a.format == "csv") {
+    std::printf("date,usable,reason,n_used,n_rejected,n_unpaired,rms_nT,b1_nT,b2_nT,b3_nT,S1,S2,S3,u1_deg,u2_deg,u3_deg,"
+                "sigma_b1_nT,sigma_b2_nT,sigma_b3_nT,sigma_S1,sigma_S2,sigma_S3,sigma_u1_deg,sigma_u2_deg,sigma_u3_deg\n");
+    for (const auto& r : days) {
+      const auto& f = r.fit;
+      if (!f.usable) {  // empty fields, never numbers, for an unusable fit
+        std::printf("%s,false,\"%s\",%zu,%zu,%zu,,,,,,,,,,,,,,,,,,,\n", r.date.c_str(), f.reason.c_str(), f.n_used,
+                    f.n_rejected, r.pairing.unpaired);
+        continue;
+      }
+      const auto& p = f.parameters;
+      const auto& e = f.sigma;
+      std::printf("%s,true,,%zu,%zu,%zu,%.6f,%.6f,%.6f,%.6f,%.10f,%.10f,%.10f,%.8f,%.8f,%.8f,%.6f,%.6f,%.6f,%.3e,%.3e,%.3e,%.3e,"
+                  "%.3e,%.3e\n",
+                  r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, f.rms_nT, p.offsets_nT[0], p.offsets_nT[1],
+                  p.offsets_nT[2], p.sensitivities[0], p.sensitivities[1], p.sensitivities[2], p.nonorthogonality_deg[0],
+                  p.nonorthogonality_deg[1], p.nonorthogonality_deg[2], e.offsets_nT[0], e.offsets_nT[1], e.offsets_nT[2],
+                  e.sensitivities[0], e.sensitivities[1], e.sensitivities[2], e.nonorthogonality_deg[0],
+                  e.nonorthogonality_deg[1], e.nonorthogonality_deg[2]);
+    }
+    verdict();
+    return;
+  }
+  // Two lines a day, within 100 columns: counts and offsets, then sensitivities and angles.
+  std::printf("%-10s %7s %6s %6s %8s  %s\n%-10s %-37s  %s\n", "date", "used", "rej", "unpair", "rms [nT]",
+              "offsets b1 b2 b3 [nT]", "", "sensitivities S1 S2 S3", "non-orthogonality u1 u2 u3 [deg]");
   for (const auto& r : days) {
     const auto& f = r.fit;
     const auto& p = f.parameters;
     if (!f.usable) {  // an unusable fit is never shown as numbers
-      std::printf("%-10s %7zu %5zu %5zu %4s %8s  not usable: %s\n", r.date.c_str(), f.n_used, f.n_rejected,
-                  r.pairing.unpaired, "NO", "-", f.reason.c_str());
+      std::printf("%-10s %7zu %6zu %6zu %8s  not usable: %s\n", r.date.c_str(), f.n_used, f.n_rejected,
+                  r.pairing.unpaired, "-", f.reason.c_str());
       continue;
     }
-    std::printf("%-10s %7zu %5zu %5zu %4s %8.4f  %9.4f %9.4f %9.4f  %10.7f %10.7f %10.7f  %8.5f %8.5f %8.5f\n",
-                r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, "yes", f.rms_nT, p.offsets_nT[0],
-                p.offsets_nT[1], p.offsets_nT[2], p.sensitivities[0], p.sensitivities[1], p.sensitivities[2],
+    std::printf("%-10s %7zu %6zu %6zu %8.4f  %12.4f %12.4f %12.4f\n%-10s %12.9f %12.9f %12.9f  %10.5f %10.5f %10.5f\n",
+                r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, f.rms_nT, p.offsets_nT[0], p.offsets_nT[1],
+                p.offsets_nT[2], "", p.sensitivities[0], p.sensitivities[1], p.sensitivities[2],
                 p.nonorthogonality_deg[0], p.nonorthogonality_deg[1], p.nonorthogonality_deg[2]);
     if (a.time_shift) std::printf("%-10s time shift %.5f ± %.5f s\n", "", p.time_shift_s, f.sigma.time_shift_s);
   }
@@ -112,7 +137,10 @@ void register_calibrate_scalar(CLI::App& app) {
   sub->add_flag("--hk-coupling", a->hk, "Estimate the coupling to HK currents and magnetorquer dipoles");
   sub->add_flag("--temperature-terms", a->temperature, "Estimate residual linear temperature coefficients");
   sub->add_option("--huber-k", a->huber_k, "Huber threshold in robust σ")->capture_default_str();
-  sub->add_flag("--json", a->json, "JSON output");
+  sub->add_flag("--json", a->json, "JSON output (the same as --format json)");
+  sub->add_option("--format", a->format, "table (two lines a day, 100 columns), csv (one row a day) or json")
+      ->check(CLI::IsMember({"table", "csv", "json"}))
+      ->capture_default_str();
   sub->add_option("--db", a->db, "Also store the daily results in this pipeline database");
   sub->callback([a] { run_calibrate(*a); });
 }

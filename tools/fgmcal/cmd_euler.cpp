@@ -20,6 +20,7 @@ struct EulerArgs {
   int nmax = 60;
   double segment_days = 1.0;
   std::string select = "night", external = "none";
+  std::string format = "table";
   bool json = false;
   // Overrides of the preset's thresholds.
   std::optional<double> kp_max, dst_abs_max, ddst_dt_abs_max, imf_by_abs_max, mlat_abs_max, sza_min;
@@ -97,28 +98,46 @@ void run_euler(const EulerArgs& a) {
                  why.empty() ? "" : "; first: ", why.c_str());
     throw CLI::RuntimeError(2);
   };
-  if (a.json) {
+  if (a.json || a.format == "json") {
     std::printf("%s\n", j.dump(1).c_str());
     verdict();
     return;
   }
-  std::printf("%-20s %-20s %7s %7s %13s %13s %13s %8s %8s %8s %6s\n", "start (UTC)", "end", "used", "rej", "alpha [deg]",
-              "beta [deg]", "gamma [deg]", "sa [\"]", "sb [\"]", "sg [\"]", "MLT");
-  for (const auto& s : j["segments"]) {
-    const bool ok = s["usable"].get<bool>();
-    if (!ok) {  // an unusable estimate is never shown as numbers
-      std::printf("%-20s %-20s %7zu %7zu  not usable: %s\n", s["start_utc"].get<std::string>().c_str(),
-                  s["end_utc"].get<std::string>().c_str(), s["n_used"].get<std::size_t>(), s["n_rejected"].get<std::size_t>(),
-                  s.value("reason", std::string()).c_str());
+  if (a.format == "csv") {
+    std::printf("start_utc,end_utc,usable,reason,n_used,n_rejected,alpha_deg,beta_deg,gamma_deg,sigma_alpha_arcsec,"
+                "sigma_beta_arcsec,sigma_gamma_arcsec,ascending_node_mlt_h\n");
+    for (const auto& g : j["segments"]) {
+      const std::string a0 = g["start_utc"], a1 = g["end_utc"];
+      if (!g["usable"].get<bool>()) {  // empty fields, never numbers, for an unusable segment
+        std::printf("%s,%s,false,\"%s\",%zu,%zu,,,,,,,\n", a0.c_str(), a1.c_str(), g.value("reason", std::string()).c_str(),
+                    g["n_used"].get<std::size_t>(), g["n_rejected"].get<std::size_t>());
+        continue;
+      }
+      std::printf("%s,%s,true,,%zu,%zu,%.9f,%.9f,%.9f,%.4f,%.4f,%.4f,%s\n", a0.c_str(), a1.c_str(),
+                  g["n_used"].get<std::size_t>(), g["n_rejected"].get<std::size_t>(), g["euler_deg"][0].get<double>(),
+                  g["euler_deg"][1].get<double>(), g["euler_deg"][2].get<double>(), g["sigma_arcsec"][0].get<double>(),
+                  g["sigma_arcsec"][1].get<double>(), g["sigma_arcsec"][2].get<double>(),
+                  g["ascending_node_mlt_h"].is_null() ? "" : std::to_string(g["ascending_node_mlt_h"].get<double>()).c_str());
+    }
+    verdict();
+    return;
+  }
+  // One line a segment, within 100 columns (the segment's end is in the CSV and JSON).
+  std::printf("%-16s %6s %6s %11s %11s %11s %5s %5s %5s %5s\n", "segment (UTC)", "used", "rej", "alpha [deg]",
+              "beta [deg]", "gamma [deg]", "sa\"", "sb\"", "sg\"", "MLT h");
+  for (const auto& g : j["segments"]) {
+    std::string start = g["start_utc"].get<std::string>().substr(0, 16);
+    if (start.size() > 10) start[10] = ' ';
+    if (!g["usable"].get<bool>()) {  // an unusable estimate is never shown as numbers
+      std::printf("%-16s %6zu %6zu  not usable: %s\n", start.c_str(), g["n_used"].get<std::size_t>(),
+                  g["n_rejected"].get<std::size_t>(), g.value("reason", std::string()).c_str());
       continue;
     }
-    std::printf("%-20s %-20s %7zu %7zu %13.7f %13.7f %13.7f %8.2f %8.2f %8.2f %6.2f%s\n",
-                s["start_utc"].get<std::string>().c_str(), s["end_utc"].get<std::string>().c_str(),
-                s["n_used"].get<std::size_t>(), s["n_rejected"].get<std::size_t>(), s["euler_deg"][0].get<double>(),
-                s["euler_deg"][1].get<double>(), s["euler_deg"][2].get<double>(), s["sigma_arcsec"][0].get<double>(),
-                s["sigma_arcsec"][1].get<double>(), s["sigma_arcsec"][2].get<double>(),
-                s["ascending_node_mlt_h"].is_null() ? 0.0 : s["ascending_node_mlt_h"].get<double>(),
-                ok ? "" : ("  " + s.value("reason", std::string())).c_str());
+    std::printf("%-16s %6zu %6zu %11.7f %11.7f %11.7f %5.2f %5.2f %5.2f %5.2f\n", start.c_str(),
+                g["n_used"].get<std::size_t>(), g["n_rejected"].get<std::size_t>(), g["euler_deg"][0].get<double>(),
+                g["euler_deg"][1].get<double>(), g["euler_deg"][2].get<double>(), g["sigma_arcsec"][0].get<double>(),
+                g["sigma_arcsec"][1].get<double>(), g["sigma_arcsec"][2].get<double>(),
+                g["ascending_node_mlt_h"].is_null() ? 0.0 : g["ascending_node_mlt_h"].get<double>());
   }
   verdict();
   std::printf("mean of %zu usable segments: %.7f %.7f %.7f deg, scatter %.2f %.2f %.2f arcsec\n", usable,
@@ -156,7 +175,10 @@ void register_estimate_euler(CLI::App& app) {
   sub->add_option("--sza-min", a->sza_min, "Solar zenith angle ≥ this [deg]");
   sub->add_option("--from", a->from, "First UTC day");
   sub->add_option("--to", a->to, "Day after the last");
-  sub->add_flag("--json", a->json, "JSON output");
+  sub->add_flag("--json", a->json, "JSON output (the same as --format json)");
+  sub->add_option("--format", a->format, "table (one line a segment, 100 columns), csv (one row a segment) or json")
+      ->check(CLI::IsMember({"table", "csv", "json"}))
+      ->capture_default_str();
   sub->add_option("--db", a->db, "Also store the segments in this pipeline database");
   sub->callback([a] { run_euler(*a); });
 }
