@@ -2,6 +2,8 @@
 // `fgmcal history`, `trend` and `periodogram` with the keys of the batch CLIs.
 #include <gtest/gtest.h>
 
+#include <sstream>
+
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -42,5 +44,17 @@ TEST(CliHistory, StoredResultsReadBackWithTheSameKeys) {
   const auto bad = run_command(fgmcal_bin() + " trend --db " + db + " --param S7");
   EXPECT_NE(bad.status, 0);
   EXPECT_NE(bad.out.find("--param"), std::string::npos);
+  // The tables for people wrap by design into blocks of at most 100 columns, each keyed by the date.
+  for (const char* what : {"scalar", "euler", "ingest"}) {
+    const auto t = run_command(fgmcal_bin() + " history --db " + db + " " + what, false);
+    ASSERT_EQ(t.status, 0) << t.out;
+    std::istringstream in(t.out);
+    std::size_t headers = 0;
+    for (std::string line; std::getline(in, line);) {
+      EXPECT_LE(line.size(), 100u) << what << ": " << line;
+      headers += line.rfind("date", 0) == 0 || line.rfind("start_utc", 0) == 0 ? 1 : 0;
+    }
+    EXPECT_GE(headers, 1u) << t.out;
+  }
   std::filesystem::remove_all(dir);
 }

@@ -3,6 +3,7 @@
 // `fgmcal periodogram`.
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 #include <nlohmann/json.hpp>
@@ -47,14 +48,49 @@ void print(const Table& t, const std::string& format) {
     return;
   }
   std::vector<std::size_t> w(t.header.size());
+  std::vector<bool> numeric(t.header.size(), true);
   for (std::size_t i = 0; i < w.size(); ++i) w[i] = t.header[i].size();
   for (const auto& r : t.rows)
-    for (std::size_t i = 0; i < r.size(); ++i) w[i] = std::max(w[i], r[i].size());
-  for (std::size_t i = 0; i < t.header.size(); ++i) std::printf("%-*s ", static_cast<int>(w[i]), t.header[i].c_str());
-  std::printf("\n");
-  for (const auto& r : t.rows) {
-    for (std::size_t i = 0; i < r.size(); ++i) std::printf("%-*s ", static_cast<int>(w[i]), r[i].c_str());
-    std::printf("\n");
+    for (std::size_t i = 0; i < r.size(); ++i) {
+      w[i] = std::max(w[i], r[i].size());
+      char* end = nullptr;
+      if (!r[i].empty() && r[i] != "-") {
+        std::strtod(r[i].c_str(), &end);
+        numeric[i] = numeric[i] && end && *end == '\0';
+      }
+    }
+  // Wrapped by design: the columns in blocks that fit 100 characters, each block keyed by
+  // the first column; numbers right-aligned.
+  constexpr std::size_t kWidth = 100;
+  std::vector<std::pair<std::size_t, std::size_t>> blocks;
+  for (std::size_t i = 1, used = w[0] + 1, from = 1; i <= w.size(); ++i) {
+    if (i == w.size() || used + w[i] + 1 > kWidth) {
+      blocks.emplace_back(from, i);
+      if (i == w.size()) break;
+      from = i;
+      used = w[0] + 1;
+    }
+    used += w[i] + 1;
+  }
+  if (w.size() == 1) blocks = {{1, 1}};
+  auto cell = [&](std::size_t i, const std::string& v, bool last) {
+    const int width = static_cast<int>(w[i]);
+    if (last && !numeric[i]) {
+      std::printf("%s", v.c_str());
+    } else {
+      std::printf(numeric[i] ? "%*s" : "%-*s", width, v.c_str());
+    }
+    std::printf(last ? "\n" : " ");
+  };
+  for (std::size_t b = 0; b < blocks.size(); ++b) {
+    if (b > 0) std::printf("\n");
+    const auto [from, to] = blocks[b];
+    cell(0, t.header[0], from == to);
+    for (std::size_t i = from; i < to; ++i) cell(i, t.header[i], i + 1 == to);
+    for (const auto& r : t.rows) {
+      cell(0, r[0], from == to);
+      for (std::size_t i = from; i < to && i < r.size(); ++i) cell(i, r[i], i + 1 == to);
+    }
   }
 }
 
