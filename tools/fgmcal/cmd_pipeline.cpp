@@ -171,13 +171,15 @@ void run_pipeline(const PipelineArgs& a) {
       continue;
     }
     const auto &p = r.parameters, &sg = r.sigma;
-    std::printf("  scalar %s: b = %.3f %.3f %.3f nT (± %.3f %.3f %.3f), S = %.7f %.7f %.7f (± %.1e %.1e %.1e), "
-                "u = %.5f %.5f %.5f deg (± %.1e %.1e %.1e), rms %.4f nT\n",
-                r.date.c_str(), p.offsets_nT[0], p.offsets_nT[1], p.offsets_nT[2], sg.offsets_nT[0], sg.offsets_nT[1],
-                sg.offsets_nT[2], p.sensitivities[0], p.sensitivities[1], p.sensitivities[2], sg.sensitivities[0],
-                sg.sensitivities[1], sg.sensitivities[2], p.nonorthogonality_deg[0], p.nonorthogonality_deg[1],
-                p.nonorthogonality_deg[2], sg.nonorthogonality_deg[0], sg.nonorthogonality_deg[1],
-                sg.nonorthogonality_deg[2], r.rms_nT);
+    // Three lines a day, within 100 columns.
+    std::printf("  scalar %s: b = %9.3f %9.3f %9.3f nT       ± %.3f %.3f %.3f, rms %.4f nT\n", r.date.c_str(),
+                p.offsets_nT[0], p.offsets_nT[1], p.offsets_nT[2], sg.offsets_nT[0], sg.offsets_nT[1], sg.offsets_nT[2],
+                r.rms_nT);
+    std::printf("  %17s  S = %9.7f %9.7f %9.7f          ± %.1e %.1e %.1e\n", "", p.sensitivities[0], p.sensitivities[1],
+                p.sensitivities[2], sg.sensitivities[0], sg.sensitivities[1], sg.sensitivities[2]);
+    std::printf("  %17s  u = %9.5f %9.5f %9.5f deg      ± %.1e %.1e %.1e\n", "", p.nonorthogonality_deg[0],
+                p.nonorthogonality_deg[1], p.nonorthogonality_deg[2], sg.nonorthogonality_deg[0],
+                sg.nonorthogonality_deg[1], sg.nonorthogonality_deg[2]);
   }
   for (const auto& e : s.euler_segments()) {
     const euler::SegmentSummary r = euler::read_segment_record(e.record);
@@ -185,11 +187,14 @@ void run_pipeline(const PipelineArgs& a) {
       std::printf("  euler %s not usable: %s\n", r.start_utc.c_str(), r.reason.c_str());
       continue;
     }
-    std::printf("  euler %s: %.7f %.7f %.7f deg ± %.2f %.2f %.2f″, residual F rms %.3f nT\n", r.start_utc.c_str(),
+    std::printf("  euler %s: %.7f %.7f %.7f deg ± %.2f %.2f %.2f″, F rms %.3f nT\n", r.start_utc.substr(0, 10).c_str(),
                 r.euler_deg[0], r.euler_deg[1], r.euler_deg[2], r.sigma_arcsec[0], r.sigma_arcsec[1], r.sigma_arcsec[2],
                 e.residuals.contains("model") ? e.residuals["model"]["F"].value("rms", 0.0) : 0.0);
   }
-  for (const auto& p : s.products()) std::printf("  product %s: %s (%ld rows, calibration version %ld)\n", p.date.c_str(), p.path.c_str(), p.rows, p.calibration_version);
+  const auto prods = s.products();
+  if (!prods.empty()) std::printf("products in %s:\n", fs::path(prods.front().path).parent_path().c_str());
+  for (const auto& p : prods)
+    std::printf("  product %s: %s (%ld rows)\n", p.date.c_str(), fs::path(p.path).filename().c_str(), p.rows);
   std::printf("database: %s\n", c.paths.database.c_str());
   if (failures) throw std::runtime_error("services did not stop cleanly");
 }
