@@ -13,12 +13,14 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <thread>
 
 #include "../support/jcdf.hpp"
 #include "../support/process.hpp"
 #include "fgmcal/core/sha256.hpp"
+#include "fgmcal/products/writer.hpp"
 #include "../support/services.hpp"
 #include "../support/sim.hpp"
 #include "fgmcal/store/store.hpp"
@@ -126,14 +128,16 @@ TEST(FaultInjection, KillsLocksAndAFullDiskChangeNothing) {
   std::size_t fed = 0;
   const auto t0 = std::chrono::steady_clock::now();
   auto last_feed = t0 - 10s, last_full = t0;
+  std::optional<fgmcal::products::Writer> watcher;  // whether every product is up to date with its inputs
   auto done = [&] {
     try {
       fgmcal::store::Store s(c.paths.database, fgmcal::store::Store::Mode::read_only);
+      if (!watcher) watcher.emplace(c);
       const auto in = s.ingest_days();
       return fed == days.size() && in.size() == days.size() &&
              std::all_of(in.begin(), in.end(), [](const auto& d) { return d.complete; }) &&
              s.products().size() == fgmcal::store::Store((ref / "fgmcal.db").string(), fgmcal::store::Store::Mode::read_only).products().size() &&
-             s.failures().empty();
+             s.failures().empty() && watcher->plan(s, "", "", true).empty();
     } catch (const std::exception&) {
       return false;
     }

@@ -17,9 +17,11 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <thread>
 
 #include "commands.hpp"
+#include "fgmcal/products/writer.hpp"
 #include "fgmcal/calib/daily.hpp"
 #include "fgmcal/config/config.hpp"
 #include "fgmcal/euler/run.hpp"
@@ -128,6 +130,7 @@ void run_pipeline(const PipelineArgs& a) {
   }
   std::string state, early;
   bool ok = false;
+  std::optional<products::Writer> watcher;  // asks, without writing, whether every product is up to date
   while (early.empty() && std::chrono::steady_clock::now() - t0 < std::chrono::duration<double>(a.timeout_s)) {
     std::this_thread::sleep_for(500ms);
     for (auto& [name, pid] : pids) {
@@ -139,7 +142,10 @@ void run_pipeline(const PipelineArgs& a) {
     }
     if (!early.empty() || !fs::exists(c.paths.database)) continue;
     store::Store s(c.paths.database, store::Store::Mode::read_only);
-    if (all_done(s, inputs.empty() ? 0 : 1, state)) ok = true;
+    if (all_done(s, inputs.empty() ? 0 : 1, state)) {
+      if (!watcher) watcher.emplace(c);
+      ok = watcher->plan(s, "", "", true).empty();  // no product still to be rewritten from newer inputs
+    }
     if (ok) break;
   }
   int failures = 0;

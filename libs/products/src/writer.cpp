@@ -97,7 +97,7 @@ json Writer::input_files(const std::string& date) {
   return files;
 }
 
-std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const std::string& to) {
+std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const std::string& to, bool dry) {
   // Indices may have been updated since the last plan.
   const std::string sig = folder_signature(cfg_.paths.indices);
   if (index_signature_ != sig || sig.empty()) {
@@ -195,7 +195,8 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
                 {"model_nmax", cfg_.euler.model_nmax},
                 {"files", input_files(d.date)}};
     d.fingerprint = sha256::of(d.inputs.dump());
-    d.calibration_version = s.product_version(d.date, d.fingerprint, d.inputs);
+    d.calibration_version = dry ? s.find_product_version(d.date, d.fingerprint).value_or(0)
+                                : s.product_version(d.date, d.fingerprint, d.inputs);
     // Up to date: this version, in this folder and format, on disk.
     const auto it = have.find(d.date);
     if (it != have.end() && it->second.calibration_version == d.calibration_version &&

@@ -413,6 +413,13 @@ std::vector<EulerRecord> Store::euler_segments(const std::string& from, const st
   return out;
 }
 
+std::optional<long> Store::find_product_version(const std::string& date, const std::string& fingerprint) {
+  SQLite::Statement q(db_, "SELECT version FROM product_version WHERE date = ? AND fingerprint = ?");
+  SQLite::bind(q, date, fingerprint);
+  if (!q.executeStep()) return std::nullopt;
+  return static_cast<long>(q.getColumn(0).getInt64());
+}
+
 long Store::product_version(const std::string& date, const std::string& fingerprint, const nlohmann::json& inputs) {
   auto find = [&]() -> std::optional<long> {
     SQLite::Statement q(db_, "SELECT version FROM product_version WHERE date = ? AND fingerprint = ?");

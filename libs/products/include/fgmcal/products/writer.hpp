@@ -48,7 +48,9 @@ class Writer {
   /// Reads the pre-flight file, the reference model and the indices of the configuration.
   explicit Writer(const config::Config& c);
   /// Days in [from, to) (UTC dates; empty: no bound) whose product is missing or out of date.
-  std::vector<DueDay> plan(store::Store& s, const std::string& from = "", const std::string& to = "");
+  /// With `dry`, nothing is written to the store (a new set of inputs is due with version 0):
+  /// for watchers asking whether every product is up to date.
+  std::vector<DueDay> plan(store::Store& s, const std::string& from = "", const std::string& to = "", bool dry = false);
   /// Writes the product of one day and records it in the store; returns the record. With a
   /// cancel flag, throws Cancelled (nothing written) when it is raised during the work.
   store::ProductRecord write(store::Store& s, const DueDay& d, const std::atomic<bool>* cancel = nullptr);

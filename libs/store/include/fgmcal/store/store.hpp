@@ -144,6 +144,8 @@ class Store {
   /// The calibration version of a day's product made from the inputs of `fingerprint`
   /// (described by `inputs`): the version recorded for them, or the day's next (1, 2, …).
   long product_version(const std::string& date, const std::string& fingerprint, const nlohmann::json& inputs);
+  /// The version recorded for (date, fingerprint), if any (read-only).
+  std::optional<long> find_product_version(const std::string& date, const std::string& fingerprint);
 
   void put_product(const ProductRecord& p);
   std::vector<ProductRecord> products(const std::string& from = "", const std::string& to = "");
