@@ -68,7 +68,7 @@ TEST(Pipeline, ReplayThroughTheServicesEqualsTheBatchTools) {
   }
   // The verdict against the simulation's truth: every injected link fault found.
   const auto v = run_command(fgmcal_bin() + " verdict --db " + db + " --truth " + (dir / "truth.json").string());
-  for (const char* line : {"scalar calibration, 3 usable days", "offsets b1 b2 b3", "alpha beta gamma", "products: 3 days in"})
+  for (const char* line : {"scalar calibration, 3 usable days", "offsets b1 b2 b3", "alpha beta gamma", "products: 3 days"})
     EXPECT_NE(v.out.find(line), std::string::npos) << line << "\n" << v.out;
   for (const char* fault : {"corrupted packets", "duplicated packets", "NaN samples"}) {
     const auto at = v.out.find(fault);

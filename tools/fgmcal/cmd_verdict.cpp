@@ -89,10 +89,10 @@ int run_verdict(const VerdictArgs& a) {
       if (g.sigma_arcsec[k] > 0) wz[k] = std::max(wz[k], e / g.sigma_arcsec[k]);
     }
   }
-  std::printf("  Euler angles, %d usable segments (%d not usable%s%s); worst error:\n", segs, bad_segs,
-              reasons.empty() ? "" : ": ", reasons.c_str());
-  std::printf("    alpha beta gamma             %8.3f %8.3f %8.3f arcsec (%.1f %.1f %.1f times the reported σ)%s\n", we[0],
-              we[1], we[2], wz[0], wz[1], wz[2], miss(std::max({wz[0], wz[1], wz[2]}) > kEulerTolSigma || segs == 0));
+  std::printf("  Euler angles, %d usable segments (%d not usable); worst error:\n", segs, bad_segs);
+  std::printf("    alpha beta gamma             %8.3f %8.3f %8.3f arcsec (%.1f %.1f %.1f × the σ)%s\n", we[0], we[1],
+              we[2], wz[0], wz[1], wz[2], miss(std::max({wz[0], wz[1], wz[2]}) > kEulerTolSigma || segs == 0));
+  if (!reasons.empty()) std::printf("    not usable: %s\n", reasons.c_str());
 
   // Link faults: injected (truth) against found (the reader's counts in the ingest history).
   long crc = 0, non_finite = 0, dup = 0;
@@ -120,7 +120,7 @@ int run_verdict(const VerdictArgs& a) {
 
   const auto prods = s.products();
   if (!prods.empty()) {
-    std::printf("  products: %zu days in %s (ICD 7 CDF; read with jcdf, cdflib, SpacePy; docs/products.md)\n", prods.size(),
+    std::printf("  products: %zu days (ICD 7 CDF, docs/products.md) in\n    %s\n", prods.size(),
                 std::filesystem::path(prods.front().path).parent_path().c_str());
   } else {
     std::printf("  products: none written%s\n", miss(true));
