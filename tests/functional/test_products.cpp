@@ -247,14 +247,15 @@ const Expect kVariables[] = {
 
 TEST(ProductCdf, TheUsersReaderListsEveryVariableAndAttributeAsMeant) {
   const Day& d = day();
-  const auto c = products::compute_day(inputs(d, true, d.t0 + 43200.0), d.t0, d.t0 + 86400.0);
+  const auto in = inputs(d, true, d.t0 + 43200.0);
+  const auto c = products::compute_day(in, d.t0, d.t0 + 86400.0);
   products::ProductMeta m;
   m.date = "2023-11-20";
   m.calibration_version = 7;
   m.generation_date = "2026-01-02T03:04:05.000Z";
   m.input_files = json::array({{{"kind", "telemetry"}, {"name", "MSS1A_2023-11-20.bin"}, {"octets", 123}}});
-  m.scalar = inputs(d, true, 0).scalar;
-  m.segments = inputs(d, true, d.t0 + 43200.0).segments;
+  m.scalar = in.scalar;
+  m.segments = in.segments;
   m.selection_name = "night";
   m.selection = euler::Selection::preset("night");
   m.model_files = {"CHAOS-7.18_core.shc", "CHAOS-7_static.shc"};

@@ -53,6 +53,16 @@ void put_be(unsigned char* p, T v) {
   for (std::size_t k = 0; k < sizeof(T); ++k) p[k] = static_cast<unsigned char>(u >> (8 * (sizeof(T) - 1 - k)));
 }
 
+template <class T>
+Value encoded(Type t, const std::vector<T>& x) {
+  Value v;
+  v.type = t;
+  v.elements = static_cast<std::int32_t>(x.size());
+  v.bytes.resize(sizeof(T) * x.size());
+  for (std::size_t k = 0; k < x.size(); ++k) put_be(v.bytes.data() + sizeof(T) * k, x[k]);
+  return v;
+}
+
 }  // namespace
 
 std::size_t element_size(Type t) {
@@ -77,31 +87,12 @@ Value Value::text(const std::string& s) {
 
 Value Value::real(Type t, const std::vector<double>& x) {
   if (t != Type::double_ && t != Type::epoch) throw std::invalid_argument("Value::real: CDF_DOUBLE or CDF_EPOCH");
-  Value v;
-  v.type = t;
-  v.elements = static_cast<std::int32_t>(x.size());
-  v.bytes.resize(8 * x.size());
-  for (std::size_t k = 0; k < x.size(); ++k) put_be(v.bytes.data() + 8 * k, x[k]);
-  return v;
+  return encoded(t, x);
 }
 
-Value Value::uint4(const std::vector<std::uint32_t>& x) {
-  Value v;
-  v.type = Type::uint4;
-  v.elements = static_cast<std::int32_t>(x.size());
-  v.bytes.resize(4 * x.size());
-  for (std::size_t k = 0; k < x.size(); ++k) put_be(v.bytes.data() + 4 * k, x[k]);
-  return v;
-}
+Value Value::uint4(const std::vector<std::uint32_t>& x) { return encoded(Type::uint4, x); }
 
-Value Value::int4(const std::vector<std::int32_t>& x) {
-  Value v;
-  v.type = Type::int4;
-  v.elements = static_cast<std::int32_t>(x.size());
-  v.bytes.resize(4 * x.size());
-  for (std::size_t k = 0; k < x.size(); ++k) put_be(v.bytes.data() + 4 * k, x[k]);
-  return v;
-}
+Value Value::int4(const std::vector<std::int32_t>& x) { return encoded(Type::int4, x); }
 
 double epoch_from_mjd2000(double mjd2000) {
   // 2000-01-01T00:00:00 is 730485 days after 0000-01-01 in CDF's proleptic calendar.

@@ -11,12 +11,6 @@
 namespace fgmcal::euler {
 namespace {
 
-bool has_hk(const calib::ScalarParameters& p) {
-  for (const auto& row : p.hk_coupling_nT)
-    for (double v : row)
-      if (v != 0.0) return true;
-  return false;
-}
 
 }  // namespace
 
@@ -68,7 +62,7 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     // The FGM samples the field δ after its tag: geometry at t + δ.
     const double t = f.t + sp->time_shift_s;
     const std::array<double, 5>* hk = nullptr;
-    if (has_hk(*sp)) {
+    if (calib::uses_hk_coupling(*sp)) {
       while (ih + 1 < d.hk.size() && d.hk[ih + 1].t <= f.t + 1e-6) ++ih;
       if (d.hk.empty() || d.hk[ih].t > f.t + 1e-6 || f.t - d.hk[ih].t > hk_age) {
         ++st.no_scalar;

@@ -18,12 +18,6 @@ namespace {
 using euler::Mat3;
 using euler::Vec3;
 
-bool has_hk(const calib::ScalarParameters& p) {
-  for (const auto& row : p.hk_coupling_nT)
-    for (double v : row)
-      if (v != 0.0) return true;
-  return false;
-}
 
 // The segment applied at t: the one covering it, else the nearest in time.
 std::size_t segment_at(const std::vector<AppliedSegment>& segs, double t, bool& covered) {
@@ -63,7 +57,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   c.flags_q.assign(n, 0);
   c.segment.resize(n);
 
-  const bool hk_used = has_hk(sp);
+  const bool hk_used = calib::uses_hk_coupling(sp);
   const double cdsm_gap = 1.5 * dataset::cadence(d.cdsm);
   std::vector<Mat3> r_euler_t(in.segments.size());  // R(ε)ᵀ: FGM → ASC
   for (std::size_t k = 0; k < in.segments.size(); ++k)

@@ -3,6 +3,7 @@
 
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 
 #include "fgmcal/cdf/writer.hpp"
 #include "fgmcal/core/files.hpp"
@@ -94,10 +95,7 @@ void common_globals(cdf::Writer& w, const ProductMeta& m, const std::string& pro
   w.global("Selection", texts(selection_entries(m)));
 }
 
-std::string base_name(const std::string& path) {
-  const auto k = path.find_last_of('/');
-  return k == std::string::npos ? path : path.substr(k + 1);
-}
+std::string base_name(const std::string& path) { return std::filesystem::path(path).filename().string(); }
 
 }  // namespace
 

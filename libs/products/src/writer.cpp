@@ -60,7 +60,9 @@ Writer::Writer(const config::Config& c)
       pre_(auxdata::Preflight::read(c.paths.preflight)),
       model_files_(geomag::resolve_models(c.euler.models, c.paths.models)) {
   model_ = geomag::FieldModel::load(model_files_);
-  fs::create_directories(c.paths.products);
+  // Absolute, so that a product is recognised as up to date however its folder was named.
+  cfg_.paths.products = fs::absolute(c.paths.products).lexically_normal().string();
+  fs::create_directories(cfg_.paths.products);
 }
 
 std::string Writer::path(const std::string& date, long version) const {
@@ -79,12 +81,9 @@ std::string Writer::file_sha256(const std::string& p) {
   return h;
 }
 
-json Writer::input_files(const std::string& date) {
+json Writer::input_files() {
   json files = json::array();
-  const std::string archive = cfg_.archive_file(date);
   std::error_code ec;
-  files.push_back({{"kind", "telemetry"}, {"name", fs::path(archive).filename().string()},
-                   {"octets", static_cast<std::int64_t>(fs::file_size(archive, ec))}});
   std::vector<std::string> idx;
   for (const auto& e : fs::directory_iterator(cfg_.paths.indices, ec))
     if (e.is_regular_file()) idx.push_back(e.path().string());
@@ -116,25 +115,27 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     const auto sum = euler::read_segment_record(e.record);
     segs.push_back({e, sum, tai_of(e.start_utc), tai_of(e.end_utc)});
   }
-  // Usable scalar days, by day number.
+  // Every scalar day read once: the usable ones by day number, and those of [from, to).
   std::map<long, std::pair<store::ScalarRecord, calib::DayRecord>> usable;
-  const auto all_days = s.scalar_days();
-  for (const auto& d : all_days) {
+  std::vector<std::pair<store::ScalarRecord, calib::DayRecord>> in_range;
+  for (auto& d : s.scalar_days()) {
     calib::DayRecord r = calib::read_day_record(d.record);
     if (r.usable) usable.emplace(day_number(d.date), std::pair{d, r});
+    if ((from.empty() || d.date >= from) && (to.empty() || d.date < to)) in_range.emplace_back(std::move(d), std::move(r));
   }
   std::map<std::string, store::ProductRecord> have;
   for (auto& p : s.products(from, to)) have[p.date] = p;
+  const json shared_files = input_files();  // the same for every day of this plan
 
   std::vector<DueDay> due;
-  for (const auto& day : s.scalar_days(from, to)) {
+  for (const auto& [day, own] : in_range) {
     std::error_code ec;
-    if (!fs::exists(cfg_.archive_file(day.date), ec)) continue;
+    const std::string archive = cfg_.archive_file(day.date);
+    if (!fs::exists(archive, ec)) continue;
     const double t0 = time::TaiTime::parse_iso_utc(day.date).seconds_since_1958(), t1 = t0 + 86400.0;
     DueDay d;
     d.date = day.date;
     // The scalar calibration applied: the day's own, or the nearest usable day's.
-    const calib::DayRecord own = calib::read_day_record(day.record);
     const long n = day_number(day.date);
     const std::pair<store::ScalarRecord, calib::DayRecord>* applied = nullptr;
     if (own.usable) {
@@ -193,7 +194,10 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
                 {"index_values_sha256", index_values_sha256(idx_, static_cast<double>(n))},
                 {"selection", cfg_.euler.selection},
                 {"model_nmax", cfg_.euler.model_nmax},
-                {"files", input_files(d.date)}};
+                {"files", json::array({{{"kind", "telemetry"},
+                                         {"name", fs::path(archive).filename().string()},
+                                         {"octets", static_cast<std::int64_t>(fs::file_size(archive, ec))}}})}};
+    for (const auto& f : shared_files) d.inputs["files"].push_back(f);
     d.fingerprint = sha256::of(d.inputs.dump());
     d.calibration_version = dry ? s.find_product_version(d.date, d.fingerprint).value_or(0)
                                 : s.product_version(d.date, d.fingerprint, d.inputs);

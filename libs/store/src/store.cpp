@@ -421,15 +421,9 @@ std::optional<long> Store::find_product_version(const std::string& date, const s
 }
 
 long Store::product_version(const std::string& date, const std::string& fingerprint, const nlohmann::json& inputs) {
-  auto find = [&]() -> std::optional<long> {
-    SQLite::Statement q(db_, "SELECT version FROM product_version WHERE date = ? AND fingerprint = ?");
-    SQLite::bind(q, date, fingerprint);
-    if (!q.executeStep()) return std::nullopt;
-    return static_cast<long>(q.getColumn(0).getInt64());
-  };
-  if (const auto v = find()) return *v;
+  if (const auto v = find_product_version(date, fingerprint)) return *v;
   SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  if (const auto v = find()) return *v;  // another writer got there first
+  if (const auto v = find_product_version(date, fingerprint)) return *v;  // another writer got there first
   SQLite::Statement q(db_, "SELECT COALESCE(MAX(version), 0) + 1 FROM product_version WHERE date = ?");
   q.bind(1, date);
   q.executeStep();

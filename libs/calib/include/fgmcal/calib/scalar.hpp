@@ -112,6 +112,14 @@ ScalarResult calibrate_scalar(std::span<const ScalarPair> pairs, const ScalarOpt
 
 /// The calibrated field in the FGM frame, B = P⁻¹ S⁻¹ (F − b − C·h), with the
 /// temperature terms at ΔT = T_sensor − T_ref; `hk` may be null (no coupling).
+/// Whether a parameter set carries an HK coupling (then the calibration needs the HK sample in force).
+inline bool uses_hk_coupling(const ScalarParameters& p) {
+  for (const auto& row : p.hk_coupling_nT)
+    for (double v : row)
+      if (v != 0.0) return true;
+  return false;
+}
+
 Eigen::Vector3d calibrated_field(const ScalarParameters& p, const std::array<double, 3>& f_nT, double dt_sensor_degC,
                                  const std::array<double, 5>* hk);
 

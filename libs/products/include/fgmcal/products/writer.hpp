@@ -61,7 +61,7 @@ class Writer {
 
  private:
   std::string file_sha256(const std::string& path);
-  nlohmann::json input_files(const std::string& date);
+  nlohmann::json input_files();  ///< index files, pre-flight file, models (the archive is per day)
   config::Config cfg_;
   auxdata::Preflight pre_;
   geomag::FieldModel model_;
