@@ -115,3 +115,53 @@ TEST(CliScalarEuler, TablesFitAHundredColumnsAndCsvHasARowPerUnit) {
   }
   std::filesystem::remove_all(dir);
 }
+
+// A day too short for the scalar fit and a day disturbed from end to end: in text the reason
+// (with the criterion that removed most), in JSON null estimates beside the reason, exit 2.
+TEST(CliScalarEuler, TooFewPairsAndAnAllDisturbedDaySayWhy) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  sc["indices"] = {{"quiet_dst_nT", -60.0}, {"storm_interval_days", 1000.0}};  // |Dst| > 10 nT all day
+  // One sample every 25 s: 3456 pairs in the day, fewer than the 3600 a day's fit needs.
+  const auto dir = fgmcal::test::run_sim("cli-se-unusable", 1, 0.04, 31, sc);
+  const std::string bin = std::string(FGMCAL_BIN_DIR) + "/fgmcal";
+  std::string args = " --telemetry " + (dir / "telemetry").string() + " --preflight " + (dir / "preflight.json").string();
+  const std::string window;
+  const auto t = fgmcal::test::run_command(bin + " calibrate-scalar" + args + window, false);
+  EXPECT_EQ(t.status, 2) << t.out;
+  EXPECT_NE(t.out.find("not usable: too few pairs"), std::string::npos) << t.out;
+  const auto j = fgmcal::test::run_command(bin + " calibrate-scalar" + args + window + " --format json", false);
+  EXPECT_EQ(j.status, 2);
+  const json days = json::parse(j.out)["days"];
+  ASSERT_EQ(days.size(), 1u);
+  EXPECT_NE(days[0]["reason"].get<std::string>().find("too few pairs"), std::string::npos);
+  for (const char* k : {"offsets_nT", "sensitivities", "nonorthogonality_deg", "sigma", "rms_nT"})
+    EXPECT_TRUE(days[0][k].is_null()) << k;
+
+  // Without a scalar calibration there is no geometry for the angles: the reason says so.
+  const auto g = fgmcal::test::run_command(
+      bin + " estimate-euler" + args + " --indices " + (dir / "indices").string() + " --format json", false);
+  EXPECT_EQ(g.status, 2) << g.out;
+  const std::string why = json::parse(g.out)["segments"].at(0)["reason"];
+  EXPECT_NE(why.find("none had geometry (no scalar calibration 3456"), std::string::npos) << why;
+
+  // At 1 Hz the day calibrates; the quiet-time selection then leaves no sample for the angles.
+  const auto full = fgmcal::test::run_sim("cli-se-disturbed", 1, 1.0, 32, sc);
+  args = " --telemetry " + (full / "telemetry").string() + " --preflight " + (full / "preflight.json").string();
+  const std::string ix = " --indices " + (full / "indices").string() + " --select night";
+  const auto e = fgmcal::test::run_command(bin + " estimate-euler" + args + ix, false);
+  EXPECT_EQ(e.status, 2) << e.out;
+  EXPECT_NE(e.out.find("not usable: too few selected samples"), std::string::npos) << e.out;
+  EXPECT_NE(e.out.find("removed by the dst criterion"), std::string::npos) << e.out;
+  EXPECT_EQ(e.out.find("0.0000000"), std::string::npos) << e.out;
+  const auto ej = fgmcal::test::run_command(bin + " estimate-euler" + args + ix + " --format json", false);
+  EXPECT_EQ(ej.status, 2);
+  const json ejs = json::parse(ej.out);
+  ASSERT_EQ(ejs["segments"].size(), 1u);
+  for (const char* k : {"euler_deg", "sigma_arcsec", "rms_fgm_nT"}) EXPECT_TRUE(ejs["segments"][0][k].is_null()) << k;
+  EXPECT_TRUE(ejs["mean_euler_deg"].is_null());
+  const auto ec = fgmcal::test::run_command(bin + " estimate-euler" + args + ix + " --format csv", false);
+  EXPECT_NE(ec.out.find(",false,\"too few selected samples"), std::string::npos) << ec.out;
+  std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(full);
+}

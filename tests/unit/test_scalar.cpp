@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "fgmcal/calib/daily.hpp"
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/calib/stability.hpp"
 #include "fgmcal/core/frames.hpp"
@@ -175,6 +176,21 @@ TEST(ScalarFit, PoorCoverageIsReportedNotStored) {
   const ScalarResult few = calibrate_scalar(std::span(pairs).first(100));
   EXPECT_FALSE(few.usable);
   EXPECT_NE(few.reason.find("too few"), std::string::npos);
+  // Stored and exported, neither carries an estimate as numbers: null beside the reason.
+  for (const ScalarResult* f : {&r, &few}) {
+    DayResult d;
+    d.date = "2023-11-20";
+    d.fit = *f;
+    const nlohmann::json j = day_json(d, ScalarOptions{});
+    EXPECT_FALSE(j["usable"].get<bool>());
+    EXPECT_EQ(j["reason"], f->reason);
+    for (const char* k : {"rms_nT", "robust_sigma_nT", "offsets_nT", "sensitivities", "nonorthogonality_deg", "sigma"})
+      EXPECT_TRUE(j[k].is_null()) << k << ": " << j[k];
+    EXPECT_FALSE(j.contains("correlation"));
+    const DayRecord back = read_day_record(j);  // and the record reads back as unusable with its reason
+    EXPECT_FALSE(back.usable);
+    EXPECT_EQ(back.reason, f->reason);
+  }
 }
 
 TEST(ScalarFit, NonFinitePairsAreCounted) {

@@ -99,8 +99,8 @@ void run_calibrate(const CalibrateArgs& a) {
     const auto& f = r.fit;
     const auto& p = f.parameters;
     if (!f.usable) {  // an unusable fit is never shown as numbers
-      std::printf("%-10s %7zu %6zu %6zu %8s  not usable: %s\n", r.date.c_str(), f.n_used, f.n_rejected,
-                  r.pairing.unpaired, "-", f.reason.c_str());
+      std::printf("%-10s %7zu %6zu %6zu %8s  %s", r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, "-",
+                  wrap("not usable: " + f.reason, 42, 42).c_str());
       continue;
     }
     std::printf("%-10s %7zu %6zu %6zu %8.4f  %12.4f %12.4f %12.4f\n%-10s %12.9f %12.9f %12.9f  %10.5f %10.5f %10.5f\n",

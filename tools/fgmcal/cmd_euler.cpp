@@ -129,21 +129,25 @@ void run_euler(const EulerArgs& a) {
     std::string start = g["start_utc"].get<std::string>().substr(0, 16);
     if (start.size() > 10) start[10] = ' ';
     if (!g["usable"].get<bool>()) {  // an unusable estimate is never shown as numbers
-      std::printf("%-16s %6zu %6zu  not usable: %s\n", start.c_str(), g["n_used"].get<std::size_t>(),
-                  g["n_rejected"].get<std::size_t>(), g.value("reason", std::string()).c_str());
+      std::printf("%-16s %6zu %6zu  %s", start.c_str(), g["n_used"].get<std::size_t>(), g["n_rejected"].get<std::size_t>(),
+                  wrap("not usable: " + g.value("reason", std::string()), 32, 32).c_str());
       continue;
     }
-    std::printf("%-16s %6zu %6zu %11.7f %11.7f %11.7f %5.2f %5.2f %5.2f %5.2f\n", start.c_str(),
+    char mlt[16] = "    -";  // no ascending equator crossing in the segment
+    if (g["ascending_node_mlt_h"].is_number()) std::snprintf(mlt, sizeof mlt, "%5.2f", g["ascending_node_mlt_h"].get<double>());
+    std::printf("%-16s %6zu %6zu %11.7f %11.7f %11.7f %5.2f %5.2f %5.2f %s\n", start.c_str(),
                 g["n_used"].get<std::size_t>(), g["n_rejected"].get<std::size_t>(), g["euler_deg"][0].get<double>(),
                 g["euler_deg"][1].get<double>(), g["euler_deg"][2].get<double>(), g["sigma_arcsec"][0].get<double>(),
-                g["sigma_arcsec"][1].get<double>(), g["sigma_arcsec"][2].get<double>(),
-                g["ascending_node_mlt_h"].is_null() ? 0.0 : g["ascending_node_mlt_h"].get<double>());
+                g["sigma_arcsec"][1].get<double>(), g["sigma_arcsec"][2].get<double>(), mlt);
   }
   verdict();
-  std::printf("mean of %zu usable segments: %.7f %.7f %.7f deg, scatter %.2f %.2f %.2f arcsec\n", usable,
-              j["mean_euler_deg"][0].get<double>(), j["mean_euler_deg"][1].get<double>(),
-              j["mean_euler_deg"][2].get<double>(), j["scatter_arcsec"][0].get<double>(),
-              j["scatter_arcsec"][1].get<double>(), j["scatter_arcsec"][2].get<double>());
+  std::printf("mean of %zu usable segments: %.7f %.7f %.7f deg", usable, j["mean_euler_deg"][0].get<double>(),
+              j["mean_euler_deg"][1].get<double>(), j["mean_euler_deg"][2].get<double>());
+  if (j["scatter_arcsec"].is_array()) {
+    std::printf(", scatter %.2f %.2f %.2f arcsec", j["scatter_arcsec"][0].get<double>(),
+                j["scatter_arcsec"][1].get<double>(), j["scatter_arcsec"][2].get<double>());
+  }
+  std::printf("\n");
   for (const char* c : {"N", "E", "C", "F"}) {
     const auto& m = j["residuals"]["model"][c];
     std::printf("residual vs model %s: n %zu, mean %.3f, std %.3f, rms %.3f nT\n", c, m["n"].get<std::size_t>(),

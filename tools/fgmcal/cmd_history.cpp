@@ -37,6 +37,24 @@ std::string num(const nlohmann::json& v, int digits = 7) {
   return b;
 }
 
+// A value with a fixed number of decimals, so that a column's decimal points line up;
+// "-" where there is no value.
+std::string fixed(double x, int decimals) {
+  if (!std::isfinite(x)) return "-";
+  char b[64];
+  std::snprintf(b, sizeof b, "%.*f", decimals, x);
+  return b;
+}
+
+// A stored record as exported: an unusable unit's estimates are null, also in records
+// written before estimates of unusable units were stored as null.
+nlohmann::json exported(nlohmann::json record, std::initializer_list<const char*> estimates) {
+  if (!record.value("usable", false))
+    for (const char* k : estimates)
+      if (record.contains(k)) record[k] = nullptr;
+  return record;
+}
+
 void print(const Table& t, const std::string& format) {
   if (format == "csv") {
     for (std::size_t i = 0; i < t.header.size(); ++i) std::printf("%s%s", i ? "," : "", t.header[i].c_str());
@@ -102,21 +120,23 @@ void run_history(const HistoryArgs& a) {
   nlohmann::json j = nlohmann::json::array();
   Table t;
   if (a.what == "scalar") {
-    t.header = {"date", "usable", "n_used", "rms_nT", "b1", "b2", "b3", "S1", "S2", "S3", "u1", "u2", "u3", "computed_utc"};
+    t.header = {"date", "usable", "n_used", "rms_nT", "b1_nT", "b2_nT", "b3_nT", "S1", "S2", "S3",
+                "u1_deg", "u2_deg", "u3_deg", "computed_utc"};
     for (const auto& rec : s.scalar_days(a.from, a.to)) {
-      j.push_back(rec.record);
+      j.push_back(exported(rec.record, {"rms_nT", "robust_sigma_nT", "offsets_nT", "sensitivities", "nonorthogonality_deg",
+                                        "sigma", "correlation"}));
       const calib::DayRecord r = calib::read_day_record(rec.record);
       const auto& p = r.parameters;
-      auto v = [&](double x, int digits) { return r.usable ? num(x, digits) : std::string("-"); };
+      auto v = [&](double x, int decimals) { return r.usable ? fixed(x, decimals) : std::string("-"); };
       t.rows.push_back({r.date, r.usable ? "yes" : "no", num(rec.record.value("n_used", nlohmann::json())),
-                        v(r.rms_nT, 4), v(p.offsets_nT[0], 6), v(p.offsets_nT[1], 6), v(p.offsets_nT[2], 6),
+                        v(r.rms_nT, 4), v(p.offsets_nT[0], 4), v(p.offsets_nT[1], 4), v(p.offsets_nT[2], 4),
                         v(p.sensitivities[0], 8), v(p.sensitivities[1], 8), v(p.sensitivities[2], 8),
-                        v(p.nonorthogonality_deg[0], 5), v(p.nonorthogonality_deg[1], 5), v(p.nonorthogonality_deg[2], 5),
+                        v(p.nonorthogonality_deg[0], 6), v(p.nonorthogonality_deg[1], 6), v(p.nonorthogonality_deg[2], 6),
                         rec.computed_utc});
     }
   } else if (a.what == "euler" || a.what == "residuals") {
     const bool res = a.what == "residuals";
-    t.header = res ? std::vector<std::string>{"start_utc", "kind", "component", "n", "mean", "std", "rms"}
+    t.header = res ? std::vector<std::string>{"start_utc", "kind", "component", "n", "mean_nT", "std_nT", "rms_nT"}
                    : std::vector<std::string>{"start_utc", "end_utc", "usable", "n_used", "alpha_deg", "beta_deg", "gamma_deg",
                                               "sigma_alpha_arcsec", "sigma_beta_arcsec", "sigma_gamma_arcsec",
                                               "ascending_node_mlt_h"};
@@ -125,15 +145,16 @@ void run_history(const HistoryArgs& a) {
         j.push_back({{"start_utc", r.start_utc}, {"residuals", r.residuals}});
         for (const auto& [kind, comps] : r.residuals.items())
           for (const auto& [c, v] : comps.items())
-            t.rows.push_back({r.start_utc, kind, c, num(v["n"]), num(v["mean"], 4), num(v["std"], 4), num(v["rms"], 4)});
+            t.rows.push_back({r.start_utc, kind, c, num(v["n"]), fixed(v.value("mean", NAN), 4),
+                              fixed(v.value("std", NAN), 4), fixed(v.value("rms", NAN), 4)});
         continue;
       }
-      j.push_back(r.record);
+      j.push_back(exported(r.record, {"euler_deg", "sigma_arcsec", "robust_sigma_nT", "rms_fgm_nT", "external_nT"}));
       const euler::SegmentSummary e = euler::read_segment_record(r.record);
-      auto v = [&](double x, int digits) { return e.usable && std::isfinite(x) ? num(x, digits) : std::string("-"); };
+      auto v = [&](double x, int decimals) { return e.usable ? fixed(x, decimals) : std::string("-"); };
       t.rows.push_back({e.start_utc, e.end_utc, e.usable ? "yes" : "no", num(r.record.value("n_used", nlohmann::json())),
-                        v(e.euler_deg[0], 10), v(e.euler_deg[1], 10), v(e.euler_deg[2], 10), v(e.sigma_arcsec[0], 3),
-                        v(e.sigma_arcsec[1], 3), v(e.sigma_arcsec[2], 3), v(e.ascending_node_mlt_h, 4)});
+                        v(e.euler_deg[0], 7), v(e.euler_deg[1], 7), v(e.euler_deg[2], 7), v(e.sigma_arcsec[0], 3),
+                        v(e.sigma_arcsec[1], 3), v(e.sigma_arcsec[2], 3), fixed(e.ascending_node_mlt_h, 2)});
     }
   } else if (a.what == "ingest") {
     // Valid packets per APID, then the packets dropped: duplicates, conflicts, and rejected by reason.
@@ -164,16 +185,17 @@ void run_history(const HistoryArgs& a) {
                    {"euler_deg", r.euler_deg}, {"sigma_arcsec", r.sigma_arcsec}, {"converged", r.converged},
                    {"iterations", r.iterations}, {"n_values", r.n_values}, {"shc_file", r.shc_file},
                    {"software_version", r.software_version}, {"computed_utc", r.computed_utc}});
-      t.rows.push_back({r.name, r.period_start, r.period_end, num(r.euler_deg[0], 7), num(r.euler_deg[1], 7),
-                        num(r.euler_deg[2], 7), num(r.sigma_arcsec[0], 3), num(r.sigma_arcsec[1], 3),
-                        num(r.sigma_arcsec[2], 3), r.converged ? "yes" : "no", std::to_string(r.n_values), r.computed_utc});
+      t.rows.push_back({r.name, r.period_start, r.period_end, fixed(r.euler_deg[0], 7), fixed(r.euler_deg[1], 7),
+                        fixed(r.euler_deg[2], 7), fixed(r.sigma_arcsec[0], 3), fixed(r.sigma_arcsec[1], 3),
+                        fixed(r.sigma_arcsec[2], 3), r.converged ? "yes" : "no", std::to_string(r.n_values), r.computed_utc});
     }
   } else if (a.what == "periodogram") {
     t.header = {"param", "n", "period_days", "power", "false_alarm", "computed_utc"};
     for (const auto& p : s.periodograms()) {
       j.push_back({{"param", p.param}, {"n", p.n}, {"period_days", p.period_days}, {"power", p.power},
                    {"false_alarm", p.false_alarm}, {"computed_utc", p.computed_utc}});
-      t.rows.push_back({p.param, std::to_string(p.n), num(p.period_days, 5), num(p.power, 4), num(p.false_alarm, 3), p.computed_utc});
+      t.rows.push_back({p.param, std::to_string(p.n), fixed(p.period_days, 2), fixed(p.power, 4), num(p.false_alarm, 3),
+                        p.computed_utc});
     }
   } else if (a.what == "indices") {
     t.header = {"path", "format", "values", "problems", "checked_utc"};
@@ -251,9 +273,23 @@ void run_trend(const TrendArgs& a) {
   store::Store s(a.db, store::Store::Mode::read_only);
   std::vector<double> day, v, ts, te;
   series(s, a.param, a.from, a.to, day, v, ts, te);
+  // A trend needs three usable points (two for the line, one for its scatter).
+  if (day.size() < 3) {
+    if (a.json) {
+      std::printf("%s\n", nlohmann::json({{"param", a.param}, {"n", day.size()}, {"usable", false},
+                                          {"reason", "fewer than 3 usable points"}, {"mean", nullptr},
+                                          {"slope_per_day", nullptr}, {"slope_sigma_per_day", nullptr},
+                                          {"std_about_trend", nullptr}})
+                              .dump(1)
+                              .c_str());
+    }
+    std::fprintf(stderr, "fgmcal trend: %s not usable: %zu usable points in the database, a trend needs 3\n",
+                 a.param.c_str(), day.size());
+    throw CLI::RuntimeError(2);
+  }
   const calib::Trend t = calib::trend(day, v, ts, te);
   nlohmann::json j = {{"param", a.param},       {"n", t.n},
-                      {"mean", t.mean},         {"slope_per_day", t.slope_per_day},
+                      {"usable", true},         {"mean", t.mean},         {"slope_per_day", t.slope_per_day},
                       {"slope_sigma_per_day", t.slope_sigma}, {"std_about_trend", t.std_about_trend}};
   if (!ts.empty()) {
     j["correlation_t_sensor"] = t.corr_t_sensor;
@@ -263,8 +299,12 @@ void run_trend(const TrendArgs& a) {
     std::printf("%s\n", j.dump(1).c_str());
     return;
   }
-  std::printf("%s over %zu points: mean %.9g, slope %.4g ± %.2g per day, scatter about the trend %.4g", a.param.c_str(), t.n,
-              t.mean, t.slope_per_day, t.slope_sigma, t.std_about_trend);
+  // Two lines within 100 columns, in the parameter's unit.
+  const bool angle = a.param[0] == 'u' || a.param.size() > 2;  // u1..u3 and the Euler angles
+  const char* unit = a.param[0] == 'b' && a.param.size() == 2 ? " nT" : angle ? " deg" : "";
+  std::printf("%s over %zu points: mean %.9g%s, slope %.4g ± %.2g%s per day\n", a.param.c_str(), t.n, t.mean, unit,
+              t.slope_per_day, t.slope_sigma, unit);
+  std::printf("  scatter about the trend %.4g%s", t.std_about_trend, unit);
   if (!ts.empty()) std::printf(", correlation with T_sensor %.3f, T_electronics %.3f", t.corr_t_sensor, t.corr_t_electronics);
   std::printf("\n");
 }

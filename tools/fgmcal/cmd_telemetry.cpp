@@ -38,7 +38,7 @@ void run_simulate(const SimulateArgs& a) {
     if (done == total) std::fprintf(stderr, "\n");
   };
   const sim::SimulationSummary s = sim::simulate(r, progress);
-  std::printf("simulated %d day(s) from %s: %llu packets (%.1f MB), %llu faults injected, %llu Swarm records\n",
+  std::printf("simulated %d day(s) from %s: %llu packets (%.1f MB),\n  %llu faults injected, %llu Swarm records\n",
               s.days, a.start.c_str(), static_cast<unsigned long long>(s.packets), s.bytes / 1e6,
               static_cast<unsigned long long>(s.faults), static_cast<unsigned long long>(s.swarm_records));
   std::printf("written: %s/{telemetry/,indices/,swarm/,preflight.json,scenario.json,truth.json}\n", a.out.c_str());

@@ -30,5 +30,8 @@ void register_verdict(CLI::App& app);
 using geomag::model_dir;
 using geomag::resolve_model;
 std::vector<std::string> split_commas(const std::string& s);
+/// `text` broken at spaces into lines of at most `width` columns, the first starting at
+/// column `first` and the others indented to `indent`; newline-terminated.
+std::string wrap(const std::string& text, std::size_t first, std::size_t indent, std::size_t width = 100);
 
 }  // namespace fgmcal::cli

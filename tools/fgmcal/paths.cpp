@@ -11,4 +11,29 @@ std::vector<std::string> split_commas(const std::string& s) {
   return out;
 }
 
+std::string wrap(const std::string& text, std::size_t first, std::size_t indent, std::size_t width) {
+  std::string out;
+  std::size_t col = first;
+  bool line_empty = true;  // nothing on the current line yet
+  for (std::size_t i = 0; i <= text.size();) {
+    std::size_t j = text.find(' ', i);
+    if (j == std::string::npos) j = text.size();
+    const std::size_t len = j - i;
+    if (!line_empty && col + 1 + len > width) {
+      out += "\n" + std::string(indent, ' ');
+      col = indent;
+      line_empty = true;
+    }
+    if (!line_empty) {
+      out += ' ';
+      ++col;
+    }
+    out.append(text, i, len);
+    col += len;
+    line_empty = false;
+    i = j + 1;
+  }
+  return out + "\n";
+}
+
 }  // namespace fgmcal::cli

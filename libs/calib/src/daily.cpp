@@ -70,13 +70,19 @@ nlohmann::json day_json(const DayResult& r, const ScalarOptions& o) {
                                    {"offset_nT_per_degC", arr3(p.offset_nT_per_degC)}};
     }
   };
-  params(f.parameters, j);
-  nlohmann::json sig;
-  params(f.sigma, sig);
-  j["sigma"] = sig;
+  if (f.usable) {
+    params(f.parameters, j);
+    nlohmann::json sig;
+    params(f.sigma, sig);
+    j["sigma"] = sig;
+  } else {
+    // An unusable fit is never stored as numbers: its estimates are null beside the reason.
+    for (const char* k : {"rms_nT", "robust_sigma_nT", "offsets_nT", "sensitivities", "nonorthogonality_deg", "sigma"})
+      j[k] = nullptr;
+  }
   j["options"] = {{"time_shift", o.time_shift}, {"hk_coupling", o.hk_coupling}, {"temperature_terms", o.temperature_terms},
                   {"huber_k", o.huber_k}};
-  if (f.covariance.size() > 0) {
+  if (f.usable && f.covariance.size() > 0) {
     j["parameter_names"] = f.names;
     nlohmann::json corr = nlohmann::json::array();
     for (Eigen::Index i = 0; i < f.correlation.rows(); ++i) {
@@ -123,7 +129,7 @@ DayRecord read_day_record(const nlohmann::json& d) {
     }
     r.usable = d.at("usable").get<bool>();
     r.reason = d.value("reason", std::string());
-    r.rms_nT = d.value("rms_nT", 0.0);
+    if (r.usable) r.rms_nT = d.at("rms_nT").get<double>();
     r.mean_t_sensor_degC = d.value("mean_temperature_sensor_degC", std::nan(""));
     r.mean_t_electronics_degC = d.value("mean_temperature_electronics_degC", std::nan(""));
     if (r.usable) {

@@ -2,6 +2,7 @@
 // and read only here), validation totals and the series statistics (see run.hpp).
 #include "fgmcal/euler/run.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace fgmcal::euler {
@@ -24,6 +25,21 @@ SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, 
   if (counts)
     for (const auto& [k, v] : c) (*counts)[k] += v;
   seg.fit = estimate_euler(samples, o.euler);
+  if (!seg.fit.usable) {
+    // Say where the data went: the geometry that could not be built, or the criterion that removed most.
+    const auto& g = seg.geometry;
+    if (samples.empty()) {
+      seg.fit.reason += "; of " + std::to_string(g.fgm) + " FGM samples none had geometry (no scalar calibration " +
+                        std::to_string(g.no_scalar) + ", no attitude " + std::to_string(g.no_attitude) + ", no position " +
+                        std::to_string(g.no_position) + ")";
+    } else {
+      const auto most = std::max_element(c.begin(), c.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
+      if (most != c.end() && most->second > 0) {
+        seg.fit.reason += "; of " + std::to_string(samples.size()) + " samples, " + std::to_string(most->second) +
+                          " removed by the " + most->first + " criterion";
+      }
+    }
+  }
   // Local time of the ascending node: the northward equator crossing nearest the middle.
   const double mid = 0.5 * (t0 + t1);
   double best = 1e300;
@@ -63,9 +79,13 @@ nlohmann::json segment_json(const SegmentResult& s) {
                                     {"no_attitude", s.geometry.no_attitude}, {"no_position", s.geometry.no_position}}}};
   j["ascending_node_mlt_h"] = std::isfinite(s.ascending_node_mlt_h) ? nlohmann::json(s.ascending_node_mlt_h) : nlohmann::json();
   j["ascending_node_lt_h"] = std::isfinite(s.ascending_node_lt_h) ? nlohmann::json(s.ascending_node_lt_h) : nlohmann::json();
-  if (!f.usable) j["reason"] = f.reason;
+  if (!f.usable) {
+    // An unusable segment is never stored as numbers: its estimates are null beside the reason.
+    j["reason"] = f.reason;
+    for (const char* k : {"euler_deg", "sigma_arcsec", "robust_sigma_nT", "rms_fgm_nT"}) j[k] = nullptr;
+  }
   if (f.usable) j["residuals"] = {{"model", residual_json(s.model_residuals, false)}, {"vfm", residual_json(s.vfm_residuals, false)}};
-  if (f.external_sigma_nT[0] > 0.0) {
+  if (f.usable && f.external_sigma_nT[0] > 0.0) {
     j["external_nT"] = {{"q10", f.external_nT[0]}, {"q11", f.external_nT[1]}, {"s11", f.external_nT[2]},
                         {"q10_dst", f.external_nT[3]}, {"q11_dst", f.external_nT[4]}, {"s11_dst", f.external_nT[5]}};
   }
@@ -98,8 +118,9 @@ nlohmann::json series_json(const std::vector<SegmentResult>& segs) {
     mean[k] = m;
     scatter[k] = y[k].size() > 1 ? std::sqrt(ss / (y[k].size() - 1)) * 3600.0 : 0.0;
   }
-  j["mean_euler_deg"] = mean;
-  j["scatter_arcsec"] = scatter;
+  j["n_usable"] = t.size();
+  j["mean_euler_deg"] = t.empty() ? nlohmann::json() : nlohmann::json(mean);
+  j["scatter_arcsec"] = t.size() > 1 ? nlohmann::json(scatter) : nlohmann::json();
   const char* names[3] = {"alpha", "beta", "gamma"};
   if (t.size() >= 6) {
     const double span = t.back() - t.front();
@@ -157,8 +178,10 @@ SegmentSummary read_segment_record(const nlohmann::json& j) {
     s.end_utc = j.at("end_utc").get<std::string>();
     s.usable = j.at("usable").get<bool>();
     s.reason = j.value("reason", std::string());
-    s.euler_deg = j.at("euler_deg").get<std::array<double, 3>>();
-    s.sigma_arcsec = j.at("sigma_arcsec").get<std::array<double, 3>>();
+    if (s.usable) {
+      s.euler_deg = j.at("euler_deg").get<std::array<double, 3>>();
+      s.sigma_arcsec = j.at("sigma_arcsec").get<std::array<double, 3>>();
+    }
     if (j.contains("ascending_node_mlt_h") && j["ascending_node_mlt_h"].is_number()) {
       s.ascending_node_mlt_h = j["ascending_node_mlt_h"].get<double>();
     }

@@ -102,8 +102,12 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
   store_.put_euler({start, end, rec, rec.value("residuals", nlohmann::json::object()), kSoftware, cfg_.hash(), time::now_utc(),
                     source_revision});
   pub_.publish(bus::EulerDone{start, end, seg.fit.usable});
-  spdlog::info("event=euler_done start={} usable={} alpha={:.7f} beta={:.7f} gamma={:.7f}", start, seg.fit.usable,
-               seg.fit.euler_deg[0], seg.fit.euler_deg[1], seg.fit.euler_deg[2]);
+  if (seg.fit.usable) {
+    spdlog::info("event=euler_done start={} usable=true alpha={:.7f} beta={:.7f} gamma={:.7f}", start, seg.fit.euler_deg[0],
+                 seg.fit.euler_deg[1], seg.fit.euler_deg[2]);
+  } else {
+    spdlog::info("event=euler_done start={} usable=false reason=\"{}\"", start, seg.fit.reason);
+  }
 }
 
 }  // namespace fgmcal::pipeline

@@ -33,7 +33,11 @@ void Scalar::work(const bus::Message*) {
       const calib::DayResult r = calib::calibrate_day(data, pre_, o_, day);
       store_.put_scalar({d.date, calib::day_json(r, o_.scalar), kSoftware, cfg_.hash(), time::now_utc(), d.revision});
       pub_.publish(bus::ScalarDone{d.date, r.fit.usable});
-      spdlog::info("event=scalar_done date={} usable={} rms_nT={:.4f}", d.date, r.fit.usable, r.fit.rms_nT);
+      if (r.fit.usable) {
+        spdlog::info("event=scalar_done date={} usable=true rms_nT={:.4f}", d.date, r.fit.rms_nT);
+      } else {
+        spdlog::info("event=scalar_done date={} usable=false reason=\"{}\"", d.date, r.fit.reason);
+      }
     });
   }
 }

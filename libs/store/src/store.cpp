@@ -176,6 +176,11 @@ void bind_range(SQLite::Statement& q, const std::string& from, const std::string
   if (!to.empty()) q.bind(":to", to);
 }
 
+// A number of a record, or NaN (bound as SQL NULL) where it is missing or null (an unusable estimate).
+double number_or_null(const nlohmann::json& j, const char* key) {
+  return j.contains(key) && j[key].is_number() ? j[key].get<double>() : std::nan("");
+}
+
 // One statement with its values bound in order (bool and long as SQLite integers).
 template <class... V>
 void exec_bound(SQLite::Database& db, const std::string& sql, const V&... v) {
@@ -342,7 +347,7 @@ void Store::put_scalar(const ScalarRecord& r) {
                         {"date", "usable", "rms_nT", "record_json", "software_version", "config_hash", "computed_utc",
                          "source_revision", "revision"},
                         "date"),
-             r.date, flag(r.record.value("usable", false)), r.record.value("rms_nT", 0.0), text(r.record),
+             r.date, flag(r.record.value("usable", false)), number_or_null(r.record, "rms_nT"), text(r.record),
              r.software_version, r.config_hash, stamp(r.computed_utc), i64(r.source_revision), next_revision(db_));
   tx.commit();
 }
@@ -368,7 +373,11 @@ std::vector<ScalarRecord> Store::scalar_days(const std::string& from, const std:
 
 void Store::put_euler(const EulerRecord& r) {
   SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
-  const auto e = r.record.value("euler_deg", std::vector<double>{0, 0, 0});
+  // An unusable segment has no angles: the columns are NULL (SQLite stores a bound NaN as NULL).
+  const double nan = std::nan("");
+  const auto e = r.record.contains("euler_deg") && r.record["euler_deg"].is_array()
+                     ? r.record["euler_deg"].get<std::vector<double>>()
+                     : std::vector<double>{nan, nan, nan};
   exec_bound(db_,
              "INSERT OR REPLACE INTO euler_segment (start_utc, end_utc, usable, alpha_deg, beta_deg, gamma_deg, record_json, "
              "software_version, config_hash, computed_utc, source_revision, revision) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
