@@ -280,3 +280,26 @@ TEST_F(InvertSim, UnconvergedFitWritesNoModel) {
   EXPECT_TRUE(j["shc_file"].is_null());
   EXPECT_EQ(j["iterations"].get<int>(), 1);
 }
+
+// The report of a history with a stored inversion: the data distribution, the B_r residual
+// histograms (Fig. 6), the spectra (Fig. 7) and the inversion's angles in its table.
+TEST_F(InvertSim, ReportDrawsTheStoredInversion) {
+  ASSERT_EQ(status_, 0);
+  const fs::path out = dir_ / "report";
+  const auto r = test::run_command(test::fgmcal_bin() + " report --no-pdf --db " + (dir_ / "fgmcal.db").string() + " --out " +
+                                   out.string());
+  ASSERT_EQ(r.status, 0) << r.out;
+  EXPECT_EQ(r.out.find("gnuplot:"), std::string::npos) << r.out;
+  for (const char* stem : {"fig5_distribution_0", "fig6_br_residuals", "fig7_spectra"}) {
+    for (const char* ext : {".png", ".svg"}) {
+      ASSERT_TRUE(fs::exists(out / (std::string(stem) + ext))) << stem << ext;
+      EXPECT_GT(fs::file_size(out / (std::string(stem) + ext)), 20000u) << stem << ext;
+    }
+  }
+  const json t = test::read_json(out / "report.json");
+  ASSERT_EQ(t["inversions"].size(), 1u);
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_EQ(t["inversions"][0]["euler_deg"][k].get<double>(), out_["euler_deg"][k].get<double>());
+    EXPECT_EQ(t["inversions"][0]["sigma_arcsec"][k].get<double>(), out_["sigma_arcsec"][k].get<double>());
+  }
+}

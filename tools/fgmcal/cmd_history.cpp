@@ -14,6 +14,7 @@
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/euler/euler.hpp"
 #include "fgmcal/euler/run.hpp"
+#include "fgmcal/report/series.hpp"
 #include "fgmcal/store/store.hpp"
 #include "fgmcal/telemetry/reader.hpp"
 
@@ -233,46 +234,11 @@ struct TrendArgs {
   bool json = false;
 };
 
-// A parameter series from the database: S1..3, b1..3, u1..3 (scalar), alpha, beta, gamma (Euler).
-void series(store::Store& s, const std::string& p, const std::string& from, const std::string& to, std::vector<double>& day,
-            std::vector<double>& v, std::vector<double>& ts, std::vector<double>& te) {
-  auto index = [&](char c) {
-    if (p.size() != 2 || p[0] != c || p[1] < '1' || p[1] > '3') return -1;
-    return p[1] - '1';
-  };
-  char group = 0;
-  int k = -1;
-  if ((k = index('S')) >= 0) group = 'S';
-  else if ((k = index('b')) >= 0) group = 'b';
-  else if ((k = index('u')) >= 0) group = 'u';
-  if (group) {
-    for (const auto& rec : s.scalar_days(from, to)) {
-      const calib::DayRecord r = calib::read_day_record(rec.record);
-      if (!r.usable) continue;
-      day.push_back(time::TaiTime::parse_iso_utc(r.date).mjd2000_utc());
-      const auto& p = r.parameters;
-      v.push_back(group == 'S' ? p.sensitivities[k] : group == 'b' ? p.offsets_nT[k] : p.nonorthogonality_deg[k]);
-      ts.push_back(r.mean_t_sensor_degC);
-      te.push_back(r.mean_t_electronics_degC);
-    }
-    return;
-  }
-  const int e = p == "alpha" ? 0 : p == "beta" ? 1 : p == "gamma" ? 2 : -1;
-  if (e < 0) throw std::invalid_argument("--param: S1..S3, b1..b3, u1..u3, alpha, beta or gamma");
-  for (const auto& rec : s.euler_segments(from, to)) {
-    const euler::SegmentSummary r = euler::read_segment_record(rec.record);
-    if (!r.usable) continue;
-    const double a = time::TaiTime::parse_iso_utc(r.start_utc).mjd2000_utc();
-    const double b = time::TaiTime::parse_iso_utc(r.end_utc).mjd2000_utc();
-    day.push_back(0.5 * (a + b));
-    v.push_back(r.euler_deg[e]);
-  }
-}
-
 void run_trend(const TrendArgs& a) {
   store::Store s(a.db, store::Store::Mode::read_only);
-  std::vector<double> day, v, ts, te;
-  series(s, a.param, a.from, a.to, day, v, ts, te);
+  const report::Series ser = report::parameter_series(s, a.param, a.from, a.to);
+  const auto& day = ser.day;
+  const auto& ts = ser.t_sensor;
   // A trend needs three usable points (two for the line, one for its scatter).
   if (day.size() < 3) {
     if (a.json) {
@@ -287,7 +253,7 @@ void run_trend(const TrendArgs& a) {
                  a.param.c_str(), day.size());
     throw CLI::RuntimeError(2);
   }
-  const calib::Trend t = calib::trend(day, v, ts, te);
+  const calib::Trend t = report::trend_of(ser);
   nlohmann::json j = {{"param", a.param},       {"n", t.n},
                       {"usable", true},         {"mean", t.mean},         {"slope_per_day", t.slope_per_day},
                       {"slope_sigma_per_day", t.slope_sigma}, {"std_about_trend", t.std_about_trend}};
@@ -300,8 +266,8 @@ void run_trend(const TrendArgs& a) {
     return;
   }
   // Two lines within 100 columns, in the parameter's unit.
-  const bool angle = a.param[0] == 'u' || a.param.size() > 2;  // u1..u3 and the Euler angles
-  const char* unit = a.param[0] == 'b' && a.param.size() == 2 ? " nT" : angle ? " deg" : "";
+  const std::string u = report::unit_of(a.param), unit_s = u.empty() ? "" : " " + u;
+  const char* unit = unit_s.c_str();
   std::printf("%s over %zu points: mean %.9g%s, slope %.4g ± %.2g%s per day\n", a.param.c_str(), t.n, t.mean, unit,
               t.slope_per_day, t.slope_sigma, unit);
   std::printf("  scatter about the trend %.4g%s", t.std_about_trend, unit);
@@ -311,15 +277,12 @@ void run_trend(const TrendArgs& a) {
 
 void run_periodogram(const TrendArgs& a) {
   store::Store s(a.db, store::Store::Mode::read_only);
-  std::vector<double> day, v, ts, te;
   if (a.param != "alpha" && a.param != "beta" && a.param != "gamma") {
     throw std::invalid_argument("--param: alpha, beta or gamma");
   }
-  series(s, a.param, a.from, a.to, day, v, ts, te);
-  if (day.size() < 6) throw std::runtime_error("fewer than 6 usable segments in the database");
-  const double span = day.back() - day.front();
-  const double step = span / static_cast<double>(day.size() - 1);
-  const euler::Periodogram p = euler::lomb_scargle(day, v, std::max(2.5 * step, 2.0), std::max(span, 3.0 * step));
+  const report::Series ser = report::parameter_series(s, a.param, a.from, a.to);
+  const auto& day = ser.day;
+  const euler::Periodogram p = report::periodogram_of(ser);
   if (a.json) {
     std::printf("%s\n", nlohmann::json({{"param", a.param}, {"n", day.size()}, {"period_days", p.period_days},
                                         {"power", p.power}, {"false_alarm", p.false_alarm}})

@@ -26,6 +26,7 @@ void register_invert(CLI::App& app);
 void register_products(CLI::App& app);
 void register_keygen(CLI::App& app);
 void register_verdict(CLI::App& app);
+void register_report(CLI::App& app);
 
 using geomag::model_dir;
 using geomag::resolve_model;

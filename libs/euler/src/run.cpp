@@ -84,7 +84,8 @@ nlohmann::json segment_json(const SegmentResult& s) {
     j["reason"] = f.reason;
     for (const char* k : {"euler_deg", "sigma_arcsec", "robust_sigma_nT", "rms_fgm_nT"}) j[k] = nullptr;
   }
-  if (f.usable) j["residuals"] = {{"model", residual_json(s.model_residuals, false)}, {"vfm", residual_json(s.vfm_residuals, false)}};
+  // With their histograms: the report's Figs. 3 and 4 sum them over the segments.
+  if (f.usable) j["residuals"] = {{"model", residual_json(s.model_residuals, true)}, {"vfm", residual_json(s.vfm_residuals, true)}};
   if (f.usable && f.external_sigma_nT[0] > 0.0) {
     j["external_nT"] = {{"q10", f.external_nT[0]}, {"q11", f.external_nT[1]}, {"s11", f.external_nT[2]},
                         {"q10_dst", f.external_nT[3]}, {"q11_dst", f.external_nT[4]}, {"s11_dst", f.external_nT[5]}};

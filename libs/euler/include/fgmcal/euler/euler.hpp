@@ -159,7 +159,9 @@ Periodogram lomb_scargle(const std::vector<double>& t_days, const std::vector<do
 // ---- Validation ----------------------------------------------------------------
 /// Per component N, E, C, F [nT]: statistics and a histogram of 0.5 nT bins over ±20 nT.
 struct ResidualStats {
-  std::array<robust::Accumulator, 4> necf;
+  /// N, E, C, F; histograms of 0.1 nT bins over ±20 nT (the report's Figs. 3 and 4).
+  std::array<robust::Accumulator, 4> necf{robust::Accumulator(-20.0, 0.1, 400), robust::Accumulator(-20.0, 0.1, 400),
+                                          robust::Accumulator(-20.0, 0.1, 400), robust::Accumulator(-20.0, 0.1, 400)};
   void merge(const ResidualStats& part) {
     for (int k = 0; k < 4; ++k) necf[k].merge(part.necf[k]);
   }

@@ -1,0 +1,34 @@
+// The calibration report: the source paper's figures and tables from the
+// stored history alone (`fgmcal report`). report.html with its figures beside
+// it (SVG and PNG), report.pdf (one page a figure, gnuplot's cairo terminal),
+// and report.json with every number of the tables, for scripts and tests.
+#pragma once
+
+#include <filesystem>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "fgmcal/store/store.hpp"
+
+namespace fgmcal::report {
+
+struct ReportOptions {
+  std::string from, to;            ///< UTC dates, [from, to); empty: the whole history
+  bool pdf = true;                 ///< also report.pdf
+  std::string gnuplot = "gnuplot"; ///< the gnuplot executable
+};
+
+struct ReportResult {
+  std::filesystem::path html, pdf, json;
+  std::vector<std::filesystem::path> figures;  ///< every SVG and PNG written
+  std::vector<std::string> notes;              ///< what could not be shown, and why
+  std::vector<std::string> warnings;           ///< gnuplot's warnings (none in a good report)
+  nlohmann::json tables;                       ///< the content of report.json
+};
+
+/// Writes the report of the history in `s` into `out` (created); throws
+/// std::runtime_error naming what failed (gnuplot missing or failing, an unwritable folder).
+ReportResult write_report(store::Store& s, const std::filesystem::path& out, const ReportOptions& o = {});
+
+}  // namespace fgmcal::report
