@@ -53,6 +53,7 @@ find_package(CLI11 REQUIRED)
 find_package(SQLiteCpp REQUIRED)
 find_package(cppzmq REQUIRED)
 find_package(Threads REQUIRED)
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)   # the dashboard (fgmcal-web)
 
 add_subdirectory(libs)
 add_subdirectory(services)

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
-# Starts the four services locally with a configuration file, and stops them
+# Starts the four services and the dashboard (fgmcal-web) locally with a
+# configuration file, and stops them
 # cleanly (SIGTERM: each finishes its unit of work, commits and exits 0).
 # Usage: deploy/run-local.sh start CONFIG.json [BIN_DIR]
 #        deploy/run-local.sh stop  CONFIG.json
@@ -12,7 +13,7 @@ run=$(dirname "$config")/run
 mkdir -p "$run"
 case "$cmd" in
   start)
-    for svc in ingest scalar euler products; do
+    for svc in ingest scalar euler products web; do
       if [ -f "$run/$svc.pid" ] && kill -0 "$(cat "$run/$svc.pid")" 2>/dev/null; then
         echo "fgmcal-$svc already running"; continue
       fi
@@ -22,7 +23,7 @@ case "$cmd" in
     done
     ;;
   stop)
-    for svc in products euler scalar ingest; do
+    for svc in web products euler scalar ingest; do
       [ -f "$run/$svc.pid" ] || continue
       pid=$(cat "$run/$svc.pid")
       if kill -TERM "$pid" 2>/dev/null; then

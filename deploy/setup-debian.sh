@@ -18,6 +18,9 @@ packages=(
   libgeographiclib-dev   # benchmark peer only
   clang libclang-rt-14-dev   # the fuzz harnesses (libFuzzer, sanitizers)
   libjcdf-java default-jre-headless   # the users' CDF reader, in the product tests
+  gnuplot-nox fonts-dejavu-core   # the report's figures (cairo terminals)
+  libcpp-httplib-dev libjs-dygraphs   # the dashboard (fgmcal-web) and its charts
+  chromium   # the dashboard's browser test and the main job's screenshot (headless)
 )
 
 missing=()

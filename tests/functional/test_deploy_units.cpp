@@ -1,4 +1,4 @@
-// The systemd units of the four services carry the sandbox and resource
+// The systemd units of the four services and the dashboard carry the sandbox and resource
 // bounds an always-on service needs (each key checked in each unit).
 #include <gtest/gtest.h>
 
@@ -22,7 +22,7 @@ std::map<std::string, std::string> keys_of(const std::string& path) {
 }  // namespace
 
 TEST(DeployUnits, EveryServiceIsSandboxedAndBounded) {
-  for (const char* svc : {"ingest", "scalar", "euler", "products"}) {
+  for (const char* svc : {"ingest", "scalar", "euler", "products", "web"}) {
     const auto k = keys_of(std::string(FGMCAL_SOURCE_DIR) + "/deploy/systemd/fgmcal-" + svc + ".service");
     ASSERT_FALSE(k.empty()) << svc;
     EXPECT_EQ(k.at("ExecStart").rfind(std::string("/usr/local/bin/fgmcal-") + svc + " --config ", 0), 0u) << svc;

@@ -31,6 +31,7 @@ inline config::Config local_config(const std::filesystem::path& dir, const std::
   c.endpoints.euler = at("euler");
   c.endpoints.products = at("products");
   c.endpoints.input = at("input");
+  c.web.listen = "127.0.0.1:0";  // any free port: tests run side by side
   return c;
 }
 

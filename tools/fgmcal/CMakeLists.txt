@@ -18,4 +18,4 @@ add_executable(fgmcal
 )
 target_link_libraries(fgmcal PRIVATE fgmcal::report fgmcal::products fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
 install(TARGETS fgmcal RUNTIME DESTINATION bin)
-add_dependencies(fgmcal fgmcal-ingest fgmcal-scalar fgmcal-euler fgmcal-products)
+add_dependencies(fgmcal fgmcal-ingest fgmcal-scalar fgmcal-euler fgmcal-products fgmcal-web)

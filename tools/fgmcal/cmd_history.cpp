@@ -14,6 +14,7 @@
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/euler/euler.hpp"
 #include "fgmcal/euler/run.hpp"
+#include "fgmcal/report/history.hpp"
 #include "fgmcal/report/series.hpp"
 #include "fgmcal/store/store.hpp"
 #include "fgmcal/telemetry/reader.hpp"
@@ -45,15 +46,6 @@ std::string fixed(double x, int decimals) {
   char b[64];
   std::snprintf(b, sizeof b, "%.*f", decimals, x);
   return b;
-}
-
-// A stored record as exported: an unusable unit's estimates are null, also in records
-// written before estimates of unusable units were stored as null.
-nlohmann::json exported(nlohmann::json record, std::initializer_list<const char*> estimates) {
-  if (!record.value("usable", false))
-    for (const char* k : estimates)
-      if (record.contains(k)) record[k] = nullptr;
-  return record;
 }
 
 void print(const Table& t, const std::string& format) {
@@ -118,14 +110,15 @@ void run_history(const HistoryArgs& a) {
   if (a.format != "table" && a.format != "csv" && a.format != "json") {
     throw std::invalid_argument("--format must be table, csv or json");
   }
-  nlohmann::json j = nlohmann::json::array();
+  if (a.format == "json") {  // the same records as the dashboard's /api/*
+    std::printf("%s\n", report::history_json(s, a.what, a.from, a.to).dump(1).c_str());
+    return;
+  }
   Table t;
   if (a.what == "scalar") {
     t.header = {"date", "usable", "n_used", "rms_nT", "b1_nT", "b2_nT", "b3_nT", "S1", "S2", "S3",
                 "u1_deg", "u2_deg", "u3_deg", "computed_utc"};
     for (const auto& rec : s.scalar_days(a.from, a.to)) {
-      j.push_back(exported(rec.record, {"rms_nT", "robust_sigma_nT", "offsets_nT", "sensitivities", "nonorthogonality_deg",
-                                        "sigma", "correlation"}));
       const calib::DayRecord r = calib::read_day_record(rec.record);
       const auto& p = r.parameters;
       auto v = [&](double x, int decimals) { return r.usable ? fixed(x, decimals) : std::string("-"); };
@@ -143,14 +136,12 @@ void run_history(const HistoryArgs& a) {
                                               "ascending_node_mlt_h"};
     for (const auto& r : s.euler_segments(a.from, a.to)) {
       if (res) {
-        j.push_back({{"start_utc", r.start_utc}, {"residuals", r.residuals}});
         for (const auto& [kind, comps] : r.residuals.items())
           for (const auto& [c, v] : comps.items())
             t.rows.push_back({r.start_utc, kind, c, num(v["n"]), fixed(v.value("mean", NAN), 4),
                               fixed(v.value("std", NAN), 4), fixed(v.value("rms", NAN), 4)});
         continue;
       }
-      j.push_back(exported(r.record, {"euler_deg", "sigma_arcsec", "robust_sigma_nT", "rms_fgm_nT", "external_nT"}));
       const euler::SegmentSummary e = euler::read_segment_record(r.record);
       auto v = [&](double x, int decimals) { return e.usable ? fixed(x, decimals) : std::string("-"); };
       t.rows.push_back({e.start_utc, e.end_utc, e.usable ? "yes" : "no", num(r.record.value("n_used", nlohmann::json())),
@@ -164,7 +155,6 @@ void run_history(const HistoryArgs& a) {
     const auto reasons = telemetry::RejectStats{}.by_reason();
     for (const auto& [why, n] : reasons) t.header.push_back(why);
     for (const auto& r : s.ingest_days(a.from, a.to)) {
-      j.push_back({{"date", r.date}, {"complete", r.complete}, {"apids", r.counts}, {"rejected", r.rejected}});
       std::vector<std::string> row{r.date, r.complete ? "yes" : "no"};
       std::uint64_t dup = 0, conflicts = 0;
       for (const char* apid : apids) {
@@ -182,10 +172,6 @@ void run_history(const HistoryArgs& a) {
     t.header = {"name", "period_start", "period_end", "alpha_deg", "beta_deg", "gamma_deg", "s_alpha\"", "s_beta\"",
                 "s_gamma\"", "converged", "values", "computed_utc"};
     for (const auto& r : s.inversions(a.from, a.to)) {
-      j.push_back({{"name", r.name}, {"period_start", r.period_start}, {"period_end", r.period_end},
-                   {"euler_deg", r.euler_deg}, {"sigma_arcsec", r.sigma_arcsec}, {"converged", r.converged},
-                   {"iterations", r.iterations}, {"n_values", r.n_values}, {"shc_file", r.shc_file},
-                   {"software_version", r.software_version}, {"computed_utc", r.computed_utc}});
       t.rows.push_back({r.name, r.period_start, r.period_end, fixed(r.euler_deg[0], 7), fixed(r.euler_deg[1], 7),
                         fixed(r.euler_deg[2], 7), fixed(r.sigma_arcsec[0], 3), fixed(r.sigma_arcsec[1], 3),
                         fixed(r.sigma_arcsec[2], 3), r.converged ? "yes" : "no", std::to_string(r.n_values), r.computed_utc});
@@ -193,40 +179,36 @@ void run_history(const HistoryArgs& a) {
   } else if (a.what == "periodogram") {
     t.header = {"param", "n", "period_days", "power", "false_alarm", "computed_utc"};
     for (const auto& p : s.periodograms()) {
-      j.push_back({{"param", p.param}, {"n", p.n}, {"period_days", p.period_days}, {"power", p.power},
-                   {"false_alarm", p.false_alarm}, {"computed_utc", p.computed_utc}});
       t.rows.push_back({p.param, std::to_string(p.n), fixed(p.period_days, 2), fixed(p.power, 4), num(p.false_alarm, 3),
                         p.computed_utc});
     }
   } else if (a.what == "indices") {
     t.header = {"path", "format", "values", "problems", "checked_utc"};
     for (const auto& f : s.index_files()) {
-      j.push_back({{"path", f.path}, {"format", f.format}, {"values", f.values}, {"problems", f.problems}, {"checked_utc", f.checked_utc}});
       t.rows.push_back({f.path, f.format, std::to_string(f.values), std::to_string(f.problems.size()), f.checked_utc});
     }
   } else if (a.what == "products") {
     t.header = {"date", "version", "rows", "file", "sha256", "written_utc"};
     for (const auto& p : s.products(a.from, a.to)) {
-      j.push_back({{"date", p.date}, {"calibration_version", p.calibration_version}, {"rows", p.rows}, {"path", p.path},
-                   {"sha256", p.sha256}, {"files", p.files}, {"written_utc", p.written_utc}});
       t.rows.push_back({p.date, std::to_string(p.calibration_version), std::to_string(p.rows),
                         std::filesystem::path(p.path).filename().string(), p.sha256.substr(0, 12), p.written_utc});
     }
   } else if (a.what == "failures") {
     t.header = {"kind", "unit", "attempts", "first_utc", "last_utc", "reason"};
     for (const auto& f : s.failures()) {
-      j.push_back({{"kind", f.kind}, {"unit", f.unit}, {"attempts", f.attempts}, {"first_utc", f.first_utc},
-                   {"last_utc", f.last_utc}, {"reason", f.reason}});
       t.rows.push_back({f.kind, f.unit, std::to_string(f.attempts), f.first_utc, f.last_utc, f.reason});
     }
+  } else if (a.what == "status") {
+    t.header = {"service", "state", "pid", "started_utc", "heartbeat_utc", "done", "failed", "last_unit"};
+    for (const auto& st : s.service_status()) {
+      t.rows.push_back({st.service, st.state, std::to_string(st.pid), st.started_utc, st.heartbeat_utc,
+                        std::to_string(st.units_done), std::to_string(st.units_failed), st.last_unit_kind + " " + st.last_unit});
+    }
   } else {
-    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram, indices, inversions, products or failures");
+    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram, indices, inversions, products, "
+                                "failures or status");
   }
-  if (a.format == "json") {
-    std::printf("%s\n", j.dump(1).c_str());
-  } else {
-    print(t, a.format);
-  }
+  print(t, a.format);
 }
 
 struct TrendArgs {
@@ -301,7 +283,7 @@ void register_history(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("history", "Parameter history from the pipeline database");
   sub->footer("Example: build/bin/fgmcal history --db build/demo/work/fgmcal.db ingest");
   sub->add_option("--db", a->db, "Database file")->required();
-  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices, inversions (fgmcal invert --db), products (files, calibration versions, SHA-256) or failures (units that failed, with the reason and attempts)")
+  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices, inversions (fgmcal invert --db), products (files, calibration versions, SHA-256), failures (units that failed, with the reason and attempts) or status (each service's state, last heartbeat and last unit done)")
       ->required();
   sub->add_option("--from", a->from, "First day (YYYY-MM-DD)");
   sub->add_option("--to", a->to, "Day after the last");

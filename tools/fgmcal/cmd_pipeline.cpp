@@ -1,5 +1,5 @@
 // `fgmcal pipeline`: runs the four services as separate processes over real
-// sockets on recorded data, replays the inputs as fast as the pipeline takes
+// sockets on recorded data, with the dashboard (fgmcal-web) beside them, replays the inputs as fast as the pipeline takes
 // them, waits until every day is processed and its product written, stops
 // the services with SIGTERM and prints a summary.
 #include <signal.h>
@@ -36,9 +36,24 @@ namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
 struct PipelineArgs {
-  std::string telemetry, indices, preflight, workdir, config;
-  double timeout_s = 600.0;
+  std::string telemetry, indices, preflight, workdir, config, web_listen = "127.0.0.1:0";
+  double timeout_s = 600.0, hold_s = 0.0;
 };
+
+// The dashboard's address from its log ("fgmcal-web: serving http://HOST:PORT/ …"), waiting up to 5 s.
+std::string dashboard_address(const fs::path& log, pid_t pid) {
+  for (int i = 0; i < 50; ++i) {
+    std::ifstream in(log);
+    for (std::string line; std::getline(in, line);) {
+      const auto at = line.find("serving http://");
+      if (at != std::string::npos) return line.substr(at + 8, line.find(' ', at + 8) - at - 8);
+    }
+    int st = 0;
+    if (waitpid(pid, &st, WNOHANG) == pid) return "";
+    std::this_thread::sleep_for(100ms);
+  }
+  return "";
+}
 
 std::string self_dir() { return fs::canonical("/proc/self/exe").parent_path().string(); }
 
@@ -107,6 +122,7 @@ void run_pipeline(const PipelineArgs& a) {
   c.endpoints.euler = "ipc://" + (work / "euler.sock").string();
   c.endpoints.products = "ipc://" + (work / "products.sock").string();
   c.endpoints.input = "ipc://" + (work / "input.sock").string();
+  c.web.listen = a.web_listen;
   c.ingest.idle_complete_s = 3.0;  // a replay ends: what has arrived is complete
   c.ingest.poll_ms = 100;
   c.validate();
@@ -120,6 +136,21 @@ void run_pipeline(const PipelineArgs& a) {
   for (const char* svc : {"ingest", "scalar", "euler", "products"}) {
     const std::string exe = self_dir() + "/fgmcal-" + svc;
     pids.emplace_back(svc, spawn(exe, cfg, (work / "logs" / (std::string(svc) + ".log")).string()));
+  }
+  // The dashboard, read-only on the database: not a service the run waits for.
+  const fs::path web_log = work / "logs" / "web.log";
+  pid_t web = -1;
+  try {
+    web = spawn(self_dir() + "/fgmcal-web", cfg, web_log.string());
+    const std::string url = dashboard_address(web_log, web);
+    if (url.empty()) {
+      std::printf("dashboard: did not start, see %s\n", web_log.c_str());
+    } else {
+      std::printf("dashboard: %s (while the pipeline runs)\n", url.c_str());
+    }
+    std::fflush(stdout);
+  } catch (const std::exception& e) {
+    std::printf("dashboard: %s\n", e.what());
   }
   // Replay as fast as the pipeline takes it: each file appears whole (written under a dot name, renamed).
   for (const auto& f : inputs) {
@@ -148,7 +179,17 @@ void run_pipeline(const PipelineArgs& a) {
     }
     if (ok) break;
   }
+  if (ok && a.hold_s > 0) {
+    std::printf("pipeline: done; services and dashboard kept running for %.0f s (--hold)\n", a.hold_s);
+    std::fflush(stdout);
+    std::this_thread::sleep_for(std::chrono::duration<double>(a.hold_s));
+  }
   int failures = 0;
+  if (web > 0) {
+    kill(web, SIGTERM);
+    int st = 0;
+    waitpid(web, &st, 0);
+  }
   // Every service is stopped, whatever happened above.
   for (const auto& [name, pid] : pids)
     if (pid > 0) kill(pid, SIGTERM);
@@ -217,6 +258,10 @@ void register_pipeline(CLI::App& app) {
   sub->add_option("--workdir", a->workdir, "Work folder: spool, archive, products, database, logs")->required();
   sub->add_option("--config", a->config, "Configuration to start from (default: the built-in one)");
   sub->add_option("--timeout", a->timeout_s, "Give up after this many seconds")->capture_default_str();
+  sub->add_option("--web-listen", a->web_listen, "Address of the dashboard (fgmcal-web); port 0: any free port")
+      ->capture_default_str();
+  sub->add_option("--hold", a->hold_s, "Keep the services and the dashboard running this many seconds after the run")
+      ->capture_default_str();
   sub->callback([a] { run_pipeline(*a); });
 }
 

@@ -2,6 +2,8 @@
 // relative paths and the configuration hash (see config.hpp).
 #include "fgmcal/config/config.hpp"
 
+#include <charconv>
+
 #include <cstdint>
 #include <cstdio>
 #include <filesystem>
@@ -50,7 +52,8 @@ Config Config::from_json(const json& j) {
   std::string mission = c.mission;
   json dummy;
   top("mission", mission);
-  for (const char* s : {"paths", "endpoints", "ingest", "scalar", "euler", "products", "security", "logging"}) top(s, dummy);
+  for (const char* s : {"paths", "endpoints", "ingest", "scalar", "euler", "products", "security", "web", "logging"})
+    top(s, dummy);
   top.done();
   c.mission = mission;
   {
@@ -95,6 +98,11 @@ Config Config::from_json(const json& j) {
   {
     Section s(sub(j, "security"), "security.");
     s("key", c.security.key)("server_public_key", c.security.server_public_key)("authorized_keys", c.security.authorized_keys);
+    s.done();
+  }
+  {
+    Section s(sub(j, "web"), "web.");
+    s("listen", c.web.listen)("dygraphs", c.web.dygraphs)("status_interval_s", c.web.status_interval_s);
     s.done();
   }
   {
@@ -160,6 +168,16 @@ void Config::validate() const {
   }
   if (euler.external != "none" && euler.external != "dst") bad("euler.external", "must be none or dst");
   if (products.format != "cdf" && products.format != "csv") bad("products.format", "must be cdf or csv");
+  {
+    const auto colon = web.listen.rfind(':');
+    int port = 0;
+    if (colon == std::string::npos || colon == 0 ||
+        std::from_chars(web.listen.data() + colon + 1, web.listen.data() + web.listen.size(), port).ec != std::errc{} ||
+        port < 0 || port > 65535) {
+      bad("web.listen", "must be host:port (e.g. 127.0.0.1:8600), not '" + web.listen + "'");
+    }
+  }
+  range("web.status_interval_s", web.status_interval_s, 0.1, 3600.0);
   static const std::set<std::string> levels{"trace", "debug", "info", "warn", "error"};
   if (!levels.count(logging.level)) bad("logging.level", "must be trace, debug, info, warn or error");
   range("logging.max_repeats_per_minute", logging.max_repeats_per_minute, 1, 6000);
@@ -193,6 +211,7 @@ json Config::to_json() const {
           {"security",
            {{"key", security.key}, {"server_public_key", security.server_public_key},
             {"authorized_keys", security.authorized_keys}}},
+          {"web", {{"listen", web.listen}, {"dygraphs", web.dygraphs}, {"status_interval_s", web.status_interval_s}}},
           {"logging", {{"level", logging.level}, {"max_repeats_per_minute", logging.max_repeats_per_minute}}}};
 }
 

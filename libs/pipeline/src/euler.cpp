@@ -101,6 +101,7 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
   const std::string end = rec["end_utc"];
   store_.put_euler({start, end, rec, rec.value("residuals", nlohmann::json::object()), kSoftware, cfg_.hash(), time::now_utc(),
                     source_revision});
+  unit_done("euler_segment", start);
   pub_.publish(bus::EulerDone{start, end, seg.fit.usable});
   if (seg.fit.usable) {
     spdlog::info("event=euler_done start={} usable=true alpha={:.7f} beta={:.7f} gamma={:.7f}", start, seg.fit.euler_deg[0],

@@ -372,6 +372,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
     }
     batch.cursors = {{key, std::to_string(offset + consumed)}, {"max_time", std::to_string(batch_max_time)}};
     store_.commit_ingest(name_, batch);
+    if (!batch.days.empty()) unit_done("ingest_batch", batch.days.back().date);
   } catch (...) {
     for (const auto& [date, before] : appended) {
       try {

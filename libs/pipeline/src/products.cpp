@@ -19,6 +19,7 @@ void Products::work(const bus::Message* m) {
       attempt("product", due.date, [&] {
         const store::ProductRecord p = writer_.write(store_, due, &stop_requested());
         pub_.publish(bus::ProductDone{p.date, p.path, p.calibration_version});
+        unit_done("product", p.date);
         spdlog::info("event=product_done date={} rows={} version={}", p.date, p.rows, p.calibration_version);
       });
     } catch (const products::Cancelled&) {

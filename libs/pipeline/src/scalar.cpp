@@ -33,6 +33,7 @@ void Scalar::work(const bus::Message*) {
       const calib::DayResult r = calib::calibrate_day(data, pre_, o_, day);
       store_.put_scalar({d.date, calib::day_json(r, o_.scalar), kSoftware, cfg_.hash(), time::now_utc(), d.revision});
       pub_.publish(bus::ScalarDone{d.date, r.fit.usable});
+      unit_done("scalar_day", d.date);
       if (r.fit.usable) {
         spdlog::info("event=scalar_done date={} usable=true rms_nT={:.4f}", d.date, r.fit.rms_nT);
       } else {

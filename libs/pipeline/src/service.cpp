@@ -1,9 +1,13 @@
 // The service base: loop, heartbeats, peers, stop flag (see service.hpp).
 #include "fgmcal/pipeline/service.hpp"
 
+#include <unistd.h>
+
 #include <cmath>
 #include <csignal>
 #include <filesystem>
+
+#include "fgmcal/core/time.hpp"
 
 namespace fgmcal::pipeline {
 namespace {
@@ -60,12 +64,42 @@ Service::Service(const config::Config& c, std::string name, const std::string& p
   } catch (const std::exception& e) {
     log_.warn("config_not_stored", "service={} error={}", name_, e.what());
   }
+  char host[256] = {};
+  gethostname(host, sizeof host - 1);
+  status_.service = name_;
+  status_.state = "running";
+  status_.host = host;
+  status_.pid = static_cast<long>(getpid());
+  status_.started_utc = time::now_utc();
+  status_.interval_s = cfg_.web.status_interval_s;
+  record_status();
+}
+
+void Service::unit_done(const std::string& kind, const std::string& unit) {
+  ++status_.units_done;
+  status_.last_unit_kind = kind;
+  status_.last_unit = unit;
+  status_.last_unit_utc = time::now_utc();
+  status_dirty_ = true;
+}
+
+void Service::record_status() {
+  status_dirty_ = false;
+  status_.heartbeat_utc = time::now_utc();
+  last_status_ = std::chrono::steady_clock::now();
+  try {
+    store_.put_service_status(status_);
+  } catch (const std::exception& e) {
+    log_.warn("status_not_recorded", "service={} error={}", name_, e.what());
+  }
 }
 
 int Service::run() {
   spdlog::info("event=start service={} config_hash={}", name_, cfg_.hash());
   while (!stop_requested()) step(std::chrono::milliseconds(cfg_.ingest.poll_ms));
   finish();
+  status_.state = "stopped";
+  record_status();
   spdlog::info("event=stop service={}", name_);
   return 0;
 }
@@ -86,6 +120,11 @@ void Service::step(std::chrono::milliseconds wait) {
     pub_.publish(bus::Heartbeat{name_, "up"});
     last_heartbeat_ = now;
   }
+  // Every status interval, and within a second of a unit done.
+  if (now - last_status_ > std::chrono::duration<double>(cfg_.web.status_interval_s) ||
+      (status_dirty_ && now - last_status_ > std::chrono::seconds(1))) {
+    record_status();
+  }
 }
 
 bool Service::attempt(const std::string& kind, const std::string& unit, const std::function<void()>& f) {
@@ -103,6 +142,7 @@ bool Service::attempt(const std::string& kind, const std::string& unit, const st
       log_.warn("store_locked", "service={} kind={} unit={} error={}: retrying in 1 s", name_, kind, unit, e.what());
       return false;
     }
+    ++status_.units_failed;
     Backoff& b = backoff_[id];
     ++b.attempts;
     const double delay = std::min(300.0, std::ldexp(1.0, std::min(b.attempts - 1, 16)));

@@ -6,6 +6,7 @@
 #include <SQLiteCpp/VariadicBind.h>
 #include <sqlite3.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
@@ -158,6 +159,23 @@ DROP TABLE product;
 ALTER TABLE product_v5 RENAME TO product;
 DROP TABLE calibration_version;
 )sql",
+    // v6: the state of each service, recorded by the service itself, for the dashboard and /metrics.
+    R"sql(
+CREATE TABLE service_status (
+  service TEXT PRIMARY KEY,
+  state TEXT NOT NULL,
+  host TEXT NOT NULL DEFAULT '',
+  pid INTEGER NOT NULL DEFAULT 0,
+  started_utc TEXT NOT NULL,
+  heartbeat_utc TEXT NOT NULL,
+  last_unit_kind TEXT NOT NULL DEFAULT '',
+  last_unit TEXT NOT NULL DEFAULT '',
+  last_unit_utc TEXT NOT NULL DEFAULT '',
+  units_done INTEGER NOT NULL DEFAULT 0,
+  units_failed INTEGER NOT NULL DEFAULT 0,
+  interval_s REAL NOT NULL DEFAULT 5
+);
+)sql",
 };
 
 int open_flags(Store::Mode m) {
@@ -234,10 +252,14 @@ bool Store::is_busy(const std::exception& e) {
 Store::Store(const std::string& path, Mode mode, int busy_timeout_ms) try
     : path_(path), db_(path, open_flags(mode), busy_timeout_ms), read_only_(mode == Mode::read_only) {
   if (!read_only_) {
+    // Services starting together all open (and the first creates) the database: setting WAL
+    // and migrating wait up to 30 s for each other, then writes wait busy_timeout_ms.
+    db_.setBusyTimeout(std::max(busy_timeout_ms, 30000));
     db_.exec("PRAGMA journal_mode=WAL");
     db_.exec("PRAGMA synchronous=NORMAL");
     db_.exec("PRAGMA foreign_keys=ON");
     migrate();
+    db_.setBusyTimeout(busy_timeout_ms);
   } else if (schema_version() > kSchemaVersion) {
     throw StoreError(path + ": schema version " + std::to_string(schema_version()) + " is newer than this program's " +
                      std::to_string(kSchemaVersion));
@@ -323,6 +345,37 @@ std::vector<UnitFailure> Store::failures() {
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), q.getColumn(2).getString(),
                    static_cast<long>(q.getColumn(3).getInt64()), q.getColumn(4).getString(), q.getColumn(5).getString()});
+  }
+  return out;
+}
+
+void Store::put_service_status(const ServiceStatus& st) {
+  upsert(db_, "service_status",
+         {"service", "state", "host", "pid", "started_utc", "heartbeat_utc", "last_unit_kind", "last_unit", "last_unit_utc",
+          "units_done", "units_failed", "interval_s"},
+         "service", st.service, st.state, st.host, i64(st.pid), st.started_utc, stamp(st.heartbeat_utc), st.last_unit_kind,
+         st.last_unit, st.last_unit_utc, i64(st.units_done), i64(st.units_failed), st.interval_s);
+}
+
+std::vector<ServiceStatus> Store::service_status() {
+  SQLite::Statement q(db_, "SELECT service, state, host, pid, started_utc, heartbeat_utc, last_unit_kind, last_unit, "
+                           "last_unit_utc, units_done, units_failed, interval_s FROM service_status ORDER BY service");
+  std::vector<ServiceStatus> out;
+  while (q.executeStep()) {
+    ServiceStatus st;
+    st.service = q.getColumn(0).getString();
+    st.state = q.getColumn(1).getString();
+    st.host = q.getColumn(2).getString();
+    st.pid = static_cast<long>(q.getColumn(3).getInt64());
+    st.started_utc = q.getColumn(4).getString();
+    st.heartbeat_utc = q.getColumn(5).getString();
+    st.last_unit_kind = q.getColumn(6).getString();
+    st.last_unit = q.getColumn(7).getString();
+    st.last_unit_utc = q.getColumn(8).getString();
+    st.units_done = static_cast<long>(q.getColumn(9).getInt64());
+    st.units_failed = static_cast<long>(q.getColumn(10).getInt64());
+    st.interval_s = q.getColumn(11).getDouble();
+    out.push_back(st);
   }
   return out;
 }

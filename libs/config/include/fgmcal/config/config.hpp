@@ -72,6 +72,13 @@ struct Security {
   std::vector<std::string> authorized_keys;  ///< NAME.key files of the clients admitted (everyone else is refused)
 };
 
+/// The dashboard service (fgmcal-web): read-only on the database.
+struct Web {
+  std::string listen = "127.0.0.1:8600";                 ///< host:port; loopback unless set otherwise
+  std::string dygraphs = "/usr/share/javascript/dygraphs";  ///< Debian's libjs-dygraphs, served as /js/
+  double status_interval_s = 5.0;  ///< how often each service records its state for the dashboard
+};
+
 struct Logging {
   std::string level = "info";       ///< trace, debug, info, warn, error
   double max_repeats_per_minute = 10;  ///< the same event is logged at most this often
@@ -86,6 +93,7 @@ struct Config {
   Euler euler;
   Products products;
   Security security;
+  Web web;
   Logging logging;
 
   static Config from_json(const nlohmann::json& j);

@@ -66,6 +66,8 @@ class Service {
   /// back the other units; a success clears the record. Returns true on success;
   /// false when the unit failed or is still backing off.
   bool attempt(const std::string& kind, const std::string& unit, const std::function<void()>& f);
+  /// A unit of work done (a day ingested, calibrated, a segment, a product): shown on the dashboard.
+  void unit_done(const std::string& kind, const std::string& unit);
 
   config::Config cfg_;
   std::string name_;
@@ -87,6 +89,11 @@ class Service {
 
  private:
   void watch_peers(std::chrono::steady_clock::time_point now);
+  /// Records the service's state in the store (for the dashboard); a busy database skips one record.
+  void record_status();
+  store::ServiceStatus status_;
+  bool status_dirty_ = false;
+  std::chrono::steady_clock::time_point last_status_{};
   bus::Subscriber sub_;
   std::size_t peers_;
   std::map<std::string, std::chrono::steady_clock::time_point> heard_;

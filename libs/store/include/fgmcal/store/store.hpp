@@ -18,7 +18,7 @@
 
 namespace fgmcal::store {
 
-inline constexpr int kSchemaVersion = 5;
+inline constexpr int kSchemaVersion = 6;
 
 struct IngestDay {
   std::string date;           ///< YYYY-MM-DD (UTC)
@@ -84,6 +84,17 @@ struct UnitFailure {
   std::string first_utc, last_utc;
 };
 
+/// The state of a service as it records it: at start, every web.status_interval_s, after
+/// each unit of work and at stop (state: running, stopped).
+struct ServiceStatus {
+  std::string service, state, host;
+  long pid = 0;
+  std::string started_utc, heartbeat_utc;
+  std::string last_unit_kind, last_unit, last_unit_utc;  ///< the last unit done (a day, a segment, a product, a file)
+  long units_done = 0, units_failed = 0;                 ///< since the service started
+  double interval_s = 5.0;                               ///< how often it records its state
+};
+
 /// One joint inversion (`fgmcal invert --db`): the angles with σ and the whole report.
 struct InversionRecord {
   std::string name, period_start, period_end;  ///< the configuration's name and period (UTC dates)
@@ -129,6 +140,10 @@ class Store {
   void record_failure(const std::string& kind, const std::string& unit, const std::string& reason);
   void clear_failure(const std::string& kind, const std::string& unit);
   std::vector<UnitFailure> failures();
+
+  // The services' own state records (one row a service).
+  void put_service_status(const ServiceStatus& s);
+  std::vector<ServiceStatus> service_status();
 
   // Scalar calibration per day (replaces the day's previous record).
   void put_scalar(const ScalarRecord& r);

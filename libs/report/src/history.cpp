@@ -1,0 +1,80 @@
+// The stored history as JSON (see history.hpp).
+#include "fgmcal/report/history.hpp"
+
+#include <stdexcept>
+
+namespace fgmcal::report {
+namespace {
+
+using nlohmann::json;
+
+json exported(json record, std::initializer_list<const char*> estimates) {
+  if (!record.value("usable", false))
+    for (const char* k : estimates)
+      if (record.contains(k)) record[k] = nullptr;
+  return record;
+}
+
+}  // namespace
+
+const std::vector<std::string>& history_kinds() {
+  static const std::vector<std::string> k{"scalar",      "euler",   "residuals", "ingest",   "inversions",
+                                          "periodogram", "indices", "products",  "failures", "status"};
+  return k;
+}
+
+json history_json(store::Store& s, const std::string& kind, const std::string& from, const std::string& to) {
+  json j = json::array();
+  if (kind == "scalar") {
+    for (const auto& rec : s.scalar_days(from, to))
+      j.push_back(exported(rec.record, {"rms_nT", "robust_sigma_nT", "offsets_nT", "sensitivities", "nonorthogonality_deg",
+                                        "sigma", "correlation"}));
+  } else if (kind == "euler") {
+    for (const auto& r : s.euler_segments(from, to))
+      j.push_back(exported(r.record, {"euler_deg", "sigma_arcsec", "robust_sigma_nT", "rms_fgm_nT", "external_nT"}));
+  } else if (kind == "residuals") {
+    for (const auto& r : s.euler_segments(from, to)) j.push_back({{"start_utc", r.start_utc}, {"residuals", r.residuals}});
+  } else if (kind == "ingest") {
+    for (const auto& r : s.ingest_days(from, to))
+      j.push_back({{"date", r.date}, {"complete", r.complete}, {"apids", r.counts}, {"rejected", r.rejected}});
+  } else if (kind == "inversions") {
+    for (const auto& r : s.inversions(from, to)) {
+      j.push_back({{"name", r.name}, {"period_start", r.period_start}, {"period_end", r.period_end},
+                   {"euler_deg", r.euler_deg}, {"sigma_arcsec", r.sigma_arcsec}, {"converged", r.converged},
+                   {"iterations", r.iterations}, {"n_values", r.n_values}, {"shc_file", r.shc_file},
+                   {"software_version", r.software_version}, {"computed_utc", r.computed_utc}});
+    }
+  } else if (kind == "periodogram") {
+    for (const auto& p : s.periodograms()) {
+      j.push_back({{"param", p.param}, {"n", p.n}, {"period_days", p.period_days}, {"power", p.power},
+                   {"false_alarm", p.false_alarm}, {"computed_utc", p.computed_utc}});
+    }
+  } else if (kind == "indices") {
+    for (const auto& f : s.index_files())
+      j.push_back({{"path", f.path}, {"format", f.format}, {"values", f.values}, {"problems", f.problems}, {"checked_utc", f.checked_utc}});
+  } else if (kind == "products") {
+    for (const auto& p : s.products(from, to)) {
+      j.push_back({{"date", p.date}, {"calibration_version", p.calibration_version}, {"rows", p.rows}, {"path", p.path},
+                   {"sha256", p.sha256}, {"files", p.files}, {"written_utc", p.written_utc}});
+    }
+  } else if (kind == "failures") {
+    for (const auto& f : s.failures()) {
+      j.push_back({{"kind", f.kind}, {"unit", f.unit}, {"attempts", f.attempts}, {"first_utc", f.first_utc},
+                   {"last_utc", f.last_utc}, {"reason", f.reason}});
+    }
+  } else if (kind == "status") {
+    for (const auto& st : s.service_status()) {
+      j.push_back({{"service", st.service}, {"state", st.state}, {"host", st.host}, {"pid", st.pid},
+                   {"started_utc", st.started_utc}, {"heartbeat_utc", st.heartbeat_utc},
+                   {"last_unit_kind", st.last_unit_kind}, {"last_unit", st.last_unit}, {"last_unit_utc", st.last_unit_utc},
+                   {"units_done", st.units_done}, {"units_failed", st.units_failed}, {"interval_s", st.interval_s}});
+    }
+  } else {
+    std::string all;
+    for (const auto& k : history_kinds()) all += (all.empty() ? "" : ", ") + k;
+    throw std::invalid_argument("unknown history '" + kind + "': " + all);
+  }
+  return j;
+}
+
+}  // namespace fgmcal::report

@@ -1,0 +1,294 @@
+// The dashboard server (see dashboard.hpp).
+#include "fgmcal/web/dashboard.hpp"
+
+#include <httplib.h>
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <regex>
+#include <set>
+
+#include "fgmcal/core/time.hpp"
+#include "fgmcal/report/history.hpp"
+#include "fgmcal/telemetry/reader.hpp"
+#include "fgmcal/version.hpp"
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+namespace fgmcal::web {
+
+const char* page_html();  // page.cpp
+
+namespace {
+
+double seconds_since(const std::string& iso_utc) {
+  if (iso_utc.empty()) return NAN;
+  try {
+    const double then = time::TaiTime::parse_iso_utc(iso_utc).mjd2000_utc();
+    const double now = time::TaiTime::parse_iso_utc(time::now_utc()).mjd2000_utc();
+    return (now - then) * 86400.0;
+  } catch (const std::exception&) {
+    return NAN;
+  }
+}
+
+// The database, opened read-only for one request; nullopt and the reason when it cannot be read.
+struct Opened {
+  std::unique_ptr<store::Store> store;
+  std::string error;
+};
+Opened open_store(const std::string& path) {
+  Opened o;
+  std::error_code ec;
+  if (!fs::exists(path, ec)) {
+    o.error = "database " + path + " does not exist yet: the pipeline services create it when they start";
+    return o;
+  }
+  try {
+    o.store = std::make_unique<store::Store>(path, store::Store::Mode::read_only);
+    const int v = o.store->schema_version();
+    if (v < store::kSchemaVersion) {
+      o.error = "database " + path + " has schema version " + std::to_string(v) + ", this program reads version " +
+                std::to_string(store::kSchemaVersion) + ": the pipeline services migrate it when they start";
+      o.store.reset();
+    }
+  } catch (const std::exception& e) {
+    o.error = std::string("database cannot be read: ") + e.what();
+    o.store.reset();
+  }
+  return o;
+}
+
+std::string prometheus_label(const std::string& v) {
+  std::string o;
+  for (char c : v) {
+    if (c == '\\' || c == '"') o += '\\';
+    if (c == '\n') {
+      o += "\\n";
+      continue;
+    }
+    o += c;
+  }
+  return o;
+}
+
+}  // namespace
+
+json status_json(store::Store& s) {
+  json j;
+  j["now_utc"] = time::now_utc();
+  j["software"] = kSoftware;
+  j["schema_version"] = s.schema_version();
+  // Services: their own records, with the age of the last one and what that means now.
+  json services = json::array();
+  for (const auto& st : s.service_status()) {
+    const double age = seconds_since(st.heartbeat_utc);
+    std::string now = st.state;
+    if (st.state == "running" && !(age <= 3.0 * st.interval_s + 5.0)) now = "silent";  // three records missed
+    services.push_back({{"service", st.service}, {"state", now}, {"recorded_state", st.state}, {"host", st.host},
+                        {"pid", st.pid}, {"started_utc", st.started_utc}, {"heartbeat_utc", st.heartbeat_utc},
+                        {"heartbeat_age_s", std::isfinite(age) ? json(age) : json()}, {"last_unit_kind", st.last_unit_kind},
+                        {"last_unit", st.last_unit}, {"last_unit_utc", st.last_unit_utc}, {"units_done", st.units_done},
+                        {"units_failed", st.units_failed}});
+  }
+  j["services"] = services;
+  // Ingest totals and each service's lag behind it: complete days without the service's result.
+  const auto days = s.ingest_days();
+  std::set<std::string> complete;
+  std::map<std::string, std::uint64_t> accepted, rejected;
+  std::uint64_t duplicates = 0;
+  for (const auto& d : days) {
+    if (d.complete) complete.insert(d.date);
+    for (const auto& [apid, c] : d.counts.items()) {
+      accepted[apid] += c.value("valid", std::uint64_t{0});
+      duplicates += c.value("duplicates", std::uint64_t{0});
+    }
+    for (const auto& [why, n] : d.rejected.items())
+      if (n.is_number()) rejected[why] += n.get<std::uint64_t>();
+  }
+  std::set<std::string> scalar, euler, products;
+  std::map<std::string, long> scalar_rev;
+  for (const auto& r : s.scalar_days()) scalar.insert(r.date);
+  for (const auto& e : s.euler_segments()) euler.insert(e.start_utc.substr(0, 10));
+  for (const auto& p : s.products()) products.insert(p.date);
+  auto behind = [&](const std::set<std::string>& done) {
+    long n = 0;
+    for (const auto& d : complete) n += done.count(d) ? 0 : 1;
+    return n;
+  };
+  j["ingest"] = {{"days", days.size()}, {"days_complete", complete.size()},
+                 {"last_day", days.empty() ? json() : json(days.back().date)},
+                 {"packets_accepted", accepted}, {"packets_rejected", rejected}, {"duplicates", duplicates}};
+  j["lag_days"] = {{"scalar", behind(scalar)}, {"euler", behind(euler)}, {"products", behind(products)}};
+  j["results"] = {{"scalar_days", scalar.size()}, {"euler_segments", euler.size()}, {"products", products.size()}};
+  j["failures"] = s.failures().size();
+  return j;
+}
+
+std::string metrics_text(store::Store& s) {
+  const json st = status_json(s);
+  std::ostringstream m;
+  auto head = [&](const char* name, const char* type, const char* help) {
+    m << "# HELP " << name << ' ' << help << "\n# TYPE " << name << ' ' << type << '\n';
+  };
+  head("fgmcal_packets_accepted_total", "counter", "Telemetry packets accepted by ingest, by APID.");
+  for (const auto& [apid, n] : st["ingest"]["packets_accepted"].items())
+    m << "fgmcal_packets_accepted_total{apid=\"" << prometheus_label(apid) << "\"} " << n.get<std::uint64_t>() << '\n';
+  head("fgmcal_packets_rejected_total", "counter", "Telemetry packets rejected by ingest, by reason.");
+  // Every reason, also those not seen yet, so that a rate query has a series from the start.
+  std::map<std::string, std::uint64_t> rejected;
+  for (const auto& [why, n] : telemetry::RejectStats{}.by_reason()) rejected[why] = 0;
+  for (const auto& [why, n] : st["ingest"]["packets_rejected"].items()) rejected[why] = n.get<std::uint64_t>();
+  for (const auto& [why, n] : rejected) m << "fgmcal_packets_rejected_total{reason=\"" << prometheus_label(why) << "\"} " << n << '\n';
+  head("fgmcal_packets_duplicate_total", "counter", "Telemetry packets dropped as duplicates.");
+  m << "fgmcal_packets_duplicate_total " << st["ingest"]["duplicates"].get<std::uint64_t>() << '\n';
+  head("fgmcal_days_complete", "gauge", "UTC days declared complete by ingest.");
+  m << "fgmcal_days_complete " << st["ingest"]["days_complete"].get<std::size_t>() << '\n';
+  head("fgmcal_units_failed", "gauge", "Units of work (days, segments, products, files) failing now, by kind.");
+  std::map<std::string, long> failed{{"scalar_day", 0}, {"euler_segment", 0}, {"product", 0}, {"spool", 0}, {"index_file", 0}};
+  for (const auto& f : s.failures()) ++failed[f.kind];
+  for (const auto& [kind, n] : failed) m << "fgmcal_units_failed{kind=\"" << prometheus_label(kind) << "\"} " << n << '\n';
+  head("fgmcal_service_lag_days", "gauge", "Complete ingest days without the service's result.");
+  for (const auto& [svc, n] : st["lag_days"].items()) m << "fgmcal_service_lag_days{service=\"" << svc << "\"} " << n.get<long>() << '\n';
+  head("fgmcal_service_heartbeat_age_seconds", "gauge", "Seconds since the service last recorded its state.");
+  for (const auto& sv : st["services"]) {
+    if (sv["heartbeat_age_s"].is_number())
+      m << "fgmcal_service_heartbeat_age_seconds{service=\"" << prometheus_label(sv["service"]) << "\"} "
+        << sv["heartbeat_age_s"].get<double>() << '\n';
+  }
+  head("fgmcal_service_up", "gauge", "1 when the service is running and recording its state, 0 otherwise.");
+  for (const auto& sv : st["services"])
+    m << "fgmcal_service_up{service=\"" << prometheus_label(sv["service"]) << "\"} " << (sv["state"] == "running" ? 1 : 0) << '\n';
+  head("fgmcal_service_units_done", "counter", "Units of work done since the service started.");
+  for (const auto& sv : st["services"])
+    m << "fgmcal_service_units_done{service=\"" << prometheus_label(sv["service"]) << "\"} " << sv["units_done"].get<long>() << '\n';
+  return m.str();
+}
+
+Dashboard::Dashboard(Options o) : o_(std::move(o)), server_(std::make_unique<httplib::Server>()) {
+  auto& sv = *server_;
+  const std::string db = o_.database;
+  sv.new_task_queue = [] { return new httplib::ThreadPool(4); };
+  // An idle keep-alive connection holds a worker this long: it also bounds the time SIGTERM takes.
+  sv.set_keep_alive_timeout(2);
+  sv.set_logger([](const httplib::Request& req, const httplib::Response& res) {
+    if (res.status >= 500) spdlog::warn("event=http_error path={} status={}", req.path, res.status);
+  });
+  auto unavailable = [](httplib::Response& res, const std::string& why) {
+    res.status = 503;
+    res.set_header("Retry-After", "5");
+    res.set_content(json({{"error", why}}).dump() + "\n", "application/json");
+  };
+  sv.Get("/", [db](const httplib::Request&, httplib::Response& res) {
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(page_html(), "text/html; charset=utf-8");
+  });
+  sv.Get("/api/status", [db, unavailable](const httplib::Request&, httplib::Response& res) {
+    Opened o = open_store(db);
+    if (!o.store) return unavailable(res, o.error);
+    try {
+      json j = status_json(*o.store);
+      j["database"] = db;
+      res.set_content(j.dump() + "\n", "application/json");
+    } catch (const std::exception& e) {
+      unavailable(res, e.what());
+    }
+  });
+  for (const char* kind : {"scalar", "euler", "ingest", "products", "failures", "residuals", "inversions", "periodogram"}) {
+    const std::string k = kind;
+    sv.Get("/api/" + k, [db, k, unavailable](const httplib::Request& req, httplib::Response& res) {
+      static const std::regex date(R"(\d{4}-\d{2}-\d{2})");
+      const std::string from = req.get_param_value("from"), to = req.get_param_value("to");
+      for (const auto& d : {from, to}) {
+        if (!d.empty() && !std::regex_match(d, date)) {
+          res.status = 400;
+          res.set_content(json({{"error", "from and to must be dates YYYY-MM-DD, not '" + d + "'"}}).dump() + "\n",
+                          "application/json");
+          return;
+        }
+      }
+      Opened o = open_store(db);
+      if (!o.store) return unavailable(res, o.error);
+      try {
+        res.set_content(report::history_json(*o.store, k, from, to).dump() + "\n", "application/json");
+      } catch (const std::exception& e) {
+        unavailable(res, e.what());
+      }
+    });
+  }
+  sv.Get("/metrics", [db](const httplib::Request&, httplib::Response& res) {
+    Opened o = open_store(db);
+    if (!o.store) {
+      // Scrapable even then: the database is reported as not readable.
+      res.set_content("# HELP fgmcal_database_readable 1 when the pipeline database can be read.\n"
+                      "# TYPE fgmcal_database_readable gauge\nfgmcal_database_readable 0\n",
+                      "text/plain; version=0.0.4; charset=utf-8");
+      return;
+    }
+    try {
+      res.set_content("# HELP fgmcal_database_readable 1 when the pipeline database can be read.\n"
+                      "# TYPE fgmcal_database_readable gauge\nfgmcal_database_readable 1\n" +
+                          metrics_text(*o.store),
+                      "text/plain; version=0.0.4; charset=utf-8");
+    } catch (const std::exception& e) {
+      res.status = 503;
+      res.set_content(std::string("# error: ") + e.what() + "\n", "text/plain");
+    }
+  });
+  sv.Get(R"(/products/(\d{4}-\d{2}-\d{2}))", [db, unavailable](const httplib::Request& req, httplib::Response& res) {
+    Opened o = open_store(db);
+    if (!o.store) return unavailable(res, o.error);
+    const std::string date = req.matches[1];
+    const auto ps = o.store->products(date, "");
+    if (ps.empty() || ps.front().date != date) {
+      res.status = 404;
+      res.set_content("no product for " + date + "\n", "text/plain");
+      return;
+    }
+    const fs::path p = ps.front().path;
+    std::error_code ec;
+    const auto size = fs::file_size(p, ec);
+    auto in = std::make_shared<std::ifstream>(p, std::ios::binary);
+    if (ec || !*in) {
+      res.status = 404;
+      res.set_content(p.string() + ": not found on disk\n", "text/plain");
+      return;
+    }
+    res.set_header("Content-Disposition", "attachment; filename=\"" + p.filename().string() + "\"");
+    res.set_content_provider(size, p.extension() == ".cdf" ? "application/x-cdf" : "text/csv",
+                             [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+                               std::vector<char> buf(std::min<std::size_t>(length, 1 << 20));
+                               in->seekg(static_cast<std::streamoff>(offset));
+                               in->read(buf.data(), static_cast<std::streamsize>(buf.size()));
+                               sink.write(buf.data(), static_cast<std::size_t>(in->gcount()));
+                               return in->gcount() > 0;
+                             });
+  });
+  if (!sv.set_mount_point("/js", o_.dygraphs)) {
+    spdlog::warn("event=dygraphs_missing folder={}: the charts need Debian's libjs-dygraphs", o_.dygraphs);
+  }
+}
+
+Dashboard::~Dashboard() = default;
+
+void Dashboard::bind() {
+  if (o_.port == 0) {
+    port_ = server_->bind_to_any_port(o_.host);
+  } else {
+    port_ = server_->bind_to_port(o_.host, o_.port) ? o_.port : -1;
+  }
+  if (port_ <= 0) throw std::runtime_error("cannot listen on " + o_.host + ":" + std::to_string(o_.port));
+}
+
+void Dashboard::serve() {
+  if (!server_->listen_after_bind()) throw std::runtime_error("the HTTP server stopped with an error");
+}
+
+void Dashboard::stop() { server_->stop(); }
+
+}  // namespace fgmcal::web

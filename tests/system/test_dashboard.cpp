@@ -1,0 +1,245 @@
+// The dashboard (fgmcal-web) beside a running pipeline: the four services and
+// the dashboard started by deploy/run-local.sh on a simulated three days. The
+// API gives the numbers of `fgmcal history --format json`, /metrics is valid
+// Prometheus text with the ingest totals, and the page, loaded in headless
+// Chromium (Debian's chromium), draws charts with as many rows as there are
+// stored days and segments and names every service; its screenshot is kept in
+// <build>/test-artifacts/dashboard.png. Without a database, or with one of an
+// older schema, the page and the API say so instead of failing.
+#include <gtest/gtest.h>
+#include <httplib.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <regex>
+#include <sstream>
+#include <thread>
+
+#include <SQLiteCpp/Database.h>
+
+#include "../support/process.hpp"
+#include "../support/services.hpp"
+#include "../support/sim.hpp"
+#include "fgmcal/store/store.hpp"
+
+using nlohmann::json;
+using fgmcal::test::fgmcal_bin;
+using fgmcal::test::run_command;
+namespace fs = std::filesystem;
+using namespace std::chrono_literals;
+
+namespace {
+
+std::string slurp(const fs::path& p) {
+  std::ifstream in(p, std::ios::binary);
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// host and port from the dashboard's log line "fgmcal-web: serving http://HOST:PORT/ …".
+std::pair<std::string, int> address_in(const fs::path& log, std::chrono::seconds limit = 20s) {
+  static const std::regex re(R"(serving http://([0-9.]+):([0-9]+)/)");
+  const auto t0 = std::chrono::steady_clock::now();
+  while (std::chrono::steady_clock::now() - t0 < limit) {
+    std::smatch m;
+    const std::string text = slurp(log);
+    if (std::regex_search(text, m, re)) return {m[1], std::stoi(m[2])};
+    std::this_thread::sleep_for(100ms);
+  }
+  return {"", 0};
+}
+
+// A headless Chromium run on a page: the DOM after the page's scripts ran, or a screenshot.
+std::string chromium(const std::string& args, const std::string& url) {
+  return run_command("chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --no-first-run "
+                     "--user-data-dir=" + (fs::temp_directory_path() / "fgmcal-test-chromium").string() +
+                         " --virtual-time-budget=20000 " + args + " " + url + " 2>/dev/null",
+                     false)
+      .out;
+}
+
+std::string attribute_of(const std::string& dom, const std::string& id, const std::string& attr) {
+  const std::regex re("id=\"" + id + "\"[^>]*" + attr + "=\"([^\"]*)\"");
+  std::smatch m;
+  return std::regex_search(dom, m, re) ? std::string(m[1]) : std::string();
+}
+
+}  // namespace
+
+TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  const fs::path dir = fgmcal::test::run_sim("dashboard", 3, 0.5, 29, sc);
+  const fs::path work = dir / "work";
+  fs::create_directories(work / "spool");
+  auto c = fgmcal::test::local_config(dir, work);
+  c.ingest.idle_complete_s = 3.0;
+  c.ingest.poll_ms = 50;
+  c.web.status_interval_s = 1.0;
+  const std::string cfg = (work / "config.json").string();
+  std::ofstream(cfg) << c.to_json().dump(2);
+  const std::string script = std::string(FGMCAL_SOURCE_DIR) + "/deploy/run-local.sh";
+  ASSERT_EQ(run_command(script + " start " + cfg + " " + std::string(FGMCAL_BIN_DIR)).status, 0);
+  for (const auto& e : fs::directory_iterator(dir / "telemetry")) {
+    const fs::path tmp = work / "spool" / ("." + e.path().filename().string());
+    fs::copy_file(e.path(), tmp);
+    fs::rename(tmp, work / "spool" / e.path().filename());
+  }
+  const std::string db = c.paths.database;
+  bool done = false;
+  for (auto t0 = std::chrono::steady_clock::now(); !done && std::chrono::steady_clock::now() - t0 < 180s;) {
+    std::this_thread::sleep_for(200ms);
+    if (!fs::exists(db)) continue;
+    try {
+      fgmcal::store::Store s(db, fgmcal::store::Store::Mode::read_only);
+      done = s.products().size() == 3 && s.euler_segments().size() == 3 && s.scalar_days().size() == 3;
+    } catch (const std::exception&) {
+    }
+  }
+  ASSERT_TRUE(done) << "the pipeline did not finish the three days";
+  const auto [host, port] = address_in(work / "run" / "web.log");
+  ASSERT_GT(port, 0) << slurp(work / "run" / "web.log");
+  EXPECT_EQ(host, "127.0.0.1");  // loopback unless configured otherwise
+  httplib::Client http(host, port);
+  http.set_read_timeout(30, 0);
+
+  // The API: the records of fgmcal history --format json.
+  for (const char* kind : {"scalar", "euler", "ingest", "products", "failures"}) {
+    const auto r = http.Get((std::string("/api/") + kind).c_str());
+    ASSERT_TRUE(r) << kind;
+    ASSERT_EQ(r->status, 200) << kind << ": " << r->body;
+    const json api = json::parse(r->body);
+    const json cli = json::parse(run_command(fgmcal_bin() + " history --format json --db " + db + " " + kind, false).out);
+    if (std::string(kind) == "products") {
+      EXPECT_EQ(api.size(), 3u);
+      EXPECT_EQ(api, cli);
+    } else {
+      EXPECT_EQ(api, cli) << kind;
+    }
+  }
+  const auto ranged = http.Get("/api/scalar?from=2023-11-21&to=2023-11-22");
+  ASSERT_TRUE(ranged);
+  EXPECT_EQ(json::parse(ranged->body).size(), 1u);
+  const auto bad = http.Get("/api/scalar?from=yesterday");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400);
+
+  // Status: every service running, none behind.
+  const auto st = http.Get("/api/status");
+  ASSERT_TRUE(st);
+  const json status = json::parse(st->body);
+  std::set<std::string> running;
+  for (const auto& s : status["services"])
+    if (s["state"] == "running") running.insert(s["service"].get<std::string>());
+  EXPECT_EQ(running, (std::set<std::string>{"euler", "ingest", "products", "scalar"})) << st->body;
+  EXPECT_EQ(status["lag_days"]["products"], 0);
+  EXPECT_EQ(status["ingest"]["days_complete"], 3);
+
+  // /metrics: Prometheus text, with the ingest totals of the database.
+  const auto m = http.Get("/metrics");
+  ASSERT_TRUE(m);
+  EXPECT_EQ(m->status, 200);
+  EXPECT_NE(m->get_header_value("Content-Type").find("text/plain; version=0.0.4"), std::string::npos);
+  std::istringstream lines(m->body);
+  std::uint64_t fgm = 0, rejected = 0;
+  const std::regex sample(R"(^([a-z_]+)(\{[a-z_]+="[^"]*"\})? (-?[0-9.e+-]+)$)");
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("# HELP ", 0) == 0 || line.rfind("# TYPE ", 0) == 0) continue;
+    std::smatch mm;
+    ASSERT_TRUE(std::regex_match(line, mm, sample)) << "not a sample line: " << line;
+    if (line.rfind("fgmcal_packets_accepted_total{apid=\"FGM\"}", 0) == 0) fgm = std::stoull(mm[3]);
+    if (line.rfind("fgmcal_packets_rejected_total{", 0) == 0) rejected += std::stoull(mm[3]);
+  }
+  std::uint64_t fgm_db = 0, rejected_db = 0;
+  for (const auto& d : json::parse(run_command(fgmcal_bin() + " history --format json --db " + db + " ingest", false).out)) {
+    fgm_db += d["apids"]["FGM"]["valid"].get<std::uint64_t>();
+    for (const auto& [why, n] : d["rejected"].items()) rejected_db += n.get<std::uint64_t>();
+  }
+  EXPECT_EQ(fgm, fgm_db);
+  EXPECT_GT(fgm, 3u * 40000u);  // three days at 0.5 Hz
+  EXPECT_EQ(rejected, rejected_db);
+  EXPECT_NE(m->body.find("fgmcal_days_complete 3\n"), std::string::npos);
+  EXPECT_NE(m->body.find("fgmcal_service_up{service=\"euler\"} 1\n"), std::string::npos);
+
+  // A product link serves the file itself.
+  const json products = json::parse(http.Get("/api/products")->body);
+  const auto f = http.Get(("/products/" + products[0]["date"].get<std::string>()).c_str());
+  ASSERT_TRUE(f);
+  EXPECT_EQ(f->status, 200);
+  EXPECT_EQ(f->body, slurp(products[0]["path"].get<std::string>()));
+  EXPECT_EQ(http.Get("/products/1999-01-01")->status, 404);
+
+  // The page in a browser: charts with a row per stored day and segment, every service named.
+  const std::string url = "http://" + host + ":" + std::to_string(port) + "/";
+  const std::string dom = chromium("--dump-dom", url);
+  EXPECT_NE(dom.find("data-ready=\"true\""), std::string::npos) << dom.substr(0, 2000);
+  for (const char* chart : {"chart-b", "chart-S", "chart-u", "chart-T"})
+    EXPECT_EQ(attribute_of(dom, chart, "data-rows"), "3") << chart;
+  for (const char* chart : {"chart-euler", "chart-mlt"}) EXPECT_EQ(attribute_of(dom, chart, "data-rows"), "3") << chart;
+  const auto table = dom.find("id=\"status-table\""), end = dom.find("</table>", table);
+  ASSERT_NE(table, std::string::npos);
+  const std::string status_table = dom.substr(table, end - table);
+  for (const char* svc : {"ingest", "scalar", "euler", "products"})
+    EXPECT_NE(status_table.find(std::string("<td class=\"text\">") + svc + "</td>"), std::string::npos) << svc;
+  EXPECT_NE(dom.find("dygraph-legend"), std::string::npos) << "no dygraphs chart drawn";
+
+  // The screenshot, kept as an artefact of the test run.
+  const fs::path artefacts = fs::path(FGMCAL_BIN_DIR).parent_path() / "test-artifacts";
+  fs::create_directories(artefacts);
+  fs::remove(artefacts / "dashboard.png");
+  chromium("--window-size=1400,2400 --screenshot=" + (artefacts / "dashboard.png").string(), url);
+  const std::string png = slurp(artefacts / "dashboard.png");
+  EXPECT_GT(png.size(), 100000u);
+  EXPECT_EQ(png.substr(1, 3), "PNG");
+
+  ASSERT_EQ(run_command(script + " stop " + cfg).status, 0);
+  fs::remove_all(dir);
+}
+
+TEST(Dashboard, AMissingOrOlderDatabaseIsAClearPageNotACrash) {
+  const fs::path dir = fs::temp_directory_path() / "fgmcal-test-dashboard-missing";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path db = dir / "fgmcal.db", log = dir / "web.log";
+  const std::string cmd = std::string(FGMCAL_BIN_DIR) + "/fgmcal-web --db " + db.string() + " --listen 127.0.0.1:0 > " +
+                          log.string() + " 2>&1 & echo $!";
+  const int pid = std::stoi(run_command(cmd, false).out);
+  const auto [host, port] = address_in(log);
+  ASSERT_GT(port, 0) << slurp(log);
+  httplib::Client http(host, port);
+  // Missing: the page loads and tells why; the API is 503 with the reason; /metrics still scrapes.
+  const auto page = http.Get("/");
+  ASSERT_TRUE(page);
+  EXPECT_EQ(page->status, 200);
+  const auto st = http.Get("/api/status");
+  ASSERT_TRUE(st);
+  EXPECT_EQ(st->status, 503);
+  EXPECT_NE(json::parse(st->body)["error"].get<std::string>().find("does not exist yet"), std::string::npos);
+  EXPECT_NE(http.Get("/metrics")->body.find("fgmcal_database_readable 0"), std::string::npos);
+  const std::string dom = chromium("--dump-dom", "http://" + host + ":" + std::to_string(port) + "/");
+  EXPECT_NE(dom.find("data-ready=\"error\""), std::string::npos);
+  EXPECT_NE(dom.find("does not exist yet"), std::string::npos) << "the page names the problem";
+  // An older schema (a database the services have not migrated yet): said so, and no crash.
+  {
+    SQLite::Database raw(db.string(), SQLite::OPEN_READWRITE | SQLite::OPEN_CREATE);
+    raw.exec("PRAGMA user_version = 5");
+  }
+  const auto old = http.Get("/api/scalar");
+  ASSERT_TRUE(old);
+  EXPECT_EQ(old->status, 503);
+  EXPECT_NE(old->body.find("schema version 5"), std::string::npos) << old->body;
+  // A current database appears (as the services create it): the next request reads it.
+  fs::remove(db);
+  { fgmcal::store::Store s(db.string()); }
+  const auto now = http.Get("/api/status");
+  ASSERT_TRUE(now);
+  EXPECT_EQ(now->status, 200) << now->body;
+  // SIGTERM: stopped within the keep-alive timeout (2 s) of the last connection.
+  const std::string p = std::to_string(pid);
+  EXPECT_EQ(run_command("kill " + p + "; for i in $(seq 50); do kill -0 " + p + " 2>/dev/null || exit 0; sleep 0.1; done; exit 1").status, 0)
+      << "fgmcal-web did not stop within 5 s of SIGTERM";
+  fs::remove_all(dir);
+}
