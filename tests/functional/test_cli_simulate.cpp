@@ -80,3 +80,25 @@ TEST(CliSimulate, TwoDaysPassTheIcdCheckerAndInspectMatchesTruth) {
   EXPECT_EQ(insp.at("rejected").at("non_finite").get<int>(), nan);
   EXPECT_EQ(insp.at("bytes").get<std::uint64_t>(), chk.at("bytes").get<std::uint64_t>());
 }
+
+// Progress: one log line a day on stderr when it is not a terminal, a bar redrawn in place on a
+// terminal (util-linux `script` gives the command one), nothing with --quiet; stdout stays the output.
+TEST(CliSimulate, ProgressIsABarOnATerminalLogLinesOtherwiseAndQuietSilencesBoth) {
+  const std::string out = (std::filesystem::temp_directory_path() / "fgmcal-test-progress").string();
+  const std::string cmd = std::string(FGMCAL_BIN_DIR) + "/fgmcal simulate --start 2023-11-20 --days 3 --rate 0.05 --out " + out;
+  const auto logged = fgmcal::test::run_command("(" + cmd + " 2>&1 >/dev/null)", false);
+  ASSERT_EQ(logged.status, 0) << logged.out;
+  std::size_t lines = 0;
+  for (std::size_t at = 0; (at = logged.out.find("event=progress command=simulate", at)) != std::string::npos; ++at) ++lines;
+  EXPECT_EQ(lines, 3u) << logged.out;
+  EXPECT_NE(logged.out.find("done=3 total=3 unit=days step=\"2023-11-22\""), std::string::npos) << logged.out;
+  const auto quiet = fgmcal::test::run_command("(" + cmd + " --quiet 2>&1 >/dev/null)", false);
+  EXPECT_EQ(quiet.status, 0);
+  EXPECT_EQ(quiet.out, "");
+  const auto tty = fgmcal::test::run_command("script -qec '" + cmd + " >/dev/null' /dev/null", false);
+  EXPECT_EQ(tty.status, 0) << tty.out;
+  EXPECT_NE(tty.out.find("\rsimulate [##############################] 3/3 days"), std::string::npos) << tty.out;
+  EXPECT_NE(tty.out.find(" left "), std::string::npos) << "the bar shows the time left";
+  EXPECT_EQ(tty.out.find("event=progress"), std::string::npos) << "no log lines on a terminal";
+  std::filesystem::remove_all(out);
+}

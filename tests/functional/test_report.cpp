@@ -39,7 +39,7 @@ class Report : public ::testing::Test {
     bin_ = std::string(FGMCAL_BIN_DIR) + "/fgmcal";
     db_ = (dir_ / "fgmcal.db").string();
     const std::string args = " --telemetry " + (dir_ / "telemetry").string() + " --preflight " + (dir_ / "preflight.json").string();
-    setup_ = fgmcal::test::run_command(bin_ + " calibrate-scalar" + args + " --db " + db_ + " --format json > " +
+    setup_ = fgmcal::test::run_command(bin_ + " calibrate-scalar --quiet" + args + " --db " + db_ + " --format json > " +
                                        (dir_ / "scalar.json").string()).status;
     if (setup_ == 0)
       setup_ = fgmcal::test::run_command(bin_ + " estimate-euler" + args + " --indices " + (dir_ / "indices").string() +

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "progress.hpp"
 #include "fgmcal/calib/daily.hpp"
 #include "fgmcal/store/store.hpp"
 
@@ -14,7 +15,7 @@ namespace {
 struct CalibrateArgs {
   std::vector<std::string> telemetry;
   std::string preflight, from, to, db;
-  bool time_shift = false, hk = false, temperature = false, json = false;
+  bool time_shift = false, hk = false, temperature = false, json = false, quiet = false;
   std::string format = "table";
   double huber_k = 1.5;
 };
@@ -40,7 +41,10 @@ void run_calibrate(const CalibrateArgs& a) {
   o.scalar.hk_coupling = a.hk;
   o.scalar.temperature_terms = a.temperature;
   o.scalar.huber_k = a.huber_k;
+  ProgressBar bar("calibrate-scalar", "days", a.quiet);
+  o.progress = bar.callback();
   const auto days = calib::calibrate_days(d, pre, o, lo.from_mjd2000, lo.to_mjd2000);
+  bar.finish();
   if (!a.db.empty()) {
     // Reprocessing writes into the pipeline's history: one record per day, replacing earlier ones.
     store::Store s(a.db);
@@ -142,6 +146,7 @@ void register_calibrate_scalar(CLI::App& app) {
       ->check(CLI::IsMember({"table", "csv", "json"}))
       ->capture_default_str();
   sub->add_option("--db", a->db, "Also store the daily results in this pipeline database");
+  sub->add_flag("--quiet", a->quiet, "No progress bar or progress log lines");
   sub->callback([a] { run_calibrate(*a); });
 }
 

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "progress.hpp"
 #include "fgmcal/euler/run.hpp"
 #include "fgmcal/store/store.hpp"
 
@@ -21,7 +22,7 @@ struct EulerArgs {
   double segment_days = 1.0;
   std::string select = "night", external = "none";
   std::string format = "table";
-  bool json = false;
+  bool json = false, quiet = false;
   // Overrides of the preset's thresholds.
   std::optional<double> kp_max, dst_abs_max, ddst_dt_abs_max, imf_by_abs_max, mlat_abs_max, sza_min;
   std::vector<double> mlt_window;
@@ -46,7 +47,10 @@ void run_euler(const EulerArgs& a) {
     if (!in) throw std::runtime_error(a.scalar + ": cannot open scalar calibration file");
     scalar = calib::parameters_by_day(nlohmann::json::parse(in));
   } else {
-    scalar = calib::parameters_by_day(calib::calibrate_days(d, pre, {}, lo.from_mjd2000, lo.to_mjd2000));
+    ProgressBar bar("calibrate-scalar", "days", a.quiet);
+    calib::DailyOptions daily;
+    daily.progress = bar.callback();
+    scalar = calib::parameters_by_day(calib::calibrate_days(d, pre, daily, lo.from_mjd2000, lo.to_mjd2000));
   }
   euler::RunOptions o;
   o.segment_days = a.segment_days;
@@ -74,7 +78,10 @@ void run_euler(const EulerArgs& a) {
   o.geometry.model_nmax = a.nmax;
   o.from_mjd2000 = lo.from_mjd2000;
   o.to_mjd2000 = lo.to_mjd2000;
+  ProgressBar bar("estimate-euler", "segments", a.quiet);
+  o.progress = bar.callback();
   const nlohmann::json j = euler::run(d, scalar, pre, model, idx, o);
+  bar.finish();
   if (!a.db.empty()) {
     store::Store s(a.db);
     const std::string hash = std::to_string(std::hash<std::string>{}(o.selection_name + a.external + a.models +
@@ -184,6 +191,7 @@ void register_estimate_euler(CLI::App& app) {
       ->check(CLI::IsMember({"table", "csv", "json"}))
       ->capture_default_str();
   sub->add_option("--db", a->db, "Also store the segments in this pipeline database");
+  sub->add_flag("--quiet", a->quiet, "No progress bar or progress log lines");
   sub->callback([a] { run_euler(*a); });
 }
 

@@ -218,7 +218,13 @@ struct TrendArgs {
 
 void run_trend(const TrendArgs& a) {
   store::Store s(a.db, store::Store::Mode::read_only);
-  const report::Series ser = report::parameter_series(s, a.param, a.from, a.to);
+  const report::Series ser = [&] {
+    try {
+      return report::parameter_series(s, a.param, a.from, a.to);
+    } catch (const std::invalid_argument& e) {
+      throw std::invalid_argument(std::string("--param: ") + e.what());
+    }
+  }();
   const auto& day = ser.day;
   const auto& ts = ser.t_sensor;
   // A trend needs three usable points (two for the line, one for its scatter).

@@ -5,6 +5,7 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "progress.hpp"
 #include "fgmcal/invert/run.hpp"
 #include "fgmcal/store/store.hpp"
 
@@ -13,7 +14,7 @@ namespace {
 
 struct InvertArgs {
   std::string config, root, db;
-  bool json = false;
+  bool json = false, quiet = false;
 };
 
 void run_invert(const InvertArgs& a) {
@@ -24,7 +25,10 @@ void run_invert(const InvertArgs& a) {
   // Model files: a path (absolute, or relative to the root), else a bare name in the model folder.
   auto model = [&](const std::string& p) { return fs::exists(data(p)) ? data(p) : resolve_model(p); };
   c.rewrite_paths(data, model);
+  ProgressBar bar("invert", "iterations", a.quiet);
+  c.solver.progress = bar.callback();
   const invert::Report r = invert::run(c);
+  bar.finish();
   if (!a.db.empty()) {
     store::Store s(a.db);
     store::InversionRecord rec;
@@ -72,6 +76,7 @@ void register_invert(CLI::App& app) {
   sub->add_option("--root", a->root, "Folder that relative data paths of the configuration start from (default: the current one)");
   sub->add_flag("--json", a->json, "Print the full report as JSON");
   sub->add_option("--db", a->db, "Also store the result in this pipeline database (fgmcal history inversions)");
+  sub->add_flag("--quiet", a->quiet, "No progress bar or progress log lines");
   sub->callback([a] { run_invert(*a); });
 }
 

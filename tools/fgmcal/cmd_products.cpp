@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "commands.hpp"
+#include "progress.hpp"
 #include "fgmcal/config/config.hpp"
 #include "fgmcal/products/writer.hpp"
 
@@ -14,6 +15,7 @@ namespace {
 
 struct ProductsArgs {
   std::string config, db, out, from, to, format;
+  bool quiet = false;
 };
 
 int run_products(const ProductsArgs& a) {
@@ -35,13 +37,21 @@ int run_products(const ProductsArgs& a) {
   store::Store s(c.paths.database);
   products::Writer w(c);
   const auto due = w.plan(s, a.from, a.to);
-  std::printf("%-10s  %8s  %7s  %-9s  %-12s  %s\n", "date", "rows", "version", "no att.", "not quiet", "file");
+  // The table after the bar (one line a day written), so that the two do not interleave on a terminal.
+  ProgressBar bar("products", "days", a.quiet);
+  std::vector<std::string> lines;
   for (const auto& d : due) {
     const store::ProductRecord p = w.write(s, d);
     const auto& n = w.last_counts();
-    std::printf("%-10s  %8ld  %7ld  %9zu  %12zu  %s\n", p.date.c_str(), p.rows, p.calibration_version, n.at("no_attitude"),
-                n.at("not_quiet"), std::filesystem::path(p.path).filename().c_str());
+    char line[512];
+    std::snprintf(line, sizeof line, "%-10s  %8ld  %7ld  %9zu  %12zu  %s\n", p.date.c_str(), p.rows, p.calibration_version,
+                  n.at("no_attitude"), n.at("not_quiet"), std::filesystem::path(p.path).filename().c_str());
+    lines.emplace_back(line);
+    bar.update(lines.size(), due.size(), p.date);
   }
+  bar.finish();
+  std::printf("%-10s  %8s  %7s  %-9s  %-12s  %s\n", "date", "rows", "version", "no att.", "not quiet", "file");
+  for (const auto& l : lines) std::fputs(l.c_str(), stdout);
   std::printf("%zu products written to %s; the other days are up to date or have no usable calibration yet\n", due.size(),
               c.paths.products.c_str());
   return 0;
@@ -61,6 +71,7 @@ void register_products(CLI::App& app) {
   sub->add_option("--to", a->to, "Day after the last (YYYY-MM-DD, exclusive)");
   sub->add_option("--format", a->format, "cdf (ICD 7) or csv (default: the configuration's products.format)")
       ->check(CLI::IsMember({"cdf", "csv"}));
+  sub->add_flag("--quiet", a->quiet, "No progress bar or progress log lines");
   sub->footer("Example: build/bin/fgmcal products --db build/demo/work/fgmcal.db --out /tmp/products --from 2023-11-20");
   sub->callback([a] {
     if (const int rc = run_products(*a); rc != 0) throw CLI::RuntimeError(rc);

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "commands.hpp"
+#include "progress.hpp"
 #include "fgmcal/bus/bus.hpp"
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/telemetry/reader.hpp"
@@ -46,7 +47,7 @@ struct ReplayArgs {
   std::vector<std::string> input;
   std::string spool, to;
   double speed = 0.0;
-  bool max = false;
+  bool max = false, quiet = false;
 };
 
 void run_replay(const ReplayArgs& a) {
@@ -54,6 +55,8 @@ void run_replay(const ReplayArgs& a) {
   if (!a.max && !(a.speed > 0.0)) throw std::invalid_argument("replay: give --speed X (> 0) or --max");
   const auto files = telemetry::expand_paths(a.input);
   std::uint64_t bytes = 0;
+  ProgressBar bar("replay", "files", a.quiet);
+  std::size_t files_done = 0;
   if (!a.to.empty()) {
     // To the ingest service's live input: PUSH blocks at the high-water mark, so nothing is dropped.
     zmq::context_t ctx;
@@ -88,7 +91,9 @@ void run_replay(const ReplayArgs& a) {
         zmq::send_multipart(push, frames);
         bytes += n;
       }
+      bar.update(++files_done, files.size(), fs::path(f).filename().string());
     }
+    bar.finish();
     std::printf("replayed %zu file(s), %.1f MB to %s\n", files.size(), bytes / 1e6, a.to.c_str());
     return;
   }
@@ -102,6 +107,7 @@ void run_replay(const ReplayArgs& a) {
       fs::copy_file(f, fs::path(a.spool) / hidden, fs::copy_options::overwrite_existing);
       fs::rename(fs::path(a.spool) / hidden, dst);
       bytes += fs::file_size(dst);
+      bar.update(++files_done, files.size(), dst.filename().string());
       continue;
     }
     // Paced: the recorded octets, faults and all, appear as their packets' time
@@ -132,7 +138,9 @@ void run_replay(const ReplayArgs& a) {
     }
     out.write(reinterpret_cast<const char*>(raw.data() + written), static_cast<std::streamsize>(raw.size() - written));
     bytes += raw.size();
+    bar.update(++files_done, files.size(), dst.filename().string());
   }
+  bar.finish();
   std::printf("replayed %zu file(s), %.1f MB into %s\n", files.size(), bytes / 1e6, a.spool.c_str());
 }
 

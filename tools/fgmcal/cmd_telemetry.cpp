@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.hpp"
+#include "fgmcal/core/time.hpp"
+#include "progress.hpp"
 #include "fgmcal/sim/simulator.hpp"
 #include "fgmcal/telemetry/reader.hpp"
 
@@ -18,6 +20,7 @@ struct SimulateArgs {
   int days = 1;
   std::uint64_t seed = 1;
   double rate = 1.0;
+  bool quiet = false;
 };
 
 void run_simulate(const SimulateArgs& a) {
@@ -29,15 +32,14 @@ void run_simulate(const SimulateArgs& a) {
   r.rate_hz = a.rate;
   r.model_dir = model_dir();
   if (!a.scenario.empty()) r.scenario = sim::Scenario::read(a.scenario);
-  const bool tty = isatty(fileno(stderr));
+  ProgressBar bar("simulate", "days", a.quiet);
   const auto progress = [&](int done, int total) {
-    if (!tty) return;
-    const int width = 40, filled = width * done / total;
-    std::fprintf(stderr, "\rsimulate [%.*s%*s] %d/%d days", filled, "########################################",
-                 width - filled, "", done, total);
-    if (done == total) std::fprintf(stderr, "\n");
+    const std::string day =
+        time::TaiTime::from_mjd2000_utc(time::TaiTime::parse_iso_utc(a.start).mjd2000_utc() + done - 1).iso_utc(0).substr(0, 10);
+    bar.update(static_cast<std::size_t>(done), static_cast<std::size_t>(total), day);
   };
   const sim::SimulationSummary s = sim::simulate(r, progress);
+  bar.finish();
   std::printf("simulated %d day(s) from %s: %llu packets (%.1f MB),\n  %llu faults injected, %llu Swarm records\n",
               s.days, a.start.c_str(), static_cast<unsigned long long>(s.packets), s.bytes / 1e6,
               static_cast<unsigned long long>(s.faults), static_cast<unsigned long long>(s.swarm_records));
@@ -107,6 +109,7 @@ void register_simulate(CLI::App& app) {
   sub->add_option("--seed", a->seed, "Random seed")->capture_default_str();
   sub->add_option("--rate", a->rate, "FGM rate [Hz] (other APIDs at min(rate, 1 Hz))")->capture_default_str();
   sub->add_option("--scenario", a->scenario, "Scenario JSON overriding the defaults");
+  sub->add_flag("--quiet", a->quiet, "No progress bar or progress log lines");
   sub->callback([a] { run_simulate(*a); });
 }
 

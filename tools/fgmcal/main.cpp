@@ -3,9 +3,15 @@
 #include <cstdio>
 #include <exception>
 
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
+
 #include "commands.hpp"
 
 int main(int argc, char** argv) {
+  // Log lines (progress when stderr is not a terminal, warnings of the libraries) on stderr: stdout is the output.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("fgmcal"));
+  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%eZ %n %l %v", spdlog::pattern_time_type::utc);
   CLI::App app{"fgmcal: in-flight calibration of a satellite fluxgate magnetometer"};
   app.require_subcommand(1);
   app.set_version_flag("--version", fgmcal::kSoftware);

@@ -24,12 +24,17 @@ std::vector<DayResult> calibrate_days(const dataset::Dataset& d, const auxdata::
   if (d.fgm.empty()) return out;
   const double first = std::floor(time::TaiTime::from_seconds(static_cast<std::int64_t>(d.fgm.front().t)).mjd2000_utc());
   const double last = std::floor(time::TaiTime::from_seconds(static_cast<std::int64_t>(d.fgm.back().t)).mjd2000_utc());
+  std::vector<double> todo;
   for (double day = first; day <= last; day += 1.0) {
     if (from && day < std::floor(*from)) continue;
     if (to && day >= std::floor(*to)) continue;
     const double t0 = dataset::day_start_tai(day), t1 = dataset::day_start_tai(day + 1.0);
     if (dataset::lower_index(d.fgm, t0) == dataset::lower_index(d.fgm, t1)) continue;  // no FGM data that day
+    todo.push_back(day);
+  }
+  for (double day : todo) {
     out.push_back(calibrate_day(d, pre, o, day));
+    if (o.progress) o.progress(out.size(), todo.size(), out.back().date);
   }
   return out;
 }

@@ -151,9 +151,11 @@ nlohmann::json run(const dataset::Dataset& d, const ScalarByDay& scalar, const a
     if (o.to_mjd2000) last = std::min(last, *o.to_mjd2000);
     // A segment length of 0 (or less) is the whole period.
     const double step = o.segment_days > 0.0 ? o.segment_days : std::ceil(last) - first;
+    const auto total = static_cast<std::size_t>(std::max(0.0, std::ceil((last - first) / step)));
     for (double a = first; a < last; a += step) {
       segs.push_back(run_segment(d, scalar, pre, model, idx, a, std::min(a + step, std::ceil(last)), o, &counts, &mt, &vt));
       out["segments"].push_back(segment_json(segs.back()));
+      if (o.progress) o.progress(segs.size(), std::max(total, segs.size()), iso(a).substr(0, 16));
     }
   }
   const nlohmann::json series = series_json(segs);

@@ -341,6 +341,7 @@ Solution solve(const std::vector<Observation>& obs, const SolverOptions& o, cons
     sol.misfit_history.push_back(next);
     const bool small = (std::abs(misfit - next) <= o.misfit_tolerance * next && it > 0) || gain < 1e-10;
     misfit = next;
+    if (o.progress) o.progress(static_cast<std::size_t>(it + 1), static_cast<std::size_t>(o.max_iterations), "iteration " + std::to_string(it + 1));
     if (small) {
       sol.converged = true;
       break;

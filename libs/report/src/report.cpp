@@ -98,6 +98,23 @@ struct Pooled {
 // Mean square from the pooled sums: Σx² / n, with Σx² = (n−1)s² + nμ² summed over the parts.
 double pooled_rms(const Pooled& p) { return p.n > 0 ? std::sqrt(p.sum2 / p.n) : NAN; }
 
+// Half the x range of a histogram: symmetric about 0, over the central bins that hold
+// 99.9 % of the values, at least 2 nT.
+double central_half_width(const Pooled& p) {
+  double total = 0;
+  for (double v : p.counts) total += v;
+  double acc = 0;
+  std::size_t first = 0, last = p.counts.size() - 1;
+  for (std::size_t i = 0; i < p.counts.size(); ++i) {
+    acc += p.counts[i];
+    if (acc < 0.0005 * total) first = i + 1;
+    if (acc <= 0.9995 * total) last = i + 1;
+  }
+  last = std::min(last, p.counts.size() - 1);
+  const double lo = p.bin_min + first * p.bin_width, hi = p.bin_min + (last + 1) * p.bin_width;
+  return std::max({2.0, std::abs(lo), std::abs(hi)});
+}
+
 // A 2 × 2 panel figure of N, E, C, F histograms with μ, σ and n printed on each.
 std::string histogram_figure(Gnuplot& gp, const std::string& stem, const std::string& title,
                              const std::map<std::string, Pooled>& comps) {
@@ -111,22 +128,8 @@ std::string histogram_figure(Gnuplot& gp, const std::string& stem, const std::st
     double lo = -5, hi = 5;
     if (it != comps.end() && !it->second.counts.empty()) {
       const Pooled& p = it->second;
-      // The x range: the central bins that hold 99.9 % of the values, at least ±2 nT.
-      double total = 0;
-      for (double v : p.counts) total += v;
-      double acc = 0;
-      std::size_t first = 0, last = p.counts.size() - 1;
-      for (std::size_t i = 0; i < p.counts.size(); ++i) {
-        acc += p.counts[i];
-        if (acc < 0.0005 * total) first = i + 1;
-        if (acc <= 0.9995 * total) last = i + 1;
-      }
-      last = std::min(last, p.counts.size() - 1);
-      lo = std::min(-2.0, p.bin_min + first * p.bin_width);
-      hi = std::max(2.0, p.bin_min + (last + 1) * p.bin_width);
-      const double m = std::max(std::abs(lo), std::abs(hi));
-      lo = -m;
-      hi = m;
+      hi = central_half_width(p);
+      lo = -hi;
       for (std::size_t i = 0; i < p.counts.size(); ++i) d << p.bin_min + (i + 0.5) * p.bin_width << ' ' << p.counts[i] << '\n';
       const std::string file = gp.data(stem + "_" + k + ".dat", d.str());
       c << "set title '" << k << "'\nset xrange [" << lo << ":" << hi << "]\nset yrange [0:*]\n"
@@ -454,7 +457,7 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
         std::ostringstream d;
         for (std::size_t i = 0; i < p.counts.size(); ++i) d << p.bin_min + (i + 0.5) * p.bin_width << ' ' << p.counts[i] << '\n';
         const std::string f = gp.data("fig6_" + std::to_string(idx) + "_" + sat + ".dat", d.str());
-        const double half = -p.bin_min;
+        const double half = central_half_width(p);
         c6 << "set title " << quoted(std::string(sat) + " B_r, " + tag) << "\nset xrange [" << -half << ":" << half << "]\nset yrange [0:*]\n"
            << "set label 1 " << text("μ = " + fmt("%.3f", p.mean()) + " nT\nσ = " + fmt("%.3f", p.sd()) + " nT\nn = " + fmt("%.0f", p.n))
            << " at graph 0.03, graph 0.9 left front font ',9'\nplot " << f << " using 1:2:(" << p.bin_width << ") with boxes lc rgb '"
@@ -478,15 +481,19 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
         const std::string f = gp.data("fig7_" + std::to_string(idx) + ".dat", d.str());
         p7a << (p7a.tellp() > 0 ? ", \\\n  " : "") << f << " using 1:2 with linespoints pt 7 ps 0.6 lw 1.5 lc rgb '" << kColours[idx % 3]
             << "' title " << quoted(tag);
-        int col = 3;
+        int col = 3, r = 0;
+        static const char* kRefColours[3] = {"#444444", "#9467bd", "#8c564b"};
         for (const auto& l : labels) {
+          // Each reference its own dash and colour; against it, ρ_n in the inversion's colour with that dash.
           if (!ref_labels.count(l)) {
-            p7a << ", \\\n  " << f << " using 1:" << col << " with lines dt 2 lw 1.5 lc rgb '#555555' title " << quoted(l);
+            p7a << ", \\\n  " << f << " using 1:" << col << " with lines dt " << r + 2 << " lw 1.5 lc rgb '" << kRefColours[r % 3]
+                << "' title " << quoted(l);
             ref_labels.insert(l);
           }
-          p7b << (p7b.tellp() > 0 ? ", \\\n  " : "") << f << " using 1:" << col + 1 << " with linespoints pt 7 ps 0.6 lc rgb '"
-              << kColours[idx % 3] << "' title " << quoted(tag + " vs " + l);
+          p7b << (p7b.tellp() > 0 ? ", \\\n  " : "") << f << " using 1:" << col + 1 << " with linespoints dt " << r + 1
+              << " pt " << 7 + 2 * r << " ps 0.7 lc rgb '" << kColours[idx % 3] << "' title " << quoted(tag + " vs " + l);
           col += 2;
+          ++r;
         }
       }
       ++idx;
@@ -496,7 +503,7 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
     h.figure("fig6_br_residuals", "Fig. 6: B_r residual histograms of each stored model, MSS-1 and Swarm");
     if (p7a.tellp() > 0) {
       c7 << "set logscale y\nset format y '10^{%L}'\nset xlabel 'degree n'\nset ylabel 'R_n [nT^2]'\nplot " << p7a.str() << "\n"
-         << "unset logscale y\nset format y '%g'\nset yrange [*:1.02]\nset ylabel 'degree correlation ρ_n'\nplot " << p7b.str() << "\n";
+         << "unset logscale y\nset format y '%g'\nset yrange [*:1.001]\nset ylabel 'degree correlation ρ_n'\nplot " << p7b.str() << "\n";
       c7 << "unset multiplot\n";
       gp.figure("fig7_spectra", c7.str(), 1000, 900);
       h.figure("fig7_spectra", "Fig. 7: Lowes–Mauersberger spectra of the stored models and the reference, and their degree correlation");
@@ -540,7 +547,7 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
         ++k;
       }
       c5 << "unset multiplot\n";
-      gp.figure(stem, c5.str(), 1200, 420);
+      gp.figure(stem, c5.str(), 1200, 360);
       h.figure(stem, "Data distribution of " + inv.name + ": MSS-1 vector data below 41° latitude, Swarm vector and scalar data");
     }
     h.table("table4", "Table 4: Euler angles of the joint inversions (± formal σ, and σ corrected for along-track correlation)",

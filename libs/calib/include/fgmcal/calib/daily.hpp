@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "fgmcal/core/progress.hpp"
 #include "fgmcal/calib/pairing.hpp"
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/calib/stability.hpp"
@@ -18,6 +19,7 @@ namespace fgmcal::calib {
 struct DailyOptions {
   ScalarOptions scalar;
   PairingOptions pairing;
+  progress::Callback progress;  ///< calibrate_days: after each day
 };
 
 struct DayResult {

@@ -5,6 +5,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "fgmcal/core/progress.hpp"
 #include "fgmcal/calib/daily.hpp"
 #include "fgmcal/euler/euler.hpp"
 
@@ -17,6 +18,7 @@ struct RunOptions {
   EulerOptions euler;
   GeometryOptions geometry;
   std::optional<double> from_mjd2000, to_mjd2000;
+  progress::Callback progress;  ///< run: after each segment
 };
 
 struct SegmentResult {

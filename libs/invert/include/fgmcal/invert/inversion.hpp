@@ -26,6 +26,8 @@
 #include <string>
 #include <vector>
 
+#include "fgmcal/core/progress.hpp"
+
 namespace fgmcal::invert {
 
 enum class Kind : std::uint8_t { mss1_vector, swarm_vector, swarm_scalar };
@@ -57,6 +59,7 @@ struct SolverOptions {
   double misfit_tolerance = 1e-4;  ///< relative change of the misfit that ends the iterations
   int threads = 0;                 ///< 0: the hardware's
   double max_condition = 1e13;     ///< of the Jacobi-scaled normal matrix
+  progress::Callback progress;     ///< after each iteration (of max_iterations)
 };
 
 /// Parameter layout: internal (g, h) | external (q, s) | Dst (q̃10, q̃11, s̃11) | ε per set.
