@@ -3,10 +3,12 @@
 # machine as root: simulate ten days of MSS-1A telemetry (with injected link
 # faults) and its index files, run the four pipeline services as separate
 # processes over real sockets, replay the period through them, wait until the
-# last day's product is written, print the summary, stop the services, and
-# measure the results against the simulation's truth (fgmcal verdict).
-# Outputs: <build>/demo/ (simulation) and <build>/demo/work/ (database,
-# archive, products, logs).
+# last day's product is written, take a screenshot of the dashboard
+# (fgmcal-web, in headless Chromium), print the summary, stop the services,
+# write the calibration report (fgmcal report), and measure the results against the
+# simulation's truth (fgmcal verdict).
+# Outputs: <build>/demo/ (simulation, report/, dashboard.png) and
+# <build>/demo/work/ (database, archive, products, logs).
 # Usage: bash tools/run-main.sh   (BUILD_DIR=…, DAYS=… to change the defaults)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,11 +22,33 @@ demo="$build/demo"
 rm -rf "$demo"
 "$fgmcal" simulate --start 2023-11-20 --days "$days" --out "$demo"
 echo; echo "== the pipeline: ingest, scalar calibration, Euler angles, products"
+# The services and the dashboard stay up 15 s after the run (--hold) for the dashboard's
+# screenshot, taken in headless Chromium while they run.
+out="$demo/pipeline.out"
 "$fgmcal" pipeline --telemetry "$demo/telemetry" --indices "$demo/indices" --preflight "$demo/preflight.json" \
-  --workdir "$demo/work" --timeout 1800
+  --workdir "$demo/work" --timeout 1800 --hold 15 >"$out" &
+pipeline=$!
+while kill -0 "$pipeline" 2>/dev/null && ! grep -q "kept running" "$out"; do sleep 0.2; done
+url=$(grep -o 'dashboard: http://[0-9.]*:[0-9]*/' "$out" | head -1 | cut -d' ' -f2 || true)
+if [ -n "$url" ] && grep -q "kept running" "$out" && chromium --headless --no-sandbox --disable-gpu --hide-scrollbars \
+    --no-first-run --user-data-dir="$demo/chromium" --window-size=1400,1500 --virtual-time-budget=15000 \
+    --screenshot="$demo/dashboard.png" "$url" >/dev/null 2>&1; then
+  shot="dashboard screenshot: $demo/dashboard.png"
+else
+  shot="dashboard screenshot: not taken (see $demo/work/logs/web.log)"
+fi
+rm -rf "$demo/chromium"
+status=0
+wait "$pipeline" || status=$?
+cat "$out"
+echo "$shot"
+[ "$status" -eq 0 ] || exit "$status"
 echo; echo "== operators' view of the database"
 "$fgmcal" trend --db "$demo/work/fgmcal.db" --param S1
 "$fgmcal" trend --db "$demo/work/fgmcal.db" --param alpha
 "$fgmcal" history --db "$demo/work/fgmcal.db" ingest
+echo; echo "== the calibration report"
+"$fgmcal" report --db "$demo/work/fgmcal.db" --out "$demo/report"
 echo; echo "== the run against the simulation's truth"
-"$fgmcal" verdict --db "$demo/work/fgmcal.db" --truth "$demo/truth.json"
+"$fgmcal" verdict --db "$demo/work/fgmcal.db" --truth "$demo/truth.json" --report "$demo/report/report.html" \
+  --dashboard "$demo/dashboard.png"

@@ -179,6 +179,7 @@ void run_pipeline(const PipelineArgs& a) {
     }
     if (ok) break;
   }
+  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();  // without --hold
   if (ok && a.hold_s > 0) {
     std::printf("pipeline: done; services and dashboard kept running for %.0f s (--hold)\n", a.hold_s);
     std::fflush(stdout);
@@ -205,7 +206,6 @@ void run_pipeline(const PipelineArgs& a) {
       ++failures;
     }
   }
-  const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (!early.empty()) throw std::runtime_error("service " + early + " exited early; see " + (work / "logs").string());
   if (!ok) throw std::runtime_error("pipeline did not finish within " + std::to_string(a.timeout_s) + " s: " + state);
   store::Store s(c.paths.database, store::Store::Mode::read_only);

@@ -2,7 +2,7 @@
 // simulation's truth (truth.json of `fgmcal simulate`): per scalar parameter
 // the worst error over the days, per Euler angle the worst error against the
 // reported σ, the link faults the reader found against those injected, and
-// where the products are. Exits 1 when a result misses its tolerance.
+// where the products, the report and the dashboard are. Exits 1 when a result misses its tolerance.
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -19,7 +19,7 @@ namespace fgmcal::cli {
 namespace {
 
 struct VerdictArgs {
-  std::string db, truth;
+  std::string db, truth, report, dashboard;
 };
 
 // Tolerances of the verdict: a few σ of a day's fit at 1 Hz (docs/calibration.md); a result
@@ -92,7 +92,7 @@ int run_verdict(const VerdictArgs& a) {
   std::printf("  Euler angles, %d usable segments (%d not usable); worst error:\n", segs, bad_segs);
   std::printf("    alpha beta gamma             %8.3f %8.3f %8.3f arcsec (%.1f %.1f %.1f × the σ)%s\n", we[0], we[1],
               we[2], wz[0], wz[1], wz[2], miss(std::max({wz[0], wz[1], wz[2]}) > kEulerTolSigma || segs == 0));
-  if (!reasons.empty()) std::printf("    not usable: %s\n", reasons.c_str());
+  if (!reasons.empty()) std::printf("    %s", wrap("not usable: " + reasons, 4, 6).c_str());
 
   // Link faults: injected (truth) against found (the reader's counts in the ingest history).
   long crc = 0, non_finite = 0, dup = 0;
@@ -125,6 +125,21 @@ int run_verdict(const VerdictArgs& a) {
   } else {
     std::printf("  products: none written%s\n", miss(true));
   }
+  if (!a.report.empty()) {
+    const bool there = std::filesystem::exists(a.report);
+    std::printf("  report: %s%s\n", std::filesystem::absolute(a.report).lexically_relative(std::filesystem::current_path()).c_str(),
+                there ? "" : " (missing)");
+    ok = ok && there;
+  }
+  // The dashboard runs while the services run; afterwards it is started on the database.
+  namespace fs = std::filesystem;
+  auto near = [](const fs::path& p) {  // relative to the current folder when under it
+    const fs::path r = fs::absolute(p).lexically_relative(fs::current_path());
+    return r.empty() || r.begin()->string() == ".." ? fs::absolute(p).string() : r.string();
+  };
+  std::printf("  dashboard: http://127.0.0.1:8600/ after\n    %s --db %s\n",
+              near(fs::canonical("/proc/self/exe").parent_path() / "fgmcal-web").c_str(), near(a.db).c_str());
+  if (!a.dashboard.empty()) std::printf("    screenshot of this run: %s\n", near(a.dashboard).c_str());
   std::printf("  %s\n", ok ? "every result within its tolerance" : "some results miss their tolerance (MISS above)");
   return ok ? 0 : 1;
 }
@@ -136,6 +151,8 @@ void register_verdict(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("verdict", "How close a pipeline run on simulated data came to the simulation's truth");
   sub->add_option("--db", a->db, "Pipeline database")->required()->check(CLI::ExistingFile);
   sub->add_option("--truth", a->truth, "truth.json written by fgmcal simulate")->required()->check(CLI::ExistingFile);
+  sub->add_option("--report", a->report, "The run's report.html (fgmcal report), to say where it is");
+  sub->add_option("--dashboard", a->dashboard, "A screenshot of the run's dashboard, to say where it is");
   sub->footer("Example: build/bin/fgmcal verdict --db build/demo/work/fgmcal.db --truth build/demo/truth.json");
   sub->callback([a] {
     if (const int rc = run_verdict(*a); rc != 0) throw CLI::RuntimeError(rc);
