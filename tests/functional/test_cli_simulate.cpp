@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <sstream>
 #include <nlohmann/json.hpp>
 
 #include "../support/process.hpp"
@@ -101,4 +102,32 @@ TEST(CliSimulate, ProgressIsABarOnATerminalLogLinesOtherwiseAndQuietSilencesBoth
   EXPECT_NE(tty.out.find(" left "), std::string::npos) << "the bar shows the time left";
   EXPECT_EQ(tty.out.find("event=progress"), std::string::npos) << "no log lines on a terminal";
   std::filesystem::remove_all(out);
+}
+
+// Every subcommand's --help ends with an example of itself from the project folder (and the
+// dashboard's too); the examples were run by hand after the main job (README).
+TEST(CliHelp, EverySubcommandHasAnExampleOfItself) {
+  const std::string bin = std::string(FGMCAL_BIN_DIR) + "/fgmcal";
+  const auto top = fgmcal::test::run_command(bin + " --help", false);
+  ASSERT_EQ(top.status, 0);
+  const auto at = top.out.find("Subcommands:");
+  ASSERT_NE(at, std::string::npos);
+  std::istringstream in(top.out.substr(at));
+  std::string line;
+  std::getline(in, line);
+  std::size_t n = 0;
+  while (std::getline(in, line)) {
+    std::istringstream w(line);
+    std::string sub;
+    if (!(w >> sub)) continue;
+    const auto h = fgmcal::test::run_command(bin + " " + sub + " --help", false);
+    EXPECT_EQ(h.status, 0) << sub;
+    const auto ex = h.out.find("Example: ");
+    ASSERT_NE(ex, std::string::npos) << sub << ":\n" << h.out;
+    EXPECT_NE(h.out.find("build/bin/fgmcal " + sub + " ", ex), std::string::npos) << sub << ":\n" << h.out;
+    ++n;
+  }
+  EXPECT_GE(n, 17u);
+  const auto web = fgmcal::test::run_command(std::string(FGMCAL_BIN_DIR) + "/fgmcal-web --help", false);
+  EXPECT_NE(web.out.find("Example: build/bin/fgmcal-web --db "), std::string::npos) << web.out;
 }

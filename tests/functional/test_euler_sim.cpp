@@ -142,3 +142,50 @@ TEST(EulerOnSimulation, LocalTimePrecessionShowsInTheSeries) {
   EXPECT_NEAR(j["periodogram"]["gamma"]["period_days"].get<double>(), period, 3.0);
   EXPECT_LT(j["periodogram"]["gamma"]["false_alarm"].get<double>(), 0.01);
 }
+
+// A σ is a promise: over ten independent two-day passes (1 Hz, the simulator's default
+// scenario: dayside Sq and EEJ fields, magnetospheric field with its Dst part, lithosphere
+// beyond the reference's degree, noise and link faults; night selection, Dst terms), the
+// error of each angle divided by its σ has an rms between 0.5 and 2. The σ with the
+// along-track correlation of the residuals is the one held to it; it is never below the
+// formal one. Seeds 201–210, each with its own orbit plane.
+TEST(EulerOnSimulation, SigmaIsHonestOverTenSeeds) {
+  std::array<double, 3> z2{};
+  int n = 0;
+  for (std::uint64_t seed = 201; seed <= 210; ++seed) {
+    json sc;
+    sc["swarm"] = {{"enabled", false}};
+    sc["orbit"] = {{"raan_deg", 36.0 * static_cast<double>(seed - 200)}};
+    const auto dir = test::run_sim("euler-sigma", 2, 1.0, seed, sc);
+    const auto data = dataset::load({(dir / "telemetry").string()});
+    const auto pre = auxdata::Preflight::read((dir / "preflight.json").string());
+    auxdata::GeomagneticIndices idx;
+    idx.add_folder((dir / "indices").string());
+    const json truth = test::read_json(dir / "truth.json");
+    std::filesystem::remove_all(dir);
+    const auto scalar = calib::parameters_by_day(calib::calibrate_days(data, pre, {}));
+    euler::RunOptions o;
+    o.segment_days = 2.0;
+    o.euler.external_dst = true;
+    const json j = euler::run(data, scalar, pre, reference(), idx, o);
+    ASSERT_EQ(j["segments"].size(), 1u);
+    const auto& s = j["segments"][0];
+    ASSERT_TRUE(s["usable"].get<bool>()) << s.dump();
+    const auto t = truth["euler_deg"].get<std::array<double, 3>>();
+    for (int k = 0; k < 3; ++k) {
+      const double err = (s["euler_deg"][k].get<double>() - t[k]) * 3600.0;
+      const double sig = s["sigma_correlated_arcsec"][k].get<double>();
+      EXPECT_GE(sig, s["sigma_arcsec"][k].get<double>());
+      std::printf("seed %llu angle %d: error %+.3f″, σ %.3f″ (formal %.3f″, τ %.2f)\n", static_cast<unsigned long long>(seed), k,
+                  err, sig, s["sigma_arcsec"][k].get<double>(), s["correlation_time_samples"].get<double>());
+      z2[k] += (err / sig) * (err / sig);
+    }
+    ++n;
+  }
+  for (int k = 0; k < 3; ++k) {
+    const double rms = std::sqrt(z2[k] / n);
+    std::printf("angle %d: rms of error/σ over %d passes %.2f\n", k, n, rms);
+    EXPECT_GT(rms, 0.5) << "angle " << k << ": σ too large";
+    EXPECT_LT(rms, 2.0) << "angle " << k << ": σ too small";
+  }
+}

@@ -111,20 +111,24 @@ void run_euler(const EulerArgs& a) {
     return;
   }
   if (a.format == "csv") {
+    // σ: with the along-track correlation of the residuals; the formal σ (independent residuals) after the MLT.
     std::printf("start_utc,end_utc,usable,reason,n_used,n_rejected,alpha_deg,beta_deg,gamma_deg,sigma_alpha_arcsec,"
-                "sigma_beta_arcsec,sigma_gamma_arcsec,ascending_node_mlt_h\n");
+                "sigma_beta_arcsec,sigma_gamma_arcsec,ascending_node_mlt_h,formal_sigma_alpha_arcsec,"
+                "formal_sigma_beta_arcsec,formal_sigma_gamma_arcsec\n");
     for (const auto& g : j["segments"]) {
       const std::string a0 = g["start_utc"], a1 = g["end_utc"];
       if (!g["usable"].get<bool>()) {  // empty fields, never numbers, for an unusable segment
-        std::printf("%s,%s,false,\"%s\",%zu,%zu,,,,,,,\n", a0.c_str(), a1.c_str(), g.value("reason", std::string()).c_str(),
+        std::printf("%s,%s,false,\"%s\",%zu,%zu,,,,,,,,,,\n", a0.c_str(), a1.c_str(), g.value("reason", std::string()).c_str(),
                     g["n_used"].get<std::size_t>(), g["n_rejected"].get<std::size_t>());
         continue;
       }
-      std::printf("%s,%s,true,,%zu,%zu,%.9f,%.9f,%.9f,%.4f,%.4f,%.4f,%s\n", a0.c_str(), a1.c_str(),
+      std::printf("%s,%s,true,,%zu,%zu,%.9f,%.9f,%.9f,%.4f,%.4f,%.4f,%s,%.4f,%.4f,%.4f\n", a0.c_str(), a1.c_str(),
                   g["n_used"].get<std::size_t>(), g["n_rejected"].get<std::size_t>(), g["euler_deg"][0].get<double>(),
-                  g["euler_deg"][1].get<double>(), g["euler_deg"][2].get<double>(), g["sigma_arcsec"][0].get<double>(),
-                  g["sigma_arcsec"][1].get<double>(), g["sigma_arcsec"][2].get<double>(),
-                  g["ascending_node_mlt_h"].is_null() ? "" : std::to_string(g["ascending_node_mlt_h"].get<double>()).c_str());
+                  g["euler_deg"][1].get<double>(), g["euler_deg"][2].get<double>(),
+                  g["sigma_correlated_arcsec"][0].get<double>(), g["sigma_correlated_arcsec"][1].get<double>(),
+                  g["sigma_correlated_arcsec"][2].get<double>(),
+                  g["ascending_node_mlt_h"].is_null() ? "" : std::to_string(g["ascending_node_mlt_h"].get<double>()).c_str(),
+                  g["sigma_arcsec"][0].get<double>(), g["sigma_arcsec"][1].get<double>(), g["sigma_arcsec"][2].get<double>());
     }
     verdict();
     return;
@@ -144,8 +148,9 @@ void run_euler(const EulerArgs& a) {
     if (g["ascending_node_mlt_h"].is_number()) std::snprintf(mlt, sizeof mlt, "%5.2f", g["ascending_node_mlt_h"].get<double>());
     std::printf("%-16s %6zu %6zu %11.7f %11.7f %11.7f %5.2f %5.2f %5.2f %s\n", start.c_str(),
                 g["n_used"].get<std::size_t>(), g["n_rejected"].get<std::size_t>(), g["euler_deg"][0].get<double>(),
-                g["euler_deg"][1].get<double>(), g["euler_deg"][2].get<double>(), g["sigma_arcsec"][0].get<double>(),
-                g["sigma_arcsec"][1].get<double>(), g["sigma_arcsec"][2].get<double>(), mlt);
+                g["euler_deg"][1].get<double>(), g["euler_deg"][2].get<double>(),
+                g["sigma_correlated_arcsec"][0].get<double>(), g["sigma_correlated_arcsec"][1].get<double>(),
+                g["sigma_correlated_arcsec"][2].get<double>(), mlt);
   }
   verdict();
   std::printf("mean of %zu usable segments: %.7f %.7f %.7f deg", usable, j["mean_euler_deg"][0].get<double>(),

@@ -145,8 +145,8 @@ void run_history(const HistoryArgs& a) {
       const euler::SegmentSummary e = euler::read_segment_record(r.record);
       auto v = [&](double x, int decimals) { return e.usable ? fixed(x, decimals) : std::string("-"); };
       t.rows.push_back({e.start_utc, e.end_utc, e.usable ? "yes" : "no", num(r.record.value("n_used", nlohmann::json())),
-                        v(e.euler_deg[0], 7), v(e.euler_deg[1], 7), v(e.euler_deg[2], 7), v(e.sigma_arcsec[0], 3),
-                        v(e.sigma_arcsec[1], 3), v(e.sigma_arcsec[2], 3), fixed(e.ascending_node_mlt_h, 2)});
+                        v(e.euler_deg[0], 7), v(e.euler_deg[1], 7), v(e.euler_deg[2], 7), v(e.sigma_correlated_arcsec[0], 3),
+                        v(e.sigma_correlated_arcsec[1], 3), v(e.sigma_correlated_arcsec[2], 3), fixed(e.ascending_node_mlt_h, 2)});
     }
   } else if (a.what == "ingest") {
     // Valid packets per APID, then the packets dropped: duplicates, conflicts, and rejected by reason.

@@ -235,7 +235,8 @@ void run_pipeline(const PipelineArgs& a) {
       continue;
     }
     std::printf("  euler %s: %.7f %.7f %.7f deg ± %.2f %.2f %.2f″, F rms %.3f nT\n", r.start_utc.substr(0, 10).c_str(),
-                r.euler_deg[0], r.euler_deg[1], r.euler_deg[2], r.sigma_arcsec[0], r.sigma_arcsec[1], r.sigma_arcsec[2],
+                r.euler_deg[0], r.euler_deg[1], r.euler_deg[2], r.sigma_correlated_arcsec[0], r.sigma_correlated_arcsec[1],
+                r.sigma_correlated_arcsec[2],
                 e.residuals.contains("model") ? e.residuals["model"]["F"].value("rms", 0.0) : 0.0);
   }
   const auto prods = s.products();

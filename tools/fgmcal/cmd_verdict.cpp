@@ -86,7 +86,8 @@ int run_verdict(const VerdictArgs& a) {
     for (int k = 0; k < 3; ++k) {
       const double e = std::abs(g.euler_deg[k] - e_true[k]) * 3600.0;
       we[k] = std::max(we[k], e);
-      if (g.sigma_arcsec[k] > 0) wz[k] = std::max(wz[k], e / g.sigma_arcsec[k]);
+      // Against the σ with the along-track correlation (the honest one; the formal σ for older records).
+      if (g.sigma_correlated_arcsec[k] > 0) wz[k] = std::max(wz[k], e / g.sigma_correlated_arcsec[k]);
     }
   }
   std::printf("  Euler angles, %d usable segments (%d not usable); worst error:\n", segs, bad_segs);

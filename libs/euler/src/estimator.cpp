@@ -7,6 +7,7 @@
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/euler/euler.hpp"
 #include "fgmcal/robust/huber.hpp"
+#include "fgmcal/robust/stats.hpp"
 
 namespace fgmcal::euler {
 namespace {
@@ -131,6 +132,22 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
       res.external_nT[k] = p[k];
       res.external_sigma_nT[k] = std::sqrt(res.covariance(3 + k, 3 + k));
     }
+  }
+  // Along-track correlation: the residuals of neighbouring samples share unmodelled fields
+  // (lithosphere beyond the model's degree, magnetospheric and ionospheric fields), so the
+  // sandwich σ, which treats them as independent, is too small by √τ, with τ the integrated
+  // autocorrelation time of the residuals (robust::correlation_time, as the joint inversion's
+  // correlated σ), here the mean over the three FGM axes.
+  {
+    std::vector<double> t(s.size()), rk(s.size());
+    for (std::size_t i = 0; i < s.size(); ++i) t[i] = s[i]->t;
+    double tau = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      for (std::size_t i = 0; i < s.size(); ++i) rk[i] = r[3 * i + k];
+      tau += robust::correlation_time(t, rk) / 3.0;
+    }
+    res.correlation_time = tau;
+    for (int k = 0; k < 3; ++k) res.sigma_correlated_arcsec[k] = res.sigma_arcsec[k] * std::sqrt(tau);
   }
   res.n_used = s.size();
   res.robust_sigma_nT = sigma;

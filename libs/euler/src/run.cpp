@@ -73,6 +73,8 @@ nlohmann::json segment_json(const SegmentResult& s) {
                       {"iterations", f.iterations},
                       {"euler_deg", f.euler_deg},
                       {"sigma_arcsec", f.sigma_arcsec},
+                      {"sigma_correlated_arcsec", f.sigma_correlated_arcsec},
+                      {"correlation_time_samples", f.correlation_time},
                       {"robust_sigma_nT", f.robust_sigma_nT},
                       {"rms_fgm_nT", {f.residual_fgm[0].rms, f.residual_fgm[1].rms, f.residual_fgm[2].rms}},
                       {"geometry", {{"fgm", s.geometry.fgm}, {"built", s.geometry.built}, {"no_scalar", s.geometry.no_scalar},
@@ -82,7 +84,9 @@ nlohmann::json segment_json(const SegmentResult& s) {
   if (!f.usable) {
     // An unusable segment is never stored as numbers: its estimates are null beside the reason.
     j["reason"] = f.reason;
-    for (const char* k : {"euler_deg", "sigma_arcsec", "robust_sigma_nT", "rms_fgm_nT"}) j[k] = nullptr;
+    for (const char* k : {"euler_deg", "sigma_arcsec", "sigma_correlated_arcsec", "correlation_time_samples", "robust_sigma_nT",
+                          "rms_fgm_nT"})
+      j[k] = nullptr;
   }
   // With their histograms: the report's Figs. 3 and 4 sum them over the segments.
   if (f.usable) j["residuals"] = {{"model", residual_json(s.model_residuals, true)}, {"vfm", residual_json(s.vfm_residuals, true)}};
@@ -184,6 +188,9 @@ SegmentSummary read_segment_record(const nlohmann::json& j) {
     if (s.usable) {
       s.euler_deg = j.at("euler_deg").get<std::array<double, 3>>();
       s.sigma_arcsec = j.at("sigma_arcsec").get<std::array<double, 3>>();
+      s.sigma_correlated_arcsec = j.contains("sigma_correlated_arcsec") && j["sigma_correlated_arcsec"].is_array()
+                                      ? j["sigma_correlated_arcsec"].get<std::array<double, 3>>()
+                                      : s.sigma_arcsec;
     }
     if (j.contains("ascending_node_mlt_h") && j["ascending_node_mlt_h"].is_number()) {
       s.ascending_node_mlt_h = j["ascending_node_mlt_h"].get<double>();

@@ -31,7 +31,8 @@ json history_json(store::Store& s, const std::string& kind, const std::string& f
                                         "sigma", "correlation"}));
   } else if (kind == "euler") {
     for (const auto& r : s.euler_segments(from, to))
-      j.push_back(exported(r.record, {"euler_deg", "sigma_arcsec", "robust_sigma_nT", "rms_fgm_nT", "external_nT"}));
+      j.push_back(exported(r.record, {"euler_deg", "sigma_arcsec", "sigma_correlated_arcsec", "correlation_time_samples",
+                                      "robust_sigma_nT", "rms_fgm_nT", "external_nT"}));
   } else if (kind == "residuals") {
     for (const auto& r : s.euler_segments(from, to)) j.push_back({{"start_utc", r.start_utc}, {"residuals", r.residuals}});
   } else if (kind == "ingest") {

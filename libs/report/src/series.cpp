@@ -59,7 +59,7 @@ Series parameter_series(store::Store& st, const std::string& param, const std::s
     const double b = time::TaiTime::parse_iso_utc(r.end_utc).mjd2000_utc();
     out.day.push_back(0.5 * (a + b));
     out.value.push_back(r.euler_deg[e]);
-    out.sigma.push_back(r.sigma_arcsec[e] / 3600.0);
+    out.sigma.push_back(r.sigma_correlated_arcsec[e] / 3600.0);  // with the along-track correlation
   }
   return out;
 }

@@ -58,4 +58,41 @@ nlohmann::json to_json(const Accumulator& a, bool with_histogram) {
   return j;
 }
 
+// Integrated autocorrelation time τ = 1 + 2 Σ ρ_k of a series made of runs of
+// consecutive samples (pairs never span a gap), summed while ρ_k + ρ_{k+1} > 0
+// (Geyer's initial positive sequence).
+double correlation_time(const std::vector<double>& t, const std::vector<double>& r) {
+  const std::size_t n = r.size();
+  if (n < 20) return 1.0;
+  std::vector<double> dt;
+  for (std::size_t i = 1; i < n; ++i) dt.push_back(t[i] - t[i - 1]);
+  std::nth_element(dt.begin(), dt.begin() + dt.size() / 2, dt.end());
+  const double gap = 2.0 * std::max(1e-9, dt[dt.size() / 2]);
+  std::vector<std::size_t> run(n, 0);  // start index of each sample's run
+  for (std::size_t i = 1; i < n; ++i) run[i] = (t[i] - t[i - 1] > gap || t[i] < t[i - 1]) ? i : run[i - 1];
+  double mean = 0.0, var = 0.0;
+  for (double v : r) mean += v;
+  mean /= static_cast<double>(n);
+  for (double v : r) var += (v - mean) * (v - mean);
+  var /= static_cast<double>(n);
+  if (!(var > 0)) return 1.0;
+  auto rho = [&](std::size_t k) {
+    double c = 0.0;
+    std::size_t m = 0;
+    for (std::size_t i = k; i < n; ++i) {
+      if (run[i] > i - k) continue;  // i − k is in an earlier run
+      c += (r[i] - mean) * (r[i - k] - mean);
+      ++m;
+    }
+    return m < 10 ? 0.0 : c / static_cast<double>(m) / var;
+  };
+  double tau = 1.0;
+  for (std::size_t k = 1; k + 1 < std::min<std::size_t>(n, 400); k += 2) {
+    const double pair = rho(k) + rho(k + 1);
+    if (pair <= 0.0) break;
+    tau += 2.0 * pair;
+  }
+  return std::max(1.0, tau);
+}
+
 }  // namespace fgmcal::robust

@@ -150,7 +150,7 @@ function scalarCharts(days) {
 function eulerCharts(segs) {
   const means = [0, 1, 2].map(k => mean(segs.map(s => s.usable && s.euler_deg ? s.euler_deg[k] : null)));
   const data = segs.map(s => [midDate(s.start_utc, s.end_utc)].concat([0, 1, 2].map(k =>
-      s.usable && s.euler_deg ? [(s.euler_deg[k] - means[k]) * 3600, s.sigma_arcsec[k]] : [null, null])));
+      s.usable && s.euler_deg ? [(s.euler_deg[k] - means[k]) * 3600, (s.sigma_correlated_arcsec || s.sigma_arcsec)[k]] : [null, null])));
   draw("chart-euler", data, ["time", "α (" + means[0].toFixed(6) + "°)", "β (" + means[1].toFixed(6) + "°)",
        "γ (" + means[2].toFixed(6) + "°)"], {errorBars: true, sigma: 1, ylabel: "arcsec"});
   const m = segs.map(s => [midDate(s.start_utc, s.end_utc), s.ascending_node_mlt_h ?? null]);

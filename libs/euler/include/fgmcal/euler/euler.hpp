@@ -124,7 +124,10 @@ struct EulerOptions {
 
 struct EulerResult {
   std::array<double, 3> euler_deg{};
-  std::array<double, 3> sigma_arcsec{};
+  std::array<double, 3> sigma_arcsec{};  ///< the sandwich σ, as if the residuals were independent
+  /// σ with the along-track correlation of the residuals: sigma_arcsec · √τ (the honest one).
+  std::array<double, 3> sigma_correlated_arcsec{};
+  double correlation_time = 1.0;         ///< τ of the residuals [samples], mean over the FGM axes
   std::array<double, 6> external_nT{};  ///< q10, q11, s11, q̃10, q̃11, s̃11 (with external_dst)
   std::array<double, 6> external_sigma_nT{};
   Eigen::MatrixXd covariance;           ///< angles [rad²] first, then the external terms

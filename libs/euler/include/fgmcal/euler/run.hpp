@@ -52,7 +52,8 @@ struct SegmentSummary {
   bool usable = false;
   std::string reason;                  ///< why not usable
   std::array<double, 3> euler_deg{};   ///< 3-2-3, ASC → FGM
-  std::array<double, 3> sigma_arcsec{};
+  std::array<double, 3> sigma_arcsec{};             ///< formal (independent residuals)
+  std::array<double, 3> sigma_correlated_arcsec{};  ///< with the along-track correlation (older records: the formal)
   double ascending_node_mlt_h = std::numeric_limits<double>::quiet_NaN();
 };
 /// Reads a segment record (any version up to kSegmentRecordVersion); throws naming the segment and key.

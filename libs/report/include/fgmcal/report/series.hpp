@@ -22,7 +22,7 @@ struct Series {
   std::string param;
   std::vector<double> day;                    ///< [MJD2000 UTC] the day's start, or a segment's middle
   std::vector<double> value;                  ///< in unit_of(param)
-  std::vector<double> sigma;                  ///< the estimate's σ, same unit
+  std::vector<double> sigma;                  ///< the estimate's σ, same unit (Euler: with the along-track correlation)
   std::vector<double> t_sensor, t_electronics;  ///< [°C] daily means (scalar series only)
 };
 

@@ -41,4 +41,11 @@ class Accumulator {
 /// "bin_width_nT", "counts", "below", "above"}.
 nlohmann::json to_json(const Accumulator& a, bool with_histogram = true);
 
+/// Integrated autocorrelation time τ = 1 + 2 Σ ρ_k [samples] of residuals r at times t,
+/// made of runs of consecutive samples (a gap above twice the median spacing starts a
+/// run; lags never span one), summed while ρ_k + ρ_{k+1} > 0 (Geyer's initial positive
+/// sequence), up to lag 400; 1 for white residuals and for fewer than 20. With τ, a σ
+/// computed as if the residuals were independent becomes σ·√τ.
+double correlation_time(const std::vector<double>& t, const std::vector<double>& r);
+
 }  // namespace fgmcal::robust
