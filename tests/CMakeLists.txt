@@ -34,7 +34,7 @@ fgmcal_test(test_core_files functional functional/test_eop.cpp)
 fgmcal_test(test_geomag_unit unit
   unit/test_synthesis.cpp unit/test_time_dependence.cpp unit/test_design.cpp)
 fgmcal_test(test_geomag_reference functional
-  functional/test_geomag_reference.cpp functional/test_model_files.cpp)
+  functional/test_geomag_reference.cpp functional/test_model_files.cpp functional/test_along_track.cpp)
 fgmcal_test(test_cli_field functional functional/test_cli_field.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::telemetry fgmcal::auxdata fgmcal::sim)
 fgmcal_test(test_telemetry_unit unit unit/test_packets.cpp)

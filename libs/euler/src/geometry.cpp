@@ -130,14 +130,16 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
   }
   // Model field, dipole geometry: in one batch along the track.
   std::vector<geomag::FieldPoint> pts(out.size());
+  std::vector<double> ts(out.size());
   for (std::size_t k = 0; k < out.size(); ++k) {
     const frames::Spherical sp3 = frames::spherical_from_cartesian(out[k].r_itrf_m);
     pts[k] = {out[k].mjd2000, sp3.r / 1000.0, sp3.theta, sp3.phi};
+    ts[k] = out[k].t;
   }
   std::vector<geomag::FieldRtp> b(out.size());
   geomag::EvalOptions eo;
   eo.nmax = o.model_nmax;
-  model.evaluate(pts, b, eo);
+  model.evaluate_along_track(pts, ts, b, o.model_node_spacing_s, eo);
   for (std::size_t k = 0; k < out.size(); ++k) {
     const frames::Spherical sp3{pts[k].r_km, pts[k].theta, pts[k].phi};
     out[k].b_model_itrf = frames::dcm_nec_from_itrf(sp3).transpose() * Vec3(-b[k].theta, b[k].phi, -b[k].r);

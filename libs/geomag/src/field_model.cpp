@@ -165,4 +165,79 @@ void FieldModel::evaluate(std::span<const FieldPoint> points, std::span<FieldRtp
   }
 }
 
+void FieldModel::evaluate_along_track(std::span<const FieldPoint> points, std::span<const double> t, std::span<FieldRtp> out,
+                                      double h, const EvalOptions& o) const {
+  const std::size_t n = points.size();
+  if (t.size() != n || out.size() < n) throw std::invalid_argument("FieldModel::evaluate_along_track: sizes differ");
+  if (!(h > 0.0) || n < 4) return evaluate(points, out, o);
+  // Stretches without a gap longer than h; in each, nodes about h apart with both ends.
+  std::vector<std::size_t> node;                   // indices of the node points, stretch after stretch
+  std::vector<std::pair<std::size_t, std::size_t>> stretch;  // [first, last) point of each stretch
+  std::vector<std::size_t> stretch_node;                     // its first node (and one past the last stretch's last)
+  for (std::size_t a = 0; a < n;) {
+    std::size_t b = a + 1;
+    while (b < n && t[b] - t[b - 1] <= h && t[b] >= t[b - 1]) ++b;
+    stretch.emplace_back(a, b);
+    stretch_node.push_back(node.size());
+    node.push_back(a);
+    for (std::size_t i = a + 1; i < b; ++i) {
+      if (i + 1 == b && t[i] - t[node.back()] < 0.5 * h && node.back() != a) {
+        node.back() = i;  // the end replaces a node too close to it (nodes stay about h apart)
+      } else if (t[i] - t[node.back()] >= h || i + 1 == b) {
+        node.push_back(i);
+      }
+    }
+    a = b;
+  }
+  stretch_node.push_back(node.size());
+  std::vector<FieldPoint> np(node.size());
+  for (std::size_t k = 0; k < node.size(); ++k) np[k] = points[node[k]];
+  std::vector<FieldRtp> nb(node.size());
+  evaluate(np, nb, o);
+  // Node values as Earth-fixed Cartesian vectors.
+  auto to_xyz = [](const FieldPoint& p, const FieldRtp& b, double* xyz) {
+    const double st = std::sin(p.theta), ct = std::cos(p.theta), sp = std::sin(p.phi), cp = std::cos(p.phi);
+    xyz[0] = b.r * st * cp + b.theta * ct * cp - b.phi * sp;
+    xyz[1] = b.r * st * sp + b.theta * ct * sp + b.phi * cp;
+    xyz[2] = b.r * ct - b.theta * st;
+  };
+  std::vector<double> nx(3 * node.size());
+  for (std::size_t k = 0; k < node.size(); ++k) to_xyz(np[k], nb[k], &nx[3 * k]);
+  for (std::size_t s = 0; s < stretch.size(); ++s) {
+    const auto [a, b] = stretch[s];
+    const std::size_t n0 = stretch_node[s], m = stretch_node[s + 1] - n0;
+    if (m < 4) {  // too short to interpolate: exact
+      evaluate(points.subspan(a, b - a), out.subspan(a, b - a), o);
+      continue;
+    }
+    std::size_t j = 0;  // the node interval [j, j+1] of the point (local node numbers)
+    for (std::size_t i = a; i < b; ++i) {
+      while (j + 2 < m && node[n0 + j + 1] <= i) ++j;
+      if (node[n0 + j] == i) {  // a node: its exact value
+        out[i] = nb[n0 + j];
+        continue;
+      }
+      const std::size_t q = std::min(j == 0 ? 0 : j - 1, m - 4);  // the four nodes q..q+3 around the interval
+      double x[4], w[4];
+      for (int k = 0; k < 4; ++k) x[k] = t[node[n0 + q + static_cast<std::size_t>(k)]];
+      for (int k = 0; k < 4; ++k) {
+        double l = 1.0;
+        for (int u = 0; u < 4; ++u)
+          if (u != k) l *= (t[i] - x[u]) / (x[k] - x[u]);
+        w[k] = l;
+      }
+      double bx = 0, by = 0, bz = 0;
+      for (int k = 0; k < 4; ++k) {
+        const double* v = &nx[3 * (n0 + q + static_cast<std::size_t>(k))];
+        bx += w[k] * v[0];
+        by += w[k] * v[1];
+        bz += w[k] * v[2];
+      }
+      const FieldPoint& p = points[i];
+      const double st = std::sin(p.theta), ct = std::cos(p.theta), sp = std::sin(p.phi), cp = std::cos(p.phi);
+      out[i] = {st * cp * bx + st * sp * by + ct * bz, ct * cp * bx + ct * sp * by - st * bz, -sp * bx + cp * by};
+    }
+  }
+}
+
 }  // namespace fgmcal::geomag

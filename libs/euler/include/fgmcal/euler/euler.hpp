@@ -55,6 +55,9 @@ struct GeometryOptions {
   double max_attitude_gap_s = 0.0;  ///< 0: 1.5 × the ASC cadence
   double max_position_gap_s = 0.0;  ///< 0: 1.5 × the GPS cadence
   int model_nmax = 60;
+  /// The reference field exactly at nodes this far apart along the track, cubic between
+  /// them (≤ 0.002 nT at degree 60 for 10 s; 0: exact at every sample).
+  double model_node_spacing_s = 10.0;
   double min_spacing_s = 0.0;  ///< > 0: keep samples at least this far apart (decimation before selection)
 };
 

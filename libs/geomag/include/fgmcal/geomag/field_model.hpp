@@ -51,6 +51,17 @@ class FieldModel {
   /// rate (the neglected ½·c̈·Δt² is below 1e-6 nT for any published model).
   void evaluate(std::span<const FieldPoint> points, std::span<FieldRtp> out, const EvalOptions& o = {}) const;
 
+  /// B along a time-ordered track (`t_s`: each point's time in seconds, any origin): exact
+  /// at nodes about `node_spacing_s` apart (the first and last point of every stretch among
+  /// them) and, between nodes, the cubic through the four nearest nodes (Lagrange, on the
+  /// Earth-fixed Cartesian components, smooth along the track at any latitude). A gap longer
+  /// than the spacing starts a new stretch; a stretch of fewer than four nodes, and
+  /// node_spacing_s ≤ 0, are evaluated exactly. The interpolation error is that of a cubic:
+  /// of order h⁴ · max|∂⁴B/∂t⁴|: at 7.6 km/s and degree 60, 0.002 nT for h = 10 s and
+  /// 0.0001 nT for h = 5 s (tests/functional/test_along_track.cpp, against exact synthesis).
+  void evaluate_along_track(std::span<const FieldPoint> points, std::span<const double> t_s, std::span<FieldRtp> out,
+                            double node_spacing_s, const EvalOptions& o = {}) const;
+
  private:
   struct Window {
     double from = 0.0, to = 0.0;  // validity in MJD2000
