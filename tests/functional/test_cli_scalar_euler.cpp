@@ -165,3 +165,24 @@ TEST(CliScalarEuler, TooFewPairsAndAnAllDisturbedDaySayWhy) {
   std::filesystem::remove_all(dir);
   std::filesystem::remove_all(full);
 }
+
+// Days and segments on several threads give the very same output as on one.
+TEST(CliScalarEuler, ThreadsChangeNothingButTheTime) {
+  json sc;
+  sc["swarm"] = {{"enabled", false}};
+  const auto dir = fgmcal::test::run_sim("cli-se-threads", 3, 0.2, 91, sc);
+  const std::string bin = std::string(FGMCAL_BIN_DIR) + "/fgmcal";
+  const std::string args = " --quiet --telemetry " + (dir / "telemetry").string() + " --preflight " + (dir / "preflight.json").string();
+  const std::string ix = " --indices " + (dir / "indices").string() + " --select night --external dst --format json";
+  for (const std::string& cmd : {bin + " calibrate-scalar --format json" + args, bin + " estimate-euler" + args + ix}) {
+    const auto one = fgmcal::test::run_command(cmd + " --threads 1", false);
+    const auto two = fgmcal::test::run_command(cmd + " --threads 2", false);
+    const auto three = fgmcal::test::run_command(cmd + " --threads 3", false);
+    ASSERT_EQ(one.status, 0) << one.out;
+    EXPECT_EQ(two.out, one.out) << cmd;
+    EXPECT_EQ(three.out, one.out) << cmd;
+    EXPECT_EQ(json::parse(one.out).contains("days") ? json::parse(one.out)["days"].size() : json::parse(one.out)["segments"].size(),
+              3u);
+  }
+  std::filesystem::remove_all(dir);
+}

@@ -18,6 +18,7 @@ struct CalibrateArgs {
   bool time_shift = false, hk = false, temperature = false, json = false, quiet = false;
   std::string format = "table";
   double huber_k = 1.5;
+  int threads = 0;
 };
 
 std::string day_options(const calib::ScalarOptions& o) {
@@ -43,6 +44,7 @@ void run_calibrate(const CalibrateArgs& a) {
   o.scalar.huber_k = a.huber_k;
   ProgressBar bar("calibrate-scalar", "days", a.quiet);
   o.progress = bar.callback();
+  o.threads = a.threads;
   const auto days = calib::calibrate_days(d, pre, o, lo.from_mjd2000, lo.to_mjd2000);
   bar.finish();
   if (!a.db.empty()) {
@@ -147,6 +149,9 @@ void register_calibrate_scalar(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--db", a->db, "Also store the daily results in this pipeline database");
   sub->add_flag("--quiet", a->quiet, "No progress bar or progress log lines");
+  sub->add_option("--threads", a->threads, "Days in parallel (0: every core); the results do not depend on it")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 256));
   sub->callback([a] { run_calibrate(*a); });
 }
 

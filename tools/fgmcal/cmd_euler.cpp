@@ -18,7 +18,7 @@ struct EulerArgs {
   std::vector<std::string> telemetry;
   std::string preflight, indices, scalar, from, to, db;
   std::string models = "CHAOS-7.18_core.shc,CHAOS-7_static.shc";
-  int nmax = 60;
+  int nmax = 60, threads = 0;
   double segment_days = 1.0;
   std::string select = "night", external = "none";
   std::string format = "table";
@@ -50,6 +50,7 @@ void run_euler(const EulerArgs& a) {
     ProgressBar bar("calibrate-scalar", "days", a.quiet);
     calib::DailyOptions daily;
     daily.progress = bar.callback();
+    daily.threads = a.threads;
     scalar = calib::parameters_by_day(calib::calibrate_days(d, pre, daily, lo.from_mjd2000, lo.to_mjd2000));
   }
   euler::RunOptions o;
@@ -80,6 +81,7 @@ void run_euler(const EulerArgs& a) {
   o.to_mjd2000 = lo.to_mjd2000;
   ProgressBar bar("estimate-euler", "segments", a.quiet);
   o.progress = bar.callback();
+  o.threads = a.threads;
   const nlohmann::json j = euler::run(d, scalar, pre, model, idx, o);
   bar.finish();
   if (!a.db.empty()) {
@@ -197,6 +199,9 @@ void register_estimate_euler(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--db", a->db, "Also store the segments in this pipeline database");
   sub->add_flag("--quiet", a->quiet, "No progress bar or progress log lines");
+  sub->add_option("--threads", a->threads, "Days and segments in parallel (0: every core); the results do not depend on it")
+      ->capture_default_str()
+      ->check(CLI::Range(0, 256));
   sub->callback([a] { run_euler(*a); });
 }
 

@@ -2,6 +2,10 @@
 // and the stability of the parameters over the days (see daily.hpp).
 #include "fgmcal/calib/daily.hpp"
 
+#include <mutex>
+
+#include "fgmcal/core/parallel.hpp"
+
 #include <cmath>
 #include <map>
 
@@ -32,10 +36,15 @@ std::vector<DayResult> calibrate_days(const dataset::Dataset& d, const auxdata::
     if (dataset::lower_index(d.fgm, t0) == dataset::lower_index(d.fgm, t1)) continue;  // no FGM data that day
     todo.push_back(day);
   }
-  for (double day : todo) {
-    out.push_back(calibrate_day(d, pre, o, day));
-    if (o.progress) o.progress(out.size(), todo.size(), out.back().date);
-  }
+  out.resize(todo.size());
+  std::mutex m;
+  std::size_t done = 0;
+  parallel::for_each_index(todo.size(), o.threads, [&](std::size_t i) {
+    out[i] = calibrate_day(d, pre, o, todo[i]);
+    if (!o.progress) return;
+    std::lock_guard<std::mutex> lock(m);
+    o.progress(++done, todo.size(), out[i].date);
+  });
   return out;
 }
 

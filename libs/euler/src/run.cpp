@@ -4,6 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
+
+#include "fgmcal/core/parallel.hpp"
 
 namespace fgmcal::euler {
 
@@ -155,11 +158,27 @@ nlohmann::json run(const dataset::Dataset& d, const ScalarByDay& scalar, const a
     if (o.to_mjd2000) last = std::min(last, *o.to_mjd2000);
     // A segment length of 0 (or less) is the whole period.
     const double step = o.segment_days > 0.0 ? o.segment_days : std::ceil(last) - first;
-    const auto total = static_cast<std::size_t>(std::max(0.0, std::ceil((last - first) / step)));
-    for (double a = first; a < last; a += step) {
-      segs.push_back(run_segment(d, scalar, pre, model, idx, a, std::min(a + step, std::ceil(last)), o, &counts, &mt, &vt));
-      out["segments"].push_back(segment_json(segs.back()));
-      if (o.progress) o.progress(segs.size(), std::max(total, segs.size()), iso(a).substr(0, 16));
+    std::vector<double> starts;
+    for (double a = first; a < last; a += step) starts.push_back(a);
+    // Each segment with its own tallies, merged in order afterwards: the same for any thread count.
+    segs.resize(starts.size());
+    std::vector<std::map<std::string, std::size_t>> seg_counts(starts.size());
+    std::vector<ResidualStats> seg_mt(starts.size()), seg_vt(starts.size());
+    std::mutex m;
+    std::size_t done = 0;
+    parallel::for_each_index(starts.size(), o.threads, [&](std::size_t i) {
+      const double a = starts[i];
+      segs[i] = run_segment(d, scalar, pre, model, idx, a, std::min(a + step, std::ceil(last)), o, &seg_counts[i], &seg_mt[i],
+                            &seg_vt[i]);
+      if (!o.progress) return;
+      std::lock_guard<std::mutex> lock(m);
+      o.progress(++done, starts.size(), iso(a).substr(0, 16));
+    });
+    for (std::size_t i = 0; i < starts.size(); ++i) {
+      out["segments"].push_back(segment_json(segs[i]));
+      for (const auto& [k, v] : seg_counts[i]) counts[k] += v;
+      mt.merge(seg_mt[i]);
+      vt.merge(seg_vt[i]);
     }
   }
   const nlohmann::json series = series_json(segs);

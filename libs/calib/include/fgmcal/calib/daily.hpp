@@ -19,7 +19,8 @@ namespace fgmcal::calib {
 struct DailyOptions {
   ScalarOptions scalar;
   PairingOptions pairing;
-  progress::Callback progress;  ///< calibrate_days: after each day
+  progress::Callback progress;  ///< calibrate_days: after each day (called from one thread at a time)
+  int threads = 1;              ///< calibrate_days: days in parallel on this many threads (0: every core); same results
 };
 
 struct DayResult {

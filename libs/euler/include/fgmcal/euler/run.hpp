@@ -18,7 +18,8 @@ struct RunOptions {
   EulerOptions euler;
   GeometryOptions geometry;
   std::optional<double> from_mjd2000, to_mjd2000;
-  progress::Callback progress;  ///< run: after each segment
+  progress::Callback progress;  ///< run: after each segment (called from one thread at a time)
+  int threads = 1;              ///< run: segments in parallel on this many threads (0: every core); same results
 };
 
 struct SegmentResult {
