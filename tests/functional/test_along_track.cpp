@@ -79,6 +79,6 @@ TEST(AlongTrack, NodesTooFarApartShowTheErrorGrowingAsTheFourthPower) {
   std::printf("nodes 5 s apart: %.2e nT, 10 s: %.2e nT (ratio %.1f)\n", e5, e10, e10 / e5);
   EXPECT_GT(e10 / e5, 8.0);
   EXPECT_LT(e10 / e5, 32.0);
-  // Spacing 0: exact everywhere.
-  EXPECT_EQ(max_difference(m, tr, 0.0), 0.0);
+  // Spacing 0: exact everywhere (up to the rounding of the round trip through x, y, z).
+  EXPECT_LT(max_difference(m, tr, 0.0), 1e-9);
 }

@@ -164,12 +164,14 @@ int main(int argc, char** argv) {
   // ≤ 0.005 nT against exact synthesis, tests/functional/test_along_track.cpp).
   std::vector<double> ts(n);
   for (std::size_t i = 0; i < n; ++i) ts[i] = static_cast<double>(i);
+  std::vector<std::array<double, 3>> xyz(n);
+  const double ipps = points_per_second(n, seconds, [&] { chaos.evaluate_along_track(fp, ts, xyz, 10.0, o); });
   std::vector<geomag::FieldRtp> interp(n);
-  const double ipps = points_per_second(n, seconds, [&] { chaos.evaluate_along_track(fp, ts, interp, 10.0, o); });
+  chaos.evaluate_along_track(fp, ts, interp, 10.0, o);
   double worst = 0.0;
   for (std::size_t i = 0; i < n; ++i)
     worst = std::max(worst, std::hypot(out[i].r - interp[i].r, out[i].theta - interp[i].theta, out[i].phi - interp[i].phi));
-  std::printf("along-track from nodes 10 s apart, cubic between: %.0f points/s (%.1f ms per day at 1 Hz), max |dB| %.1e nT\n",
+  std::printf("along-track from nodes 10 s apart, cubic between (Earth-fixed x, y, z as the Euler geometry takes it): %.0f points/s (%.1f ms per day at 1 Hz), max |dB| %.1e nT\n",
               ipps, 86400.0 / ipps * 1e3, worst);
   return 0;
 }

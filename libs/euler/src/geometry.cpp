@@ -136,14 +136,11 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     pts[k] = {out[k].mjd2000, sp3.r / 1000.0, sp3.theta, sp3.phi};
     ts[k] = out[k].t;
   }
-  std::vector<geomag::FieldRtp> b(out.size());
+  std::vector<std::array<double, 3>> b(out.size());
   geomag::EvalOptions eo;
   eo.nmax = o.model_nmax;
-  model.evaluate_along_track(pts, ts, b, o.model_node_spacing_s, eo);
-  for (std::size_t k = 0; k < out.size(); ++k) {
-    const frames::Spherical sp3{pts[k].r_km, pts[k].theta, pts[k].phi};
-    out[k].b_model_itrf = frames::dcm_nec_from_itrf(sp3).transpose() * Vec3(-b[k].theta, b[k].phi, -b[k].r);
-  }
+  model.evaluate_along_track(pts, ts, b, o.model_node_spacing_s, eo);  // Earth-fixed Cartesian: the ITRF's axes
+  for (std::size_t k = 0; k < out.size(); ++k) out[k].b_model_itrf = Vec3(b[k][0], b[k][1], b[k][2]);
   st.built = out.size();
   return out;
 }

@@ -3,6 +3,7 @@
 #include "fgmcal/geomag/field_model.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <sstream>
@@ -165,13 +166,25 @@ void FieldModel::evaluate(std::span<const FieldPoint> points, std::span<FieldRtp
   }
 }
 
-void FieldModel::evaluate_along_track(std::span<const FieldPoint> points, std::span<const double> t, std::span<FieldRtp> out,
-                                      double h, const EvalOptions& o) const {
+namespace {
+void rtp_to_xyz(const FieldPoint& p, const FieldRtp& b, std::array<double, 3>& xyz) {
+  const double st = std::sin(p.theta), ct = std::cos(p.theta), sp = std::sin(p.phi), cp = std::cos(p.phi);
+  xyz = {b.r * st * cp + b.theta * ct * cp - b.phi * sp, b.r * st * sp + b.theta * ct * sp + b.phi * cp, b.r * ct - b.theta * st};
+}
+}  // namespace
+
+void FieldModel::evaluate_along_track(std::span<const FieldPoint> points, std::span<const double> t,
+                                      std::span<std::array<double, 3>> xyz, double h, const EvalOptions& o) const {
   const std::size_t n = points.size();
-  if (t.size() != n || out.size() < n) throw std::invalid_argument("FieldModel::evaluate_along_track: sizes differ");
-  if (!(h > 0.0) || n < 4) return evaluate(points, out, o);
+  if (t.size() != n || xyz.size() < n) throw std::invalid_argument("FieldModel::evaluate_along_track: sizes differ");
+  auto exact = [&](std::size_t a, std::size_t b) {
+    std::vector<FieldRtp> rtp(b - a);
+    evaluate(points.subspan(a, b - a), rtp, o);
+    for (std::size_t i = a; i < b; ++i) rtp_to_xyz(points[i], rtp[i - a], xyz[i]);
+  };
+  if (!(h > 0.0) || n < 4) return exact(0, n);
   // Stretches without a gap longer than h; in each, nodes about h apart with both ends.
-  std::vector<std::size_t> node;                   // indices of the node points, stretch after stretch
+  std::vector<std::size_t> node;                             // indices of the node points, stretch after stretch
   std::vector<std::pair<std::size_t, std::size_t>> stretch;  // [first, last) point of each stretch
   std::vector<std::size_t> stretch_node;                     // its first node (and one past the last stretch's last)
   for (std::size_t a = 0; a < n;) {
@@ -194,49 +207,57 @@ void FieldModel::evaluate_along_track(std::span<const FieldPoint> points, std::s
   for (std::size_t k = 0; k < node.size(); ++k) np[k] = points[node[k]];
   std::vector<FieldRtp> nb(node.size());
   evaluate(np, nb, o);
-  // Node values as Earth-fixed Cartesian vectors.
-  auto to_xyz = [](const FieldPoint& p, const FieldRtp& b, double* xyz) {
-    const double st = std::sin(p.theta), ct = std::cos(p.theta), sp = std::sin(p.phi), cp = std::cos(p.phi);
-    xyz[0] = b.r * st * cp + b.theta * ct * cp - b.phi * sp;
-    xyz[1] = b.r * st * sp + b.theta * ct * sp + b.phi * cp;
-    xyz[2] = b.r * ct - b.theta * st;
-  };
-  std::vector<double> nx(3 * node.size());
-  for (std::size_t k = 0; k < node.size(); ++k) to_xyz(np[k], nb[k], &nx[3 * k]);
+  std::vector<std::array<double, 3>> nx(node.size());  // node values, Earth-fixed Cartesian
+  for (std::size_t k = 0; k < node.size(); ++k) rtp_to_xyz(np[k], nb[k], nx[k]);
   for (std::size_t s = 0; s < stretch.size(); ++s) {
     const auto [a, b] = stretch[s];
     const std::size_t n0 = stretch_node[s], m = stretch_node[s + 1] - n0;
     if (m < 4) {  // too short to interpolate: exact
-      evaluate(points.subspan(a, b - a), out.subspan(a, b - a), o);
+      exact(a, b);
       continue;
     }
-    std::size_t j = 0;  // the node interval [j, j+1] of the point (local node numbers)
+    std::size_t j = 0, q_at = static_cast<std::size_t>(-1);  // the point's node interval [j, j+1]; the nodes in use
+    double x[4], den[4];
     for (std::size_t i = a; i < b; ++i) {
       while (j + 2 < m && node[n0 + j + 1] <= i) ++j;
       if (node[n0 + j] == i) {  // a node: its exact value
-        out[i] = nb[n0 + j];
+        xyz[i] = nx[n0 + j];
         continue;
       }
       const std::size_t q = std::min(j == 0 ? 0 : j - 1, m - 4);  // the four nodes q..q+3 around the interval
-      double x[4], w[4];
-      for (int k = 0; k < 4; ++k) x[k] = t[node[n0 + q + static_cast<std::size_t>(k)]];
-      for (int k = 0; k < 4; ++k) {
-        double l = 1.0;
-        for (int u = 0; u < 4; ++u)
-          if (u != k) l *= (t[i] - x[u]) / (x[k] - x[u]);
-        w[k] = l;
+      if (q != q_at) {  // Lagrange denominators, once per set of nodes
+        q_at = q;
+        for (int k = 0; k < 4; ++k) x[k] = t[node[n0 + q + static_cast<std::size_t>(k)]];
+        for (int k = 0; k < 4; ++k) {
+          den[k] = 1.0;
+          for (int u = 0; u < 4; ++u)
+            if (u != k) den[k] *= x[k] - x[u];
+        }
       }
-      double bx = 0, by = 0, bz = 0;
+      const double d0 = t[i] - x[0], d1 = t[i] - x[1], d2 = t[i] - x[2], d3 = t[i] - x[3];
+      const double w[4] = {d1 * d2 * d3 / den[0], d0 * d2 * d3 / den[1], d0 * d1 * d3 / den[2], d0 * d1 * d2 / den[3]};
+      std::array<double, 3> v{0.0, 0.0, 0.0};
       for (int k = 0; k < 4; ++k) {
-        const double* v = &nx[3 * (n0 + q + static_cast<std::size_t>(k))];
-        bx += w[k] * v[0];
-        by += w[k] * v[1];
-        bz += w[k] * v[2];
+        const auto& nk = nx[n0 + q + static_cast<std::size_t>(k)];
+        v[0] += w[k] * nk[0];
+        v[1] += w[k] * nk[1];
+        v[2] += w[k] * nk[2];
       }
-      const FieldPoint& p = points[i];
-      const double st = std::sin(p.theta), ct = std::cos(p.theta), sp = std::sin(p.phi), cp = std::cos(p.phi);
-      out[i] = {st * cp * bx + st * sp * by + ct * bz, ct * cp * bx + ct * sp * by - st * bz, -sp * bx + cp * by};
+      xyz[i] = v;
     }
+  }
+}
+
+void FieldModel::evaluate_along_track(std::span<const FieldPoint> points, std::span<const double> t, std::span<FieldRtp> out,
+                                      double h, const EvalOptions& o) const {
+  if (out.size() < points.size()) throw std::invalid_argument("FieldModel::evaluate_along_track: output too small");
+  std::vector<std::array<double, 3>> xyz(points.size());
+  evaluate_along_track(points, t, xyz, h, o);
+  for (std::size_t i = 0; i < points.size(); ++i) {
+    const FieldPoint& p = points[i];
+    const double st = std::sin(p.theta), ct = std::cos(p.theta), sp = std::sin(p.phi), cp = std::cos(p.phi);
+    const auto& v = xyz[i];
+    out[i] = {st * cp * v[0] + st * sp * v[1] + ct * v[2], ct * cp * v[0] + ct * sp * v[1] - st * v[2], -sp * v[0] + cp * v[1]};
   }
 }
 

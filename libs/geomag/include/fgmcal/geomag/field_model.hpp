@@ -3,6 +3,7 @@
 // time (MJD2000, UTC days) and geocentric spherical position.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <span>
 #include <string>
@@ -61,6 +62,9 @@ class FieldModel {
   /// 0.0001 nT for h = 5 s (tests/functional/test_along_track.cpp, against exact synthesis).
   void evaluate_along_track(std::span<const FieldPoint> points, std::span<const double> t_s, std::span<FieldRtp> out,
                             double node_spacing_s, const EvalOptions& o = {}) const;
+  /// The same as Earth-fixed Cartesian vectors (x, y, z) [nT]: no conversion between the nodes.
+  void evaluate_along_track(std::span<const FieldPoint> points, std::span<const double> t_s,
+                            std::span<std::array<double, 3>> xyz, double node_spacing_s, const EvalOptions& o = {}) const;
 
  private:
   struct Window {
