@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "../support/models.hpp"
 #include "fgmcal/geomag/field_model.hpp"
 
 using namespace fgmcal;
@@ -53,15 +54,10 @@ double max_difference(const geomag::FieldModel& m, const Track& tr, double h) {
   return worst;
 }
 
-geomag::FieldModel chaos() {
-  const std::string dir = std::string(FGMCAL_SOURCE_DIR) + "/config/models/";
-  return geomag::FieldModel::load({dir + "CHAOS-7.18_core.shc", dir + "CHAOS-7_static.shc"});
-}
-
 }  // namespace
 
 TEST(AlongTrack, InterpolatedFieldWithinFivePicoteslaAtOneAndFiftyHertz) {
-  const auto m = chaos();
+  const auto m = test::chaos_reference();
   for (double rate : {1.0, 50.0}) {
     const Track tr = track(rate, rate > 1.0 ? 2.0 : 6.0);
     const double worst = max_difference(m, tr, 10.0);  // the spacing the Euler geometry uses (GeometryOptions)
@@ -73,7 +69,7 @@ TEST(AlongTrack, InterpolatedFieldWithinFivePicoteslaAtOneAndFiftyHertz) {
 
 TEST(AlongTrack, NodesTooFarApartShowTheErrorGrowingAsTheFourthPower) {
   // The bound is not luck: halving the spacing divides the error by about 2⁴ (a cubic's h⁴).
-  const auto m = chaos();
+  const auto m = test::chaos_reference();
   const Track tr = track(1.0, 6.0);
   const double e5 = max_difference(m, tr, 5.0), e10 = max_difference(m, tr, 10.0);
   std::printf("nodes 5 s apart: %.2e nT, 10 s: %.2e nT (ratio %.1f)\n", e5, e10, e10 / e5);

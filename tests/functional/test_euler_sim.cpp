@@ -5,6 +5,7 @@
 
 #include <cmath>
 
+#include "../support/models.hpp"
 #include "../support/sim.hpp"
 #include "fgmcal/core/frames.hpp"
 #include "fgmcal/core/rotation.hpp"
@@ -36,10 +37,7 @@ Mission simulate(const std::string& name, int days, double rate, std::uint64_t s
   return m;
 }
 
-geomag::FieldModel reference() {
-  const std::string dir = std::string(FGMCAL_SOURCE_DIR) + "/config/models/";
-  return geomag::FieldModel::load({dir + "CHAOS-7.18_core.shc", dir + "CHAOS-7_static.shc"});
-}
+geomag::FieldModel reference() { return test::chaos_reference(); }
 
 }  // namespace
 

@@ -10,6 +10,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../support/files.hpp"
 #include "../support/process.hpp"
 #include "../support/sim.hpp"
 
@@ -18,12 +19,7 @@ using nlohmann::json;
 
 namespace {
 
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
+using fgmcal::test::read_file;
 
 std::uint32_t be32(const std::string& s, std::size_t at) {
   return (std::uint32_t(std::uint8_t(s[at])) << 24) | (std::uint32_t(std::uint8_t(s[at + 1])) << 16) |
@@ -67,20 +63,20 @@ TEST_F(Report, EveryFigureIsAValidImageOfItsSize) {
       {"fig1_parameters", 1000, 1300}, {"fig2_euler", 1000, 1200}, {"fig2b_periodogram", 1000, 900},
       {"fig3_residuals_model", 1000, 760}, {"fig4_residuals_vfm", 1000, 760}};
   for (const auto& [stem, w, h] : figures) {
-    const std::string png = slurp(r / (stem + ".png"));
+    const std::string png = read_file(r / (stem + ".png"));
     ASSERT_GT(png.size(), 20000u) << stem << ".png: too small to hold a drawn figure";
     EXPECT_EQ(png.substr(0, 8), std::string("\x89PNG\r\n\x1a\n", 8)) << stem;
     EXPECT_EQ(png.substr(12, 4), "IHDR") << stem;
     EXPECT_EQ(be32(png, 16), w) << stem;
     EXPECT_EQ(be32(png, 20), h) << stem;
-    const std::string svg = slurp(r / (stem + ".svg"));
+    const std::string svg = read_file(r / (stem + ".svg"));
     EXPECT_GT(svg.size(), 20000u) << stem << ".svg";
     EXPECT_NE(svg.find("<svg"), std::string::npos) << stem;
     EXPECT_NE(svg.find("</svg>"), std::string::npos) << stem << ".svg is cut short";
-    const std::string html = slurp(r / "report.html");
+    const std::string html = read_file(r / "report.html");
     EXPECT_NE(html.find("src=\"" + stem + ".svg\""), std::string::npos) << stem << " not in report.html";
   }
-  const std::string pdf = slurp(r / "report.pdf");
+  const std::string pdf = read_file(r / "report.pdf");
   ASSERT_EQ(pdf.substr(0, 5), "%PDF-");
   std::size_t pages = 0;
   for (std::size_t at = 0; (at = pdf.find("/Type /Page\n", at)) != std::string::npos; ++at) ++pages;
@@ -93,7 +89,7 @@ TEST_F(Report, TablesHoldTheNumbersOfTrendAndPeriodogram) {
   ASSERT_EQ(run_.status, 0) << run_.out;
   const json t = fgmcal::test::read_json(dir_ / "report" / "report.json");
   ASSERT_EQ(t["table1"].size(), 9u);
-  const std::string html = slurp(dir_ / "report" / "report.html");
+  const std::string html = read_file(dir_ / "report" / "report.html");
   for (const auto& row : t["table1"]) {
     const std::string p = row["param"];
     const auto r = fgmcal::test::run_command(bin_ + " trend --json --db " + db_ + " --param " + p, false);

@@ -19,6 +19,7 @@
 
 #include <SQLiteCpp/Database.h>
 
+#include "../support/files.hpp"
 #include "../support/process.hpp"
 #include "../support/services.hpp"
 #include "../support/sim.hpp"
@@ -26,18 +27,12 @@
 
 using nlohmann::json;
 using fgmcal::test::fgmcal_bin;
+using fgmcal::test::read_file;
 using fgmcal::test::run_command;
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
 
 namespace {
-
-std::string slurp(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::ostringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // host and port from the dashboard's log line "fgmcal-web: serving http://HOST:PORT/ …".
 std::pair<std::string, int> address_in(const fs::path& log, std::chrono::seconds limit = 20s) {
@@ -45,7 +40,7 @@ std::pair<std::string, int> address_in(const fs::path& log, std::chrono::seconds
   const auto t0 = std::chrono::steady_clock::now();
   while (std::chrono::steady_clock::now() - t0 < limit) {
     std::smatch m;
-    const std::string text = slurp(log);
+    const std::string text = read_file(log);
     if (std::regex_search(text, m, re)) return {m[1], std::stoi(m[2])};
     std::this_thread::sleep_for(100ms);
   }
@@ -101,7 +96,7 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
   }
   ASSERT_TRUE(done) << "the pipeline did not finish the three days";
   const auto [host, port] = address_in(work / "run" / "web.log");
-  ASSERT_GT(port, 0) << slurp(work / "run" / "web.log");
+  ASSERT_GT(port, 0) << read_file(work / "run" / "web.log");
   EXPECT_EQ(host, "127.0.0.1");  // loopback unless configured otherwise
   httplib::Client http(host, port);
   http.set_read_timeout(30, 0);
@@ -169,7 +164,7 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
   const auto f = http.Get(("/products/" + products[0]["date"].get<std::string>()).c_str());
   ASSERT_TRUE(f);
   EXPECT_EQ(f->status, 200);
-  EXPECT_EQ(f->body, slurp(products[0]["path"].get<std::string>()));
+  EXPECT_EQ(f->body, read_file(products[0]["path"].get<std::string>()));
   EXPECT_EQ(http.Get("/products/1999-01-01")->status, 404);
 
   // The page in a browser: charts with a row per stored day and segment, every service named.
@@ -191,7 +186,7 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
   fs::create_directories(artefacts);
   fs::remove(artefacts / "dashboard.png");
   chromium("--window-size=1400,2400 --screenshot=" + (artefacts / "dashboard.png").string(), url);
-  const std::string png = slurp(artefacts / "dashboard.png");
+  const std::string png = read_file(artefacts / "dashboard.png");
   EXPECT_GT(png.size(), 100000u);
   EXPECT_EQ(png.substr(1, 3), "PNG");
 
@@ -208,7 +203,7 @@ TEST(Dashboard, AMissingOrOlderDatabaseIsAClearPageNotACrash) {
                           log.string() + " 2>&1 & echo $!";
   const int pid = std::stoi(run_command(cmd, false).out);
   const auto [host, port] = address_in(log);
-  ASSERT_GT(port, 0) << slurp(log);
+  ASSERT_GT(port, 0) << read_file(log);
   httplib::Client http(host, port);
   // Missing: the page loads and tells why; the API is 503 with the reason; /metrics still scrapes.
   const auto page = http.Get("/");

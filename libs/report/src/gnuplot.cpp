@@ -126,12 +126,4 @@ std::vector<std::string> Gnuplot::render(const fs::path& out, const std::string&
   return warnings;
 }
 
-bool Gnuplot::available(const std::string& program) {
-  const fs::path log = fs::temp_directory_path() / ("fgmcal-gnuplot-version-" + std::to_string(getpid()));
-  const int rc = run({program, "--version"}, log, fs::temp_directory_path());
-  std::error_code ec;
-  fs::remove(log, ec);
-  return rc == 0;
-}
-
 }  // namespace fgmcal::report

@@ -116,7 +116,7 @@ double central_half_width(const Pooled& p) {
 }
 
 // A 2 × 2 panel figure of N, E, C, F histograms with μ, σ and n printed on each.
-std::string histogram_figure(Gnuplot& gp, const std::string& stem, const std::string& title,
+void histogram_figure(Gnuplot& gp, const std::string& stem, const std::string& title,
                              const std::map<std::string, Pooled>& comps) {
   std::ostringstream c;
   c << "set multiplot layout 2,2 title " << quoted(title) << " font ',13'\n"
@@ -144,7 +144,6 @@ std::string histogram_figure(Gnuplot& gp, const std::string& stem, const std::st
   }
   c << "unset multiplot\n";
   gp.figure(stem, c.str(), 1000, 760);
-  return stem;
 }
 
 struct Html {

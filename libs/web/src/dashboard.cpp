@@ -112,7 +112,6 @@ json status_json(store::Store& s) {
       if (n.is_number()) rejected[why] += n.get<std::uint64_t>();
   }
   std::set<std::string> scalar, euler, products;
-  std::map<std::string, long> scalar_rev;
   for (const auto& r : s.scalar_days()) scalar.insert(r.date);
   for (const auto& e : s.euler_segments()) euler.insert(e.start_utc.substr(0, 10));
   for (const auto& p : s.products()) products.insert(p.date);
@@ -184,7 +183,7 @@ Dashboard::Dashboard(Options o) : o_(std::move(o)), server_(std::make_unique<htt
     res.set_header("Retry-After", "5");
     res.set_content(json({{"error", why}}).dump() + "\n", "application/json");
   };
-  sv.Get("/", [db](const httplib::Request&, httplib::Response& res) {
+  sv.Get("/", [](const httplib::Request&, httplib::Response& res) {
     res.set_header("Cache-Control", "no-store");
     res.set_content(page_html(), "text/html; charset=utf-8");
   });

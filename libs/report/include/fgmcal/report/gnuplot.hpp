@@ -31,9 +31,6 @@ class Gnuplot {
   /// gnuplot's messages when it fails; returns its warnings otherwise.
   std::vector<std::string> render(const std::filesystem::path& out, const std::string& pdf_name);
 
-  /// Whether `program` can be started (gnuplot --version succeeds).
-  static bool available(const std::string& program = "gnuplot");
-
  private:
   struct Figure {
     std::string stem, commands;
