@@ -563,7 +563,19 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
     if (ext == ".svg" || ext == ".png") res.figures.push_back(e.path());
   }
   std::sort(res.figures.begin(), res.figures.end());
-  const std::string period = (o.from.empty() ? std::string("start") : o.from) + " to " + (o.to.empty() ? std::string("end") : o.to);
+  // The period: as asked, else the span of the stored days and segments.
+  std::string first = o.from, last;
+  for (const auto& r : scalar_records) {
+    if (first.empty() || r.date < first) first = r.date;
+    last = std::max(last, r.date);
+  }
+  for (const auto& r : euler_records) {
+    if (first.empty() || r.start_utc.substr(0, 10) < first) first = r.start_utc.substr(0, 10);
+    last = std::max(last, r.start_utc.substr(0, 10));
+  }
+  const std::string period = first.empty() ? std::string("no days stored")
+                             : o.to.empty() ? first + " to " + last + " (inclusive)"
+                                            : first + " to " + o.to + " (exclusive)";
   std::ostringstream page;
   page << "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>fgmcal calibration report</title>\n<style>\n"
        << "body{font-family:'DejaVu Sans',sans-serif;max-width:1060px;margin:2em auto;color:#222;line-height:1.4}\n"
