@@ -217,7 +217,7 @@ void FieldModel::evaluate_along_track(std::span<const FieldPoint> points, std::s
       continue;
     }
     std::size_t j = 0, q_at = static_cast<std::size_t>(-1);  // the point's node interval [j, j+1]; the nodes in use
-    double x[4], den[4];
+    double x[4] = {0.0, 0.0, 0.0, 0.0}, den[4] = {1.0, 1.0, 1.0, 1.0};  // set at the first point (q_at starts invalid)
     for (std::size_t i = a; i < b; ++i) {
       while (j + 2 < m && node[n0 + j + 1] <= i) ++j;
       if (node[n0 + j] == i) {  // a node: its exact value
