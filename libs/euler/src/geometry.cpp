@@ -19,6 +19,8 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
                                         const auxdata::GeomagneticIndices& idx, double t_from, double t_to,
                                         const GeometryOptions& o, GeometryStats& st) {
   std::vector<VectorSample> out;
+  // At most one sample per FGM sample of the period: sized once (a 1 Hz day: 23 MB).
+  out.reserve(dataset::lower_index(d.fgm, t_to) - dataset::lower_index(d.fgm, t_from));
   const double att_gap = o.max_attitude_gap_s > 0 ? o.max_attitude_gap_s : 1.5 * dataset::cadence(d.asc);
   const double pos_gap = o.max_position_gap_s > 0 ? o.max_position_gap_s : 1.5 * dataset::cadence(d.gps);
   const double hk_age = 1.5 * dataset::cadence(d.hk);
@@ -128,19 +130,27 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     }
     out.push_back(std::move(s));
   }
-  // Model field, dipole geometry: in one batch along the track.
-  std::vector<geomag::FieldPoint> pts(out.size());
-  std::vector<double> ts(out.size());
-  for (std::size_t k = 0; k < out.size(); ++k) {
-    const frames::Spherical sp3 = frames::spherical_from_cartesian(out[k].r_itrf_m);
-    pts[k] = {out[k].mjd2000, sp3.r / 1000.0, sp3.theta, sp3.phi};
-    ts[k] = out[k].t;
-  }
-  std::vector<std::array<double, 3>> b(out.size());
+  // Model field along the track, in blocks (the work arrays stay small beside the samples;
+  // each block starts and ends on an exact node, so blocks change nothing beyond the bound).
+  constexpr std::size_t kBlock = 16384;
+  std::vector<geomag::FieldPoint> pts;
+  std::vector<double> ts;
+  std::vector<std::array<double, 3>> b;
   geomag::EvalOptions eo;
   eo.nmax = o.model_nmax;
-  model.evaluate_along_track(pts, ts, b, o.model_node_spacing_s, eo);  // Earth-fixed Cartesian: the ITRF's axes
-  for (std::size_t k = 0; k < out.size(); ++k) out[k].b_model_itrf = Vec3(b[k][0], b[k][1], b[k][2]);
+  for (std::size_t k0 = 0; k0 < out.size(); k0 += kBlock) {
+    const std::size_t m = std::min(kBlock, out.size() - k0);
+    pts.resize(m);
+    ts.resize(m);
+    b.resize(m);
+    for (std::size_t k = 0; k < m; ++k) {
+      const frames::Spherical sp3 = frames::spherical_from_cartesian(out[k0 + k].r_itrf_m);
+      pts[k] = {out[k0 + k].mjd2000, sp3.r / 1000.0, sp3.theta, sp3.phi};
+      ts[k] = out[k0 + k].t;
+    }
+    model.evaluate_along_track(pts, ts, b, o.model_node_spacing_s, eo);  // Earth-fixed Cartesian: the ITRF's axes
+    for (std::size_t k = 0; k < m; ++k) out[k0 + k].b_model_itrf = Vec3(b[k][0], b[k][1], b[k][2]);
+  }
   st.built = out.size();
   return out;
 }

@@ -18,6 +18,11 @@ using namespace std::chrono_literals;
 
 namespace {
 constexpr std::size_t kIndexDays = 3;  // archive indexes kept in memory (the days the stream is bringing)
+// A batch: the spool octets read, decoded, archived and committed together. 2 MiB (about
+// 50 000 packets) keeps the batch's copies (read buffer, the reader's window, the archive
+// appends) near 8 MiB in all, while one transaction and fsync still serve many packets.
+constexpr std::uint64_t kBatchOctets = 2u << 20;
+constexpr std::size_t kRecentMax = 32768;  // index entries of recent batches before they are merged in
 }  // namespace
 
 // ---- the archive index of a day -------------------------------------------------------
@@ -53,8 +58,10 @@ DayIndex::Verdict DayIndex::insert(std::uint64_t key, std::uint32_t content) {
 void DayIndex::erase(std::uint64_t key) { recent_.erase(key); }
 
 void DayIndex::compact() {
-  if (recent_.size() < 65536) return;
+  if (recent_.size() < kRecentMax) return;
   const std::size_t n = sorted_.size();
+  // Grow by a quarter, not by doubling: a day's index is the largest thing ingest holds.
+  if (sorted_.capacity() < n + recent_.size()) sorted_.reserve(n + recent_.size() + n / 4);
   sorted_.insert(sorted_.end(), recent_.begin(), recent_.end());
   std::sort(sorted_.begin() + static_cast<std::ptrdiff_t>(n), sorted_.end());
   std::inplace_merge(sorted_.begin(), sorted_.begin() + static_cast<std::ptrdiff_t>(n), sorted_.end());
@@ -267,7 +274,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open the spool file");
   in.seekg(static_cast<std::streamoff>(offset));
-  std::vector<std::uint8_t> buf(std::min<std::uint64_t>(size - offset, 8u << 20));
+  std::vector<std::uint8_t> buf(std::min<std::uint64_t>(size - offset, kBatchOctets));
   in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
   if (in.bad()) throw std::runtime_error(path + ": read error");
   buf.resize(static_cast<std::size_t>(in.gcount()));
@@ -285,7 +292,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   // The batch: what it adds to each day, and the archive index entries it made (to undo).
   std::map<std::string, std::vector<std::uint8_t>> out;  // per day: packets to archive
   std::map<std::string, Day> delta;
-  std::vector<std::pair<std::string, std::uint64_t>> inserted;
+  std::vector<std::pair<const std::string*, std::uint64_t>> inserted;  // the day (a key of delta), the packet
   double batch_max_time = max_time_;
   std::string batch_last_date = last_date_;
   std::vector<std::uint8_t> encoded;
@@ -296,7 +303,8 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
     telemetry::encode(p, encoded);
     const std::uint64_t k = telemetry::packet_key(p.apid, p.time);
     const int a = telemetry::apid_index(p.apid);
-    Day& d = delta[date];
+    const auto day_it = delta.try_emplace(date).first;
+    Day& d = day_it->second;
     switch (index_of(date).insert(k, telemetry::payload_hash(encoded))) {
       case DayIndex::Verdict::duplicate: ++d.duplicates[a]; return;
       case DayIndex::Verdict::conflict:
@@ -306,8 +314,10 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
         return;
       case DayIndex::Verdict::fresh: break;
     }
-    inserted.emplace_back(date, k);
-    auto& o = out[date];
+    inserted.emplace_back(&day_it->first, k);
+    auto [o_it, new_out] = out.try_emplace(date);
+    auto& o = o_it->second;
+    if (new_out) o.reserve(usable);  // a batch's packets of one day are at most its octets
     o.insert(o.end(), encoded.begin(), encoded.end());
     ++d.valid[a];
     batch_last_date = date;
@@ -327,7 +337,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
     if (at_end && !growing) reader.end_source();
     reader.release_decoded();
   } catch (...) {
-    for (const auto& [date, k] : inserted) index_of(date).erase(k);
+    for (const auto& [date, k] : inserted) index_of(*date).erase(k);
     throw;
   }
   const std::size_t consumed = usable - reader.unconsumed_octets();
@@ -381,7 +391,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
         log_.warn("archive_undo_failed", "date={} error={}", date, e.what());
       }
     }
-    for (const auto& [date, k] : inserted) index_of(date).erase(k);
+    for (const auto& [date, k] : inserted) index_of(*date).erase(k);
     throw;
   }
   // Committed: the in-memory state follows.

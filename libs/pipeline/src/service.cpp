@@ -1,6 +1,8 @@
 // The service base: loop, heartbeats, peers, stop flag (see service.hpp).
 #include "fgmcal/pipeline/service.hpp"
 
+#include <malloc.h>
+
 #include <unistd.h>
 
 #include <cmath>
@@ -39,6 +41,13 @@ std::unique_ptr<bus::Authenticator> authenticator(zmq::context_t& ctx, const con
 std::atomic<bool>& stop_requested() {
   static std::atomic<bool> flag{false};
   return flag;
+}
+
+void bound_heap() {
+  // Blocks of 1 MiB and more come straight from the kernel and go back to it when freed
+  // (glibc would otherwise raise this threshold as large blocks are freed, and keep a day's
+  // worth of freed columns in the heap between units of work).
+  mallopt(M_MMAP_THRESHOLD, 1 << 20);
 }
 
 void install_signal_handlers() {
@@ -81,6 +90,7 @@ void Service::unit_done(const std::string& kind, const std::string& unit) {
   status_.last_unit = unit;
   status_.last_unit_utc = time::now_utc();
   status_dirty_ = true;
+  malloc_trim(0);  // what the unit freed goes back to the system: a service's memory is one unit's
 }
 
 void Service::record_status() {

@@ -36,6 +36,8 @@ namespace fgmcal::pipeline {
 /// Set by SIGTERM/SIGINT: finish the current unit of work, commit, exit 0.
 std::atomic<bool>& stop_requested();
 void install_signal_handlers();
+/// Large allocations straight from the kernel and back (see service.cpp): called by service_main.
+void bound_heap();
 
 class Service {
  public:
