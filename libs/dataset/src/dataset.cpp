@@ -4,6 +4,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
+#include <stdexcept>
 #include <filesystem>
 
 namespace fgmcal::dataset {
@@ -60,13 +62,14 @@ std::string utc_date(double tai_seconds) {
   return b;
 }
 
-Dataset load(const std::vector<std::string>& paths, const LoadOptions& o) {
-  Dataset d;
-  // Room for as many samples of each kind as the files could hold (packet sizes of ICD §3),
-  // so that the series never regrow. Reserved pages that are never written cost no memory;
-  // beyond 1 GiB of files the series grow as they go.
+namespace {
+
+// Room for as many samples of each kind as the files could hold (packet sizes of ICD §3),
+// so that the series never regrow. Reserved pages that are never written cost no memory;
+// beyond 1 GiB of files the series grow as they go.
+void reserve_for(Dataset& d, const std::vector<std::string>& files) {
   std::uintmax_t octets = 0;
-  for (const auto& f : telemetry::expand_paths(paths)) {
+  for (const auto& f : files) {
     std::error_code ec;
     const auto n = std::filesystem::file_size(f, ec);
     if (!ec) octets += n;
@@ -79,6 +82,13 @@ Dataset load(const std::vector<std::string>& paths, const LoadOptions& o) {
     d.vfm.reserve(octets / 42);
     d.hk.reserve(octets / 38);
   }
+}
+
+}  // namespace
+
+Dataset load(const std::vector<std::string>& paths, const LoadOptions& o) {
+  Dataset d;
+  reserve_for(d, telemetry::expand_paths(paths));
   const double lo = o.from_mjd2000 ? day_start_tai(*o.from_mjd2000) : -1e300;
   const double hi = o.to_mjd2000 ? day_start_tai(*o.to_mjd2000) : 1e300;
   telemetry::PacketReader reader(o.reader, [&](const telemetry::Packet& p) {
@@ -87,6 +97,53 @@ Dataset load(const std::vector<std::string>& paths, const LoadOptions& o) {
   });
   telemetry::read_paths(paths, reader);
   d.reader = reader.stats();
+  d.sort();
+  return d;
+}
+
+Dataset load_archive(const std::vector<std::string>& files, const LoadOptions& o) {
+  Dataset d;
+  reserve_for(d, files);
+  const double lo = o.from_mjd2000 ? day_start_tai(*o.from_mjd2000) : -1e300;
+  const double hi = o.to_mjd2000 ? day_start_tai(*o.to_mjd2000) : 1e300;
+  std::vector<std::uint8_t> buf;
+  telemetry::Packet p;
+  for (const auto& path : files) {
+    std::FILE* f = std::fopen(path.c_str(), "rb");
+    if (!f) throw std::runtime_error(path + ": cannot open the archive file");
+    std::uint64_t base = 0;  // file offset of buf[0]
+    std::size_t have = 0;
+    buf.resize(std::size_t{1} << 20);
+    for (;;) {
+      const std::size_t got = std::fread(buf.data() + have, 1, buf.size() - have, f);
+      have += got;
+      std::size_t pos = 0;
+      while (pos < have) {
+        const auto r = telemetry::decode(std::span(buf.data() + pos, have - pos), p);
+        if (r.status == telemetry::DecodeStatus::truncated && got > 0) break;  // the rest comes with the next read
+        if (r.status == telemetry::DecodeStatus::truncated) {
+          pos = have;  // the file's last octets: an append still being written (read again when it completes)
+          break;
+        }
+        if (r.status != telemetry::DecodeStatus::ok) {
+          std::fclose(f);
+          throw std::runtime_error(path + ": octet " + std::to_string(base + pos) + " of the archive is not a valid packet (" +
+                                   std::string(telemetry::status_name(r.status)) + ")");
+        }
+        const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
+        if (t >= lo && t < hi) d.add(p);
+        pos += r.octets;
+      }
+      if (got == 0) break;
+      std::memmove(buf.data(), buf.data() + pos, have - pos);
+      base += pos;
+      have -= pos;
+      if (have == buf.size()) buf.resize(2 * buf.size());  // a packet longer than the buffer (never in ICD §3)
+    }
+    const bool failed = std::ferror(f) != 0;
+    std::fclose(f);
+    if (failed) throw std::runtime_error(path + ": read error in the archive file");
+  }
   d.sort();
   return d;
 }

@@ -17,4 +17,22 @@ inline std::string next(const std::string& date) { return of_tai(tai(date) + 864
 /// The date of an MJD2000 (UTC) day.
 inline std::string of_mjd2000(double d) { return of_tai(time::TaiTime::from_mjd2000_utc(d).seconds_since_1958() + 1.0); }
 
+/// The UTC date of TAI instants that mostly fall on one day (a stream of packets): the
+/// calendar conversion once per day, not once per packet.
+class DateOf {
+ public:
+  const std::string& operator()(double t) {
+    if (!(t >= lo_ && t < hi_)) {
+      date_ = of_tai(t);
+      lo_ = tai(date_);
+      hi_ = tai(next(date_));  // the next 00:00 UTC: a day with a leap second lasts 86 401 s
+    }
+    return date_;
+  }
+
+ private:
+  std::string date_;
+  double lo_ = 1.0, hi_ = 0.0;  // empty
+};
+
 }  // namespace fgmcal::pipeline::dates

@@ -22,13 +22,19 @@ constexpr std::size_t kIndexDays = 3;  // archive indexes kept in memory (the da
 // 50 000 packets) keeps the batch's copies (read buffer, the reader's window, the archive
 // appends) near 8 MiB in all, while one transaction and fsync still serve many packets.
 constexpr std::uint64_t kBatchOctets = 2u << 20;
-constexpr std::size_t kRecentMax = 32768;  // index entries of recent batches before they are merged in
+constexpr std::size_t kLateMax = 4096;  // out-of-order index entries kept aside before they are merged in
 }  // namespace
 
 // ---- the archive index of a day -------------------------------------------------------
+// One series per APID, sorted by time tag. A stream arrives mostly in time order per APID,
+// so a packet newer than its series' newest is appended (the common case: no search, no
+// allocation); an older one is looked up in its series and, if new, kept in `late_` until
+// compact() merges it in.
+DayIndex::Series& DayIndex::series_of(std::uint64_t key) { return series_[std::min<std::uint64_t>(key >> 48, kSeries - 1)]; }
+
 void DayIndex::load(const std::string& path, std::uint64_t octets) {
-  sorted_.clear();
-  recent_.clear();
+  for (auto& s : series_) s.clear();
+  late_.clear();
   std::ifstream in(path, std::ios::binary);
   if (!in) return;
   std::vector<std::uint8_t> buf(static_cast<std::size_t>(octets));
@@ -41,31 +47,56 @@ void DayIndex::load(const std::string& path, std::uint64_t octets) {
       throw std::runtime_error(path + ": octet " + std::to_string(pos) + " of the archive is not a valid packet (" +
                                std::string(telemetry::status_name(r.status)) + ")");
     }
-    sorted_.emplace_back(telemetry::packet_key(p.apid, p.time), telemetry::payload_hash(std::span(buf.data() + pos, r.octets)));
+    const std::uint64_t key = telemetry::packet_key(p.apid, p.time);
+    series_of(key).emplace_back(key, telemetry::payload_hash(std::span(buf.data() + pos, r.octets)));
     pos += r.octets;
   }
-  std::sort(sorted_.begin(), sorted_.end());
+  for (auto& s : series_)
+    if (!std::is_sorted(s.begin(), s.end())) std::sort(s.begin(), s.end());
 }
 
 DayIndex::Verdict DayIndex::insert(std::uint64_t key, std::uint32_t content) {
   auto verdict = [&](std::uint32_t c) { return c == content ? Verdict::duplicate : Verdict::conflict; };
-  const auto it = std::lower_bound(sorted_.begin(), sorted_.end(), std::pair{key, std::uint32_t{0}});
-  if (it != sorted_.end() && it->first == key) return verdict(it->second);
-  const auto [r, fresh] = recent_.emplace(key, content);
+  Series& s = series_of(key);
+  if (s.empty() || key > s.back().first) {
+    if (!late_.empty()) {
+      const auto l = late_.find(key);
+      if (l != late_.end()) return verdict(l->second);
+    }
+    s.emplace_back(key, content);
+    return Verdict::fresh;
+  }
+  const auto it = std::lower_bound(s.begin(), s.end(), std::pair{key, std::uint32_t{0}});
+  if (it != s.end() && it->first == key) return verdict(it->second);
+  const auto [r, fresh] = late_.emplace(key, content);
   return fresh ? Verdict::fresh : verdict(r->second);
 }
 
-void DayIndex::erase(std::uint64_t key) { recent_.erase(key); }
+void DayIndex::erase(std::uint64_t key) {
+  if (late_.erase(key) > 0) return;
+  Series& s = series_of(key);
+  if (!s.empty() && s.back().first == key) {  // the batch's inserts are undone newest first
+    s.pop_back();
+    return;
+  }
+  const auto it = std::lower_bound(s.begin(), s.end(), std::pair{key, std::uint32_t{0}});
+  if (it != s.end() && it->first == key) s.erase(it);
+}
 
 void DayIndex::compact() {
-  if (recent_.size() < kRecentMax) return;
-  const std::size_t n = sorted_.size();
-  // Grow by a quarter, not by doubling: a day's index is the largest thing ingest holds.
-  if (sorted_.capacity() < n + recent_.size()) sorted_.reserve(n + recent_.size() + n / 4);
-  sorted_.insert(sorted_.end(), recent_.begin(), recent_.end());
-  std::sort(sorted_.begin() + static_cast<std::ptrdiff_t>(n), sorted_.end());
-  std::inplace_merge(sorted_.begin(), sorted_.begin() + static_cast<std::ptrdiff_t>(n), sorted_.end());
-  recent_.clear();
+  if (late_.size() < kLateMax) return;
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> late(late_.begin(), late_.end());
+  std::sort(late.begin(), late.end());
+  for (auto it = late.begin(); it != late.end();) {
+    Series& s = series_of(it->first);
+    auto end = it;
+    while (end != late.end() && &series_of(end->first) == &s) ++end;
+    const std::size_t n = s.size();
+    s.insert(s.end(), it, end);
+    std::inplace_merge(s.begin(), s.begin() + static_cast<std::ptrdiff_t>(n), s.end());
+    it = end;
+  }
+  late_.clear();
 }
 
 // ---- the service -------------------------------------------------------------------
@@ -229,6 +260,7 @@ void Ingest::work(const bus::Message*) {
         const Read r = read_new_bytes(f);
         if (r == Read::none) break;
         any = true;
+        publish_days(false);
         if (r == Read::held) {
           held = true;
           break;
@@ -239,9 +271,16 @@ void Ingest::work(const bus::Message*) {
   }
   const auto now = std::chrono::steady_clock::now();
   if (any) last_data_ = now;
-  // Completion: data well into the next day, or an idle spool (replays).
+  // An idle spool (replays) completes what has arrived.
   const bool idle = cfg_.ingest.idle_complete_s > 0 &&
                     now - last_data_ > std::chrono::duration<double>(cfg_.ingest.idle_complete_s);
+  publish_days(idle);
+}
+
+// Completion (data well into the next day, or an idle spool) and late data, told to the
+// other services; called after every committed batch, so that a day is calibrated while
+// the next ones are still being read.
+void Ingest::publish_days(bool idle) {
   for (auto& [date, d] : days_) {
     if (!d.complete && (max_time_ >= dates::tai(dates::next(date)) + cfg_.ingest.day_grace_s || idle)) {
       d.complete = true;
@@ -274,7 +313,8 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open the spool file");
   in.seekg(static_cast<std::streamoff>(offset));
-  std::vector<std::uint8_t> buf(std::min<std::uint64_t>(size - offset, kBatchOctets));
+  std::vector<std::uint8_t>& buf = batch_buf_;  // kept between batches: no fresh pages per batch
+  buf.resize(std::min<std::uint64_t>(size - offset, kBatchOctets));
   in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
   if (in.bad()) throw std::runtime_error(path + ": read error");
   buf.resize(static_cast<std::size_t>(in.gcount()));
@@ -296,9 +336,10 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   double batch_max_time = max_time_;
   std::string batch_last_date = last_date_;
   std::vector<std::uint8_t> encoded;
+  dates::DateOf date_of;
   telemetry::PacketReader reader(reader_options_, [&](const telemetry::Packet& p) {
     const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
-    const std::string date = dates::of_tai(t);
+    const std::string& date = date_of(t);
     encoded.clear();
     telemetry::encode(p, encoded);
     const std::uint64_t k = telemetry::packet_key(p.apid, p.time);
@@ -337,7 +378,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
     if (at_end && !growing) reader.end_source();
     reader.release_decoded();
   } catch (...) {
-    for (const auto& [date, k] : inserted) index_of(*date).erase(k);
+    for (auto u = inserted.rbegin(); u != inserted.rend(); ++u) index_of(*u->first).erase(u->second);  // newest first
     throw;
   }
   const std::size_t consumed = usable - reader.unconsumed_octets();
@@ -391,7 +432,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
         log_.warn("archive_undo_failed", "date={} error={}", date, e.what());
       }
     }
-    for (const auto& [date, k] : inserted) index_of(*date).erase(k);
+    for (auto u = inserted.rbegin(); u != inserted.rend(); ++u) index_of(*u->first).erase(u->second);  // newest first
     throw;
   }
   // Committed: the in-memory state follows.

@@ -217,7 +217,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   dataset::LoadOptions lo;
   lo.from_mjd2000 = m0 - 1.0 / 1440.0;  // a minute either side: attitude and CDSM neighbours at midnight
   lo.to_mjd2000 = m0 + 1.0 + 1.0 / 1440.0;
-  const dataset::Dataset data = dataset::load({cfg_.archive_file(d.date)}, lo);
+  const dataset::Dataset data = dataset::load_archive({cfg_.archive_file(d.date)}, lo);
   DayInputs in;
   in.data = &data;
   in.preflight = &pre_;

@@ -69,6 +69,14 @@ struct LoadOptions {
 /// Reads packet files or folders into a dataset.
 Dataset load(const std::vector<std::string>& paths, const LoadOptions& options = {});
 
+/// Reads the pipeline's archive files (written by the ingest service: every packet CRC-valid,
+/// unique and plausible in time, one UTC day per file) without the stream reader's
+/// duplicate index, re-ordering and time checks, which ingest has applied: the same
+/// dataset as load() gives on them, in less time. Every packet's CRC and format are still
+/// checked: a damaged archive throws, naming the file and the octet. An incomplete packet at
+/// a file's end (an append in progress) is left for the next read. `options.reader` is unused.
+Dataset load_archive(const std::vector<std::string>& files, const LoadOptions& options = {});
+
 /// Index of the first sample with t ≥ x in a time-sorted series.
 template <class S>
 std::size_t lower_index(const std::vector<S>& v, double x) {

@@ -42,12 +42,15 @@ class DayIndex {
   /// Reads the first `octets` of an archive file (missing file: empty).
   void load(const std::string& path, std::uint64_t octets);
   Verdict insert(std::uint64_t key, std::uint32_t content);
-  void erase(std::uint64_t key);  ///< undoes an insert of the current batch
-  void compact();                 ///< folds the batch's inserts into the sorted part
+  void erase(std::uint64_t key);  ///< undoes an insert of the current batch (undo them newest first)
+  void compact();                 ///< folds out-of-order inserts into their series
 
  private:
-  std::vector<std::pair<std::uint64_t, std::uint32_t>> sorted_;
-  std::unordered_map<std::uint64_t, std::uint32_t> recent_;
+  using Series = std::vector<std::pair<std::uint64_t, std::uint32_t>>;  // (key, payload hash), sorted by key
+  static constexpr std::size_t kSeries = 8;                              // one per APID (ICD §3 has six)
+  Series& series_of(std::uint64_t key);
+  std::array<Series, kSeries> series_;
+  std::unordered_map<std::uint64_t, std::uint32_t> late_;
 };
 
 class Ingest final : public Service {
@@ -55,6 +58,7 @@ class Ingest final : public Service {
   explicit Ingest(const config::Config& c, zmq::context_t* shared = nullptr);
 
  private:
+  std::vector<std::uint8_t> batch_buf_;  // the spool octets of the batch being read
   struct Day {
     std::array<std::uint64_t, 6> valid{}, duplicates{}, conflicts{};  // per APID, in the order of kAllApids
     std::map<std::string, std::uint64_t> rejected;                      // by reason
@@ -70,6 +74,7 @@ class Ingest final : public Service {
   void take_index_files();
   Read read_new_bytes(const std::string& path);
   void repair_archives();
+  void publish_days(bool idle);  ///< completion and late data of the days, stored and published
   DayIndex& index_of(const std::string& date);
 
   std::map<std::string, Day> days_;
