@@ -76,6 +76,39 @@ TEST(Store, RecordsReplaceAndListInOrder) {
   EXPECT_EQ(s.products().at(0).files.at(0).at("kind"), "cdf");
 }
 
+// The services' plans read revisions and angles without the records: the same as the full reads.
+TEST(Store, RevisionsAndAnglesAgreeWithTheRecords) {
+  Store s(fresh("store-revisions"));
+  s.put_scalar({"2023-11-21", {{"date", "2023-11-21"}, {"usable", true}}, "0.1.0", "abc", "", 7});
+  s.put_scalar({"2023-11-20", {{"date", "2023-11-20"}, {"usable", true}}, "0.1.0", "abc", "", 5});
+  s.put_euler({"2023-11-20T00:00:00Z", "2023-11-21T00:00:00Z", {{"usable", true}, {"euler_deg", {89.93, 55.33, 0.41}}},
+               {}, "0.1.0", "abc", "", 9});
+  s.put_euler({"2023-11-21T00:00:00Z", "2023-11-22T00:00:00Z", {{"usable", false}, {"euler_deg", nullptr}, {"reason", "x"}},
+               {}, "0.1.0", "abc", "", 11});
+  const auto days = s.scalar_days();
+  const auto rev = s.scalar_revisions();
+  ASSERT_EQ(rev.size(), days.size());
+  for (std::size_t k = 0; k < rev.size(); ++k) {
+    EXPECT_EQ(rev[k].key, days[k].date);
+    EXPECT_EQ(rev[k].source_revision, days[k].source_revision);
+    EXPECT_EQ(rev[k].revision, days[k].revision);
+  }
+  EXPECT_EQ(rev[0].source_revision, 5);
+  const auto segs = s.euler_segments();
+  const auto erev = s.euler_revisions();
+  ASSERT_EQ(erev.size(), segs.size());
+  for (std::size_t k = 0; k < erev.size(); ++k) {
+    EXPECT_EQ(erev[k].key, segs[k].start_utc);
+    EXPECT_EQ(erev[k].source_revision, segs[k].source_revision);
+    EXPECT_EQ(erev[k].revision, segs[k].revision);
+  }
+  const auto angles = s.euler_angles();  // the usable segment only
+  ASSERT_EQ(angles.size(), 1u);
+  EXPECT_EQ(angles[0].start_utc, "2023-11-20T00:00:00Z");
+  EXPECT_EQ(angles[0].end_utc, "2023-11-21T00:00:00Z");
+  EXPECT_DOUBLE_EQ(angles[0].euler_deg[1], 55.33);
+}
+
 TEST(Store, CursorsAndReadOnlyAccessWhileWriting) {
   const std::string path = fresh("store-cursor");
   Store w(path);

@@ -22,18 +22,18 @@ Euler::Euler(const config::Config& c, zmq::context_t* shared)
 }
 
 void Euler::work(const bus::Message*) {
-  const auto scal = store_.scalar_days();
+  const auto scal = store_.scalar_revisions();
   if (scal.empty()) return;
   std::map<std::string, long> computed;  // date → revision of its scalar result
-  for (const auto& s : scal) computed[s.date] = s.revision;
+  for (const auto& s : scal) computed[s.key] = s.revision;
   std::map<std::string, long> done;  // segment start → the newest input revision it was computed from
-  for (const auto& e : store_.euler_segments()) done[e.start_utc] = e.source_revision;
+  for (const auto& e : store_.euler_revisions()) done[e.key] = e.source_revision;
   // Index files read after a segment was computed may change its selection: recompute then.
   long indices = 0;
   for (const auto& f : store_.index_files()) indices = std::max(indices, f.revision);
   bool computed_any = false;
-  const double first = time::TaiTime::parse_iso_utc(scal.front().date).mjd2000_utc();
-  const double last = time::TaiTime::parse_iso_utc(scal.back().date).mjd2000_utc() + 1.0;
+  const double first = time::TaiTime::parse_iso_utc(scal.front().key).mjd2000_utc();
+  const double last = time::TaiTime::parse_iso_utc(scal.back().key).mjd2000_utc() + 1.0;
   for (double a = first; a + o_.segment_days <= last + 1e-9; a += o_.segment_days) {
     if (stop_requested()) return;
     const double b = a + o_.segment_days;
@@ -63,9 +63,7 @@ void Euler::work(const bus::Message*) {
 void Euler::store_periodograms() {
   std::vector<double> t;
   std::array<std::vector<double>, 3> y;
-  for (const auto& e : store_.euler_segments()) {
-    const euler::SegmentSummary s = euler::read_segment_record(e.record);
-    if (!s.usable) continue;
+  for (const auto& s : store_.euler_angles()) {
     t.push_back(0.5 * (time::TaiTime::parse_iso_utc(s.start_utc).mjd2000_utc() +
                        time::TaiTime::parse_iso_utc(s.end_utc).mjd2000_utc()));
     for (int k = 0; k < 3; ++k) y[k].push_back(s.euler_deg[k]);

@@ -20,7 +20,7 @@ Scalar::Scalar(const config::Config& c, zmq::context_t* shared)
 
 void Scalar::work(const bus::Message*) {
   std::map<std::string, long> done;  // date → the ingest revision its result was computed from
-  for (const auto& s : store_.scalar_days()) done[s.date] = s.source_revision;
+  for (const auto& s : store_.scalar_revisions()) done[s.key] = s.source_revision;
   for (const auto& d : store_.ingest_days()) {
     if (stop_requested()) return;
     if (!d.complete) continue;

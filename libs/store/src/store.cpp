@@ -447,6 +447,35 @@ void Store::put_euler(const EulerRecord& r) {
   tx.commit();
 }
 
+namespace {
+std::vector<UnitRevision> revisions_of(SQLite::Database& db, const std::string& sql) {
+  SQLite::Statement q(db, sql);
+  std::vector<UnitRevision> out;
+  while (q.executeStep())
+    out.push_back({q.getColumn(0).getString(), static_cast<long>(q.getColumn(1).getInt64()),
+                   static_cast<long>(q.getColumn(2).getInt64())});
+  return out;
+}
+}  // namespace
+
+std::vector<UnitRevision> Store::scalar_revisions() {
+  return revisions_of(db_, "SELECT date, source_revision, revision FROM scalar_day ORDER BY date");
+}
+
+std::vector<UnitRevision> Store::euler_revisions() {
+  return revisions_of(db_, "SELECT start_utc, source_revision, revision FROM euler_segment ORDER BY start_utc");
+}
+
+std::vector<SegmentAngles> Store::euler_angles() {
+  SQLite::Statement q(db_, "SELECT start_utc, end_utc, alpha_deg, beta_deg, gamma_deg FROM euler_segment "
+                           "WHERE usable = 1 AND alpha_deg IS NOT NULL ORDER BY start_utc");
+  std::vector<SegmentAngles> out;
+  while (q.executeStep())
+    out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(),
+                   {q.getColumn(2).getDouble(), q.getColumn(3).getDouble(), q.getColumn(4).getDouble()}});
+  return out;
+}
+
 std::vector<EulerRecord> Store::euler_segments(const std::string& from, const std::string& to) {
   SQLite::Statement q(db_, "SELECT start_utc, end_utc, record_json, software_version, config_hash, computed_utc, "
                            "source_revision, revision FROM euler_segment WHERE 1=1" +

@@ -37,6 +37,19 @@ struct ScalarRecord {
   long revision = 0;          ///< set by the store when the record is written
 };
 
+/// A stored unit's revisions without its record (what the services' plans need).
+struct UnitRevision {
+  std::string key;           ///< the date of a scalar day, the start of an Euler segment
+  long source_revision = 0;  ///< the input revision it was computed from
+  long revision = 0;         ///< its own revision
+};
+
+/// A usable Euler segment's angles (the columns beside its record).
+struct SegmentAngles {
+  std::string start_utc, end_utc;
+  std::array<double, 3> euler_deg{};
+};
+
 struct EulerRecord {
   std::string start_utc, end_utc;
   nlohmann::json record;      ///< the segment's JSON (keys of `fgmcal estimate-euler --json`)
@@ -153,6 +166,11 @@ class Store {
   // Euler angles per segment (replaces the segment's previous record).
   void put_euler(const EulerRecord& r);
   std::vector<EulerRecord> euler_segments(const std::string& from = "", const std::string& to = "");
+  /// Revisions of every scalar day and Euler segment, in key order, without parsing records.
+  std::vector<UnitRevision> scalar_revisions();
+  std::vector<UnitRevision> euler_revisions();
+  /// The angles of every usable segment, in time order.
+  std::vector<SegmentAngles> euler_angles();
 
   /// The calibration version for a (scalar day, Euler segment) pair as computed
   /// at the given times: an existing id, or a new one.
