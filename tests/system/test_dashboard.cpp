@@ -7,6 +7,7 @@
 // <build>/test-artifacts/dashboard.png. Without a database, or with one of an
 // older schema, the page and the API say so instead of failing.
 #include <gtest/gtest.h>
+#include <unistd.h>
 #include <httplib.h>
 
 #include <chrono>
@@ -48,9 +49,12 @@ std::pair<std::string, int> address_in(const fs::path& log, std::chrono::seconds
 }
 
 // A headless Chromium run on a page: the DOM after the page's scripts ran, or a screenshot.
+// Its profile folder is this process's own: Chromium refuses a second instance on a profile
+// in use, and ctest runs the two tests of this file side by side.
 std::string chromium(const std::string& args, const std::string& url) {
+  const std::string profile = (fs::temp_directory_path() / ("fgmcal-test-chromium-" + std::to_string(::getpid()))).string();
   return run_command("chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --no-first-run "
-                     "--user-data-dir=" + (fs::temp_directory_path() / "fgmcal-test-chromium").string() +
+                     "--user-data-dir=" + profile +
                          " --virtual-time-budget=20000 " + args + " " + url + " 2>/dev/null",
                      false)
       .out;
@@ -169,7 +173,10 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
 
   // The page in a browser: charts with a row per stored day and segment, every service named.
   const std::string url = "http://" + host + ":" + std::to_string(port) + "/";
-  const std::string dom = chromium("--dump-dom", url);
+  // On a loaded machine headless Chromium may dump the page before its scripts ran (the
+  // virtual-time budget is not wall time): up to three loads until the page says it is ready.
+  std::string dom;
+  for (int load = 0; load < 3 && dom.find("data-ready=\"true\"") == std::string::npos; ++load) dom = chromium("--dump-dom", url);
   EXPECT_NE(dom.find("data-ready=\"true\""), std::string::npos) << dom.substr(0, 2000);
   for (const char* chart : {"chart-b", "chart-S", "chart-u", "chart-T"})
     EXPECT_EQ(attribute_of(dom, chart, "data-rows"), "3") << chart;
