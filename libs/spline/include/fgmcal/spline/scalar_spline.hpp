@@ -1,0 +1,126 @@
+// The scalar calibration as smooth functions of time: every parameter of the
+// scalar model (calib/scalar.hpp: b, S, u and each optional term switched on)
+// is a uniform cubic B-spline in time (bspline.hpp) with knots about K days
+// apart, estimated from every FGM–CDSM pair of a period in one Huber-robust
+// least-squares problem solved with Ceres.
+//
+// Formulation (what makes 17 M pairs fit in memory and in a minute):
+//  * parameter blocks: the spline coefficients, one block of the model's p
+//    parameters per coefficient; a pair at time t touches the four blocks of
+//    its knot interval, x(t) = Σ_k B_k(t) c_{i+k};
+//  * residual blocks: chunks of up to `chunk_pairs` consecutive pairs of one
+//    knot interval. A chunk's cost is its Huber loss Σ ρ(r/σ) (threshold k),
+//    and it hands Ceres an equivalent compressed residual instead of one
+//    residual per pair: with a = ∂(r/σ)/∂c (4p values, the Kronecker product
+//    of the basis weights and the model's analytic Jacobian), w the Huber
+//    weight and ψ = w·r/σ, the chunk's N = Σ w a aᵀ = V Λ Vᵀ and g = Σ ψ a,
+//    the 4p + 1 residuals are e = Λ^{-1/2} Vᵀ g with Jacobian Λ^{1/2} Vᵀ
+//    (directions with λ ≈ 0 give zero rows), and one more residual
+//    √(2 Σ ρ − |e|²) with a zero Jacobian row. Then ½|e|² is exactly the
+//    chunk's Huber cost, Jᵀe is exactly its gradient and JᵀJ = N is the
+//    iteratively reweighted Gauss–Newton matrix: Ceres' Levenberg–Marquardt
+//    iterations are those of the full problem, with a Jacobian of
+//    (4p + 1) × 4p per chunk instead of one row per pair;
+//  * linear solver: sparse normal Cholesky (each chunk couples four
+//    neighbouring blocks, so the normal matrix is block-banded);
+//  * robust scale: σ = MAD of the residuals, re-estimated between outer
+//    solves until it changes by less than 0.1 %; gross outliers (beyond
+//    `gross_sigma` σ of the median) are rejected after the first solve.
+// Covariance: the Huber sandwich m/(m − q)·A'⁻¹ B A'⁻¹ of all q spline
+// coefficients (A' = Σ ψ'(r) aaᵀ, B = Σ ψ(r)² aaᵀ, a = ∂r/∂c), the same
+// estimator as the daily fit (robust/huber.hpp), accumulated at the solution.
+// The parameters and their σ at any time follow from the coefficients and
+// the covariance blocks of the four coefficients in force.
+#pragma once
+
+#include <Eigen/Core>
+#include <array>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <vector>
+
+#include "fgmcal/calib/daily.hpp"
+#include "fgmcal/calib/scalar.hpp"
+#include "fgmcal/spline/bspline.hpp"
+
+namespace fgmcal::spline {
+
+/// FGM–CDSM pairs in columns, in time order: what the spline fit needs of
+/// each pair (40 octets a pair, more only for the optional terms switched on).
+class PairColumns {
+ public:
+  explicit PairColumns(const calib::ScalarOptions& o = {}) : o_(o) {}
+  void reserve(std::size_t n);
+  /// Appends a pair (its time must not precede the last one's).
+  void append(const calib::ScalarPair& p);
+  [[nodiscard]] std::size_t size() const { return t_.size(); }
+  [[nodiscard]] double t(std::size_t i) const { return t_[i]; }
+  [[nodiscard]] const std::vector<double>& times() const { return t_; }
+  /// The pair i with the fields the model uses (the rest zero).
+  [[nodiscard]] calib::ScalarPair pair(std::size_t i) const;
+  [[nodiscard]] const calib::ScalarOptions& options() const { return o_; }
+
+ private:
+  calib::ScalarOptions o_;
+  std::vector<double> t_, b_, db_, dT_;
+  std::vector<std::array<double, 3>> f_;
+  std::vector<std::array<double, 5>> hk_;
+};
+
+struct ScalarSplineOptions {
+  calib::ScalarOptions scalar;    ///< model terms, Huber k, gross-outlier limit, minimum pairs
+  double knot_spacing_days = 10.0;
+  int threads = 0;                ///< Ceres' evaluation threads (0: every core); same result
+  int max_outer = 8;              ///< robust-scale re-estimations
+  int max_solver_iterations = 100;
+  std::size_t chunk_pairs = 32768;
+  /// Minimum pairs in each knot interval: fewer and the fit is not usable
+  /// (the coefficients of that interval are not determined).
+  std::size_t min_pairs_per_interval = 3600;
+};
+
+struct ScalarSplineResult {
+  UniformCubic grid;
+  std::vector<std::string> names;   ///< the model's parameters (calib::ScalarModel::names)
+  calib::ScalarOptions options;
+  /// coefficients() × p, in the model's internal units (angles in rad).
+  Eigen::MatrixXd coefficients;
+  /// Of all coefficients (index c·p + parameter), internal units.
+  Eigen::MatrixXd covariance;
+  bool usable = false, converged = false;
+  std::string reason;
+  int outer_iterations = 0, solver_iterations = 0;
+  std::size_t n_pairs = 0, n_used = 0, n_rejected_nonfinite = 0, n_rejected_outliers = 0, n_downweighted = 0;
+  double rms_nT = 0.0, robust_sigma_nT = 0.0, condition = 0.0;
+  double solve_seconds = 0.0;
+  /// Residual of each pair at the solution [nT] (NaN when rejected as non-finite).
+  std::vector<float> residual_nT;
+  std::vector<std::uint8_t> rejected;  ///< per pair: 0 used, 1 non-finite, 2 gross outlier
+
+  /// The parameters at time t (TAI s since 1958).
+  [[nodiscard]] calib::ScalarParameters parameters_at(double t) const;
+  /// The parameters at t with their covariance, σ and correlation in the
+  /// layout of a daily fit (angles in degrees), statistics left empty.
+  [[nodiscard]] calib::ScalarResult at(double t) const;
+};
+
+ScalarSplineResult calibrate_scalar_spline(const PairColumns& pairs, double t_begin, double t_end,
+                                           const ScalarSplineOptions& o);
+
+/// The spline evaluated at 12:00 UTC of each of the daily results' days, as day
+/// results (the same record as a daily fit: day_json works on them), with that
+/// day's pair counts and residual statistics from the spline fit.
+std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const PairColumns& pairs,
+                                          const std::vector<calib::DayResult>& daily);
+
+/// The `spline` object of calibrate-scalar's JSON: knots, coefficients, the
+/// covariance blocks of coefficients at most three apart (all that the σ at
+/// any time needs), the fit's statistics, and `days` (day records at 12:00 UTC).
+nlohmann::json spline_json(const ScalarSplineResult& s, const std::vector<calib::DayResult>& days,
+                           double knot_spacing_days_requested);
+
+/// The spline curve read back from spline_json (coefficients and covariance
+/// blocks); throws naming the key of a malformed object.
+ScalarSplineResult read_spline_json(const nlohmann::json& j);
+
+}  // namespace fgmcal::spline

@@ -1,0 +1,240 @@
+// The scalar calibration as B-splines in time (spline/scalar_spline.hpp): the
+// basis, the fit against a known smoothly drifting truth, its σ over many
+// seeds, and the JSON that carries the curve.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <random>
+
+#include "fgmcal/calib/daily.hpp"
+#include "fgmcal/core/frames.hpp"
+#include "fgmcal/dataset/dataset.hpp"
+#include "fgmcal/spline/bspline.hpp"
+#include "fgmcal/spline/scalar_spline.hpp"
+
+using namespace fgmcal;
+using fgmcal::frames::kPi;
+
+namespace {
+
+constexpr double kDeg = frames::kDegToRad;
+constexpr double kDay0 = 8700.0;  // MJD2000 of the first day (2023-10-27)
+
+// A smoothly varying instrument (what the spline should follow): S drifts by
+// about 100 ppm over 120 days and follows the daily-mean sensor temperature,
+// which varies with the ~52-day precession of the orbit's local time as in the
+// simulator's scenario (4 °C, 2e-6 per °C); the offsets drift by a few tenths
+// of a nT; the angles are constant (Table 1 of the source paper).
+struct SmoothTruth {
+  Eigen::Vector3d S0{0.9997, 0.9992, 0.9993};
+  Eigen::Vector3d drift_per_120d{-1.0e-4, -0.6e-4, -0.8e-4};
+  Eigen::Vector3d ks_daily_mean{2.0e-6, 1.5e-6, 1.8e-6};
+  Eigen::Vector3d b0{-39.53, -1.54, -4.08};
+  Eigen::Vector3d b_drift_per_day{0.002, -0.001, 0.0015};
+  Eigen::Vector3d u_deg{-0.0118, -0.0005, 0.0248};
+
+  [[nodiscard]] double temperature_mean(double day) const { return 20.0 + 4.0 * std::sin(2 * kPi * day / 52.0 + 0.7); }
+  [[nodiscard]] calib::ScalarParameters at(double day) const {
+    calib::ScalarParameters p;
+    for (int i = 0; i < 3; ++i) {
+      p.sensitivities[i] = S0[i] * (1.0 + drift_per_120d[i] * day / 120.0) +
+                           ks_daily_mean[i] * (temperature_mean(day) - 20.0);
+      p.offsets_nT[i] = b0[i] + b_drift_per_day[i] * day;
+      p.nonorthogonality_deg[i] = u_deg[i];
+    }
+    return p;
+  }
+};
+
+// Pairs every `cadence_s` over `days` days: the field turns over all
+// directions along the orbit (5600 s) and |B| spans 20–50 µT, F = S·P·B + b
+// with the truth at each pair's time, FGM noise 0.1 nT per axis and CDSM
+// noise 0.05 nT (the simulator's defaults).
+spline::PairColumns make_pairs(const SmoothTruth& tr, int days, double cadence_s, std::uint32_t seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> g(0.0, 1.0);
+  spline::PairColumns out;
+  const double t0 = dataset::day_start_tai(kDay0);
+  const auto n = static_cast<std::size_t>(days * 86400.0 / cadence_s);
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double s = static_cast<double>(i) * cadence_s, day = s / 86400.0;
+    const double ph = 2 * kPi * s / 5600.0, ph2 = 2 * kPi * s / 86400.0;
+    Eigen::Vector3d dir(std::cos(ph) * std::cos(3 * ph2), std::sin(ph), std::cos(ph) * std::sin(3 * ph2) + 0.3);
+    dir.normalize();
+    const double mag = 35000.0 + 15000.0 * std::sin(2 * ph + 0.3);
+    const calib::ScalarParameters p = tr.at(day);
+    const double s1 = std::sin(p.nonorthogonality_deg[0] * kDeg), c1 = std::cos(p.nonorthogonality_deg[0] * kDeg);
+    const double s2 = std::sin(p.nonorthogonality_deg[1] * kDeg), s3 = std::sin(p.nonorthogonality_deg[2] * kDeg);
+    Eigen::Matrix3d P;
+    P << 1, 0, 0, -s1, c1, 0, s2, s3, std::sqrt(1 - s2 * s2 - s3 * s3);
+    const Eigen::Vector3d PB = P * (mag * dir);
+    calib::ScalarPair pr;
+    pr.t = t0 + s;
+    for (int a = 0; a < 3; ++a) pr.f_nT[a] = p.sensitivities[a] * PB[a] + p.offsets_nT[a] + 0.1 * g(rng);
+    pr.b_cdsm_nT = mag + 0.05 * g(rng);
+    out.append(pr);
+  }
+  return out;
+}
+
+// The daily fits of the same pairs (the source paper's method), as day results.
+std::vector<calib::DayResult> daily_fits(const spline::PairColumns& pairs, int days) {
+  std::vector<calib::DayResult> out;
+  const auto& t = pairs.times();
+  for (int d = 0; d < days; ++d) {
+    const double a = dataset::day_start_tai(kDay0 + d), b = dataset::day_start_tai(kDay0 + d + 1);
+    const auto lo = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), a) - t.begin());
+    const auto hi = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), b) - t.begin());
+    std::vector<calib::ScalarPair> day;
+    for (std::size_t i = lo; i < hi; ++i) day.push_back(pairs.pair(i));
+    calib::DayResult r;
+    r.day_mjd2000 = kDay0 + d;
+    r.date = dataset::utc_date(a);
+    r.fit = calib::calibrate_scalar(day);
+    out.push_back(r);
+  }
+  return out;
+}
+
+spline::ScalarSplineResult fit(const spline::PairColumns& pairs, int days, double knots_days) {
+  spline::ScalarSplineOptions o;
+  o.knot_spacing_days = knots_days;
+  o.threads = 2;
+  return spline::calibrate_scalar_spline(pairs, dataset::day_start_tai(kDay0), dataset::day_start_tai(kDay0 + days), o);
+}
+
+std::array<double, 9> flat(const calib::ScalarParameters& p) {
+  return {p.offsets_nT[0],    p.offsets_nT[1],    p.offsets_nT[2],    p.sensitivities[0],        p.sensitivities[1],
+          p.sensitivities[2], p.nonorthogonality_deg[0], p.nonorthogonality_deg[1], p.nonorthogonality_deg[2]};
+}
+
+}  // namespace
+
+TEST(UniformCubic, PartitionOfUnityAndTwiceContinuousAtTheKnots) {
+  const spline::UniformCubic g(100.0, 10.0, 5);
+  EXPECT_EQ(g.coefficients(), 8);
+  // Random coefficients; value, slope and curvature from either side of each inner knot.
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  std::vector<double> c(8);
+  for (double& v : c) v = n(rng);
+  auto f = [&](double t) {
+    const spline::BasisAt b = g.at(t);
+    double s = 0.0, w = 0.0;
+    for (int k = 0; k < 4; ++k) {
+      s += b.w[k] * c[b.first + k];
+      w += b.w[k];
+      EXPECT_GE(b.w[k], 0.0);
+    }
+    EXPECT_NEAR(w, 1.0, 1e-15);  // the weights sum to one (rounding only)
+    return s;
+  };
+  for (int i = 1; i < 5; ++i) {
+    const double k = g.knot(i), h = 1e-4;
+    // Each side's polynomial extended to the knot: the left interval evaluated at u → 1.
+    auto left = [&](double t) {
+      const double u = (t - g.knot(i - 1)) / 10.0, u2 = u * u, u3 = u2 * u, v = 1 - u;
+      const double w[4] = {v * v * v / 6, (3 * u3 - 6 * u2 + 4) / 6, (-3 * u3 + 3 * u2 + 3 * u + 1) / 6, u3 / 6};
+      double s = 0.0;
+      for (int m = 0; m < 4; ++m) s += w[m] * c[i - 1 + m];
+      return s;
+    };
+    // Finite differences of order h² on each side (tolerances: a few h² · |f'''|, f''' = O(|c|/10³)).
+    EXPECT_NEAR(left(k), f(k), 1e-13);
+    const double dl = (left(k) - left(k - h)) / h, dr = (f(k + h) - f(k)) / h;
+    EXPECT_NEAR(dl, dr, 1e-5);
+    const double ddl = (left(k) - 2 * left(k - h) + left(k - 2 * h)) / (h * h);
+    const double ddr = (f(k + 2 * h) - 2 * f(k + h) + f(k)) / (h * h);
+    EXPECT_NEAR(ddl, ddr, 2e-3);
+  }
+  // The grid over a period: a whole number of intervals close to the spacing asked for.
+  const spline::UniformCubic o = spline::UniformCubic::over(0.0, 201 * 86400.0, 10 * 86400.0);
+  EXPECT_EQ(o.intervals(), 20);
+  EXPECT_NEAR(o.spacing() / 86400.0, 10.05, 1e-12);
+}
+
+// 120 days with a smooth drift: the spline (knots 10 days apart) against the
+// daily fits, both against the truth at 12:00 UTC of each day, over 10 seeds;
+// the standardised errors of the spline, (estimate − truth)/σ, over the same.
+TEST(ScalarSpline, CloserToASmoothTruthThanDailyFitsWithHonestSigma) {
+  const SmoothTruth truth;
+  constexpr int kDays = 120;
+  const std::uint32_t seeds[] = {11, 12, 13, 14, 15, 16, 17, 18, 19, 20};
+  std::array<double, 9> ss_daily{}, ss_spline{}, ss_z{};
+  std::array<int, 9> n_daily{}, n_spline{};
+  for (std::uint32_t seed : seeds) {
+    // One pair every 10 s (8640 a day) keeps 10 seeds × 120 days in the unit tier.
+    const spline::PairColumns pairs = make_pairs(truth, kDays, 10.0, seed);
+    const auto daily = daily_fits(pairs, kDays);
+    const spline::ScalarSplineResult s = fit(pairs, kDays, 10.0);
+    ASSERT_TRUE(s.usable) << s.reason;
+    EXPECT_EQ(s.n_used + s.n_rejected_outliers, pairs.size());
+    const auto days = spline::spline_days(s, pairs, daily);
+    ASSERT_EQ(days.size(), daily.size());
+    for (std::size_t d = 0; d < days.size(); ++d) {
+      const auto tr = flat(truth.at(static_cast<double>(d) + 0.5));
+      const auto es = flat(days[d].fit.parameters), sg = flat(days[d].fit.sigma);
+      for (int k = 0; k < 9; ++k) {
+        ss_spline[k] += (es[k] - tr[k]) * (es[k] - tr[k]);
+        ss_z[k] += (es[k] - tr[k]) * (es[k] - tr[k]) / (sg[k] * sg[k]);
+        ++n_spline[k];
+      }
+      if (!daily[d].fit.usable) continue;
+      const auto ed = flat(daily[d].fit.parameters);
+      for (int k = 0; k < 9; ++k) {
+        ss_daily[k] += (ed[k] - tr[k]) * (ed[k] - tr[k]);
+        ++n_daily[k];
+      }
+    }
+  }
+  const char* names[9] = {"b1", "b2", "b3", "S1", "S2", "S3", "u1", "u2", "u3"};
+  for (int k = 0; k < 9; ++k) {
+    const double rd = std::sqrt(ss_daily[k] / n_daily[k]), rs = std::sqrt(ss_spline[k] / n_spline[k]);
+    const double z = std::sqrt(ss_z[k] / n_spline[k]);
+    // The figures: at least 2× closer to the truth than the daily fits;
+    // the rms of the standardised error between 0.7 and 1.5 (10 seeds × 120 days).
+    EXPECT_LT(rs * 2.0, rd) << names[k] << ": spline rms " << rs << ", daily rms " << rd;
+    EXPECT_GT(z, 0.7) << names[k];
+    EXPECT_LT(z, 1.5) << names[k];
+    std::printf("%s: daily rms %.3g, spline rms %.3g (%.1fx), rms(error/sigma) %.2f\n", names[k], rd, rs, rd / rs, z);
+  }
+}
+
+TEST(ScalarSpline, TheJsonCarriesTheCurveAndItsSigma) {
+  const SmoothTruth truth;
+  const spline::PairColumns pairs = make_pairs(truth, 30, 10.0, 5);
+  const auto daily = daily_fits(pairs, 30);
+  const spline::ScalarSplineResult s = fit(pairs, 30, 7.0);
+  ASSERT_TRUE(s.usable) << s.reason;
+  const auto days = spline::spline_days(s, pairs, daily);
+  const nlohmann::json j = spline::spline_json(s, days, 7.0);
+  EXPECT_EQ(j.at("intervals").get<int>(), 4);  // 30 days / 7 → 4 intervals of 7.5 days
+  ASSERT_EQ(j.at("days").size(), 30u);
+  // Day records with the keys of a daily fit, readable by the same reader.
+  for (const auto& d : j.at("days")) {
+    const calib::DayRecord r = calib::read_day_record(d);
+    EXPECT_TRUE(r.usable);
+  }
+  const calib::ParametersByDay by_day = calib::parameters_by_day(j);
+  EXPECT_EQ(by_day.size(), 30u);
+  // Read back: the same parameters and σ at any time (JSON keeps 17 digits).
+  const spline::ScalarSplineResult back = spline::read_spline_json(j);
+  for (double t = s.grid.t0(); t < s.grid.t_end(); t += 37000.3) {
+    const calib::ScalarResult a = s.at(t), b = back.at(t);
+    const auto pa = flat(a.parameters), pb = flat(b.parameters), sa = flat(a.sigma), sb = flat(b.sigma);
+    for (int k = 0; k < 9; ++k) {
+      EXPECT_NEAR(pa[k], pb[k], 1e-12 * std::max(1.0, std::abs(pa[k])));
+      EXPECT_NEAR(sa[k], sb[k], 1e-9 * sa[k]);
+    }
+  }
+  // A knot interval without data is refused with the reason, not solved.
+  spline::PairColumns gap;
+  for (std::size_t i = 0; i < pairs.size(); ++i)
+    if (pairs.t(i) < dataset::day_start_tai(kDay0 + 10) || pairs.t(i) >= dataset::day_start_tai(kDay0 + 20))
+      gap.append(pairs.pair(i));
+  const spline::ScalarSplineResult g = fit(gap, 30, 5.0);
+  EXPECT_FALSE(g.usable);
+  EXPECT_NE(g.reason.find("too few"), std::string::npos) << g.reason;
+}
