@@ -40,6 +40,34 @@ TEST(CliScalarEuler, JsonOutputsOnASimulatedPass) {
   for (const char* k : {"mean", "slope_per_day", "std_about_trend"}) EXPECT_TRUE(cs["stability"]["offsets_nT"].contains(k)) << k;
   std::ofstream(dir / "scalar.json") << o1;
 
+  // The spline beside the daily fits: the same day records at 12:00 UTC, the curve with its covariance.
+  const auto [s4, o4] = run(bin + " calibrate-scalar --telemetry " + tm + " --preflight " + pf +
+                            " --spline-knots-days 1 --json --quiet");
+  ASSERT_EQ(s4, 0) << o4;
+  const json sp = json::parse(o4);
+  ASSERT_EQ(sp["days"].size(), 2u);
+  ASSERT_TRUE(sp.contains("spline"));
+  const json& spl = sp["spline"];
+  EXPECT_TRUE(spl["usable"].get<bool>()) << spl.value("reason", "");
+  EXPECT_EQ(spl["intervals"].get<int>(), 2);
+  EXPECT_EQ(spl["coefficients"].size(), 5u);  // intervals + 3
+  EXPECT_EQ(spl["knots_utc"].size(), 3u);
+  EXPECT_EQ(spl["covariance_blocks"].size(), 5u + 4u + 3u + 2u);  // coefficients at most three apart
+  ASSERT_EQ(spl["days"].size(), 2u);
+  for (std::size_t d = 0; d < 2; ++d) {
+    std::vector<std::string> kd, ks;
+    for (const auto& [k, v] : sp["days"][d].items()) kd.push_back(k);
+    for (const auto& [k, v] : spl["days"][d].items()) ks.push_back(k);
+    EXPECT_EQ(kd, ks) << "day " << d;
+    // The two estimates of the same day agree within their σ (5σ of the daily fit's).
+    for (const char* g : {"offsets_nT", "sensitivities", "nonorthogonality_deg"}) {
+      for (int i = 0; i < 3; ++i) {
+        const double a = sp["days"][d][g][i].get<double>(), b = spl["days"][d][g][i].get<double>();
+        EXPECT_LT(std::abs(a - b), 5.0 * sp["days"][d]["sigma"][g][i].get<double>()) << g << i;
+      }
+    }
+  }
+
   const auto [s2, o2] = run(bin + " estimate-euler --telemetry " + tm + " --preflight " + pf + " --indices " +
                             (dir / "indices").string() + " --scalar " + (dir / "scalar.json").string() +
                             " --select night --external dst --json");

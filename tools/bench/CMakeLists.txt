@@ -25,3 +25,6 @@ target_compile_definitions(bench-invert PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURC
 add_executable(bench-products bench_products.cpp)
 target_link_libraries(bench-products PRIVATE fgmcal::products fgmcal::calib fgmcal::sim fgmcal::warnings)
 target_compile_definitions(bench-products PRIVATE FGMCAL_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+
+add_executable(bench-spline bench_spline.cpp)
+target_link_libraries(bench-spline PRIVATE fgmcal::spline fgmcal::dataset fgmcal::warnings)

@@ -17,6 +17,6 @@ add_executable(fgmcal
   progress.cpp
   paths.cpp
 )
-target_link_libraries(fgmcal PRIVATE spdlog::spdlog fgmcal::report fgmcal::products fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
+target_link_libraries(fgmcal PRIVATE spdlog::spdlog fgmcal::report fgmcal::products fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::spline fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
 install(TARGETS fgmcal RUNTIME DESTINATION bin)
 add_dependencies(fgmcal fgmcal-ingest fgmcal-scalar fgmcal-euler fgmcal-products fgmcal-web)

@@ -7,6 +7,7 @@
 #include "commands.hpp"
 #include "progress.hpp"
 #include "fgmcal/calib/daily.hpp"
+#include "fgmcal/spline/scalar_spline.hpp"
 #include "fgmcal/store/store.hpp"
 
 namespace fgmcal::cli {
@@ -19,6 +20,7 @@ struct CalibrateArgs {
   std::string format = "table";
   double huber_k = 1.5;
   int threads = 0;
+  double spline_knots_days = 0.0;  ///< > 0: also the spline fit with knots this many days apart
 };
 
 std::string day_options(const calib::ScalarOptions& o) {
@@ -29,6 +31,64 @@ std::string day_options(const calib::ScalarOptions& o) {
 std::optional<double> date_arg(const std::string& s) {
   if (s.empty()) return std::nullopt;
   return time::TaiTime::parse_iso_utc(s).mjd2000_utc();
+}
+
+void print_csv(const std::vector<calib::DayResult>& days, const std::string& model, bool header) {
+  const std::string lead = model.empty() ? "" : model + ",";
+  if (header) {
+    std::printf("%sdate,usable,reason,n_used,n_rejected,n_unpaired,rms_nT,b1_nT,b2_nT,b3_nT,S1,S2,S3,u1_deg,u2_deg,u3_deg,"
+                "sigma_b1_nT,sigma_b2_nT,sigma_b3_nT,sigma_S1,sigma_S2,sigma_S3,sigma_u1_deg,sigma_u2_deg,sigma_u3_deg\n",
+                model.empty() ? "" : "model,");
+  }
+  for (const auto& r : days) {
+    const auto& f = r.fit;
+    if (!f.usable) {  // empty fields, never numbers, for an unusable fit
+      std::printf("%s%s,false,\"%s\",%zu,%zu,%zu,,,,,,,,,,,,,,,,,,,\n", lead.c_str(), r.date.c_str(), f.reason.c_str(),
+                  f.n_used, f.n_rejected, r.pairing.unpaired);
+      continue;
+    }
+    const auto& p = f.parameters;
+    const auto& e = f.sigma;
+    std::printf("%s%s,true,,%zu,%zu,%zu,%.6f,%.6f,%.6f,%.6f,%.10f,%.10f,%.10f,%.8f,%.8f,%.8f,%.6f,%.6f,%.6f,%.3e,%.3e,%.3e,"
+                "%.3e,%.3e,%.3e\n",
+                lead.c_str(), r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, f.rms_nT, p.offsets_nT[0],
+                p.offsets_nT[1], p.offsets_nT[2], p.sensitivities[0], p.sensitivities[1], p.sensitivities[2],
+                p.nonorthogonality_deg[0], p.nonorthogonality_deg[1], p.nonorthogonality_deg[2], e.offsets_nT[0],
+                e.offsets_nT[1], e.offsets_nT[2], e.sensitivities[0], e.sensitivities[1], e.sensitivities[2],
+                e.nonorthogonality_deg[0], e.nonorthogonality_deg[1], e.nonorthogonality_deg[2]);
+  }
+}
+
+// Two lines a day, within 100 columns: counts and offsets, then sensitivities and
+// angles; then the stability over the days.
+void print_table(const std::vector<calib::DayResult>& days, const calib::ScalarOptions& o, bool time_shift) {
+  std::printf("%-10s %7s %6s %6s %8s  %s\n%-10s %-37s  %s\n", "date", "used", "rej", "unpair", "rms [nT]",
+              "offsets b1 b2 b3 [nT]", "", "sensitivities S1 S2 S3", "non-orthogonality u1 u2 u3 [deg]");
+  for (const auto& r : days) {
+    const auto& f = r.fit;
+    const auto& p = f.parameters;
+    if (!f.usable) {  // an unusable fit is never shown as numbers
+      std::printf("%-10s %7zu %6zu %6zu %8s  %s", r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, "-",
+                  wrap("not usable: " + f.reason, 42, 42).c_str());
+      continue;
+    }
+    std::printf("%-10s %7zu %6zu %6zu %8.4f  %12.4f %12.4f %12.4f\n%-10s %12.9f %12.9f %12.9f  %10.5f %10.5f %10.5f\n",
+                r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, f.rms_nT, p.offsets_nT[0], p.offsets_nT[1],
+                p.offsets_nT[2], "", p.sensitivities[0], p.sensitivities[1], p.sensitivities[2],
+                p.nonorthogonality_deg[0], p.nonorthogonality_deg[1], p.nonorthogonality_deg[2]);
+    if (time_shift) std::printf("%-10s time shift %.5f ± %.5f s\n", "", p.time_shift_s, f.sigma.time_shift_s);
+  }
+  const nlohmann::json s = calib::stability_json(days, o);
+  if (s.value("n_days", 0) >= 3) {
+    std::printf("\nstability over %d usable days: mean, slope per day, std about trend\n", s["n_days"].get<int>());
+    for (const char* g : {"offsets_nT", "sensitivities", "nonorthogonality_deg"}) {
+      for (int i = 0; i < 3; ++i) {
+        std::printf("  %s[%d]: %.7g, %.3g ± %.2g /day, %.3g\n", g, i + 1, s[g]["mean"][i].get<double>(),
+                    s[g]["slope_per_day"][i].get<double>(), s[g]["slope_sigma_per_day"][i].get<double>(),
+                    s[g]["std_about_trend"][i].get<double>());
+      }
+    }
+  }
 }
 
 void run_calibrate(const CalibrateArgs& a) {
@@ -47,6 +107,29 @@ void run_calibrate(const CalibrateArgs& a) {
   o.threads = a.threads;
   const auto days = calib::calibrate_days(d, pre, o, lo.from_mjd2000, lo.to_mjd2000);
   bar.finish();
+  // The spline over the whole period: every pair of the days above, one problem.
+  std::optional<spline::ScalarSplineResult> curve;
+  std::vector<calib::DayResult> curve_days;
+  if (a.spline_knots_days > 0.0 && !days.empty()) {
+    spline::PairColumns cols(o.scalar);
+    std::size_t total = 0;
+    for (const auto& r : days) total += r.pairing.paired;
+    cols.reserve(total);
+    for (const auto& r : days) {
+      calib::PairingStats st;
+      const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
+      for (const auto& p : calib::pair_scalar(d, pre, t0, t1, o.scalar.hk_coupling, o.pairing, st)) cols.append(p);
+    }
+    spline::ScalarSplineOptions so;
+    so.scalar = o.scalar;
+    so.knot_spacing_days = a.spline_knots_days;
+    so.threads = a.threads;
+    curve = spline::calibrate_scalar_spline(cols, dataset::day_start_tai(days.front().day_mjd2000),
+                                            dataset::day_start_tai(days.back().day_mjd2000 + 1.0), so);
+    curve_days = spline::spline_days(*curve, cols, days);
+    if (!curve->usable)
+      std::fprintf(stderr, "fgmcal calibrate-scalar: the spline fit is not usable: %s\n", curve->reason.c_str());
+  }
   if (!a.db.empty()) {
     // Reprocessing writes into the pipeline's history: one record per day, replacing earlier ones.
     store::Store s(a.db);
@@ -71,60 +154,29 @@ void run_calibrate(const CalibrateArgs& a) {
     j["days"] = nlohmann::json::array();
     for (const auto& r : days) j["days"].push_back(calib::day_json(r, o.scalar));
     j["stability"] = calib::stability_json(days, o.scalar);
+    if (curve) {
+      j["spline"] = spline::spline_json(*curve, curve_days, a.spline_knots_days);
+      if (curve->usable) j["spline"]["stability"] = calib::stability_json(curve_days, o.scalar);
+    }
     std::printf("%s\n", j.dump(1).c_str());
     verdict();
     return;
   }
   if (a.format == "csv") {
-    std::printf("date,usable,reason,n_used,n_rejected,n_unpaired,rms_nT,b1_nT,b2_nT,b3_nT,S1,S2,S3,u1_deg,u2_deg,u3_deg,"
-                "sigma_b1_nT,sigma_b2_nT,sigma_b3_nT,sigma_S1,sigma_S2,sigma_S3,sigma_u1_deg,sigma_u2_deg,sigma_u3_deg\n");
-    for (const auto& r : days) {
-      const auto& f = r.fit;
-      if (!f.usable) {  // empty fields, never numbers, for an unusable fit
-        std::printf("%s,false,\"%s\",%zu,%zu,%zu,,,,,,,,,,,,,,,,,,,\n", r.date.c_str(), f.reason.c_str(), f.n_used,
-                    f.n_rejected, r.pairing.unpaired);
-        continue;
-      }
-      const auto& p = f.parameters;
-      const auto& e = f.sigma;
-      std::printf("%s,true,,%zu,%zu,%zu,%.6f,%.6f,%.6f,%.6f,%.10f,%.10f,%.10f,%.8f,%.8f,%.8f,%.6f,%.6f,%.6f,%.3e,%.3e,%.3e,%.3e,"
-                  "%.3e,%.3e\n",
-                  r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, f.rms_nT, p.offsets_nT[0], p.offsets_nT[1],
-                  p.offsets_nT[2], p.sensitivities[0], p.sensitivities[1], p.sensitivities[2], p.nonorthogonality_deg[0],
-                  p.nonorthogonality_deg[1], p.nonorthogonality_deg[2], e.offsets_nT[0], e.offsets_nT[1], e.offsets_nT[2],
-                  e.sensitivities[0], e.sensitivities[1], e.sensitivities[2], e.nonorthogonality_deg[0],
-                  e.nonorthogonality_deg[1], e.nonorthogonality_deg[2]);
-    }
+    // With the spline, its rows follow the daily ones; the first column says which.
+    print_csv(days, curve ? "daily" : "", true);
+    if (curve) print_csv(curve_days, "spline", false);
     verdict();
     return;
   }
-  // Two lines a day, within 100 columns: counts and offsets, then sensitivities and angles.
-  std::printf("%-10s %7s %6s %6s %8s  %s\n%-10s %-37s  %s\n", "date", "used", "rej", "unpair", "rms [nT]",
-              "offsets b1 b2 b3 [nT]", "", "sensitivities S1 S2 S3", "non-orthogonality u1 u2 u3 [deg]");
-  for (const auto& r : days) {
-    const auto& f = r.fit;
-    const auto& p = f.parameters;
-    if (!f.usable) {  // an unusable fit is never shown as numbers
-      std::printf("%-10s %7zu %6zu %6zu %8s  %s", r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, "-",
-                  wrap("not usable: " + f.reason, 42, 42).c_str());
-      continue;
-    }
-    std::printf("%-10s %7zu %6zu %6zu %8.4f  %12.4f %12.4f %12.4f\n%-10s %12.9f %12.9f %12.9f  %10.5f %10.5f %10.5f\n",
-                r.date.c_str(), f.n_used, f.n_rejected, r.pairing.unpaired, f.rms_nT, p.offsets_nT[0], p.offsets_nT[1],
-                p.offsets_nT[2], "", p.sensitivities[0], p.sensitivities[1], p.sensitivities[2],
-                p.nonorthogonality_deg[0], p.nonorthogonality_deg[1], p.nonorthogonality_deg[2]);
-    if (a.time_shift) std::printf("%-10s time shift %.5f ± %.5f s\n", "", p.time_shift_s, f.sigma.time_shift_s);
-  }
-  const nlohmann::json s = calib::stability_json(days, o.scalar);
-  if (s.value("n_days", 0) >= 3) {
-    std::printf("\nstability over %d usable days: mean, slope per day, std about trend\n", s["n_days"].get<int>());
-    for (const char* g : {"offsets_nT", "sensitivities", "nonorthogonality_deg"}) {
-      for (int i = 0; i < 3; ++i) {
-        std::printf("  %s[%d]: %.7g, %.3g ± %.2g /day, %.3g\n", g, i + 1, s[g]["mean"][i].get<double>(),
-                    s[g]["slope_per_day"][i].get<double>(), s[g]["slope_sigma_per_day"][i].get<double>(),
-                    s[g]["std_about_trend"][i].get<double>());
-      }
-    }
+  print_table(days, o.scalar, a.time_shift);
+  if (curve) {
+    char fit[160];
+    std::snprintf(fit, sizeof fit, "rms %.4f nT over %zu pairs", curve->rms_nT, curve->n_used);
+    const std::string status = curve->usable ? std::string(fit) : "not usable: " + curve->reason;
+    std::printf("\nspline, knots %.2f days apart (%d intervals), at 12:00 UTC of each day: %s\n",
+                curve->grid.spacing() / 86400.0, curve->grid.intervals(), status.c_str());
+    if (curve->usable) print_table(curve_days, o.scalar, a.time_shift);
   }
   verdict();
 }
@@ -149,6 +201,10 @@ void register_calibrate_scalar(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--db", a->db, "Also store the daily results in this pipeline database");
   sub->add_flag("--quiet", a->quiet, "No progress bar or progress log lines");
+  sub->add_option("--spline-knots-days", a->spline_knots_days,
+                  "Also fit every parameter as a cubic B-spline in time, knots about this many days apart, from all "
+                  "pairs of the period in one robust problem (reported beside the daily fits)")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--threads", a->threads, "Days in parallel (0: every core); the results do not depend on it")
       ->capture_default_str()
       ->check(CLI::Range(0, 256));
