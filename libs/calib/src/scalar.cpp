@@ -57,8 +57,8 @@ Eigen::VectorXd ScalarModel::initial() const {
   return x;
 }
 
-ScalarModel::Prepared ScalarModel::prepare(const Eigen::VectorXd& x) const {
-  Prepared q{x.data(), std::sin(x[6]), std::cos(x[6]), std::sin(x[7]), std::cos(x[7]), std::sin(x[8]), std::cos(x[8]), 0.0};
+ScalarModel::Prepared ScalarModel::prepare(const double* x) const {
+  Prepared q{x, std::sin(x[6]), std::cos(x[6]), std::sin(x[7]), std::cos(x[7]), std::sin(x[8]), std::cos(x[8]), 0.0};
   q.w = std::sqrt(1.0 - q.s2 * q.s2 - q.s3 * q.s3);
   return q;
 }

@@ -1,22 +1,15 @@
-// The scalar calibration as B-splines in time, solved with Ceres (see
-// scalar_spline.hpp for the formulation). The only translation unit of the
-// scalar spline that includes Ceres.
+// The scalar calibration as B-splines in time (see scalar_spline.hpp); the
+// fit itself is fit_spline (fit.hpp).
 #include "fgmcal/spline/scalar_spline.hpp"
-
-#include <ceres/ceres.h>
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <chrono>
 #include <cmath>
-#include <mutex>
 #include <stdexcept>
 
 #include "fgmcal/core/frames.hpp"
-#include "fgmcal/core/parallel.hpp"
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/dataset/dataset.hpp"
-#include "fgmcal/robust/huber.hpp"
 
 namespace fgmcal::spline {
 namespace {
@@ -55,109 +48,29 @@ calib::ScalarPair PairColumns::pair(std::size_t i) const {
 
 namespace {
 
-bool finite_pair(const calib::ScalarPair& p) {
-  bool ok = std::isfinite(p.t) && std::isfinite(p.b_cdsm_nT) && p.b_cdsm_nT > 0.0 && std::isfinite(p.db_cdsm_dt) &&
-            std::isfinite(p.dt_sensor_degC);
-  for (double f : p.f_nT) ok = ok && std::isfinite(f);
-  for (double h : p.hk) ok = ok && std::isfinite(h);
-  return ok;
-}
-
-// What every chunk shares: the data, the model, the grid and the current scale.
-struct Shared {
-  const PairColumns* pairs = nullptr;
-  const calib::ScalarModel* model = nullptr;
-  const UniformCubic* grid = nullptr;
-  const std::vector<std::uint8_t>* rejected = nullptr;
-  double sigma = 1.0, k = 1.5;
-};
-
-// Parameters at a pair's time from the four coefficient blocks in force.
-inline void blend(const BasisAt& b, const double* const* blocks, int p, Eigen::VectorXd& x) {
-  for (int j = 0; j < p; ++j)
-    x[j] = b.w[0] * blocks[0][j] + b.w[1] * blocks[1][j] + b.w[2] * blocks[2][j] + b.w[3] * blocks[3][j];
-}
-
-// One chunk of pairs [i0, i1) of one knot interval: the compressed Huber residual.
-class ChunkCost final : public ceres::CostFunction {
+// The scalar model over pair columns: one residual per pair.
+class ScalarSplineModel final : public SplineModel {
  public:
-  ChunkCost(const Shared* s, std::size_t i0, std::size_t i1) : s_(s), i0_(i0), i1_(i1) {
-    const int p = s->model->size();
-    set_num_residuals(4 * p + 1);
-    for (int k = 0; k < 4; ++k) mutable_parameter_block_sizes()->push_back(p);
+  ScalarSplineModel(const PairColumns& pairs, const calib::ScalarModel& m) : pairs_(pairs), m_(m) {}
+  [[nodiscard]] int parameters() const override { return m_.size(); }
+  [[nodiscard]] int components() const override { return 1; }
+  [[nodiscard]] std::size_t size() const override { return pairs_.size(); }
+  [[nodiscard]] double time(std::size_t i) const override { return pairs_.t(i); }
+  [[nodiscard]] bool valid(std::size_t i) const override {
+    const calib::ScalarPair p = pairs_.pair(i);
+    bool ok = std::isfinite(p.t) && std::isfinite(p.b_cdsm_nT) && p.b_cdsm_nT > 0.0 && std::isfinite(p.db_cdsm_dt) &&
+              std::isfinite(p.dt_sensor_degC);
+    for (double f : p.f_nT) ok = ok && std::isfinite(f);
+    for (double h : p.hk) ok = ok && std::isfinite(h);
+    return ok;
   }
-
-  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
-    const int p = s_->model->size(), q = 4 * p;
-    const double sigma = s_->sigma, k = s_->k;
-    const bool jac = jacobians != nullptr;
-    Eigen::VectorXd x(p), g(p), v = Eigen::VectorXd::Zero(q);
-    Eigen::MatrixXd N, U;
-    constexpr int kRows = 64;
-    if (jac) {
-      N.setZero(q, q);
-      U.resize(q, kRows);
-    }
-    int filled = 0;
-    double cost2 = 0.0;
-    for (std::size_t i = i0_; i < i1_; ++i) {
-      if ((*s_->rejected)[i] != 0) continue;
-      const calib::ScalarPair pr = s_->pairs->pair(i);
-      const BasisAt b = s_->grid->at(pr.t);
-      blend(b, parameters, p, x);
-      const calib::ScalarModel::Prepared prep = s_->model->prepare(x);
-      const double u = s_->model->residual(prep, pr, jac ? g.data() : nullptr) / sigma;
-      const double au = std::abs(u);
-      const bool inside = au <= k;
-      cost2 += inside ? u * u : 2.0 * k * au - k * k;
-      if (!jac) continue;
-      const double w = inside ? 1.0 : k / au;
-      const double sw = std::sqrt(w) / sigma;
-      for (int c = 0; c < 4; ++c) {
-        U.col(filled).segment(c * p, p) = (sw * b.w[c]) * g;
-        v.segment(c * p, p) += (w * u / sigma * b.w[c]) * g;
-      }
-      if (++filled == kRows) {
-        N.selfadjointView<Eigen::Lower>().rankUpdate(U);
-        filled = 0;
-      }
-    }
-    if (!jac) {
-      if (residuals) {
-        std::fill(residuals, residuals + q, 0.0);
-        residuals[q] = std::sqrt(cost2);
-      }
-      return true;
-    }
-    if (filled > 0) N.selfadjointView<Eigen::Lower>().rankUpdate(U.leftCols(filled));
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(N);
-    if (es.info() != Eigen::Success) return false;
-    const Eigen::VectorXd& lam = es.eigenvalues();
-    const Eigen::MatrixXd& V = es.eigenvectors();
-    const double tol = std::max(lam.maxCoeff(), 0.0) * 1e-13;
-    Eigen::VectorXd e = Eigen::VectorXd::Zero(q);
-    Eigen::MatrixXd Jc = Eigen::MatrixXd::Zero(q + 1, q);  // row-major is what Ceres wants; copied below
-    for (int r = 0; r < q; ++r) {
-      if (!(lam[r] > tol)) continue;
-      const double sl = std::sqrt(lam[r]);
-      e[r] = V.col(r).dot(v) / sl;
-      Jc.row(r) = sl * V.col(r).transpose();
-    }
-    if (residuals) {
-      for (int r = 0; r < q; ++r) residuals[r] = e[r];
-      residuals[q] = std::sqrt(std::max(0.0, cost2 - e.squaredNorm()));
-    }
-    for (int c = 0; c < 4; ++c) {
-      if (!jacobians[c]) continue;
-      for (int r = 0; r <= q; ++r)
-        for (int j = 0; j < p; ++j) jacobians[c][r * p + j] = Jc(r, c * p + j);
-    }
-    return true;
+  void evaluate(std::size_t i, const double* x, double* r, double* J) const override {
+    *r = m_.residual(m_.prepare(x), pairs_.pair(i), J);
   }
 
  private:
-  const Shared* s_;
-  std::size_t i0_, i1_;
+  const PairColumns& pairs_;
+  const calib::ScalarModel& m_;
 };
 
 }  // namespace
@@ -205,218 +118,42 @@ calib::ScalarResult ScalarSplineResult::at(double t) const {
 
 ScalarSplineResult calibrate_scalar_spline(const PairColumns& pairs, double t_begin, double t_end,
                                            const ScalarSplineOptions& o) {
-  const auto started = std::chrono::steady_clock::now();
   ScalarSplineResult res;
   res.options = pairs.options();
   const calib::ScalarModel model(res.options);
-  const int p = model.size();
   res.names = model.names();
-  res.grid = UniformCubic::over(t_begin, t_end, o.knot_spacing_days * 86400.0);
-  const UniformCubic& grid = res.grid;
-  const int ncoef = grid.coefficients(), nint = grid.intervals();
-  const std::size_t n = pairs.size();
-  res.n_pairs = n;
-  res.coefficients.resize(ncoef, p);
-  res.rejected.assign(n, 0);
-  res.residual_nT.assign(n, std::nanf(""));
-  auto unusable = [&](std::string why) {
-    res.usable = false;
-    res.reason = std::move(why);
-    res.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-    return res;
-  };
-
-  // Non-finite pairs and pairs outside the period are out before anything else.
-  std::vector<std::size_t> per_interval(static_cast<std::size_t>(nint), 0);
-  for (std::size_t i = 0; i < n; ++i) {
-    const calib::ScalarPair pr = pairs.pair(i);
-    if (!finite_pair(pr) || pr.t < t_begin || pr.t >= t_end) {
-      res.rejected[i] = 1;
-      ++res.n_rejected_nonfinite;
-    } else {
-      ++per_interval[static_cast<std::size_t>(grid.interval(pr.t))];
-    }
-  }
-  for (int i = 0; i < nint; ++i) {
-    if (per_interval[static_cast<std::size_t>(i)] < o.min_pairs_per_interval) {
-      return unusable("knot interval " + std::to_string(i) + " (from " + dataset::utc_date(grid.knot(i)) + ") holds " +
-                      std::to_string(per_interval[static_cast<std::size_t>(i)]) +
-                      " pairs: too few to determine its coefficients (choose larger knot spacing)");
-    }
-  }
-
-  // Chunks: consecutive pairs of one interval, at most chunk_pairs each.
-  std::vector<std::pair<std::size_t, std::size_t>> chunks;
-  {
-    std::size_t i = 0;
-    while (i < n) {
-      const int iv = grid.interval(pairs.t(i));
-      std::size_t j = i;
-      while (j < n && j - i < o.chunk_pairs && grid.interval(pairs.t(j)) == iv) ++j;
-      chunks.emplace_back(i, j);
-      i = j;
-    }
-  }
-
-  // Start: every coefficient at the nominal parameters (a constant spline).
-  const Eigen::VectorXd x0 = model.initial();
-  for (int c = 0; c < ncoef; ++c) res.coefficients.row(c) = x0.transpose();
-  std::vector<Eigen::VectorXd> blocks(static_cast<std::size_t>(ncoef), x0);
-
-  // Residuals of the used pairs at the current coefficients (for the scale).
-  std::vector<double> r_used;
-  auto residual_pass = [&]() {
-    parallel::for_each_index(chunks.size(), o.threads, [&](std::size_t ci) {
-      Eigen::VectorXd x(p);
-      for (std::size_t i = chunks[ci].first; i < chunks[ci].second; ++i) {
-        if (res.rejected[i] == 1) continue;
-        const calib::ScalarPair pr = pairs.pair(i);
-        const BasisAt b = grid.at(pr.t);
-        const double* bl[4] = {blocks[b.first].data(), blocks[b.first + 1].data(), blocks[b.first + 2].data(),
-                               blocks[b.first + 3].data()};
-        blend(b, bl, p, x);
-        res.residual_nT[i] = static_cast<float>(model.residual(model.prepare(x), pr, nullptr));
-      }
-    });
-    r_used.clear();
-    for (std::size_t i = 0; i < n; ++i)
-      if (res.rejected[i] == 0) r_used.push_back(res.residual_nT[i]);
-  };
-  std::vector<double> scratch;
-  residual_pass();
-  if (r_used.size() < std::max<std::size_t>(o.scalar.min_pairs, static_cast<std::size_t>(10 * p * ncoef)))
-    return unusable("too few pairs (" + std::to_string(r_used.size()) + ")");
-  Shared sh;
-  sh.pairs = &pairs;
-  sh.model = &model;
-  sh.grid = &grid;
-  sh.rejected = &res.rejected;
-  sh.k = o.scalar.huber_k;
-  sh.sigma = std::max(robust::mad_sigma(r_used, scratch), 1e-6);
-
-  ceres::Problem::Options po;
-  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
-  ceres::Problem problem(po);
-  for (auto& bl : blocks) problem.AddParameterBlock(bl.data(), p);
-  for (const auto& [i0, i1] : chunks) {
-    const int first = grid.interval(pairs.t(i0));
-    problem.AddResidualBlock(new ChunkCost(&sh, i0, i1), nullptr, blocks[first].data(), blocks[first + 1].data(),
-                             blocks[first + 2].data(), blocks[first + 3].data());
-  }
-  ceres::Solver::Options so;
-  so.minimizer_type = ceres::TRUST_REGION;
-  so.trust_region_strategy_type = ceres::LEVENBERG_MARQUARDT;
-  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
-  so.sparse_linear_algebra_library_type = ceres::SUITE_SPARSE;
-  so.num_threads = static_cast<int>(parallel::thread_count(o.threads, chunks.size()));
-  so.max_num_iterations = o.max_solver_iterations;
-  so.function_tolerance = 1e-12;
-  so.parameter_tolerance = 1e-12;
-  so.gradient_tolerance = 1e-14;
-  so.logging_type = ceres::SILENT;
-  so.minimizer_progress_to_stdout = false;
-
-  bool solver_ok = true;
-  for (int outer = 0; outer < o.max_outer; ++outer) {
-    ceres::Solver::Summary summary;
-    ceres::Solve(so, &problem, &summary);
-    ++res.outer_iterations;
-    res.solver_iterations += static_cast<int>(summary.iterations.size());
-    if (!summary.IsSolutionUsable()) {
-      solver_ok = false;
-      res.reason = "solver: " + summary.message;
-      break;
-    }
-    residual_pass();
-    double s_new = std::max(robust::mad_sigma(r_used, scratch), 1e-6);
-    if (outer == 0) {
-      // Gross outliers out (residuals about their median), then the scale again.
-      scratch.assign(r_used.begin(), r_used.end());
-      const double med = robust::median_inplace(scratch);
-      for (std::size_t i = 0; i < n; ++i) {
-        if (res.rejected[i] == 0 && std::abs(res.residual_nT[i] - med) > o.scalar.gross_sigma * s_new) {
-          res.rejected[i] = 2;
-          ++res.n_rejected_outliers;
-        }
-      }
-      residual_pass();
-      s_new = std::max(robust::mad_sigma(r_used, scratch), 1e-6);
-    }
-    const bool settled = outer > 0 && std::abs(s_new / sh.sigma - 1.0) < 1e-3;
-    sh.sigma = s_new;
-    if (settled && summary.termination_type == ceres::CONVERGENCE) {
-      res.converged = true;
-      break;
-    }
-  }
-  for (int c = 0; c < ncoef; ++c) res.coefficients.row(c) = blocks[static_cast<std::size_t>(c)].transpose();
-  if (!solver_ok) return unusable(res.reason);
-
-  // Statistics and the sandwich covariance at the solution, threshold c = k·σ.
-  const double sigma = sh.sigma, hc = o.scalar.huber_k * sigma;
-  res.robust_sigma_nT = sigma;
-  const int q = p * ncoef;
-  Eigen::MatrixXd A = Eigen::MatrixXd::Zero(q, q), Ap = A, B = A;
-  std::mutex m;
-  double ss = 0.0;
-  std::size_t used = 0, down = 0;
-  parallel::for_each_index(chunks.size(), o.threads, [&](std::size_t ci) {
-    const auto [i0, i1] = chunks[ci];
-    const int first = grid.interval(pairs.t(i0));
-    Eigen::MatrixXd la = Eigen::MatrixXd::Zero(4 * p, 4 * p), lap = la, lb = la;
-    Eigen::VectorXd x(p), g(p), a(4 * p);
-    double lss = 0.0;
-    std::size_t lused = 0, ldown = 0;
-    const double* bl[4] = {blocks[first].data(), blocks[first + 1].data(), blocks[first + 2].data(),
-                           blocks[first + 3].data()};
-    for (std::size_t i = i0; i < i1; ++i) {
-      if (res.rejected[i] != 0) continue;
-      const calib::ScalarPair pr = pairs.pair(i);
-      const BasisAt b = grid.at(pr.t);
-      blend(b, bl, p, x);
-      const double r = model.residual(model.prepare(x), pr, g.data());
-      for (int c = 0; c < 4; ++c) a.segment(c * p, p) = b.w[c] * g;
-      const bool inside = std::abs(r) <= hc;
-      const double w = inside ? 1.0 : hc / std::abs(r);
-      la.selfadjointView<Eigen::Lower>().rankUpdate(a, w);
-      if (inside) lap.selfadjointView<Eigen::Lower>().rankUpdate(a, 1.0);
-      lb.selfadjointView<Eigen::Lower>().rankUpdate(a, inside ? r * r : hc * hc);
-      lss += r * r;
-      ++lused;
-      ldown += !inside;
-    }
-    std::lock_guard<std::mutex> lock(m);
-    A.block(first * p, first * p, 4 * p, 4 * p) += la.selfadjointView<Eigen::Lower>().toDenseMatrix();
-    Ap.block(first * p, first * p, 4 * p, 4 * p) += lap.selfadjointView<Eigen::Lower>().toDenseMatrix();
-    B.block(first * p, first * p, 4 * p, 4 * p) += lb.selfadjointView<Eigen::Lower>().toDenseMatrix();
-    ss += lss;
-    used += lused;
-    down += ldown;
-  });
-  res.n_used = used;
-  res.n_downweighted = down;
-  res.rms_nT = std::sqrt(ss / static_cast<double>(std::max<std::size_t>(used, 1)));
-  {
-    const Eigen::VectorXd d = A.diagonal().cwiseSqrt().cwiseInverse();
-    const Eigen::MatrixXd As = d.asDiagonal() * A * d.asDiagonal();
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(As, Eigen::EigenvaluesOnly);
-    const double lmin = es.eigenvalues().minCoeff(), lmax = es.eigenvalues().maxCoeff();
-    res.condition = lmin > 0.0 ? lmax / lmin : std::numeric_limits<double>::infinity();
-  }
-  const Eigen::LDLT<Eigen::MatrixXd> ldlt(Ap);
-  const Eigen::MatrixXd Ai = ldlt.solve(Eigen::MatrixXd::Identity(q, q));
-  const double mu = static_cast<double>(used);
-  res.covariance = (mu / (mu - q)) * Ai * B * Ai;
-  res.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
-
-  if (!res.coefficients.allFinite() || !res.covariance.allFinite()) return unusable("non-finite solution");
-  if (!res.converged) {
-    return unusable("did not converge in " + std::to_string(o.max_outer) + " robust-scale iterations");
-  }
-  if (res.condition > o.scalar.max_condition) {
-    return unusable("ill-conditioned (condition " + std::to_string(res.condition) + "): poor attitude coverage");
-  }
-  res.usable = true;
+  SplineFitOptions fo;
+  fo.huber_k = o.scalar.huber_k;
+  fo.gross_sigma = o.scalar.gross_sigma;
+  fo.threads = o.threads;
+  fo.max_outer = o.max_outer;
+  fo.max_solver_iterations = o.max_solver_iterations;
+  fo.chunk_items = o.chunk_pairs;
+  fo.min_items_per_interval = o.min_pairs_per_interval;
+  fo.min_items = o.scalar.min_pairs;
+  fo.max_condition = o.scalar.max_condition;
+  fo.initial = model.initial();  // nominal: the pre-flight file has done the rest
+  const ScalarSplineModel sm(pairs, model);
+  SplineFit f = fit_spline(sm, UniformCubic::over(t_begin, t_end, o.knot_spacing_days * 86400.0), fo);
+  res.grid = f.grid;
+  res.coefficients = std::move(f.coefficients);
+  res.covariance = std::move(f.covariance);
+  res.usable = f.usable;
+  res.converged = f.converged;
+  res.reason = f.reason;
+  res.outer_iterations = f.outer_iterations;
+  res.solver_iterations = f.solver_iterations;
+  res.n_pairs = f.n_items;
+  res.n_used = f.n_used;
+  res.n_rejected_nonfinite = f.n_rejected_invalid;
+  res.n_rejected_outliers = f.n_rejected_outliers;
+  res.n_downweighted = f.n_downweighted;
+  res.rms_nT = f.rms;
+  res.robust_sigma_nT = f.robust_sigma;
+  res.condition = f.condition;
+  res.solve_seconds = f.solve_seconds;
+  res.residual_nT = std::move(f.residual);
+  res.rejected = std::move(f.rejected);
   return res;
 }
 

@@ -95,7 +95,8 @@ class ScalarModel {
     const double* x;
     double s1, c1, s2, c2, s3, c3, w;
   };
-  [[nodiscard]] Prepared prepare(const Eigen::VectorXd& x) const;
+  [[nodiscard]] Prepared prepare(const double* x) const;
+  [[nodiscard]] Prepared prepare(const Eigen::VectorXd& x) const { return prepare(x.data()); }
   double residual(const Prepared& q, const ScalarPair& p, double* jacobian_row) const;
   double residual(const Eigen::VectorXd& x, const ScalarPair& p, double* jacobian_row) const {
     return residual(prepare(x), p, jacobian_row);

@@ -3,34 +3,10 @@
 // is a uniform cubic B-spline in time (bspline.hpp) with knots about K days
 // apart, estimated from every FGM–CDSM pair of a period in one Huber-robust
 // least-squares problem solved with Ceres.
-//
-// Formulation (what makes 17 M pairs fit in memory and in a minute):
-//  * parameter blocks: the spline coefficients, one block of the model's p
-//    parameters per coefficient; a pair at time t touches the four blocks of
-//    its knot interval, x(t) = Σ_k B_k(t) c_{i+k};
-//  * residual blocks: chunks of up to `chunk_pairs` consecutive pairs of one
-//    knot interval. A chunk's cost is its Huber loss Σ ρ(r/σ) (threshold k),
-//    and it hands Ceres an equivalent compressed residual instead of one
-//    residual per pair: with a = ∂(r/σ)/∂c (4p values, the Kronecker product
-//    of the basis weights and the model's analytic Jacobian), w the Huber
-//    weight and ψ = w·r/σ, the chunk's N = Σ w a aᵀ = V Λ Vᵀ and g = Σ ψ a,
-//    the 4p + 1 residuals are e = Λ^{-1/2} Vᵀ g with Jacobian Λ^{1/2} Vᵀ
-//    (directions with λ ≈ 0 give zero rows), and one more residual
-//    √(2 Σ ρ − |e|²) with a zero Jacobian row. Then ½|e|² is exactly the
-//    chunk's Huber cost, Jᵀe is exactly its gradient and JᵀJ = N is the
-//    iteratively reweighted Gauss–Newton matrix: Ceres' Levenberg–Marquardt
-//    iterations are those of the full problem, with a Jacobian of
-//    (4p + 1) × 4p per chunk instead of one row per pair;
-//  * linear solver: sparse normal Cholesky (each chunk couples four
-//    neighbouring blocks, so the normal matrix is block-banded);
-//  * robust scale: σ = MAD of the residuals, re-estimated between outer
-//    solves until it changes by less than 0.1 %; gross outliers (beyond
-//    `gross_sigma` σ of the median) are rejected after the first solve.
-// Covariance: the Huber sandwich m/(m − q)·A'⁻¹ B A'⁻¹ of all q spline
-// coefficients (A' = Σ ψ'(r) aaᵀ, B = Σ ψ(r)² aaᵀ, a = ∂r/∂c), the same
-// estimator as the daily fit (robust/huber.hpp), accumulated at the solution.
-// The parameters and their σ at any time follow from the coefficients and
-// the covariance blocks of the four coefficients in force.
+// The fit, its formulation for Ceres and its covariance (the Huber sandwich
+// of all coefficients) are fit_spline's (fit.hpp); one residual per pair. The
+// parameters and their σ at any time follow from the coefficients and the
+// covariance blocks of the four coefficients in force.
 #pragma once
 
 #include <Eigen/Core>
@@ -42,6 +18,7 @@
 #include "fgmcal/calib/daily.hpp"
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/spline/bspline.hpp"
+#include "fgmcal/spline/fit.hpp"
 
 namespace fgmcal::spline {
 
