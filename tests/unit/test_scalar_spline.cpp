@@ -169,8 +169,8 @@ TEST(ScalarSpline, CloserToASmoothTruthThanDailyFitsWithHonestSigma) {
     const spline::PairColumns pairs = make_pairs(truth, kDays, 10.0, seed);
     const auto daily = daily_fits(pairs, kDays);
     const spline::ScalarSplineResult s = fit(pairs, kDays, 10.0);
-    ASSERT_TRUE(s.usable) << s.reason;
-    EXPECT_EQ(s.n_used + s.n_rejected_outliers, pairs.size());
+    ASSERT_TRUE(s.fit.usable) << s.fit.reason;
+    EXPECT_EQ(s.fit.n_used + s.fit.n_rejected_outliers, pairs.size());
     const auto days = spline::spline_days(s, pairs, daily);
     ASSERT_EQ(days.size(), daily.size());
     for (std::size_t d = 0; d < days.size(); ++d) {
@@ -207,7 +207,7 @@ TEST(ScalarSpline, TheJsonCarriesTheCurveAndItsSigma) {
   const spline::PairColumns pairs = make_pairs(truth, 30, 10.0, 5);
   const auto daily = daily_fits(pairs, 30);
   const spline::ScalarSplineResult s = fit(pairs, 30, 7.0);
-  ASSERT_TRUE(s.usable) << s.reason;
+  ASSERT_TRUE(s.fit.usable) << s.fit.reason;
   const auto days = spline::spline_days(s, pairs, daily);
   const nlohmann::json j = spline::spline_json(s, days, 7.0);
   EXPECT_EQ(j.at("intervals").get<int>(), 4);  // 30 days / 7 → 4 intervals of 7.5 days
@@ -221,7 +221,7 @@ TEST(ScalarSpline, TheJsonCarriesTheCurveAndItsSigma) {
   EXPECT_EQ(by_day.size(), 30u);
   // Read back: the same parameters and σ at any time (JSON keeps 17 digits).
   const spline::ScalarSplineResult back = spline::read_spline_json(j);
-  for (double t = s.grid.t0(); t < s.grid.t_end(); t += 37000.3) {
+  for (double t = s.fit.grid.t0(); t < s.fit.grid.t_end(); t += 37000.3) {
     const calib::ScalarResult a = s.at(t), b = back.at(t);
     const auto pa = flat(a.parameters), pb = flat(b.parameters), sa = flat(a.sigma), sb = flat(b.sigma);
     for (int k = 0; k < 9; ++k) {
@@ -235,6 +235,6 @@ TEST(ScalarSpline, TheJsonCarriesTheCurveAndItsSigma) {
     if (pairs.t(i) < dataset::day_start_tai(kDay0 + 10) || pairs.t(i) >= dataset::day_start_tai(kDay0 + 20))
       gap.append(pairs.pair(i));
   const spline::ScalarSplineResult g = fit(gap, 30, 5.0);
-  EXPECT_FALSE(g.usable);
-  EXPECT_NE(g.reason.find("too few"), std::string::npos) << g.reason;
+  EXPECT_FALSE(g.fit.usable);
+  EXPECT_NE(g.fit.reason.find("too few"), std::string::npos) << g.fit.reason;
 }

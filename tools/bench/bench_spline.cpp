@@ -46,13 +46,13 @@ int main(int argc, char** argv) {
   spline::ScalarSplineOptions o;
   o.knot_spacing_days = knots;
   const auto a = std::chrono::steady_clock::now();
-  const auto r = spline::calibrate_scalar_spline(pairs, t0, t0 + days * 86400.0, o);
+  const auto r = spline::calibrate_scalar_spline(pairs, t0, t0 + days * 86400.0, o).fit;
   const double sec = std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
   rusage ru{};
   getrusage(RUSAGE_SELF, &ru);
   std::printf("spline scalar calibration: %d days, %zu pairs, knots %.2f days apart (%d intervals): %.1f s, "
               "%d robust-scale solves, %d solver iterations, rms %.4f nT, peak memory %.0f MB, %s\n",
               days, pairs.size(), r.grid.spacing() / 86400.0, r.grid.intervals(), sec, r.outer_iterations,
-              r.solver_iterations, r.rms_nT, ru.ru_maxrss / 1024.0, r.usable ? "usable" : r.reason.c_str());
+              r.solver_iterations, r.rms, ru.ru_maxrss / 1024.0, r.usable ? "usable" : r.reason.c_str());
   return r.usable ? 0 : 1;
 }

@@ -127,8 +127,8 @@ void run_calibrate(const CalibrateArgs& a) {
     curve = spline::calibrate_scalar_spline(cols, dataset::day_start_tai(days.front().day_mjd2000),
                                             dataset::day_start_tai(days.back().day_mjd2000 + 1.0), so);
     curve_days = spline::spline_days(*curve, cols, days);
-    if (!curve->usable)
-      std::fprintf(stderr, "fgmcal calibrate-scalar: the spline fit is not usable: %s\n", curve->reason.c_str());
+    if (!curve->fit.usable)
+      std::fprintf(stderr, "fgmcal calibrate-scalar: the spline fit is not usable: %s\n", curve->fit.reason.c_str());
   }
   if (!a.db.empty()) {
     // Reprocessing writes into the pipeline's history: one record per day, replacing earlier ones.
@@ -156,7 +156,7 @@ void run_calibrate(const CalibrateArgs& a) {
     j["stability"] = calib::stability_json(days, o.scalar);
     if (curve) {
       j["spline"] = spline::spline_json(*curve, curve_days, a.spline_knots_days);
-      if (curve->usable) j["spline"]["stability"] = calib::stability_json(curve_days, o.scalar);
+      if (curve->fit.usable) j["spline"]["stability"] = calib::stability_json(curve_days, o.scalar);
     }
     std::printf("%s\n", j.dump(1).c_str());
     verdict();
@@ -172,11 +172,11 @@ void run_calibrate(const CalibrateArgs& a) {
   print_table(days, o.scalar, a.time_shift);
   if (curve) {
     char fit[160];
-    std::snprintf(fit, sizeof fit, "rms %.4f nT over %zu pairs", curve->rms_nT, curve->n_used);
-    const std::string status = curve->usable ? std::string(fit) : "not usable: " + curve->reason;
+    std::snprintf(fit, sizeof fit, "rms %.4f nT over %zu pairs", curve->fit.rms, curve->fit.n_used);
+    const std::string status = curve->fit.usable ? std::string(fit) : "not usable: " + curve->fit.reason;
     std::printf("\nspline, knots %.2f days apart (%d intervals), at 12:00 UTC of each day: %s\n",
-                curve->grid.spacing() / 86400.0, curve->grid.intervals(), status.c_str());
-    if (curve->usable) print_table(curve_days, o.scalar, a.time_shift);
+                curve->fit.grid.spacing() / 86400.0, curve->fit.grid.intervals(), status.c_str());
+    if (curve->fit.usable) print_table(curve_days, o.scalar, a.time_shift);
   }
   verdict();
 }

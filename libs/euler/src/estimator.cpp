@@ -17,8 +17,8 @@ constexpr double kA = geomag::kReferenceRadiusKm * 1e3;
 
 double robust_sigma(const std::vector<double>& r) { return std::max(robust::mad_sigma(r), 1e-9); }
 
-// Columns of the external-field design in the ITRF: uniform degree-1 field
-// (q10, q11, s11) and its Dst-driven counterpart with induction.
+}  // namespace
+
 Eigen::Matrix<double, 3, 6> external_design(double dst, const Vec3& r, double q1) {
   Eigen::Matrix<double, 3, 6> G;
   const Vec3 ez = Vec3::UnitZ(), ex = Vec3::UnitX(), ey = Vec3::UnitY();
@@ -34,8 +34,6 @@ Eigen::Matrix<double, 3, 6> external_design(double dst, const Vec3& r, double q1
   G.col(5) = dst_col(ey);
   return G;
 }
-
-}  // namespace
 
 Vec3 external_field_itrf(const std::array<double, 6>& p, double dst, const Vec3& r, double q1) {
   const Eigen::Matrix<double, 6, 1> v(p.data());

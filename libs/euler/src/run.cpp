@@ -27,6 +27,7 @@ SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, 
   const auto c = apply_selection(samples, o.selection);
   if (counts)
     for (const auto& [k, v] : c) (*counts)[k] += v;
+  if (o.on_samples) o.on_samples(a, samples);
   seg.fit = estimate_euler(samples, o.euler);
   if (!seg.fit.usable) {
     // Say where the data went: the geometry that could not be built, or the criterion that removed most.

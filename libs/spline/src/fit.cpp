@@ -12,6 +12,7 @@
 
 #include "fgmcal/core/parallel.hpp"
 #include "fgmcal/dataset/dataset.hpp"
+#include "fgmcal/core/time.hpp"
 #include "fgmcal/robust/huber.hpp"
 
 namespace fgmcal::spline {
@@ -360,6 +361,107 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
   }
   res.usable = true;
   return res;
+}
+
+}  // namespace fgmcal::spline
+
+namespace fgmcal::spline {
+namespace {
+nlohmann::json matrix_json(const Eigen::MatrixXd& m) {
+  nlohmann::json a = nlohmann::json::array();
+  for (Eigen::Index i = 0; i < m.rows(); ++i) {
+    nlohmann::json row = nlohmann::json::array();
+    for (Eigen::Index k = 0; k < m.cols(); ++k) row.push_back(m(i, k));
+    a.push_back(row);
+  }
+  return a;
+}
+Eigen::MatrixXd matrix_from(const nlohmann::json& a, Eigen::Index rows, Eigen::Index cols, const char* what) {
+  if (!a.is_array() || static_cast<Eigen::Index>(a.size()) != rows)
+    throw std::runtime_error(std::string(what) + ": expected " + std::to_string(rows) + " rows");
+  Eigen::MatrixXd m(rows, cols);
+  for (Eigen::Index i = 0; i < rows; ++i) {
+    const auto& row = a[static_cast<std::size_t>(i)];
+    if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != cols)
+      throw std::runtime_error(std::string(what) + ": row " + std::to_string(i) + " needs " + std::to_string(cols) +
+                               " values");
+    for (Eigen::Index k = 0; k < cols; ++k) m(i, k) = row[static_cast<std::size_t>(k)].get<double>();
+  }
+  return m;
+}
+}  // namespace
+
+nlohmann::json fit_json(const SplineFit& f, const std::vector<std::string>& names, const Eigen::VectorXd& unit) {
+  nlohmann::json j;
+  j["model"] = "uniform cubic B-spline per parameter";
+  j["t0_tai_s"] = f.grid.t0();
+  j["spacing_s"] = f.grid.spacing();
+  j["knot_spacing_days"] = f.grid.spacing() / 86400.0;
+  j["intervals"] = f.grid.intervals();
+  nlohmann::json knots = nlohmann::json::array();
+  for (int i = 0; i <= f.grid.intervals(); ++i) {
+    const double k = f.grid.knot(i), w = std::floor(k);
+    knots.push_back(time::TaiTime::from_seconds(static_cast<std::int64_t>(w), k - w).iso_utc(0));
+  }
+  j["knots_utc"] = knots;
+  j["usable"] = f.usable;
+  j["converged"] = f.converged;
+  if (!f.usable) j["reason"] = f.reason;
+  j["solver"] = "Ceres Levenberg-Marquardt, sparse normal Cholesky, one compressed residual block per chunk of data";
+  j["outer_iterations"] = f.outer_iterations;
+  j["solver_iterations"] = f.solver_iterations;
+  j["n_items"] = f.n_items;
+  j["n_used"] = f.n_used;
+  j["n_rejected_invalid"] = f.n_rejected_invalid;
+  j["n_rejected_outliers"] = f.n_rejected_outliers;
+  j["n_downweighted"] = f.n_downweighted;
+  j["rms"] = f.rms;
+  j["robust_sigma"] = f.robust_sigma;
+  j["condition"] = f.condition;
+  j["solve_seconds"] = f.solve_seconds;
+  const int p = static_cast<int>(names.size()), nc = f.grid.coefficients();
+  j["parameter_names"] = names;
+  if (f.coefficients.rows() == nc && f.coefficients.cols() == p)
+    j["coefficients"] = matrix_json(f.coefficients * unit.asDiagonal());
+  j["covariance_method"] = "Huber sandwich m/(m-q) A'^-1 B A'^-1 over all coefficients";
+  nlohmann::json blocks = nlohmann::json::array();
+  if (f.covariance.rows() == static_cast<Eigen::Index>(p) * nc) {
+    for (int a = 0; a < nc; ++a) {
+      for (int b = a; b < std::min(a + 4, nc); ++b) {
+        const Eigen::MatrixXd blk = unit.asDiagonal() * f.covariance.block(a * p, b * p, p, p) * unit.asDiagonal();
+        blocks.push_back({{"i", a}, {"j", b}, {"matrix", matrix_json(blk)}});
+      }
+    }
+  }
+  j["covariance_blocks"] = blocks;
+  return j;
+}
+
+SplineFit read_fit_json(const nlohmann::json& j, const std::vector<std::string>& names, const Eigen::VectorXd& unit) {
+  SplineFit f;
+  const int p = static_cast<int>(names.size());
+  if (j.at("parameter_names").get<std::vector<std::string>>() != names)
+    throw std::runtime_error("parameter_names do not match the options");
+  f.grid = UniformCubic(j.at("t0_tai_s").get<double>(), j.at("spacing_s").get<double>(), j.at("intervals").get<int>());
+  const int nc = f.grid.coefficients();
+  const Eigen::VectorXd inv = unit.cwiseInverse();
+  f.coefficients = matrix_from(j.at("coefficients"), nc, p, "coefficients") * inv.asDiagonal();
+  f.covariance = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(nc) * p, static_cast<Eigen::Index>(nc) * p);
+  for (const auto& b : j.at("covariance_blocks")) {
+    const int a = b.at("i").get<int>(), c = b.at("j").get<int>();
+    if (a < 0 || c < a || c >= nc || c - a > 3) throw std::runtime_error("covariance block index out of range");
+    const Eigen::MatrixXd blk = inv.asDiagonal() * matrix_from(b.at("matrix"), p, p, "covariance block") * inv.asDiagonal();
+    f.covariance.block(a * p, c * p, p, p) = blk;
+    f.covariance.block(c * p, a * p, p, p) = blk.transpose();
+  }
+  f.usable = j.at("usable").get<bool>();
+  f.converged = j.at("converged").get<bool>();
+  f.reason = j.value("reason", std::string());
+  f.robust_sigma = j.at("robust_sigma").get<double>();
+  f.rms = j.at("rms").get<double>();
+  f.condition = j.at("condition").get<double>();
+  f.n_used = j.at("n_used").get<std::size_t>();
+  return f;
 }
 
 }  // namespace fgmcal::spline

@@ -75,44 +75,38 @@ class ScalarSplineModel final : public SplineModel {
 
 }  // namespace
 
+namespace {
+// Internal → reported units: angles in degrees.
+Eigen::VectorXd reported_units(int p) {
+  Eigen::VectorXd unit = Eigen::VectorXd::Ones(p);
+  for (int i = 6; i < 9; ++i) unit[i] = 1.0 / kDeg;
+  return unit;
+}
+}  // namespace
+
 calib::ScalarParameters ScalarSplineResult::parameters_at(double t) const {
-  const calib::ScalarModel m(options);
-  const BasisAt b = grid.at(t);
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(m.size());
-  for (int c = 0; c < 4; ++c) x += b.w[c] * coefficients.row(b.first + c).transpose();
-  return m.unpack(x);
+  return calib::ScalarModel(options).unpack(fit.at(t));
 }
 
 calib::ScalarResult ScalarSplineResult::at(double t) const {
   const calib::ScalarModel m(options);
   const int p = m.size();
-  const BasisAt b = grid.at(t);
-  Eigen::VectorXd x = Eigen::VectorXd::Zero(p);
-  Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(p, p);
-  for (int c = 0; c < 4; ++c) {
-    x += b.w[c] * coefficients.row(b.first + c).transpose();
-    for (int d = 0; d < 4; ++d)
-      cov += b.w[c] * b.w[d] * covariance.block((b.first + c) * p, (b.first + d) * p, p, p);
-  }
   calib::ScalarResult r;
   r.names = names;
-  r.usable = usable;
-  r.converged = converged;
-  r.reason = reason;
-  r.parameters = m.unpack(x);
-  Eigen::VectorXd unit = Eigen::VectorXd::Ones(p);
-  for (int i = 6; i < 9; ++i) unit[i] = 1.0 / kDeg;
-  cov = unit.asDiagonal() * cov * unit.asDiagonal();
+  r.usable = fit.usable;
+  r.converged = fit.converged;
+  r.reason = fit.reason;
+  r.parameters = m.unpack(fit.at(t));
+  const Eigen::VectorXd unit = reported_units(p);
+  const Eigen::MatrixXd cov = unit.asDiagonal() * fit.covariance_at(t) * unit.asDiagonal();
   r.covariance = cov;
   const Eigen::VectorXd sd = cov.diagonal().cwiseMax(0.0).cwiseSqrt();
   Eigen::VectorXd inv = sd;
   for (Eigen::Index i = 0; i < inv.size(); ++i) inv[i] = sd[i] > 0.0 ? 1.0 / sd[i] : 0.0;
   r.correlation = inv.asDiagonal() * cov * inv.asDiagonal();
-  Eigen::VectorXd sd_internal = sd;
-  for (int i = 6; i < 9; ++i) sd_internal[i] = sd[i] * kDeg;
-  r.sigma = m.unpack(sd_internal);
-  r.condition = condition;
-  r.robust_sigma_nT = robust_sigma_nT;
+  r.sigma = m.unpack(sd.cwiseQuotient(unit));  // unpack takes internal units
+  r.condition = fit.condition;
+  r.robust_sigma_nT = fit.robust_sigma;
   return r;
 }
 
@@ -134,26 +128,7 @@ ScalarSplineResult calibrate_scalar_spline(const PairColumns& pairs, double t_be
   fo.max_condition = o.scalar.max_condition;
   fo.initial = model.initial();  // nominal: the pre-flight file has done the rest
   const ScalarSplineModel sm(pairs, model);
-  SplineFit f = fit_spline(sm, UniformCubic::over(t_begin, t_end, o.knot_spacing_days * 86400.0), fo);
-  res.grid = f.grid;
-  res.coefficients = std::move(f.coefficients);
-  res.covariance = std::move(f.covariance);
-  res.usable = f.usable;
-  res.converged = f.converged;
-  res.reason = f.reason;
-  res.outer_iterations = f.outer_iterations;
-  res.solver_iterations = f.solver_iterations;
-  res.n_pairs = f.n_items;
-  res.n_used = f.n_used;
-  res.n_rejected_nonfinite = f.n_rejected_invalid;
-  res.n_rejected_outliers = f.n_rejected_outliers;
-  res.n_downweighted = f.n_downweighted;
-  res.rms_nT = f.rms;
-  res.robust_sigma_nT = f.robust_sigma;
-  res.condition = f.condition;
-  res.solve_seconds = f.solve_seconds;
-  res.residual_nT = std::move(f.residual);
-  res.rejected = std::move(f.rejected);
+  res.fit = fit_spline(sm, UniformCubic::over(t_begin, t_end, o.knot_spacing_days * 86400.0), fo);
   return res;
 }
 
@@ -173,15 +148,15 @@ std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const Pai
     const auto lo = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), t0) - t.begin());
     const auto hi = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), t1) - t.begin());
     double ss = 0.0;
-    const double hc = s.options.huber_k * s.robust_sigma_nT;
-    for (std::size_t i = lo; i < hi && i < s.rejected.size(); ++i) {
+    const double hc = s.options.huber_k * s.fit.robust_sigma;
+    for (std::size_t i = lo; i < hi && i < s.fit.rejected.size(); ++i) {
       ++r.fit.n_pairs;
-      if (s.rejected[i] == 1) {
+      if (s.fit.rejected[i] == 1) {
         ++r.fit.n_rejected_nonfinite;
-      } else if (s.rejected[i] == 2) {
+      } else if (s.fit.rejected[i] == 2) {
         ++r.fit.n_rejected_outliers;
       } else {
-        const double v = s.residual_nT[i];
+        const double v = s.fit.residual[i];
         ss += v * v;
         ++r.fit.n_used;
         r.fit.n_downweighted += std::abs(v) > hc;
@@ -189,7 +164,7 @@ std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const Pai
     }
     r.fit.n_rejected = r.fit.n_rejected_nonfinite + r.fit.n_rejected_outliers;
     r.fit.rms_nT = r.fit.n_used ? std::sqrt(ss / static_cast<double>(r.fit.n_used)) : 0.0;
-    r.fit.iterations = s.solver_iterations;
+    r.fit.iterations = s.fit.solver_iterations;
     if (r.fit.usable && r.fit.n_used == 0) {
       r.fit.usable = false;
       r.fit.reason = "no pairs on this day (the spline is interpolated here)";
@@ -199,78 +174,13 @@ std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const Pai
   return out;
 }
 
-namespace {
-nlohmann::json matrix_json(const Eigen::MatrixXd& m) {
-  nlohmann::json a = nlohmann::json::array();
-  for (Eigen::Index i = 0; i < m.rows(); ++i) {
-    nlohmann::json row = nlohmann::json::array();
-    for (Eigen::Index k = 0; k < m.cols(); ++k) row.push_back(m(i, k));
-    a.push_back(row);
-  }
-  return a;
-}
-Eigen::MatrixXd matrix_from(const nlohmann::json& a, Eigen::Index rows, Eigen::Index cols, const char* what) {
-  if (!a.is_array() || static_cast<Eigen::Index>(a.size()) != rows)
-    throw std::runtime_error(std::string(what) + ": expected " + std::to_string(rows) + " rows");
-  Eigen::MatrixXd m(rows, cols);
-  for (Eigen::Index i = 0; i < rows; ++i) {
-    const auto& row = a[static_cast<std::size_t>(i)];
-    if (!row.is_array() || static_cast<Eigen::Index>(row.size()) != cols)
-      throw std::runtime_error(std::string(what) + ": row " + std::to_string(i) + " needs " + std::to_string(cols) +
-                               " values");
-    for (Eigen::Index k = 0; k < cols; ++k) m(i, k) = row[static_cast<std::size_t>(k)].get<double>();
-  }
-  return m;
-}
-}  // namespace
-
 nlohmann::json spline_json(const ScalarSplineResult& s, const std::vector<calib::DayResult>& days,
                            double knot_spacing_days_requested) {
-  nlohmann::json j;
-  j["model"] = "uniform cubic B-spline per parameter";
+  nlohmann::json j = fit_json(s.fit, s.names, reported_units(static_cast<int>(s.names.size())));
   j["knot_spacing_days_requested"] = knot_spacing_days_requested;
-  j["knot_spacing_days"] = s.grid.spacing() / 86400.0;
-  j["intervals"] = s.grid.intervals();
-  j["t0_tai_s"] = s.grid.t0();
-  j["spacing_s"] = s.grid.spacing();
-  nlohmann::json knots = nlohmann::json::array();
-  for (int i = 0; i <= s.grid.intervals(); ++i)
-    knots.push_back(time::TaiTime::from_seconds(0, s.grid.knot(i)).iso_utc(0));
-  j["knots_utc"] = knots;
+  j["residual_unit"] = "nT";
   j["options"] = {{"time_shift", s.options.time_shift}, {"hk_coupling", s.options.hk_coupling},
                   {"temperature_terms", s.options.temperature_terms}, {"huber_k", s.options.huber_k}};
-  j["usable"] = s.usable;
-  j["converged"] = s.converged;
-  if (!s.usable) j["reason"] = s.reason;
-  j["outer_iterations"] = s.outer_iterations;
-  j["solver_iterations"] = s.solver_iterations;
-  j["solver"] = "Ceres Levenberg-Marquardt, sparse normal Cholesky, one compressed residual block per chunk of pairs";
-  j["n_pairs"] = s.n_pairs;
-  j["n_used"] = s.n_used;
-  j["n_rejected_nonfinite"] = s.n_rejected_nonfinite;
-  j["n_rejected_outliers"] = s.n_rejected_outliers;
-  j["n_downweighted"] = s.n_downweighted;
-  j["rms_nT"] = s.rms_nT;
-  j["robust_sigma_nT"] = s.robust_sigma_nT;
-  j["condition"] = s.condition;
-  j["solve_seconds"] = s.solve_seconds;
-  // Reported units: nT, 1, deg for the angles, as in the day records.
-  const int p = static_cast<int>(s.names.size());
-  Eigen::VectorXd unit = Eigen::VectorXd::Ones(p);
-  for (int i = 6; i < 9 && i < p; ++i) unit[i] = 1.0 / kDeg;
-  j["parameter_names"] = s.names;
-  j["coefficients"] = matrix_json(s.coefficients * unit.asDiagonal());
-  j["covariance_method"] = "Huber sandwich m/(m-q) A'^-1 B A'^-1 over all coefficients";
-  nlohmann::json blocks = nlohmann::json::array();
-  if (s.covariance.rows() == static_cast<Eigen::Index>(p) * s.grid.coefficients()) {
-    for (int a = 0; a < s.grid.coefficients(); ++a) {
-      for (int b = a; b < std::min(a + 4, s.grid.coefficients()); ++b) {
-        const Eigen::MatrixXd blk = unit.asDiagonal() * s.covariance.block(a * p, b * p, p, p) * unit.asDiagonal();
-        blocks.push_back({{"i", a}, {"j", b}, {"matrix", matrix_json(blk)}});
-      }
-    }
-  }
-  j["covariance_blocks"] = blocks;
   nlohmann::json dj = nlohmann::json::array();
   for (const auto& d : days) dj.push_back(calib::day_json(d, s.options));
   j["days"] = dj;
@@ -286,29 +196,8 @@ ScalarSplineResult read_spline_json(const nlohmann::json& j) {
     s.options.temperature_terms = op.at("temperature_terms").get<bool>();
     s.options.huber_k = op.at("huber_k").get<double>();
     const calib::ScalarModel m(s.options);
-    const int p = m.size();
     s.names = m.names();
-    if (j.at("parameter_names").get<std::vector<std::string>>() != s.names)
-      throw std::runtime_error("parameter_names do not match the options");
-    s.grid = UniformCubic(j.at("t0_tai_s").get<double>(), j.at("spacing_s").get<double>(), j.at("intervals").get<int>());
-    const int nc = s.grid.coefficients();
-    Eigen::VectorXd unit = Eigen::VectorXd::Ones(p);
-    for (int i = 6; i < 9; ++i) unit[i] = kDeg;
-    s.coefficients = matrix_from(j.at("coefficients"), nc, p, "coefficients") * unit.asDiagonal();
-    s.covariance = Eigen::MatrixXd::Zero(static_cast<Eigen::Index>(nc) * p, static_cast<Eigen::Index>(nc) * p);
-    for (const auto& b : j.at("covariance_blocks")) {
-      const int a = b.at("i").get<int>(), c = b.at("j").get<int>();
-      if (a < 0 || c < a || c >= nc || c - a > 3) throw std::runtime_error("covariance block index out of range");
-      const Eigen::MatrixXd blk = unit.asDiagonal() * matrix_from(b.at("matrix"), p, p, "covariance block") * unit.asDiagonal();
-      s.covariance.block(a * p, c * p, p, p) = blk;
-      s.covariance.block(c * p, a * p, p, p) = blk.transpose();
-    }
-    s.usable = j.at("usable").get<bool>();
-    s.converged = j.at("converged").get<bool>();
-    s.reason = j.value("reason", std::string());
-    s.robust_sigma_nT = j.at("robust_sigma_nT").get<double>();
-    s.rms_nT = j.at("rms_nT").get<double>();
-    s.condition = j.at("condition").get<double>();
+    s.fit = read_fit_json(j, s.names, reported_units(m.size()));
   } catch (const std::exception& e) {
     throw std::runtime_error(std::string("scalar spline: ") + e.what());
   }

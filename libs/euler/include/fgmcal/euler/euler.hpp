@@ -148,6 +148,10 @@ Mat3 wahba(const std::vector<Vec3>& a, const std::vector<Vec3>& b);
 /// Fits ε (and the external terms) to the samples whose flags are 0.
 EulerResult estimate_euler(const std::vector<VectorSample>& s, const EulerOptions& o = {});
 
+/// The external-field design in the ITRF: columns q10, q11, s11 (uniform
+/// degree-1 field) and q̃10, q̃11, s̃11 (their Dst-driven part with induction Q1).
+Eigen::Matrix<double, 3, 6> external_design(double dst, const Vec3& r_itrf_m, double q1);
+
 /// The model field in the ITRF with the external terms of a result (for residuals).
 Vec3 external_field_itrf(const std::array<double, 6>& p, double dst, const Vec3& r_itrf_m, double q1);
 

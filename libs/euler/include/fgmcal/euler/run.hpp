@@ -3,6 +3,7 @@
 // prints and the pipeline's Euler service stores.
 #pragma once
 
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "fgmcal/core/progress.hpp"
@@ -20,6 +21,10 @@ struct RunOptions {
   std::optional<double> from_mjd2000, to_mjd2000;
   progress::Callback progress;  ///< run: after each segment (called from one thread at a time)
   int threads = 1;              ///< run: segments in parallel on this many threads (0: every core); same results
+  /// When set, called with each segment's samples after the selection (their
+  /// flags set), from the thread that ran the segment: what a fit over many
+  /// segments (the spline) collects.
+  std::function<void(double start_mjd2000, const std::vector<VectorSample>& samples)> on_samples;
 };
 
 struct SegmentResult {

@@ -37,6 +37,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <limits>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -92,5 +93,15 @@ struct SplineFit {
 };
 
 SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const SplineFitOptions& o);
+
+/// The curve as JSON: the grid (t0, spacing, intervals, knots in UTC), the
+/// parameter names, the coefficients and the covariance blocks of
+/// coefficients at most three apart (all that the σ at any time needs), each
+/// parameter multiplied by `unit` (internal → reported units), and the fit's
+/// statistics.
+nlohmann::json fit_json(const SplineFit& f, const std::vector<std::string>& names, const Eigen::VectorXd& unit);
+/// Reads fit_json back (coefficients, covariance blocks, grid, statistics) for
+/// p parameters with the same `unit`; throws naming the key of a malformed object.
+SplineFit read_fit_json(const nlohmann::json& j, const std::vector<std::string>& names, const Eigen::VectorXd& unit);
 
 }  // namespace fgmcal::spline

@@ -57,22 +57,9 @@ struct ScalarSplineOptions {
 };
 
 struct ScalarSplineResult {
-  UniformCubic grid;
+  SplineFit fit;                    ///< coefficients in the model's internal units (angles in rad); one residual a pair [nT]
   std::vector<std::string> names;   ///< the model's parameters (calib::ScalarModel::names)
   calib::ScalarOptions options;
-  /// coefficients() × p, in the model's internal units (angles in rad).
-  Eigen::MatrixXd coefficients;
-  /// Of all coefficients (index c·p + parameter), internal units.
-  Eigen::MatrixXd covariance;
-  bool usable = false, converged = false;
-  std::string reason;
-  int outer_iterations = 0, solver_iterations = 0;
-  std::size_t n_pairs = 0, n_used = 0, n_rejected_nonfinite = 0, n_rejected_outliers = 0, n_downweighted = 0;
-  double rms_nT = 0.0, robust_sigma_nT = 0.0, condition = 0.0;
-  double solve_seconds = 0.0;
-  /// Residual of each pair at the solution [nT] (NaN when rejected as non-finite).
-  std::vector<float> residual_nT;
-  std::vector<std::uint8_t> rejected;  ///< per pair: 0 used, 1 non-finite, 2 gross outlier
 
   /// The parameters at time t (TAI s since 1958).
   [[nodiscard]] calib::ScalarParameters parameters_at(double t) const;
@@ -90,9 +77,9 @@ ScalarSplineResult calibrate_scalar_spline(const PairColumns& pairs, double t_be
 std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const PairColumns& pairs,
                                           const std::vector<calib::DayResult>& daily);
 
-/// The `spline` object of calibrate-scalar's JSON: knots, coefficients, the
-/// covariance blocks of coefficients at most three apart (all that the σ at
-/// any time needs), the fit's statistics, and `days` (day records at 12:00 UTC).
+/// The `spline` object of calibrate-scalar's JSON: the curve (fit_json: knots,
+/// coefficients in nT, 1 and deg, covariance blocks, statistics, residuals in
+/// nT), the model's options, and `days` (day records at 12:00 UTC).
 nlohmann::json spline_json(const ScalarSplineResult& s, const std::vector<calib::DayResult>& days,
                            double knot_spacing_days_requested);
 

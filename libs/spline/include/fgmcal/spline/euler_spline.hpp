@@ -1,0 +1,74 @@
+// The Euler angles (3-2-3, ASC → FGM) as cubic B-splines in time, knots
+// about K days apart, from the selected samples of a period in one robust
+// problem (fit.hpp), with the external degree-1 field and its Dst-driven part
+// (euler::external_design, Q1 = 0.27) co-estimated on the same knots when
+// asked: the smooth counterpart of the per-segment estimates of
+// euler/euler.hpp, with the same residuals b_FGM − R(ε)·R(q)·C2Tᵀ·(B_model +
+// G·p), three per sample, and the same Huber weights.
+//
+// σ: the sandwich covariance of the coefficients treats the residuals as
+// independent; the residuals are correlated along the track (unmodelled
+// fields), so, as for the segments, the reported correlated σ is the formal
+// σ times √τ, with τ the integrated autocorrelation time of the residuals
+// (robust::correlation_time), averaged over the fit's chunks and the three axes.
+#pragma once
+
+#include <array>
+#include <nlohmann/json.hpp>
+#include <vector>
+
+#include "fgmcal/euler/euler.hpp"
+#include "fgmcal/spline/fit.hpp"
+
+namespace fgmcal::spline {
+
+/// The selected samples of a period, in time order, with what the fit needs:
+/// a = R(q)·C2Tᵀ·B_model and b_FGM (and R(q)·C2Tᵀ·G with the external terms).
+class EulerColumns {
+ public:
+  explicit EulerColumns(bool external_dst = false) : external_(external_dst) {}
+  /// Appends the samples whose flags are 0 (and with a finite Dst, with the external terms).
+  void append_selected(const std::vector<euler::VectorSample>& s);
+  [[nodiscard]] std::size_t size() const { return t_.size(); }
+  [[nodiscard]] bool external() const { return external_; }
+  [[nodiscard]] double t(std::size_t i) const { return t_[i]; }
+  [[nodiscard]] const std::vector<double>& times() const { return t_; }
+  [[nodiscard]] const euler::Vec3& a(std::size_t i) const { return a_[i]; }
+  [[nodiscard]] const euler::Vec3& b(std::size_t i) const { return b_[i]; }
+  [[nodiscard]] const Eigen::Matrix<double, 3, 6>& g(std::size_t i) const { return g_[i]; }
+
+ private:
+  bool external_ = false;
+  std::vector<double> t_;
+  std::vector<euler::Vec3> a_, b_;
+  std::vector<Eigen::Matrix<double, 3, 6>> g_;
+};
+
+struct EulerSplineOptions {
+  euler::EulerOptions euler;  ///< external terms, Q1, Huber k, minimum samples
+  double knot_spacing_days = 10.0;
+  int threads = 0;
+  std::size_t min_samples_per_interval = 500;
+};
+
+struct EulerSplineResult {
+  SplineFit fit;           ///< parameters α, β, γ [rad], then q10 … s̃11 [nT] with the external terms
+  bool external = false;
+  double q1_induction = 0.27;
+  double correlation_time = 1.0;  ///< τ of the residuals [samples]
+
+  /// The angles (and external terms) at time t with both σ, as a segment's result.
+  [[nodiscard]] euler::EulerResult at(double t) const;
+};
+
+EulerSplineResult estimate_euler_spline(const EulerColumns& samples, double t_begin, double t_end,
+                                        const EulerSplineOptions& o);
+
+/// The `spline` object of estimate-euler's JSON: knots, coefficients (deg,
+/// nT), covariance blocks of coefficients at most three apart, the fit's
+/// statistics, and `segments`: the curve at the middle of each segment given
+/// (start and end MJD2000), with the keys of the segment records that apply.
+nlohmann::json euler_spline_json(const EulerSplineResult& s, const std::vector<std::array<double, 2>>& segments,
+                                 double knot_spacing_days_requested);
+
+}  // namespace fgmcal::spline
