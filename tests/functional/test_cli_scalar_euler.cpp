@@ -83,6 +83,30 @@ TEST(CliScalarEuler, JsonOutputsOnASimulatedPass) {
   }
   EXPECT_TRUE(e["residuals"]["vfm"]["N"]["n"].get<int>() > 0);
   EXPECT_TRUE(e["selection"].contains("mlt"));
+  // The angles as splines beside the segments: the curve, and its value at the middle of each segment.
+  const auto [s5, o5] = run(bin + " estimate-euler --telemetry " + tm + " --preflight " + pf + " --indices " +
+                            (dir / "indices").string() + " --scalar " + (dir / "scalar.json").string() +
+                            " --select night --external dst --spline-knots-days 2 --json --quiet");
+  ASSERT_EQ(s5, 0) << o5;
+  const json es = json::parse(o5);
+  ASSERT_EQ(es["segments"].size(), 2u);
+  ASSERT_TRUE(es.contains("spline"));
+  const json& spe = es["spline"];
+  ASSERT_TRUE(spe["usable"].get<bool>()) << spe.value("reason", "");
+  EXPECT_EQ(spe["parameter_names"].size(), 9u);  // α, β, γ and the six external terms
+  EXPECT_EQ(spe["coefficients"].size(), 4u);     // one interval over the two days
+  ASSERT_EQ(spe["segments"].size(), 2u);
+  for (std::size_t g = 0; g < 2; ++g) {
+    const json& a = e["segments"][g];
+    const json& b = spe["segments"][g];
+    EXPECT_EQ(a["start_utc"], b["start_utc"]);
+    for (int k = 0; k < 3; ++k) {
+      EXPECT_GE(b["sigma_correlated_arcsec"][k].get<double>(), b["sigma_arcsec"][k].get<double>());
+      // The same data two ways: within 5 of the segment's correlated σ, with a floor of 0.05″ for segments whose σ is tiny.
+      EXPECT_LT(std::abs(a["euler_deg"][k].get<double>() - b["euler_deg"][k].get<double>()) * 3600.0,
+                5.0 * a["sigma_correlated_arcsec"][k].get<double>() + 0.05) << g << " " << k;
+    }
+  }
   // Without --scalar it runs the calibration itself and must give the same angles.
   const auto [s3, o3] = run(bin + " estimate-euler --telemetry " + tm + " --preflight " + pf + " --indices " +
                             (dir / "indices").string() + " --select night --external dst --json");

@@ -11,6 +11,7 @@
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/euler/run.hpp"
 #include "fgmcal/sim/environment.hpp"
+#include "fgmcal/spline/euler_spline.hpp"
 
 using namespace fgmcal;
 using nlohmann::json;
@@ -148,8 +149,8 @@ TEST(EulerOnSimulation, LocalTimePrecessionShowsInTheSeries) {
 // along-track correlation of the residuals is the one held to it; it is never below the
 // formal one. Seeds 201–210, each with its own orbit plane.
 TEST(EulerOnSimulation, SigmaIsHonestOverTenSeeds) {
-  std::array<double, 3> z2{};
-  int n = 0;
+  std::array<double, 3> z2{}, z2_spline{};
+  int n = 0, n_spline = 0;
   for (std::uint64_t seed = 201; seed <= 210; ++seed) {
     json sc;
     sc["swarm"] = {{"enabled", false}};
@@ -165,11 +166,36 @@ TEST(EulerOnSimulation, SigmaIsHonestOverTenSeeds) {
     euler::RunOptions o;
     o.segment_days = 2.0;
     o.euler.external_dst = true;
+    // The same selected samples for the spline (one cubic over the pass: some passes have a day of storm
+    // with no selected sample, so a knot a day would leave coefficients undetermined).
+    spline::EulerColumns cols(true, o.euler.q1_induction);
+    o.on_samples = [&](double, const std::vector<euler::VectorSample>& v) { cols.append_selected(v); };
     const json j = euler::run(data, scalar, pre, reference(), idx, o);
     ASSERT_EQ(j["segments"].size(), 1u);
     const auto& s = j["segments"][0];
     ASSERT_TRUE(s["usable"].get<bool>()) << s.dump();
     const auto t = truth["euler_deg"].get<std::array<double, 3>>();
+    {
+      const double t0 = time::TaiTime::parse_iso_utc(s["start_utc"].get<std::string>()).seconds_since_1958();
+      const double t1 = time::TaiTime::parse_iso_utc(s["end_utc"].get<std::string>()).seconds_since_1958();
+      spline::EulerSplineOptions so;
+      so.knot_spacing_days = 2.0;
+      const spline::EulerSplineResult sp = spline::estimate_euler_spline(cols, t0, t1, so);
+      ASSERT_TRUE(sp.fit.usable) << sp.fit.reason;
+      // At the samples' mean time and at the middle of the pass (the truth is constant).
+      double mean_t = 0.0;
+      for (double v : cols.times()) mean_t += v / static_cast<double>(cols.size());
+      for (double tm : {mean_t, 0.5 * (t0 + t1)}) {
+        const euler::EulerResult r = sp.at(tm);
+        for (int k = 0; k < 3; ++k) {
+          const double err = (r.euler_deg[k] - t[k]) * 3600.0;
+          std::printf("  spline at %+.0f s: angle %d error %+.3f″, σ %.3f″ (τ %.2f)\n", tm - 0.5 * (t0 + t1), k, err,
+                      r.sigma_correlated_arcsec[k], r.correlation_time);
+          z2_spline[k] += (err / r.sigma_correlated_arcsec[k]) * (err / r.sigma_correlated_arcsec[k]);
+        }
+        ++n_spline;
+      }
+    }
     for (int k = 0; k < 3; ++k) {
       const double err = (s["euler_deg"][k].get<double>() - t[k]) * 3600.0;
       const double sig = s["sigma_correlated_arcsec"][k].get<double>();
@@ -185,5 +211,10 @@ TEST(EulerOnSimulation, SigmaIsHonestOverTenSeeds) {
     std::printf("angle %d: rms of error/σ over %d passes %.2f\n", k, n, rms);
     EXPECT_GT(rms, 0.5) << "angle " << k << ": σ too large";
     EXPECT_LT(rms, 2.0) << "angle " << k << ": σ too small";
+    // The spline's σ (20 values an angle, two per pass, correlated within a pass).
+    const double rs = std::sqrt(z2_spline[k] / n_spline);
+    std::printf("angle %d: spline, rms of error/σ over %d values %.2f\n", k, n_spline, rs);
+    EXPECT_GT(rs, 0.5) << "angle " << k << ": spline σ too large";
+    EXPECT_LT(rs, 2.0) << "angle " << k << ": spline σ too small";
   }
 }

@@ -2,6 +2,8 @@
 // against a reference model, with selection, validation and periodicity.
 #include <cstdio>
 #include <fstream>
+#include <map>
+#include <mutex>
 #include <memory>
 #include <optional>
 #include <nlohmann/json.hpp>
@@ -9,6 +11,7 @@
 #include "commands.hpp"
 #include "progress.hpp"
 #include "fgmcal/euler/run.hpp"
+#include "fgmcal/spline/euler_spline.hpp"
 #include "fgmcal/store/store.hpp"
 
 namespace fgmcal::cli {
@@ -20,6 +23,7 @@ struct EulerArgs {
   std::string models = "CHAOS-7.18_core.shc,CHAOS-7_static.shc";
   int nmax = 60, threads = 0;
   double segment_days = 1.0;
+  double spline_knots_days = 0.0;  ///< > 0: also the angles as B-splines with knots this many days apart
   std::string select = "night", external = "none";
   std::string format = "table";
   bool json = false, quiet = false;
@@ -82,8 +86,39 @@ void run_euler(const EulerArgs& a) {
   ProgressBar bar("estimate-euler", "segments", a.quiet);
   o.progress = bar.callback();
   o.threads = a.threads;
-  const nlohmann::json j = euler::run(d, scalar, pre, model, idx, o);
+  // With the spline: each segment's selected samples, kept in columns, joined in time order after the run.
+  std::map<double, spline::EulerColumns> per_segment;
+  std::mutex collect;
+  if (a.spline_knots_days > 0.0) {
+    o.on_samples = [&](double start, const std::vector<euler::VectorSample>& s) {
+      spline::EulerColumns c(o.euler.external_dst, o.euler.q1_induction);
+      c.append_selected(s);
+      std::lock_guard<std::mutex> lock(collect);
+      per_segment.emplace(start, std::move(c));
+    };
+  }
+  nlohmann::json j = euler::run(d, scalar, pre, model, idx, o);
   bar.finish();
+  if (a.spline_knots_days > 0.0 && !j["segments"].empty()) {
+    spline::EulerColumns all(o.euler.external_dst, o.euler.q1_induction);
+    for (auto& [start, c] : per_segment) all.append(c);
+    per_segment.clear();
+    std::vector<std::array<double, 2>> segs;
+    for (const auto& g : j["segments"]) {
+      segs.push_back({time::TaiTime::parse_iso_utc(g["start_utc"].get<std::string>()).mjd2000_utc(),
+                      time::TaiTime::parse_iso_utc(g["end_utc"].get<std::string>()).mjd2000_utc()});
+    }
+    spline::EulerSplineOptions so;
+    so.euler = o.euler;
+    so.knot_spacing_days = a.spline_knots_days;
+    so.threads = a.threads;
+    const double t0 = time::TaiTime::from_mjd2000_utc(segs.front()[0]).seconds_since_1958();
+    const double t1 = time::TaiTime::from_mjd2000_utc(segs.back()[1]).seconds_since_1958();
+    const spline::EulerSplineResult curve = spline::estimate_euler_spline(all, t0, t1, so);
+    if (!curve.fit.usable)
+      std::fprintf(stderr, "fgmcal estimate-euler: the spline fit is not usable: %s\n", curve.fit.reason.c_str());
+    j["spline"] = spline::euler_spline_json(curve, segs, a.spline_knots_days);
+  }
   if (!a.db.empty()) {
     store::Store s(a.db);
     const std::string hash = std::to_string(std::hash<std::string>{}(o.selection_name + a.external + a.models +
@@ -114,10 +149,13 @@ void run_euler(const EulerArgs& a) {
   }
   if (a.format == "csv") {
     // σ: with the along-track correlation of the residuals; the formal σ (independent residuals) after the MLT.
-    std::printf("start_utc,end_utc,usable,reason,n_used,n_rejected,alpha_deg,beta_deg,gamma_deg,sigma_alpha_arcsec,"
+    const bool with_spline = j.contains("spline");
+    std::printf("%sstart_utc,end_utc,usable,reason,n_used,n_rejected,alpha_deg,beta_deg,gamma_deg,sigma_alpha_arcsec,"
                 "sigma_beta_arcsec,sigma_gamma_arcsec,ascending_node_mlt_h,formal_sigma_alpha_arcsec,"
-                "formal_sigma_beta_arcsec,formal_sigma_gamma_arcsec\n");
+                "formal_sigma_beta_arcsec,formal_sigma_gamma_arcsec\n",
+                with_spline ? "model," : "");
     for (const auto& g : j["segments"]) {
+      if (with_spline) std::printf("segment,");
       const std::string a0 = g["start_utc"], a1 = g["end_utc"];
       if (!g["usable"].get<bool>()) {  // empty fields, never numbers, for an unusable segment
         std::printf("%s,%s,false,\"%s\",%zu,%zu,,,,,,,,,,\n", a0.c_str(), a1.c_str(), g.value("reason", std::string()).c_str(),
@@ -131,6 +169,22 @@ void run_euler(const EulerArgs& a) {
                   g["sigma_correlated_arcsec"][2].get<double>(),
                   g["ascending_node_mlt_h"].is_null() ? "" : std::to_string(g["ascending_node_mlt_h"].get<double>()).c_str(),
                   g["sigma_arcsec"][0].get<double>(), g["sigma_arcsec"][1].get<double>(), g["sigma_arcsec"][2].get<double>());
+    }
+    // The spline at the middle of each segment (no counts of its own: the fit uses every segment's samples).
+    if (with_spline) {
+      for (const auto& g : j["spline"]["segments"]) {
+        const std::string a0 = g["start_utc"], a1 = g["end_utc"];
+        if (!g["usable"].get<bool>()) {
+          std::printf("spline,%s,%s,false,\"%s\",,,,,,,,,,,,\n", a0.c_str(), a1.c_str(),
+                      g.value("reason", std::string()).c_str());
+          continue;
+        }
+        std::printf("spline,%s,%s,true,,,,%.9f,%.9f,%.9f,%.4f,%.4f,%.4f,,%.4f,%.4f,%.4f\n", a0.c_str(), a1.c_str(),
+                    g["euler_deg"][0].get<double>(), g["euler_deg"][1].get<double>(), g["euler_deg"][2].get<double>(),
+                    g["sigma_correlated_arcsec"][0].get<double>(), g["sigma_correlated_arcsec"][1].get<double>(),
+                    g["sigma_correlated_arcsec"][2].get<double>(), g["sigma_arcsec"][0].get<double>(),
+                    g["sigma_arcsec"][1].get<double>(), g["sigma_arcsec"][2].get<double>());
+      }
     }
     verdict();
     return;
@@ -167,6 +221,26 @@ void run_euler(const EulerArgs& a) {
     std::printf("residual vs model %s: n %zu, mean %.3f, std %.3f, rms %.3f nT\n", c, m["n"].get<std::size_t>(),
                 m["mean"].get<double>(), m["std"].get<double>(), m["rms"].get<double>());
   }
+  if (!j.contains("spline")) return;
+  const auto& sp = j["spline"];
+  if (!sp["usable"].get<bool>()) {
+    std::printf("\nspline: not usable: %s\n", sp.value("reason", std::string()).c_str());
+    return;
+  }
+  std::printf("\nspline, knots %.2f days apart (%d intervals), %zu samples, rms %.3f nT, tau %.1f samples; "
+              "at the middle of each segment:\n",
+              sp["knot_spacing_days"].get<double>(), sp["intervals"].get<int>(), sp["n_used"].get<std::size_t>(),
+              sp["rms"].get<double>(), sp["correlation_time_samples"].get<double>());
+  std::printf("%-16s %11s %11s %11s %5s %5s %5s\n", "segment (UTC)", "alpha [deg]", "beta [deg]", "gamma [deg]", "sa\"",
+              "sb\"", "sg\"");
+  for (const auto& g : sp["segments"]) {
+    std::string start = g["start_utc"].get<std::string>().substr(0, 16);
+    if (start.size() > 10) start[10] = ' ';
+    std::printf("%-16s %11.7f %11.7f %11.7f %5.2f %5.2f %5.2f\n", start.c_str(), g["euler_deg"][0].get<double>(),
+                g["euler_deg"][1].get<double>(), g["euler_deg"][2].get<double>(),
+                g["sigma_correlated_arcsec"][0].get<double>(), g["sigma_correlated_arcsec"][1].get<double>(),
+                g["sigma_correlated_arcsec"][2].get<double>());
+  }
 }
 
 }  // namespace
@@ -183,6 +257,10 @@ void register_estimate_euler(CLI::App& app) {
   sub->add_option("--segment-days", a->segment_days, "Segment length [days]; 0: the whole period")->capture_default_str();
   sub->add_option("--select", a->select, "Data selection: paper, night or none")->capture_default_str();
   sub->add_option("--external", a->external, "External field co-estimated: none or dst")->capture_default_str();
+  sub->add_option("--spline-knots-days", a->spline_knots_days,
+                  "Also fit the angles (and the external terms) as cubic B-splines in time, knots about this many "
+                  "days apart, from the selected samples of every segment in one robust problem")
+      ->check(CLI::PositiveNumber);
   sub->add_option("--scalar", a->scalar, "JSON of fgmcal calibrate-scalar (else it is run first)");
   sub->add_option("--kp-max", a->kp_max, "Kp ≤ this (overrides the preset)");
   sub->add_option("--dst-abs-max", a->dst_abs_max, "|Dst| < this [nT]");

@@ -92,18 +92,26 @@ class ChunkCost final : public ceres::CostFunction {
       return true;
     }
     if (filled > 0) N.selfadjointView<Eigen::Lower>().rankUpdate(U.leftCols(filled));
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(N);
+    // Eigen-decomposition of the Jacobi-scaled N = D⁻¹ Ns D⁻¹ (parameters of very different scales,
+    // basis weights nearly collinear over a short chunk): Ns = V Λ Vᵀ, so Jc = Λ^{1/2} Vᵀ D⁻¹ and
+    // e = Λ^{-1/2} Vᵀ D g give Jcᵀ Jc = N and Jcᵀ e = g.
+    N.triangularView<Eigen::StrictlyUpper>() = N.transpose();
+    Eigen::VectorXd dsc(q);
+    for (int c = 0; c < q; ++c) dsc[c] = N(c, c) > 0.0 ? 1.0 / std::sqrt(N(c, c)) : 0.0;
+    const Eigen::MatrixXd Ns = dsc.asDiagonal() * N * dsc.asDiagonal();
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Ns);
     if (es.info() != Eigen::Success) return false;
     const Eigen::VectorXd& lam = es.eigenvalues();
     const Eigen::MatrixXd& V = es.eigenvectors();
     const double tol = std::max(lam.maxCoeff(), 0.0) * 1e-13;
+    const Eigen::VectorXd dv = dsc.cwiseProduct(v);
     Eigen::VectorXd e = Eigen::VectorXd::Zero(q);
     Eigen::MatrixXd Jc = Eigen::MatrixXd::Zero(q + 1, q);
     for (int c = 0; c < q; ++c) {
       if (!(lam[c] > tol)) continue;
       const double sl = std::sqrt(lam[c]);
-      e[c] = V.col(c).dot(v) / sl;
-      Jc.row(c) = sl * V.col(c).transpose();
+      e[c] = V.col(c).dot(dv) / sl;
+      for (int k = 0; k < q; ++k) Jc(c, k) = dsc[k] > 0.0 ? sl * V(k, c) / dsc[k] : 0.0;
     }
     if (residuals) {
       for (int c = 0; c < q; ++c) residuals[c] = e[c];

@@ -26,11 +26,15 @@ namespace fgmcal::spline {
 /// a = R(q)·C2Tᵀ·B_model and b_FGM (and R(q)·C2Tᵀ·G with the external terms).
 class EulerColumns {
  public:
-  explicit EulerColumns(bool external_dst = false) : external_(external_dst) {}
+  /// With the external terms, G of induction ratio q1 (euler::EulerOptions::q1_induction).
+  explicit EulerColumns(bool external_dst = false, double q1 = 0.27) : external_(external_dst), q1_(q1) {}
   /// Appends the samples whose flags are 0 (and with a finite Dst, with the external terms).
   void append_selected(const std::vector<euler::VectorSample>& s);
+  /// Appends another period's columns (later than this one's, same options).
+  void append(const EulerColumns& o);
   [[nodiscard]] std::size_t size() const { return t_.size(); }
   [[nodiscard]] bool external() const { return external_; }
+  [[nodiscard]] double q1_induction() const { return q1_; }
   [[nodiscard]] double t(std::size_t i) const { return t_[i]; }
   [[nodiscard]] const std::vector<double>& times() const { return t_; }
   [[nodiscard]] const euler::Vec3& a(std::size_t i) const { return a_[i]; }
@@ -39,13 +43,14 @@ class EulerColumns {
 
  private:
   bool external_ = false;
+  double q1_ = 0.27;
   std::vector<double> t_;
   std::vector<euler::Vec3> a_, b_;
   std::vector<Eigen::Matrix<double, 3, 6>> g_;
 };
 
 struct EulerSplineOptions {
-  euler::EulerOptions euler;  ///< external terms, Q1, Huber k, minimum samples
+  euler::EulerOptions euler;  ///< Huber k, minimum samples (external terms and Q1: the columns')
   double knot_spacing_days = 10.0;
   int threads = 0;
   std::size_t min_samples_per_interval = 500;
