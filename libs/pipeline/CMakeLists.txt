@@ -5,4 +5,4 @@ add_library(fgmcal::pipeline ALIAS fgmcal_pipeline)
 target_include_directories(fgmcal_pipeline PUBLIC include)
 target_link_libraries(fgmcal_pipeline PUBLIC fgmcal::config fgmcal::bus fgmcal::store fgmcal::products fgmcal::euler
   fgmcal::calib CLI11::CLI11 spdlog::spdlog cppzmq
-  fgmcal::telemetry PRIVATE fgmcal::auxdata fgmcal::dataset fgmcal::geomag fgmcal::core fgmcal::warnings)
+  fgmcal::telemetry PRIVATE fgmcal::spline fgmcal::auxdata fgmcal::dataset fgmcal::geomag fgmcal::core fgmcal::warnings)

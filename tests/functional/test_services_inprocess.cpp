@@ -81,6 +81,71 @@ TEST(ServicesInProcess, TwoDaysThroughAllFourServices) {
   EXPECT_TRUE(products::Writer(c).plan(rw).empty());
 }
 
+// calibration.model = spline: the scalar service keeps the daily fits and refits the
+// B-spline curve over the trailing window as days complete; the history holds
+// each curve with its revision and the curve's day records, and `fgmcal trend
+// --model spline` reads them.
+TEST(ServicesInProcess, SplineModelStoresTheCurveAndItsDays) {
+  nlohmann::json sc;
+  sc["swarm"] = {{"enabled", false}};
+  const fs::path dir = test::run_sim("inprocess-spline", 3, 0.5, 23, sc);
+  const fs::path work = dir / "work";
+  config::Config c = test::local_config(dir, work, test::Sockets::inproc);
+  c.ingest.idle_complete_s = 0.5;
+  c.calibration.model = "spline";
+  c.calibration.knot_spacing_days = 1.0;
+  c.calibration.window_days = 30.0;
+  c.validate();
+  fs::create_directories(c.paths.spool);
+  for (const auto& e : fs::directory_iterator(dir / "telemetry")) fs::copy_file(e.path(), fs::path(c.paths.spool) / e.path().filename());
+  zmq::context_t ctx;
+  pipeline::Ingest ingest(c, &ctx);
+  pipeline::Scalar scalar(c, &ctx);
+  store::Store db(c.paths.database, store::Store::Mode::read_only);
+  auto curve_of_all_days = [&] {
+    const auto cs = db.scalar_curves();
+    return !cs.empty() && cs.back().window_to == "2023-11-23" && db.ingest_days().size() == 3 &&
+           db.ingest_days().back().complete;
+  };
+  const auto deadline = std::chrono::steady_clock::now() + 300s;
+  while (std::chrono::steady_clock::now() < deadline && !(curve_of_all_days() && db.scalar_days().size() == 3)) {
+    ingest.step(5ms);
+    scalar.step(5ms);
+  }
+  ASSERT_TRUE(curve_of_all_days()) << "a curve over the three days before the time-out";
+  ASSERT_EQ(db.scalar_days().size(), 3u);  // the daily fits stay
+  const auto curves = db.scalar_curves(true);
+  const auto& last = curves.back();
+  EXPECT_TRUE(last.usable) << last.curve.dump();
+  EXPECT_EQ(last.window_from, "2023-11-20");  // the window (30 days) from its first day with data
+  EXPECT_EQ(last.curve.at("intervals").get<int>(), 3);
+  EXPECT_FALSE(last.curve.contains("days"));  // stored once, as the day records
+  const auto spline_days = db.scalar_spline_days();
+  ASSERT_EQ(spline_days.size(), 3u);
+  for (const auto& d : spline_days) {
+    EXPECT_EQ(d.revision, last.revision) << d.date;  // the latest curve's record of each day
+    const calib::DayRecord r = calib::read_day_record(d.record);
+    EXPECT_TRUE(r.usable) << d.date << " " << r.reason;
+  }
+  // The latest usable curve covering a day, and none outside the windows.
+  ASSERT_TRUE(db.scalar_curve_covering("2023-11-21"));
+  EXPECT_EQ(db.scalar_curve_covering("2023-11-21")->revision, last.revision);
+  EXPECT_FALSE(db.scalar_curve_covering("2023-11-23"));
+  // Nothing changed: no new fit.
+  for (int k = 0; k < 20; ++k) scalar.step(5ms);
+  EXPECT_EQ(db.scalar_curves().size(), curves.size());
+  // The operators' view of both.
+  for (const char* model : {"daily", "spline"}) {
+    const auto t = test::run_command(std::string(FGMCAL_BIN_DIR) + "/fgmcal trend --db " + c.paths.database +
+                                         " --param S1 --json --model " + model,
+                                     false);
+    ASSERT_EQ(t.status, 0) << model << t.out;
+    const auto j = nlohmann::json::parse(t.out);
+    EXPECT_EQ(j["n"].get<int>(), 3) << model;
+  }
+  fs::remove_all(dir);
+}
+
 // The service processes take exactly `--config FILE` (CLI11): anything else is refused with a message.
 TEST(ServiceMains, RefuseUnknownArgumentsAndMissingConfiguration) {
   for (const char* svc : {"fgmcal-ingest", "fgmcal-scalar", "fgmcal-euler", "fgmcal-products"}) {

@@ -212,7 +212,7 @@ void run_history(const HistoryArgs& a) {
 }
 
 struct TrendArgs {
-  std::string db, param, from, to;
+  std::string db, param, from, to, model = "daily";
   bool json = false;
 };
 
@@ -220,7 +220,7 @@ void run_trend(const TrendArgs& a) {
   store::Store s(a.db, store::Store::Mode::read_only);
   const report::Series ser = [&] {
     try {
-      return report::parameter_series(s, a.param, a.from, a.to);
+      return report::parameter_series(s, a.param, a.from, a.to, a.model);
     } catch (const std::invalid_argument& e) {
       throw std::invalid_argument(std::string("--param: ") + e.what());
     }
@@ -304,6 +304,9 @@ void register_history(CLI::App& app) {
   tr->add_option("--from", t->from, "First day");
   tr->add_option("--to", t->to, "Day after the last");
   tr->add_flag("--json", t->json, "JSON output");
+  tr->add_option("--model", t->model, "Scalar parameters of the daily fits or of the B-spline curve (calibration.model = spline)")
+      ->check(CLI::IsMember({"daily", "spline"}))
+      ->capture_default_str();
   tr->callback([t] { run_trend(*t); });
 
   auto p = std::make_shared<TrendArgs>();

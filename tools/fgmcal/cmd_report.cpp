@@ -11,7 +11,7 @@ namespace fgmcal::cli {
 namespace {
 
 struct ReportArgs {
-  std::string db, out, from, to, gnuplot = "gnuplot";
+  std::string db, out, from, to, gnuplot = "gnuplot", model = "daily";
   bool no_pdf = false;
 };
 
@@ -22,6 +22,7 @@ void run_report(const ReportArgs& a) {
   o.to = a.to;
   o.pdf = !a.no_pdf;
   o.gnuplot = a.gnuplot;
+  o.model = a.model;
   const report::ReportResult r = report::write_report(s, a.out, o);
   for (const auto& w : r.warnings) std::fprintf(stderr, "fgmcal report: gnuplot: %s\n", w.c_str());
   for (const auto& n : r.notes) std::printf("not shown: %s\n", n.c_str());
@@ -39,6 +40,9 @@ void register_report(CLI::App& app) {
   sub->add_option("--from", a->from, "First UTC day (YYYY-MM-DD)");
   sub->add_option("--to", a->to, "Day after the last (YYYY-MM-DD, exclusive)");
   sub->add_flag("--no-pdf", a->no_pdf, "Do not write report.pdf");
+  sub->add_option("--model", a->model, "Scalar parameters of the daily fits or of the B-spline curve (calibration.model = spline)")
+      ->check(CLI::IsMember({"daily", "spline"}))
+      ->capture_default_str();
   sub->add_option("--gnuplot", a->gnuplot, "gnuplot executable")->capture_default_str();
   sub->footer("Example: build/bin/fgmcal report --db build/demo/work/fgmcal.db --out /tmp/report");
   sub->callback([a] { run_report(*a); });

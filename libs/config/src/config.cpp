@@ -52,7 +52,8 @@ Config Config::from_json(const json& j) {
   std::string mission = c.mission;
   json dummy;
   top("mission", mission);
-  for (const char* s : {"paths", "endpoints", "ingest", "scalar", "euler", "products", "security", "web", "logging"})
+  for (const char* s : {"paths", "endpoints", "ingest", "scalar", "euler", "calibration", "products", "security", "web",
+                        "logging"})
     top(s, dummy);
   top.done();
   c.mission = mission;
@@ -88,6 +89,12 @@ Config Config::from_json(const json& j) {
     Section s(sub(j, "euler"), "euler.");
     s("models", c.euler.models)("model_nmax", c.euler.model_nmax)("segment_days", c.euler.segment_days)(
         "selection", c.euler.selection)("external", c.euler.external);
+    s.done();
+  }
+  {
+    Section s(sub(j, "calibration"), "calibration.");
+    s("model", c.calibration.model)("knot_spacing_days", c.calibration.knot_spacing_days)("window_days",
+                                                                                          c.calibration.window_days);
     s.done();
   }
   {
@@ -167,6 +174,9 @@ void Config::validate() const {
     bad("euler.selection", "must be paper, night or none");
   }
   if (euler.external != "none" && euler.external != "dst") bad("euler.external", "must be none or dst");
+  if (calibration.model != "daily" && calibration.model != "spline") bad("calibration.model", "must be daily or spline");
+  range("calibration.knot_spacing_days", calibration.knot_spacing_days, 1.0, 366.0);
+  range("calibration.window_days", calibration.window_days, 1.0, 3660.0);
   if (products.format != "cdf" && products.format != "csv") bad("products.format", "must be cdf or csv");
   {
     const auto colon = web.listen.rfind(':');
@@ -207,6 +217,9 @@ json Config::to_json() const {
           {"euler",
            {{"models", euler.models}, {"model_nmax", euler.model_nmax}, {"segment_days", euler.segment_days},
             {"selection", euler.selection}, {"external", euler.external}}},
+          {"calibration",
+           {{"model", calibration.model}, {"knot_spacing_days", calibration.knot_spacing_days},
+            {"window_days", calibration.window_days}}},
           {"products", {{"format", products.format}}},
           {"security",
            {{"key", security.key}, {"server_public_key", security.server_public_key},

@@ -1,8 +1,11 @@
 // The scalar-calibration service (see scalar.hpp).
 #include "fgmcal/pipeline/scalar.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <map>
 
+#include "fgmcal/spline/scalar_spline.hpp"
 #include "fgmcal/version.hpp"
 
 namespace fgmcal::pipeline {
@@ -41,6 +44,74 @@ void Scalar::work(const bus::Message*) {
       }
     });
   }
+  if (cfg_.calibration.model == "spline" && !stop_requested()) refit_curve();
+}
+
+void Scalar::refit_curve() {
+  std::vector<store::IngestDay> complete;
+  for (auto& d : store_.ingest_days())
+    if (d.complete) complete.push_back(std::move(d));
+  if (complete.empty()) return;
+  const std::string last = complete.back().date;
+  const double last_day = std::floor(time::TaiTime::parse_iso_utc(last).mjd2000_utc());
+  // The trailing window of complete days, from its first day with data (the mission's start, a long gap).
+  const double window_start = last_day - std::ceil(cfg_.calibration.window_days) + 1.0;
+  const std::string earliest = time::TaiTime::from_mjd2000_utc(window_start).iso_utc(0).substr(0, 10);
+  std::vector<const store::IngestDay*> window;
+  long source = 0;
+  for (const auto& d : complete) {
+    if (d.date < earliest) continue;
+    window.push_back(&d);
+    source = std::max(source, d.revision);
+  }
+  const std::string from = window.front()->date;
+  const double first_day = std::floor(time::TaiTime::parse_iso_utc(from).mjd2000_utc());
+  const std::string to = time::TaiTime::from_mjd2000_utc(last_day + 1.0).iso_utc(0).substr(0, 10);
+  // Fresh: a curve of this window computed from the window's current data.
+  for (const auto& c : store_.scalar_curves(false))
+    if (c.window_from == from && c.window_to == to && c.source_revision >= source) return;
+  attempt("scalar_curve", from + "/" + to, [&] {
+    spline::PairColumns cols(o_.scalar);
+    std::vector<calib::DayResult> stubs;  // each day's date, pairing and mean temperatures
+    for (const store::IngestDay* d : window) {
+      const auto data = dataset::load_archive({cfg_.archive_file(d->date)});
+      calib::DayResult r;
+      r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(d->date).mjd2000_utc());
+      r.date = d->date;
+      const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
+      const auto pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, r.pairing);
+      for (const auto& p : pairs) {
+        cols.append(p);
+        r.fit.mean_t_sensor_degC += p.t_sensor_degC / static_cast<double>(pairs.size());
+        r.fit.mean_t_electronics_degC += p.t_electronics_degC / static_cast<double>(pairs.size());
+      }
+      stubs.push_back(std::move(r));
+      if (stop_requested()) throw std::runtime_error("stopped");
+    }
+    spline::ScalarSplineOptions so;
+    so.scalar = o_.scalar;
+    so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
+    so.threads = 1;  // the services share the machine
+    const spline::ScalarSplineResult curve = spline::calibrate_scalar_spline(
+        cols, dataset::day_start_tai(first_day), dataset::day_start_tai(last_day + 1.0), so);
+    const auto days = spline::spline_days(curve, cols, stubs);
+    nlohmann::json j = spline::spline_json(curve, days, cfg_.calibration.knot_spacing_days);
+    std::vector<std::pair<std::string, nlohmann::json>> records;
+    if (curve.fit.usable)
+      for (const auto& d : j["days"]) records.emplace_back(d["date"].get<std::string>(), d);
+    j.erase("days");  // stored once, as the day records
+    const long rev = store_.put_scalar_curve({from, to, j, kSoftware, cfg_.hash(), time::now_utc(), source, 0,
+                                              curve.fit.usable},
+                                             records);
+    unit_done("scalar_curve", from + "/" + to);
+    if (curve.fit.usable) {
+      spdlog::info("event=scalar_curve window={}/{} revision={} usable=true pairs={} rms_nT={:.4f} seconds={:.1f}", from,
+                   to, rev, curve.fit.n_used, curve.fit.rms, curve.fit.solve_seconds);
+    } else {
+      spdlog::info("event=scalar_curve window={}/{} revision={} usable=false reason=\"{}\"", from, to, rev,
+                   curve.fit.reason);
+    }
+  });
 }
 
 }  // namespace fgmcal::pipeline

@@ -180,10 +180,11 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
 
   // ---- The scalar parameters: Fig. 1 and Table 1 ----------------------------------------
   std::map<std::string, Series> ser;
-  for (const auto& p : parameter_names()) ser.emplace(p, parameter_series(st, p, o.from, o.to));
-  const auto scalar_records = st.scalar_days(o.from, o.to);
+  for (const auto& p : parameter_names()) ser.emplace(p, parameter_series(st, p, o.from, o.to, o.model));
+  const bool spline = o.model == "spline";
+  const auto scalar_records = spline ? st.scalar_spline_days(o.from, o.to) : st.scalar_days(o.from, o.to);
   std::size_t n_scalar_days = scalar_records.size(), n_scalar_usable = ser.at("b1").day.size();
-  h.h2("1. Scalar calibration: daily parameters");
+  h.h2(spline ? "1. Scalar calibration: the B-spline curve at 12:00 UTC of each day" : "1. Scalar calibration: daily parameters");
   h.p(std::to_string(n_scalar_usable) + " usable days of " + std::to_string(n_scalar_days) +
       " fitted. Each parameter as its deviation from its mean over the period (mean in the key); lines: the linear trend.");
   json t1 = json::array();
@@ -227,7 +228,10 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
     }
     const std::string df = gp.data("fig1.dat", d.str()), tf = gp.data("fig1_trend.dat", tr.str());
     std::ostringstream c;
-    c << kTimeAxis << "set multiplot layout 4,1 title 'Fig. 1  Daily scalar calibration parameters and temperatures' font ',13'\n"
+    c << kTimeAxis << "set multiplot layout 4,1 title '"
+      << (spline ? "Fig. 1  Scalar calibration (B-spline curve at 12:00 UTC) and temperatures"
+                 : "Fig. 1  Daily scalar calibration parameters and temperatures")
+      << "' font ',13'\n"
       ;
     int col = 2;
     for (const auto& g : groups) {

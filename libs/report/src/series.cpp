@@ -32,13 +32,15 @@ std::string unit_of(const std::string& param) {
   throw std::invalid_argument("unknown parameter '" + param + "': S1..S3, b1..b3, u1..u3, alpha, beta or gamma");
 }
 
-Series parameter_series(store::Store& st, const std::string& param, const std::string& from, const std::string& to) {
+Series parameter_series(store::Store& st, const std::string& param, const std::string& from, const std::string& to,
+                        const std::string& model) {
   (void)unit_of(param);  // validates the name
+  if (model != "daily" && model != "spline") throw std::invalid_argument("model: daily or spline, not '" + model + "'");
   Series out;
   out.param = param;
   const auto [group, k] = scalar_index(param);
   if (group) {
-    for (const auto& rec : st.scalar_days(from, to)) {
+    for (const auto& rec : model == "spline" ? st.scalar_spline_days(from, to) : st.scalar_days(from, to)) {
       const calib::DayRecord r = calib::read_day_record(rec.record);
       if (!r.usable) continue;
       const auto& p = r.parameters;

@@ -176,6 +176,29 @@ CREATE TABLE service_status (
   interval_s REAL NOT NULL DEFAULT 5
 );
 )sql",
+    // v7: the scalar calibration as a B-spline curve in time (calibration.model = spline): each fit of a
+    // trailing window with its revision, and the curve at 12:00 UTC of each day (the latest fit covering it).
+    R"sql(
+CREATE TABLE scalar_curve (
+  revision INTEGER PRIMARY KEY,
+  window_from TEXT NOT NULL,
+  window_to TEXT NOT NULL,
+  usable INTEGER NOT NULL,
+  curve_json TEXT NOT NULL,
+  software_version TEXT NOT NULL,
+  config_hash TEXT NOT NULL,
+  computed_utc TEXT NOT NULL,
+  source_revision INTEGER NOT NULL
+);
+CREATE TABLE scalar_spline_day (
+  date TEXT PRIMARY KEY,
+  usable INTEGER NOT NULL,
+  rms_nT REAL,
+  record_json TEXT NOT NULL,
+  curve_revision INTEGER NOT NULL,
+  computed_utc TEXT NOT NULL
+);
+)sql",
 };
 
 int open_flags(Store::Mode m) {
@@ -403,6 +426,85 @@ void Store::put_scalar(const ScalarRecord& r) {
              r.date, flag(r.record.value("usable", false)), number_or_null(r.record, "rms_nT"), text(r.record),
              r.software_version, r.config_hash, stamp(r.computed_utc), i64(r.source_revision), next_revision(db_));
   tx.commit();
+}
+
+long Store::put_scalar_curve(const CurveRecord& c, const std::vector<std::pair<std::string, nlohmann::json>>& days) {
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  const std::int64_t rev = next_revision(db_);
+  const std::string when = stamp(c.computed_utc);
+  exec_bound(db_,
+             "INSERT INTO scalar_curve (revision, window_from, window_to, usable, curve_json, software_version, config_hash, "
+             "computed_utc, source_revision) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+             rev, c.window_from, c.window_to, flag(c.curve.value("usable", false)), text(c.curve), c.software_version,
+             c.config_hash, when, i64(c.source_revision));
+  for (const auto& [date, rec] : days) {
+    exec_bound(db_,
+               upsert_sql("scalar_spline_day", {"date", "usable", "rms_nT", "record_json", "curve_revision", "computed_utc"},
+                          "date"),
+               date, flag(rec.value("usable", false)), number_or_null(rec, "rms_nT"), text(rec), rev, when);
+  }
+  tx.commit();
+  return static_cast<long>(rev);
+}
+
+std::vector<CurveRecord> Store::scalar_curves(bool with_curve) {
+  SQLite::Statement q(db_, std::string("SELECT window_from, window_to, ") + (with_curve ? "curve_json" : "''") +
+                               ", software_version, config_hash, computed_utc, source_revision, revision, usable "
+                               "FROM scalar_curve ORDER BY revision");
+  std::vector<CurveRecord> out;
+  while (q.executeStep()) {
+    CurveRecord c;
+    c.window_from = q.getColumn(0).getString();
+    c.window_to = q.getColumn(1).getString();
+    if (with_curve) c.curve = nlohmann::json::parse(q.getColumn(2).getString());
+    c.software_version = q.getColumn(3).getString();
+    c.config_hash = q.getColumn(4).getString();
+    c.computed_utc = q.getColumn(5).getString();
+    c.source_revision = static_cast<long>(q.getColumn(6).getInt64());
+    c.revision = static_cast<long>(q.getColumn(7).getInt64());
+    c.usable = q.getColumn(8).getInt() != 0;
+    out.push_back(std::move(c));
+  }
+  return out;
+}
+
+std::optional<CurveRecord> Store::scalar_curve_covering(const std::string& date) {
+  SQLite::Statement q(db_, "SELECT revision FROM scalar_curve WHERE usable = 1 AND window_from <= ? AND ? < window_to "
+                           "ORDER BY revision DESC LIMIT 1");
+  q.bind(1, date);
+  q.bind(2, date);
+  if (!q.executeStep()) return std::nullopt;
+  const long rev = static_cast<long>(q.getColumn(0).getInt64());
+  SQLite::Statement r(db_, "SELECT window_from, window_to, curve_json, software_version, config_hash, computed_utc, "
+                           "source_revision, revision, usable FROM scalar_curve WHERE revision = ?");
+  r.bind(1, static_cast<std::int64_t>(rev));
+  if (!r.executeStep()) return std::nullopt;
+  CurveRecord c;
+  c.window_from = r.getColumn(0).getString();
+  c.window_to = r.getColumn(1).getString();
+  c.curve = nlohmann::json::parse(r.getColumn(2).getString());
+  c.software_version = r.getColumn(3).getString();
+  c.config_hash = r.getColumn(4).getString();
+  c.computed_utc = r.getColumn(5).getString();
+  c.source_revision = static_cast<long>(r.getColumn(6).getInt64());
+  c.revision = static_cast<long>(r.getColumn(7).getInt64());
+  c.usable = r.getColumn(8).getInt() != 0;
+  return c;
+}
+
+std::vector<ScalarRecord> Store::scalar_spline_days(const std::string& from, const std::string& to) {
+  SQLite::Statement q(db_, "SELECT d.date, d.record_json, c.software_version, c.config_hash, d.computed_utc, "
+                           "c.source_revision, d.curve_revision FROM scalar_spline_day d JOIN scalar_curve c "
+                           "ON c.revision = d.curve_revision WHERE 1=1" + range_sql("d.date", from, to) +
+                           " ORDER BY d.date");
+  bind_range(q, from, to);
+  std::vector<ScalarRecord> out;
+  while (q.executeStep()) {
+    out.push_back({q.getColumn(0).getString(), nlohmann::json::parse(q.getColumn(1).getString()),
+                   q.getColumn(2).getString(), q.getColumn(3).getString(), q.getColumn(4).getString(),
+                   static_cast<long>(q.getColumn(5).getInt64()), static_cast<long>(q.getColumn(6).getInt64())});
+  }
+  return out;
 }
 
 std::optional<ScalarRecord> Store::scalar(const std::string& date) {

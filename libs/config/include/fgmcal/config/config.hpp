@@ -59,6 +59,17 @@ struct Euler {
   std::string external = "dst";     ///< none or dst
 };
 
+/// How the calibration is modelled in time: `daily` (one scalar fit per UTC day,
+/// the source paper's method) or `spline` (besides the daily fits, the scalar
+/// service refits every parameter as a cubic B-spline over the trailing
+/// `window_days` complete days whenever a day completes, knots
+/// `knot_spacing_days` apart, and stores the curve with its revision).
+struct Calibration {
+  std::string model = "daily";
+  double knot_spacing_days = 10.0;
+  double window_days = 30.0;
+};
+
 /// The daily products (ICD §7).
 struct Products {
   std::string format = "cdf";  ///< cdf (ICD §7) or csv (the same columns as text)
@@ -91,6 +102,7 @@ struct Config {
   Ingest ingest;
   Scalar scalar;
   Euler euler;
+  Calibration calibration;
   Products products;
   Security security;
   Web web;

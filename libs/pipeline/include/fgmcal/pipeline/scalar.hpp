@@ -1,6 +1,10 @@
 // The scalar-calibration service: calibrates every complete day that has no
 // result, or whose data changed after its result, and stores the day record
-// (calib::day_json) with the software version and configuration hash.
+// (calib::day_json) with the software version and configuration hash. With
+// calibration.model = spline it then refits the B-spline curve over the
+// trailing window of complete days ending at the latest one (when that day's
+// data or the window changed since the last fit) and stores the curve with
+// its revision and the curve's day records (store::put_scalar_curve).
 #pragma once
 
 #include "fgmcal/auxdata/preflight.hpp"
@@ -15,6 +19,7 @@ class Scalar final : public Service {
 
  private:
   void work(const bus::Message* m) override;
+  void refit_curve();
   auxdata::Preflight pre_;
   calib::DailyOptions o_;
 };

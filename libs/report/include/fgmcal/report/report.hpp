@@ -17,6 +17,7 @@ struct ReportOptions {
   std::string from, to;            ///< UTC dates, [from, to); empty: the whole history
   bool pdf = true;                 ///< also report.pdf
   std::string gnuplot = "gnuplot"; ///< the gnuplot executable
+  std::string model = "daily";     ///< scalar parameters: daily fits or the spline curve (parameter_series)
 };
 
 struct ReportResult {

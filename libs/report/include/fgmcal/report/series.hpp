@@ -27,9 +27,11 @@ struct Series {
 };
 
 /// The usable points of one series in [from, to) (UTC dates, empty: open); throws
-/// std::invalid_argument for an unknown name.
+/// std::invalid_argument for an unknown name. `model`: the scalar parameters of
+/// the daily fits ("daily") or of the B-spline curve at 12:00 UTC of each day
+/// ("spline", calibration.model = spline); the Euler angles are per segment either way.
 Series parameter_series(store::Store& s, const std::string& param, const std::string& from = "",
-                        const std::string& to = "");
+                        const std::string& to = "", const std::string& model = "daily");
 
 /// The linear trend of a series (with the temperature correlations of a scalar one).
 calib::Trend trend_of(const Series& s);

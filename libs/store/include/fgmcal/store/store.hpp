@@ -18,7 +18,7 @@
 
 namespace fgmcal::store {
 
-inline constexpr int kSchemaVersion = 6;
+inline constexpr int kSchemaVersion = 7;
 
 struct IngestDay {
   std::string date;           ///< YYYY-MM-DD (UTC)
@@ -35,6 +35,16 @@ struct ScalarRecord {
   std::string software_version, config_hash, computed_utc;
   long source_revision = 0;   ///< the ingest day's revision the result was computed from
   long revision = 0;          ///< set by the store when the record is written
+};
+
+/// A fit of the scalar calibration as B-splines over a window of days (calibration.model = spline).
+struct CurveRecord {
+  std::string window_from, window_to;  ///< first date, and the day after the last
+  nlohmann::json curve;                ///< spline::spline_json (empty when listed without it)
+  std::string software_version, config_hash, computed_utc;
+  long source_revision = 0;            ///< the highest ingest revision of the window's days
+  long revision = 0;                   ///< set by the store
+  bool usable = false;
 };
 
 /// A stored unit's revisions without its record (what the services' plans need).
@@ -168,6 +178,15 @@ class Store {
   std::vector<EulerRecord> euler_segments(const std::string& from = "", const std::string& to = "");
   /// Revisions of every scalar day and Euler segment, in key order, without parsing records.
   std::vector<UnitRevision> scalar_revisions();
+  /// Stores a curve and, in the same transaction, its day records (date, record at 12:00 UTC),
+  /// which replace those of earlier curves; returns the curve's revision.
+  long put_scalar_curve(const CurveRecord& c, const std::vector<std::pair<std::string, nlohmann::json>>& days);
+  /// Every curve in revision order (with the curve JSON when asked).
+  std::vector<CurveRecord> scalar_curves(bool with_curve = false);
+  /// The latest usable curve whose window holds the date.
+  std::optional<CurveRecord> scalar_curve_covering(const std::string& date);
+  /// The spline's day records (the latest curve covering each day), with that curve's revision.
+  std::vector<ScalarRecord> scalar_spline_days(const std::string& from = "", const std::string& to = "");
   std::vector<UnitRevision> euler_revisions();
   /// The angles of every usable segment, in time order.
   std::vector<SegmentAngles> euler_angles();
