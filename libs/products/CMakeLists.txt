@@ -4,6 +4,6 @@
 add_library(fgmcal_products src/writer.cpp src/day.cpp src/files.cpp)
 add_library(fgmcal::products ALIAS fgmcal_products)
 target_include_directories(fgmcal_products PUBLIC include)
-target_link_libraries(fgmcal_products PUBLIC fgmcal::config fgmcal::store fgmcal::euler fgmcal::cdf
+target_link_libraries(fgmcal_products PUBLIC fgmcal::config fgmcal::store fgmcal::euler fgmcal::spline fgmcal::cdf
   PRIVATE fgmcal::calib fgmcal::dataset fgmcal::auxdata fgmcal::geomag fgmcal::robust fgmcal::core Threads::Threads fgmcal::warnings)
 target_compile_options(fgmcal_products PRIVATE $<$<CONFIG:Release>:-O3>)

@@ -79,7 +79,10 @@ products::DayInputs inputs(const Day& d, bool own_day, double segment_end) {
   in.data = &d.data;
   in.preflight = &d.pre;
   in.indices = &d.idx;
-  in.scalar = {"2023-11-20", own_day, d.fit.fit.parameters, d.fit.fit.sigma};
+  in.scalar.date = "2023-11-20";  // a daily fit, no curve
+  in.scalar.own_day = own_day;
+  in.scalar.parameters = d.fit.fit.parameters;
+  in.scalar.sigma = d.fit.fit.sigma;
   const auto e = d.truth["euler_deg"].get<std::array<double, 3>>();
   in.segments.push_back({d.t0, segment_end, "2023-11-20T00:00:00Z", "2023-11-20T12:00:00Z", e, {0.1, 0.2, 0.3}});
   in.selection = euler::Selection::preset("night");

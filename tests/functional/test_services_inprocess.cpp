@@ -127,9 +127,10 @@ TEST(ServicesInProcess, SplineModelStoresTheCurveAndItsDays) {
     const calib::DayRecord r = calib::read_day_record(d.record);
     EXPECT_TRUE(r.usable) << d.date << " " << r.reason;
   }
-  // The latest usable curve covering a day, and none outside the windows.
+  // The usable curve of the first window holding a day, and none outside the windows.
   ASSERT_TRUE(db.scalar_curve_covering("2023-11-21"));
-  EXPECT_EQ(db.scalar_curve_covering("2023-11-21")->revision, last.revision);
+  EXPECT_EQ(db.scalar_curve_covering("2023-11-21")->window_to, "2023-11-22");
+  EXPECT_EQ(db.scalar_curve_covering("2023-11-22")->revision, last.revision);
   EXPECT_FALSE(db.scalar_curve_covering("2023-11-23"));
   // Nothing changed: no new fit.
   for (int k = 0; k < 20; ++k) scalar.step(5ms);

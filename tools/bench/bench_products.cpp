@@ -67,7 +67,9 @@ void bench(double rate) {
   in.data = &data;
   in.preflight = &pre;
   in.indices = &idx;
-  in.scalar = {"2023-11-20", true, fit.fit.parameters, fit.fit.sigma};
+  in.scalar.date = "2023-11-20";  // the day's own daily fit, no curve
+  in.scalar.parameters = fit.fit.parameters;
+  in.scalar.sigma = fit.fit.sigma;
   in.segments.push_back({t0, t0 + 86400.0, "2023-11-20T00:00:00Z", "2023-11-21T00:00:00Z", {89.93, 55.33, 0.41}, {0.1, 0.1, 0.1}});
   in.selection = euler::Selection::preset("night");
   a = std::chrono::steady_clock::now();

@@ -368,7 +368,9 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
       log_.warn("packet_conflict", "file={} offset={}: a packet with the time tag of another and another payload", path,
                 offset + e.offset);
     } else {
-      log_.warn("packet_rejected", "file={} offset={} reason={}", path, offset + e.offset, telemetry::status_name(e.reason));
+      // The reader reports a payload with non-finite values as status ok (its header and CRC are).
+      log_.warn("packet_rejected", "file={} offset={} reason={}", path, offset + e.offset,
+                e.reason == telemetry::DecodeStatus::ok ? "non_finite" : telemetry::status_name(e.reason));
     }
   });
   try {

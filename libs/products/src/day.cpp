@@ -6,6 +6,8 @@
 #include <cmath>
 #include <thread>
 
+#include <optional>
+
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/cdf/writer.hpp"
 #include "fgmcal/core/frames.hpp"
@@ -58,6 +60,10 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   c.segment.resize(n);
 
   const bool hk_used = calib::uses_hk_coupling(sp);
+  // With a curve, the parameters at each sample's time (the model's layout built once).
+  std::optional<calib::ScalarModel> curve_model;
+  if (in.scalar.curve) curve_model.emplace(in.scalar.curve->options);
+  calib::ScalarParameters sp_at;
   const double cdsm_gap = 1.5 * dataset::cadence(d.cdsm);
   std::vector<Mat3> r_euler_t(in.segments.size());  // R(ε)ᵀ: FGM → ASC
   for (std::size_t k = 0; k < in.segments.size(); ++k)
@@ -94,7 +100,19 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
       c.mjd2000[row] = mjd;
       c.epoch[row] = cdf::epoch_from_mjd2000(mjd);
       std::uint32_t fb = in.scalar.own_day ? 0u : kScalarFromOtherDay;
-      const double t = f.t + sp.time_shift_s;  // geometry at the time of validity
+      if (in.scalar.curve) {
+        const double u = (f.t - t_from) / in.scalar.blend_s;
+        if (in.scalar.curve_before && u < 1.0) {
+          // From the previous day's curve to this day's: w = 1 − smoothstep(u), on the parameter vector.
+          const double w = 1.0 - u * u * (3.0 - 2.0 * u);
+          const Eigen::VectorXd x = w * in.scalar.curve_before->fit.at(f.t) + (1.0 - w) * in.scalar.curve->fit.at(f.t);
+          sp_at = curve_model->unpack(x);
+        } else {
+          sp_at = in.scalar.curve->parameters_at(f.t, *curve_model);
+        }
+      }
+      const calib::ScalarParameters& spi = in.scalar.curve ? sp_at : sp;
+      const double t = f.t + spi.time_shift_s;  // geometry at the time of validity
 
       // Calibrated vector (HK: the sample at or before the tag, when the coupling is estimated).
       const std::array<double, 5>* hk = nullptr;
@@ -103,7 +121,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         while (ih + 1 < d.hk.size() && d.hk[ih + 1].t <= f.t + eps) ++ih;
         hk = !d.hk.empty() && d.hk[ih].t <= f.t + eps ? &d.hk[ih].values : &kNoHk;
       }
-      const Vec3 b = calib::calibrated_field(sp, in.preflight->apply(f.f_raw_nT, f.t_sensor_degC, f.t_electronics_degC),
+      const Vec3 b = calib::calibrated_field(spi, in.preflight->apply(f.f_raw_nT, f.t_sensor_degC, f.t_electronics_degC),
                                              f.t_sensor_degC - in.preflight->reference_temperature_sensor_degC, hk);
       for (int k = 0; k < 3; ++k) c.b_fgm[3 * row + k] = b[k];
 
@@ -148,7 +166,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         }
       }
 
-      const time::TaiTime te = tag.plus_seconds(sp.time_shift_s);
+      const time::TaiTime te = tag.plus_seconds(spi.time_shift_s);
       double mlt = NAN;
       if (r) {
         const frames::Spherical s = frames::spherical_from_cartesian(*r);

@@ -110,9 +110,15 @@ std::vector<std::string> scalar_parameter_entries(const ProductMeta& m) {
   const auto& p = m.scalar.parameters;
   const auto& s = m.scalar.sigma;
   std::vector<std::string> e;
-  e.push_back("applied day " + m.scalar.date +
-              (m.scalar.own_day ? " (the day's own fit)"
-                                : " (nearest usable day; the fit of " + m.date + " is not usable: " + m.scalar_reason + ")"));
+  if (m.scalar.curve) {
+    e.push_back("B-spline curve revision " + std::to_string(m.scalar.curve_revision) + " (window " + m.scalar.curve_window +
+                ", knots " + std::to_string(m.scalar.curve->fit.grid.spacing() / 86400.0).substr(0, 5) +
+                " days apart), evaluated at each sample's time; the values below are the curve at 12:00 UTC");
+  } else {
+    e.push_back("applied day " + m.scalar.date +
+                (m.scalar.own_day ? " (the day's own fit)"
+                                  : " (nearest usable day; the fit of " + m.date + " is not usable: " + m.scalar_reason + ")"));
+  }
   char b[256];
   auto row = [&](const char* f, int k, double v, double sv) {
     std::snprintf(b, sizeof b, f, k + 1, v, sv);
@@ -272,7 +278,10 @@ json calibration_json(const DayColumns& c, const ProductMeta& m) {
   j["generation_date"] = m.generation_date;
   j["product"] = {{"file", m.product_file}, {"sha256", m.product_sha256}, {"rows", c.n},
                   {"dF_robust_sigma_nT", c.df_robust_sigma_nT}, {"flag_counts", c.counts}};
-  j["scalar"] = {{"applied_day", m.scalar.date},
+  j["scalar"] = {{"model", m.scalar.curve ? "spline" : "daily"},
+                 {"curve_revision", m.scalar.curve ? json(m.scalar.curve_revision) : json(nullptr)},
+                 {"curve_window", m.scalar.curve ? json(m.scalar.curve_window) : json(nullptr)},
+                 {"applied_day", m.scalar.date},
                  {"own_day", m.scalar.own_day},
                  {"reason", m.scalar.own_day ? json(nullptr) : json(m.scalar_reason)},
                  {"offsets_nT", p.offsets_nT},

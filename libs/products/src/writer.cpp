@@ -32,6 +32,22 @@ long day_number(const std::string& date) {
   return static_cast<long>(std::floor(time::TaiTime::parse_iso_utc(date).mjd2000_utc() + 1e-9));
 }
 
+// The curve applied to day n (MJD2000): preferably the first usable curve whose window also
+// holds the next day (the day then lies inside the curve, not at its end, where the spline is
+// least constrained); until one exists, the first that holds the day. Read once per plan.
+using CurveCache = std::map<long, std::shared_ptr<const spline::ScalarSplineResult>>;
+std::optional<std::pair<store::CurveRecord, std::shared_ptr<const spline::ScalarSplineResult>>> curve_for(
+    store::Store& s, long n, CurveCache& cache) {
+  auto date_of = [](long k) { return time::TaiTime::from_mjd2000_utc(static_cast<double>(k)).iso_utc(0).substr(0, 10); };
+  const std::string day = date_of(n);
+  auto c = s.scalar_curve_covering(date_of(n + 1));
+  if (!c || c->window_from > day) c = s.scalar_curve_covering(day);
+  if (!c) return std::nullopt;
+  auto& curve = cache[c->revision];
+  if (!curve) curve = std::make_shared<const spline::ScalarSplineResult>(spline::read_spline_json(c->curve));
+  return std::pair{std::move(*c), curve};
+}
+
 // The index values the day's Flags_Q depend on, every 10 minutes from an hour before to an hour after.
 std::string index_values_sha256(const auxdata::GeomagneticIndices& idx, double day_mjd) {
   std::vector<double> v;
@@ -125,6 +141,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
   }
   std::map<std::string, store::ProductRecord> have;
   for (auto& p : s.products(from, to)) have[p.date] = p;
+  CurveCache curves;  // read once per plan, by revision
   const json shared_files = input_files();  // the same for every day of this plan
 
   std::vector<DueDay> due;
@@ -150,8 +167,34 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
       d.scalar_reason = own.reason.empty() ? "not usable" : own.reason;
     }
     if (!applied) continue;  // no usable scalar calibration anywhere yet
-    d.scalar = {applied->second.date, own.usable, applied->second.parameters, applied->second.sigma};
+    d.scalar = AppliedScalar{};
+    d.scalar.date = applied->second.date;
+    d.scalar.own_day = own.usable;
+    d.scalar.parameters = applied->second.parameters;
+    d.scalar.sigma = applied->second.sigma;
     d.scalar_record = applied->first.record;
+    // calibration.model = spline: the curve of the day (curve_for), and the previous day's when it
+    // is another one (blended over the first hours of the day: continuous at midnight).
+    if (cfg_.calibration.model == "spline") {
+      if (auto c = curve_for(s, n, curves)) {
+        const calib::ScalarResult noon = c->second->at(0.5 * (t0 + t1));
+        d.scalar.date = d.date;
+        d.scalar.own_day = true;
+        d.scalar.parameters = noon.parameters;
+        d.scalar.sigma = noon.sigma;
+        d.scalar.curve = c->second;
+        d.scalar.curve_revision = c->first.revision;
+        d.scalar.curve_window = c->first.window_from + "/" + c->first.window_to;
+        d.scalar_reason.clear();
+        d.scalar_record = {{"model", "spline"}, {"curve_revision", c->first.revision}, {"window", d.scalar.curve_window}};
+        if (auto b = curve_for(s, n - 1, curves); b && b->first.revision != c->first.revision) {
+          d.scalar.curve_before = b->second;
+          d.scalar.curve_before_revision = b->first.revision;
+          d.scalar_record["curve_before_revision"] = b->first.revision;
+          d.scalar_record["blend_s"] = d.scalar.blend_s;
+        }
+      }
+    }
     // Euler: wait until a segment overlapping the day has been made; apply the usable ones
     // overlapping it, and the nearest usable before and after it for the samples not covered.
     bool made = false;

@@ -44,6 +44,7 @@ void walk_fgm(V& v, auto& o) {
   v("sensitivity_drift_per_day", o.sensitivity_drift_per_day);
   v("sensitivity_per_degC_daily_mean", o.sensitivity_per_degC_daily_mean);
   v("offset_drift_nT_per_day", o.offset_drift_nT_per_day);
+  v("smooth_drift", o.smooth_drift);
   v("spacecraft_field_nT", o.spacecraft_field_nT);
   v("hk_coupling_nT", o.hk_coupling_nT);
   v("time_shift_s", o.time_shift_s);

@@ -267,11 +267,13 @@ class Mission {
     tmean_s /= n_aux;
     tmean_e /= n_aux;
     const auto& F = sc_.fgm;
+    // With a smooth drift the day's truth is the instrument at 12:00 (the samples get their own).
+    const double d_truth = static_cast<double>(d) + (F.smooth_drift ? 0.5 : 0.0);
     Eigen::Vector3d S, b;
     for (int i = 0; i < 3; ++i) {
-      S[i] = F.sensitivity[i] * (1.0 + F.sensitivity_drift_per_day[i] * d) +
+      S[i] = F.sensitivity[i] * (1.0 + F.sensitivity_drift_per_day[i] * d_truth) +
              F.sensitivity_per_degC_daily_mean[i] * (tmean_s - sc_.temperature.sensor_mean_degC);
-      b[i] = F.offset_nT[i] + F.offset_drift_nT_per_day[i] * d;
+      b[i] = F.offset_nT[i] + F.offset_drift_nT_per_day[i] * d_truth;
     }
     const Mat3 SP = S.asDiagonal() * p_;
     const Vec3 b_eff = b + SP * Vec3(F.spacecraft_field_nT[0], F.spacecraft_field_nT[1], F.spacecraft_field_nT[2]);
@@ -320,7 +322,22 @@ class Mission {
         Eigen::Matrix<double, 5, 1> hv;
         hv << hk[j].solar_array_current_A, hk[j].battery_current_A, hk[j].mtq_dipole_Am2[0], hk[j].mtq_dipole_Am2[1],
             hk[j].mtq_dipole_Am2[2];
-        const Vec3 f = SP * b_fgm + b_eff + C * hv + F.noise_nT * Vec3(gauss(rng), gauss(rng), gauss(rng));
+        Vec3 f;
+        if (F.smooth_drift) {
+          // The drifts at this sample's time (days since the start, with the day's fraction).
+          const double dd = static_cast<double>(d) + sec / 86400.0;
+          Eigen::Vector3d St, bt;
+          for (int i = 0; i < 3; ++i) {
+            St[i] = F.sensitivity[i] * (1.0 + F.sensitivity_drift_per_day[i] * dd) +
+                    F.sensitivity_per_degC_daily_mean[i] * (tmean_s - sc_.temperature.sensor_mean_degC);
+            bt[i] = F.offset_nT[i] + F.offset_drift_nT_per_day[i] * dd;
+          }
+          const Mat3 SPt = St.asDiagonal() * p_;
+          f = SPt * b_fgm + bt + SPt * Vec3(F.spacecraft_field_nT[0], F.spacecraft_field_nT[1], F.spacecraft_field_nT[2]);
+        } else {
+          f = SP * b_fgm + b_eff;
+        }
+        f += C * hv + F.noise_nT * Vec3(gauss(rng), gauss(rng), gauss(rng));
         const double wgt = std::clamp(sec / step - j, 0.0, 1.0);
         const float ts = static_cast<float>(g.t_sensor + wgt * (grid[j + 2].t_sensor - g.t_sensor));
         const float te = static_cast<float>(g.t_electronics + wgt * (grid[j + 2].t_electronics - g.t_electronics));

@@ -470,7 +470,7 @@ std::vector<CurveRecord> Store::scalar_curves(bool with_curve) {
 
 std::optional<CurveRecord> Store::scalar_curve_covering(const std::string& date) {
   SQLite::Statement q(db_, "SELECT revision FROM scalar_curve WHERE usable = 1 AND window_from <= ? AND ? < window_to "
-                           "ORDER BY revision DESC LIMIT 1");
+                           "ORDER BY window_to, revision DESC LIMIT 1");
   q.bind(1, date);
   q.bind(2, date);
   if (!q.executeStep()) return std::nullopt;

@@ -15,6 +15,7 @@
 #include <atomic>
 #include <cstdint>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -23,6 +24,7 @@
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/dataset/dataset.hpp"
 #include "fgmcal/euler/euler.hpp"
+#include "fgmcal/spline/scalar_spline.hpp"
 
 namespace fgmcal::products {
 
@@ -54,7 +56,18 @@ inline constexpr double kPositionGapMaxS = 60.0;
 struct AppliedScalar {
   std::string date;                  ///< the day whose fit is applied
   bool own_day = true;               ///< false: the nearest usable day's (Flags_B bit 2)
-  calib::ScalarParameters parameters, sigma;
+  calib::ScalarParameters parameters, sigma;  ///< with a curve: its values at 12:00 UTC
+  /// calibration.model = spline: the B-spline curve covering the day, evaluated at
+  /// each sample's time (no step at midnight); null: the day's parameters above.
+  std::shared_ptr<const spline::ScalarSplineResult> curve;
+  long curve_revision = 0;
+  std::string curve_window;          ///< first date/day after the last of the curve's window
+  /// The curve the previous day's product applies, when it is another one: the first
+  /// `blend_s` of the day go from it to `curve` (weight 1 − smoothstep), so that the
+  /// calibration is continuous across midnight whatever the refits changed.
+  std::shared_ptr<const spline::ScalarSplineResult> curve_before;
+  long curve_before_revision = 0;
+  double blend_s = 3.0 * 3600.0;
 };
 
 /// A usable Euler segment that may be applied.

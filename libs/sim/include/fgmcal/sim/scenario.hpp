@@ -37,6 +37,11 @@ struct FgmParams {
   Vec3d sensitivity_drift_per_day{-4.0e-7, -2.5e-7, -3.0e-7};  ///< slow drift of S
   Vec3d sensitivity_per_degC_daily_mean{2.0e-6, 1.5e-6, 1.8e-6}; ///< S vs daily-mean sensor temperature
   Vec3d offset_drift_nT_per_day{0.002, -0.001, 0.0015};
+  /// false: S and b are constant through each day (drift applied day by day, the
+  /// truth a daily fit recovers); true: the drifts act at each sample's time,
+  /// so the instrument changes smoothly across midnight (the daily-mean
+  /// temperature coupling still steps at midnight: set it to zero for a smooth truth).
+  bool smooth_drift = false;
   Vec3d spacecraft_field_nT{1.5, -0.8, 2.1};          ///< static field at the sensor, FGM frame
   /// FGM-frame field per unit of HK quantity: rows FGM axes, columns solar-array
   /// current [A], battery current [A], magnetorquer dipole x, y, z [A·m²].

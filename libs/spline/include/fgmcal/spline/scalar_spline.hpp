@@ -63,6 +63,8 @@ struct ScalarSplineResult {
 
   /// The parameters at time t (TAI s since 1958).
   [[nodiscard]] calib::ScalarParameters parameters_at(double t) const;
+  /// The same with the model of `options` built once by the caller (per-sample evaluation).
+  [[nodiscard]] calib::ScalarParameters parameters_at(double t, const calib::ScalarModel& m) const { return m.unpack(fit.at(t)); }
   /// The parameters at t with their covariance, σ and correlation in the
   /// layout of a daily fit (angles in degrees), statistics left empty.
   [[nodiscard]] calib::ScalarResult at(double t) const;

@@ -183,7 +183,9 @@ class Store {
   long put_scalar_curve(const CurveRecord& c, const std::vector<std::pair<std::string, nlohmann::json>>& days);
   /// Every curve in revision order (with the curve JSON when asked).
   std::vector<CurveRecord> scalar_curves(bool with_curve = false);
-  /// The latest usable curve whose window holds the date.
+  /// The usable curve of the first window that holds the date (the one fitted when the
+  /// date completed, or soon after), in its latest revision: a day's product keeps the
+  /// curve it was first made with unless that window's data change.
   std::optional<CurveRecord> scalar_curve_covering(const std::string& date);
   /// The spline's day records (the latest curve covering each day), with that curve's revision.
   std::vector<ScalarRecord> scalar_spline_days(const std::string& from = "", const std::string& to = "");
