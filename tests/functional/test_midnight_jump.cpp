@@ -66,8 +66,7 @@ std::map<std::string, std::string> run_pipeline(const fs::path& dir, const std::
   c.calibration.model = model;
   c.calibration.knot_spacing_days = 1.0;
   c.validate();
-  fs::create_directories(c.paths.spool);
-  for (const auto& e : fs::directory_iterator(dir / "telemetry")) fs::copy_file(e.path(), fs::path(c.paths.spool) / e.path().filename());
+  test::spool_telemetry(dir, c);
   zmq::context_t ctx;
   pipeline::Ingest ingest(c, &ctx);
   pipeline::Scalar scalar(c, &ctx);

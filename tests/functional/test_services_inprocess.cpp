@@ -28,8 +28,7 @@ TEST(ServicesInProcess, TwoDaysThroughAllFourServices) {
   config::Config c = test::local_config(dir, work, test::Sockets::inproc);
   c.ingest.idle_complete_s = 0.5;
   c.validate();
-  fs::create_directories(c.paths.spool);
-  for (const auto& e : fs::directory_iterator(dir / "telemetry")) fs::copy_file(e.path(), fs::path(c.paths.spool) / e.path().filename());
+  test::spool_telemetry(dir, c);
 
   zmq::context_t ctx;
   // Publishers bind before their subscribers connect (inproc needs the bind first).
@@ -96,8 +95,7 @@ TEST(ServicesInProcess, SplineModelStoresTheCurveAndItsDays) {
   c.calibration.knot_spacing_days = 1.0;
   c.calibration.window_days = 30.0;
   c.validate();
-  fs::create_directories(c.paths.spool);
-  for (const auto& e : fs::directory_iterator(dir / "telemetry")) fs::copy_file(e.path(), fs::path(c.paths.spool) / e.path().filename());
+  test::spool_telemetry(dir, c);
   zmq::context_t ctx;
   pipeline::Ingest ingest(c, &ctx);
   pipeline::Scalar scalar(c, &ctx);

@@ -35,4 +35,11 @@ inline config::Config local_config(const std::filesystem::path& dir, const std::
   return c;
 }
 
+/// The simulation's telemetry files copied into the configuration's spool folder (created).
+inline void spool_telemetry(const std::filesystem::path& dir, const config::Config& c) {
+  std::filesystem::create_directories(c.paths.spool);
+  for (const auto& e : std::filesystem::directory_iterator(dir / "telemetry"))
+    std::filesystem::copy_file(e.path(), std::filesystem::path(c.paths.spool) / e.path().filename());
+}
+
 }  // namespace fgmcal::test

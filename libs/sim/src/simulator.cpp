@@ -267,16 +267,20 @@ class Mission {
     tmean_s /= n_aux;
     tmean_e /= n_aux;
     const auto& F = sc_.fgm;
+    // S and the intrinsic b after `days` days since the start (with the day's temperature coupling).
+    auto instrument_at = [&](double days, Eigen::Vector3d& S_at, Eigen::Vector3d& b_at) {
+      for (int i = 0; i < 3; ++i) {
+        S_at[i] = F.sensitivity[i] * (1.0 + F.sensitivity_drift_per_day[i] * days) +
+                  F.sensitivity_per_degC_daily_mean[i] * (tmean_s - sc_.temperature.sensor_mean_degC);
+        b_at[i] = F.offset_nT[i] + F.offset_drift_nT_per_day[i] * days;
+      }
+    };
+    const Vec3 sc_field(F.spacecraft_field_nT[0], F.spacecraft_field_nT[1], F.spacecraft_field_nT[2]);
     // With a smooth drift the day's truth is the instrument at 12:00 (the samples get their own).
-    const double d_truth = static_cast<double>(d) + (F.smooth_drift ? 0.5 : 0.0);
     Eigen::Vector3d S, b;
-    for (int i = 0; i < 3; ++i) {
-      S[i] = F.sensitivity[i] * (1.0 + F.sensitivity_drift_per_day[i] * d_truth) +
-             F.sensitivity_per_degC_daily_mean[i] * (tmean_s - sc_.temperature.sensor_mean_degC);
-      b[i] = F.offset_nT[i] + F.offset_drift_nT_per_day[i] * d_truth;
-    }
+    instrument_at(static_cast<double>(d) + (F.smooth_drift ? 0.5 : 0.0), S, b);
     const Mat3 SP = S.asDiagonal() * p_;
-    const Vec3 b_eff = b + SP * Vec3(F.spacecraft_field_nT[0], F.spacecraft_field_nT[1], F.spacecraft_field_nT[2]);
+    const Vec3 b_eff = b + SP * sc_field;
     Eigen::Matrix<double, 3, 5> C;
     for (int i = 0; i < 3; ++i)
       for (int k = 0; k < 5; ++k) C(i, k) = F.hk_coupling_nT[i][k];
@@ -325,15 +329,10 @@ class Mission {
         Vec3 f;
         if (F.smooth_drift) {
           // The drifts at this sample's time (days since the start, with the day's fraction).
-          const double dd = static_cast<double>(d) + sec / 86400.0;
           Eigen::Vector3d St, bt;
-          for (int i = 0; i < 3; ++i) {
-            St[i] = F.sensitivity[i] * (1.0 + F.sensitivity_drift_per_day[i] * dd) +
-                    F.sensitivity_per_degC_daily_mean[i] * (tmean_s - sc_.temperature.sensor_mean_degC);
-            bt[i] = F.offset_nT[i] + F.offset_drift_nT_per_day[i] * dd;
-          }
+          instrument_at(static_cast<double>(d) + sec / 86400.0, St, bt);
           const Mat3 SPt = St.asDiagonal() * p_;
-          f = SPt * b_fgm + bt + SPt * Vec3(F.spacecraft_field_nT[0], F.spacecraft_field_nT[1], F.spacecraft_field_nT[2]);
+          f = SPt * (b_fgm + sc_field) + bt;
         } else {
           f = SP * b_fgm + b_eff;
         }

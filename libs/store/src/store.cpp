@@ -447,49 +447,41 @@ long Store::put_scalar_curve(const CurveRecord& c, const std::vector<std::pair<s
   return static_cast<long>(rev);
 }
 
+namespace {
+// The columns of a curve row, in the order both curve queries select them.
+constexpr const char* kCurveColumns =
+    "window_from, window_to, software_version, config_hash, computed_utc, source_revision, revision, usable";
+CurveRecord curve_row(SQLite::Statement& q, bool with_curve) {
+  CurveRecord c;
+  c.window_from = q.getColumn(0).getString();
+  c.window_to = q.getColumn(1).getString();
+  c.software_version = q.getColumn(2).getString();
+  c.config_hash = q.getColumn(3).getString();
+  c.computed_utc = q.getColumn(4).getString();
+  c.source_revision = static_cast<long>(q.getColumn(5).getInt64());
+  c.revision = static_cast<long>(q.getColumn(6).getInt64());
+  c.usable = q.getColumn(7).getInt() != 0;
+  if (with_curve) c.curve = nlohmann::json::parse(q.getColumn(8).getString());
+  return c;
+}
+}  // namespace
+
 std::vector<CurveRecord> Store::scalar_curves(bool with_curve) {
-  SQLite::Statement q(db_, std::string("SELECT window_from, window_to, ") + (with_curve ? "curve_json" : "''") +
-                               ", software_version, config_hash, computed_utc, source_revision, revision, usable "
-                               "FROM scalar_curve ORDER BY revision");
+  SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns + (with_curve ? ", curve_json" : "") +
+                               " FROM scalar_curve ORDER BY revision");
   std::vector<CurveRecord> out;
-  while (q.executeStep()) {
-    CurveRecord c;
-    c.window_from = q.getColumn(0).getString();
-    c.window_to = q.getColumn(1).getString();
-    if (with_curve) c.curve = nlohmann::json::parse(q.getColumn(2).getString());
-    c.software_version = q.getColumn(3).getString();
-    c.config_hash = q.getColumn(4).getString();
-    c.computed_utc = q.getColumn(5).getString();
-    c.source_revision = static_cast<long>(q.getColumn(6).getInt64());
-    c.revision = static_cast<long>(q.getColumn(7).getInt64());
-    c.usable = q.getColumn(8).getInt() != 0;
-    out.push_back(std::move(c));
-  }
+  while (q.executeStep()) out.push_back(curve_row(q, with_curve));
   return out;
 }
 
 std::optional<CurveRecord> Store::scalar_curve_covering(const std::string& date) {
-  SQLite::Statement q(db_, "SELECT revision FROM scalar_curve WHERE usable = 1 AND window_from <= ? AND ? < window_to "
-                           "ORDER BY window_to, revision DESC LIMIT 1");
+  SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns +
+                               ", curve_json FROM scalar_curve WHERE usable = 1 AND window_from <= ? AND ? < window_to "
+                               "ORDER BY window_to, revision DESC LIMIT 1");
   q.bind(1, date);
   q.bind(2, date);
   if (!q.executeStep()) return std::nullopt;
-  const long rev = static_cast<long>(q.getColumn(0).getInt64());
-  SQLite::Statement r(db_, "SELECT window_from, window_to, curve_json, software_version, config_hash, computed_utc, "
-                           "source_revision, revision, usable FROM scalar_curve WHERE revision = ?");
-  r.bind(1, static_cast<std::int64_t>(rev));
-  if (!r.executeStep()) return std::nullopt;
-  CurveRecord c;
-  c.window_from = r.getColumn(0).getString();
-  c.window_to = r.getColumn(1).getString();
-  c.curve = nlohmann::json::parse(r.getColumn(2).getString());
-  c.software_version = r.getColumn(3).getString();
-  c.config_hash = r.getColumn(4).getString();
-  c.computed_utc = r.getColumn(5).getString();
-  c.source_revision = static_cast<long>(r.getColumn(6).getInt64());
-  c.revision = static_cast<long>(r.getColumn(7).getInt64());
-  c.usable = r.getColumn(8).getInt() != 0;
-  return c;
+  return curve_row(q, true);
 }
 
 std::vector<ScalarRecord> Store::scalar_spline_days(const std::string& from, const std::string& to) {
