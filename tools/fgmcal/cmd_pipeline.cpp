@@ -75,8 +75,9 @@ pid_t spawn(const std::string& exe, const std::string& cfg, const std::string& l
 
 // Every complete day has its scalar result and an Euler segment over it, and then its product
 // (which applies the nearest usable fit or segment where the day's own is not usable), unless
-// nothing usable exists yet to apply.
-bool all_done(store::Store& s, std::size_t expected_days, std::string& state) {
+// nothing usable exists yet to apply. With calibration.model = spline, also the curve over
+// the window that ends with the last complete day (usable or not: it was fitted).
+bool all_done(store::Store& s, std::size_t expected_days, bool spline, std::string& state) {
   const auto ingest = s.ingest_days();
   const auto scalar = s.scalar_days();
   const auto euler = s.euler_segments();
@@ -101,7 +102,15 @@ bool all_done(store::Store& s, std::size_t expected_days, std::string& state) {
   }
   state = std::to_string(ingest.size()) + " days ingested, " + std::to_string(scalar.size()) + " calibrated, " +
           std::to_string(euler.size()) + " segments, " + std::to_string(products.size()) + " products";
-  return expected_days > 0 && ingest.size() >= expected_days && done == ingest.size();
+  bool curve_done = true;
+  if (spline && !ingest.empty()) {
+    const auto curves = s.scalar_curves();
+    const double last = std::floor(time::TaiTime::parse_iso_utc(ingest.back().date).mjd2000_utc());
+    const std::string after_last = time::TaiTime::from_mjd2000_utc(last + 1.0).iso_utc(0).substr(0, 10);
+    curve_done = !curves.empty() && curves.back().window_to == after_last;
+    state += ", " + std::to_string(curves.size()) + " scalar curves";
+  }
+  return expected_days > 0 && ingest.size() >= expected_days && done == ingest.size() && curve_done;
 }
 
 void run_pipeline(const PipelineArgs& a) {
@@ -173,7 +182,7 @@ void run_pipeline(const PipelineArgs& a) {
     }
     if (!early.empty() || !fs::exists(c.paths.database)) continue;
     store::Store s(c.paths.database, store::Store::Mode::read_only);
-    if (all_done(s, inputs.empty() ? 0 : 1, state)) {
+    if (all_done(s, inputs.empty() ? 0 : 1, c.calibration.model == "spline", state)) {
       if (!watcher) watcher.emplace(c);
       ok = watcher->plan(s, "", "", true).empty();  // no product still to be rewritten from newer inputs
     }
