@@ -7,6 +7,10 @@
 // the first of the next, Δ = B_FGM of the product − the same raw sample
 // calibrated with the true parameters at its time; the jump is |Δ_after −
 // Δ_before| (the field and the noise cancel in Δ, and the truth is smooth).
+// The jump of the Euler angles applied is measured the same way on B_NEC:
+// Δ = B_NEC of the product − R(q_NEC_CRF)·R(q)ᵀ·R(ε_true)ᵀ·B_FGM of the product,
+// with q the star-tracker sample at the row's time: only the rotation's error
+// is left in Δ.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -18,12 +22,14 @@
 #include "../support/sim.hpp"
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/core/frames.hpp"
+#include "fgmcal/core/rotation.hpp"
 #include "fgmcal/pipeline/euler.hpp"
 #include "fgmcal/pipeline/ingest.hpp"
 #include "fgmcal/pipeline/products.hpp"
 #include "fgmcal/pipeline/scalar.hpp"
 #include "fgmcal/products/writer.hpp"
 #include "fgmcal/sim/scenario.hpp"
+#include "fgmcal/spline/euler_spline.hpp"
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
@@ -33,7 +39,8 @@ namespace {
 
 struct Row {
   double t = 0.0;  // TAI s
-  Eigen::Vector3d b_fgm;
+  Eigen::Vector3d b_fgm, b_nec;
+  Eigen::Vector4d q_nec_crf;
 };
 
 // The first and last rows of a product CSV (ICD §7 columns).
@@ -52,6 +59,8 @@ std::pair<Row, Row> ends_of(const std::string& path) {
     Row r;
     r.t = time::TaiTime::parse_iso_utc(f.at(0)).seconds_since_1958();
     r.b_fgm = {std::stod(f.at(6)), std::stod(f.at(7)), std::stod(f.at(8))};
+    r.b_nec = {std::stod(f.at(9)), std::stod(f.at(10)), std::stod(f.at(11))};
+    r.q_nec_crf = {std::stod(f.at(12)), std::stod(f.at(13)), std::stod(f.at(14)), std::stod(f.at(15))};
     return r;
   };
   return {parse(first), parse(last)};
@@ -78,7 +87,12 @@ std::map<std::string, std::string> run_pipeline(const fs::path& dir, const std::
   auto settled = [&] {
     const auto days = db.ingest_days();
     if (days.size() != 3 || !days.back().complete || db.products().size() != 3) return false;
-    if (model == "spline" && (db.scalar_curves().empty() || db.scalar_curves().back().window_to != "2023-11-23")) return false;
+    if (model == "spline") {
+      const auto sc = db.curves(store::Curve::scalar), ec = db.curves(store::Curve::euler);
+      if (sc.empty() || sc.back().window_to != "2023-11-23") return false;
+      const std::string end = store::euler_curve_window_end(db.euler_segments());
+      if (end.empty() || ec.empty() || ec.back().window_to != end) return false;
+    }
     return writer.plan(db, "", "", true).empty();  // every product up to date with what the store holds
   };
   while (std::chrono::steady_clock::now() < deadline && !settled()) {
@@ -88,6 +102,25 @@ std::map<std::string, std::string> run_pipeline(const fs::path& dir, const std::
     products.step(5ms);
   }
   EXPECT_TRUE(settled()) << model << ": products up to date before the time-out";
+  if (model == "spline") {
+    // The Euler curve's history: the latest fit over the window ending with the newest usable
+    // segment, its records at the middle of the window's segments, the samples it was fitted from.
+    const auto ec = db.curves(store::Curve::euler, true);
+    EXPECT_TRUE(ec.back().usable) << ec.back().curve.dump();
+    EXPECT_FALSE(ec.back().curve.contains("segments"));  // stored once, as the segment records
+    const auto recs = db.euler_spline_segments();
+    EXPECT_FALSE(recs.empty());
+    for (const auto& r : recs) {
+      EXPECT_EQ(r.revision, ec.back().revision) << r.start_utc;
+      EXPECT_TRUE(r.record.value("usable", false)) << r.start_utc;
+    }
+    for (const auto& g : db.euler_segments()) {
+      long tag = -1;
+      const auto cols = spline::EulerColumns::read(c.euler_samples_file(g.start_utc), tag);
+      EXPECT_EQ(tag, g.source_revision) << g.start_utc;
+      EXPECT_EQ(cols.size(), g.record.at("n_used").get<std::size_t>()) << g.start_utc;  // the selected samples
+    }
+  }
   std::map<std::string, std::string> out;
   for (const auto& p : db.products()) out[p.date] = p.path;
   return out;
@@ -138,7 +171,20 @@ TEST(MidnightJump, SplineCalibrationIsContinuousDailyFitsStep) {
                                    f.t_sensor_degC - pre.reference_temperature_sensor_degC, nullptr);
   };
 
-  std::map<std::string, double> worst;
+  // The rotation's error in B_NEC at a row (the star-tracker sample at its time: no interpolation).
+  const auto euler_true = rotation::dcm_from_euler323_deg({F.euler_deg[0], F.euler_deg[1], F.euler_deg[2]});
+  auto rotation_error = [&](const Row& r) {
+    const std::size_t i = dataset::lower_index(data.asc, r.t - 1e-3);
+    const auto& a = data.asc.at(i);
+    EXPECT_NEAR(a.t, r.t, 1e-3) << "a star-tracker sample at the row's time";
+    const rotation::Quaternion q{a.q[0], a.q[1], a.q[2], a.q[3]};
+    const rotation::Quaternion qn{r.q_nec_crf[0], r.q_nec_crf[1], r.q_nec_crf[2], r.q_nec_crf[3]};
+    const Eigen::Vector3d ref =
+        rotation::dcm_from_quaternion(qn) * (rotation::dcm_from_quaternion(q).transpose() * (euler_true.transpose() * r.b_fgm));
+    return Eigen::Vector3d(r.b_nec - ref);
+  };
+
+  std::map<std::string, double> worst, worst_euler;
   for (const std::string model : {"daily", "spline"}) {
     const auto files = run_pipeline(dir, model);
     ASSERT_EQ(files.size(), 3u) << model;
@@ -149,11 +195,31 @@ TEST(MidnightJump, SplineCalibrationIsContinuousDailyFitsStep) {
       std::printf("%s: calibration jump at %s/%s midnight %.4f nT (%+.4f %+.4f %+.4f)\n", model.c_str(), a, b,
                   jump.norm(), jump[0], jump[1], jump[2]);
       worst[model] = std::max(worst[model], jump.norm());
+      const Eigen::Vector3d ej = rotation_error(after) - rotation_error(before);
+      std::printf("%s: Euler-angle jump in B_NEC at %s/%s midnight %.4f nT (%+.4f %+.4f %+.4f)\n", model.c_str(), a, b,
+                  ej.norm(), ej[0], ej[1], ej[2]);
+      worst_euler[model] = std::max(worst_euler[model], ej.norm());
+    }
+    if (model == "spline") {
+      // The products name the curves they apply.
+      for (const auto& [date, path] : files) {
+        std::string cal = path;  // the calibration product beside it (ICD §7 names)
+        cal.replace(cal.rfind("FGM_LR_1B"), 9, "FGM_CAL_1B");
+        cal.replace(cal.size() - 3, 3, "json");
+        const nlohmann::json j = test::read_json(cal);
+        EXPECT_EQ(j["scalar"]["model"], "spline") << date;
+        EXPECT_EQ(j["euler"]["model"], "spline") << date;
+      }
     }
   }
   // The figures: at most 0.01 nT with the spline, at least 0.1 nT with daily fits (drift of S
   // 2·10⁻⁵ a day at 40–50 µT: about 1 nT from one day's mean to the next).
   EXPECT_LE(worst["spline"], 0.01);
   EXPECT_GE(worst["daily"], 0.1);
+  // The Euler curve is continuous too: what is left is the curve's error vector (≈ 1 arcsec, 0.2 nT)
+  // turning with the NEC frame and the field over the 2 s between the rows (0.13°: ≈ 0.001 nT) and
+  // the CSV's rounding (10⁻⁴ nT). The segments step by their estimation error, about 1 arcsec
+  // (0.2 nT), which has no lower bound, so their figure is only printed.
+  EXPECT_LE(worst_euler["spline"], 0.01);
   fs::remove_all(dir);
 }

@@ -101,7 +101,7 @@ TEST(ServicesInProcess, SplineModelStoresTheCurveAndItsDays) {
   pipeline::Scalar scalar(c, &ctx);
   store::Store db(c.paths.database, store::Store::Mode::read_only);
   auto curve_of_all_days = [&] {
-    const auto cs = db.scalar_curves();
+    const auto cs = db.curves(store::Curve::scalar);
     return !cs.empty() && cs.back().window_to == "2023-11-23" && db.ingest_days().size() == 3 &&
            db.ingest_days().back().complete;
   };
@@ -112,7 +112,7 @@ TEST(ServicesInProcess, SplineModelStoresTheCurveAndItsDays) {
   }
   ASSERT_TRUE(curve_of_all_days()) << "a curve over the three days before the time-out";
   ASSERT_EQ(db.scalar_days().size(), 3u);  // the daily fits stay
-  const auto curves = db.scalar_curves(true);
+  const auto curves = db.curves(store::Curve::scalar, true);
   const auto& last = curves.back();
   EXPECT_TRUE(last.usable) << last.curve.dump();
   EXPECT_EQ(last.window_from, "2023-11-20");  // the window (30 days) from its first day with data
@@ -126,13 +126,13 @@ TEST(ServicesInProcess, SplineModelStoresTheCurveAndItsDays) {
     EXPECT_TRUE(r.usable) << d.date << " " << r.reason;
   }
   // The usable curve of the first window holding a day, and none outside the windows.
-  ASSERT_TRUE(db.scalar_curve_covering("2023-11-21"));
-  EXPECT_EQ(db.scalar_curve_covering("2023-11-21")->window_to, "2023-11-22");
-  EXPECT_EQ(db.scalar_curve_covering("2023-11-22")->revision, last.revision);
-  EXPECT_FALSE(db.scalar_curve_covering("2023-11-23"));
+  ASSERT_TRUE(db.curve_covering(store::Curve::scalar, "2023-11-21"));
+  EXPECT_EQ(db.curve_covering(store::Curve::scalar, "2023-11-21")->window_to, "2023-11-22");
+  EXPECT_EQ(db.curve_covering(store::Curve::scalar, "2023-11-22")->revision, last.revision);
+  EXPECT_FALSE(db.curve_covering(store::Curve::scalar, "2023-11-23"));
   // Nothing changed: no new fit.
   for (int k = 0; k < 20; ++k) scalar.step(5ms);
-  EXPECT_EQ(db.scalar_curves().size(), curves.size());
+  EXPECT_EQ(db.curves(store::Curve::scalar).size(), curves.size());
   // The operators' view of both.
   for (const char* model : {"daily", "spline"}) {
     const auto t = test::run_command(std::string(FGMCAL_BIN_DIR) + "/fgmcal trend --db " + c.paths.database +

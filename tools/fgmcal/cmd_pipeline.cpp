@@ -75,8 +75,9 @@ pid_t spawn(const std::string& exe, const std::string& cfg, const std::string& l
 
 // Every complete day has its scalar result and an Euler segment over it, and then its product
 // (which applies the nearest usable fit or segment where the day's own is not usable), unless
-// nothing usable exists yet to apply. With calibration.model = spline, also the curve over
-// the window that ends with the last complete day (usable or not: it was fitted).
+// nothing usable exists yet to apply. With calibration.model = spline, also the scalar curve over
+// the window that ends with the last complete day and the Euler curve over the window that ends
+// with the newest usable segment (usable or not: they were fitted).
 bool all_done(store::Store& s, std::size_t expected_days, bool spline, std::string& state) {
   const auto ingest = s.ingest_days();
   const auto scalar = s.scalar_days();
@@ -104,11 +105,16 @@ bool all_done(store::Store& s, std::size_t expected_days, bool spline, std::stri
           std::to_string(euler.size()) + " segments, " + std::to_string(products.size()) + " products";
   bool curve_done = true;
   if (spline && !ingest.empty()) {
-    const auto curves = s.scalar_curves();
+    const auto curves = s.curves(store::Curve::scalar);
     const double last = std::floor(time::TaiTime::parse_iso_utc(ingest.back().date).mjd2000_utc());
     const std::string after_last = time::TaiTime::from_mjd2000_utc(last + 1.0).iso_utc(0).substr(0, 10);
     curve_done = !curves.empty() && curves.back().window_to == after_last;
     state += ", " + std::to_string(curves.size()) + " scalar curves";
+    // The Euler curve over the window that ends with the newest usable segment.
+    const auto ecurves = s.curves(store::Curve::euler);
+    const std::string end = store::euler_curve_window_end(euler);
+    curve_done = curve_done && (end.empty() || (!ecurves.empty() && ecurves.back().window_to == end));
+    state += ", " + std::to_string(ecurves.size()) + " Euler curves";
   }
   return expected_days > 0 && ingest.size() >= expected_days && done == ingest.size() && curve_done;
 }

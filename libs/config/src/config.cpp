@@ -258,4 +258,11 @@ std::string Config::archive_file(const std::string& date) const {
   return paths.archive + "/MSS1A_" + date + ".bin";
 }
 
+std::string Config::euler_samples_file(const std::string& start_utc) const {
+  std::string key;
+  for (char ch : start_utc)
+    if (ch != ':' && ch != '-') key += ch;
+  return paths.archive + "/euler-samples/" + key + ".bin";
+}
+
 }  // namespace fgmcal::config

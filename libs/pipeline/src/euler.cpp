@@ -1,10 +1,14 @@
 // The Euler-estimation service (see euler.hpp).
 #include "fgmcal/pipeline/euler.hpp"
 
+#include <cmath>
+#include <filesystem>
 #include <map>
+#include <optional>
 
 #include "dates.hpp"
 #include "fgmcal/geomag/io.hpp"
+#include "fgmcal/spline/euler_spline.hpp"
 #include "fgmcal/version.hpp"
 
 namespace fgmcal::pipeline {
@@ -21,6 +25,22 @@ Euler::Euler(const config::Config& c, zmq::context_t* shared)
   o_.geometry.model_nmax = c.euler.model_nmax;
 }
 
+namespace {
+// The input revision a segment's sample file was computed from (−1: none, or unreadable).
+long samples_tag(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return -1;
+  try {
+    long tag = -1;
+    (void)spline::EulerColumns::read(path, tag);
+    return tag;
+  } catch (const std::exception& e) {
+    spdlog::warn("event=euler_samples_unreadable file=\"{}\" reason=\"{}\"", path, e.what());
+    return -1;
+  }
+}
+}  // namespace
+
 void Euler::work(const bus::Message*) {
   const auto scal = store_.scalar_revisions();
   if (scal.empty()) return;
@@ -31,6 +51,7 @@ void Euler::work(const bus::Message*) {
   // Index files read after a segment was computed may change its selection: recompute then.
   long indices = 0;
   for (const auto& f : store_.index_files()) indices = std::max(indices, f.revision);
+  const bool spline = cfg_.calibration.model == "spline";
   bool computed_any = false;
   const double first = time::TaiTime::parse_iso_utc(scal.front().key).mjd2000_utc();
   const double last = time::TaiTime::parse_iso_utc(scal.back().key).mjd2000_utc() + 1.0;
@@ -53,10 +74,76 @@ void Euler::work(const bus::Message*) {
     if (!all) continue;
     const std::string start = time::TaiTime::from_mjd2000_utc(a).iso_utc(0);
     const auto it = done.find(start);
-    if (it != done.end() && it->second >= newest) continue;
+    // With the spline, also when the segment's samples are not kept (a restart after a change of model).
+    if (it != done.end() && it->second >= newest && (!spline || samples_tag(cfg_.euler_samples_file(start)) == it->second))
+      continue;
     computed_any |= attempt("euler_segment", start, [&] { run_segment(a, b, dates, start, newest); });
   }
   if (computed_any) store_periodograms();
+  if (spline && !stop_requested()) refit_curve();
+}
+
+void Euler::refit_curve() {
+  const auto segs = store_.euler_segments();
+  // The window ends with the newest usable segment: segments after it hold too few selected
+  // samples (disturbed days), and would leave the curve's last knot interval without data.
+  const std::string end = store::euler_curve_window_end(segs);
+  if (end.empty()) return;
+  const double last_end = time::TaiTime::parse_iso_utc(end).mjd2000_utc();
+  const double window_start = last_end - std::ceil(cfg_.calibration.window_days);
+  std::vector<const store::EulerRecord*> window;
+  long source = 0;
+  for (const auto& g : segs) {
+    const double a = time::TaiTime::parse_iso_utc(g.start_utc).mjd2000_utc();
+    if (a < window_start - 1e-9 || a >= last_end - 1e-9) continue;
+    window.push_back(&g);
+    source = std::max(source, g.revision);
+  }
+  if (window.empty()) return;
+  const std::string from = window.front()->start_utc.substr(0, 10);
+  const std::string to = window.back()->end_utc.substr(0, 10);
+  for (const auto& c : store_.curves(store::Curve::euler))
+    if (c.window_from == from && c.window_to == to && c.source_revision >= source) return;
+  attempt("euler_curve", from + "/" + to, [&] {
+    spline::EulerColumns all(o_.euler.external_dst, o_.euler.q1_induction);
+    std::vector<std::array<double, 2>> bounds;
+    for (const store::EulerRecord* g : window) {
+      long tag = -1;
+      const spline::EulerColumns c = spline::EulerColumns::read(cfg_.euler_samples_file(g->start_utc), tag);
+      if (tag != g->source_revision)
+        throw std::runtime_error("the samples of segment " + g->start_utc + " are of input revision " + std::to_string(tag) +
+                                 ", the segment of " + std::to_string(g->source_revision));
+      all.append(c);
+      bounds.push_back({time::TaiTime::parse_iso_utc(g->start_utc).mjd2000_utc(),
+                        time::TaiTime::parse_iso_utc(g->end_utc).mjd2000_utc()});
+      if (stop_requested()) throw std::runtime_error("stopped");
+    }
+    spline::EulerSplineOptions so;
+    so.euler = o_.euler;
+    so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
+    so.threads = 1;  // the services share the machine
+    const double t0 = time::TaiTime::from_mjd2000_utc(bounds.front()[0]).seconds_since_1958();
+    const double t1 = time::TaiTime::from_mjd2000_utc(bounds.back()[1]).seconds_since_1958();
+    const spline::EulerSplineResult curve = spline::estimate_euler_spline(all, t0, t1, so);
+    nlohmann::json j = spline::euler_spline_json(curve, bounds, cfg_.calibration.knot_spacing_days);
+    std::vector<std::pair<std::string, nlohmann::json>> records;
+    if (curve.fit.usable)
+      for (const auto& g : j["segments"]) records.emplace_back(g["start_utc"].get<std::string>(), g);
+    j.erase("segments");  // stored once, as the segment records
+    const long rev = store_.put_curve(store::Curve::euler,
+                                      {from, to, j, kSoftware, cfg_.hash(), time::now_utc(), source, 0, curve.fit.usable},
+                                      records);
+    unit_done("euler_curve", from + "/" + to);
+    if (curve.fit.usable) {
+      const auto mid = curve.at(0.5 * (t0 + t1));
+      spdlog::info("event=euler_curve window={}/{} revision={} usable=true samples={} rms_nT={:.4f} alpha_mid={:.7f} "
+                   "beta_mid={:.7f} gamma_mid={:.7f} seconds={:.1f}",
+                   from, to, rev, curve.fit.n_used, curve.fit.rms, mid.euler_deg[0], mid.euler_deg[1], mid.euler_deg[2],
+                   curve.fit.solve_seconds);
+    } else {
+      spdlog::info("event=euler_curve window={}/{} revision={} usable=false reason=\"{}\"", from, to, rev, curve.fit.reason);
+    }
+  });
 }
 
 // The periodogram of each angle's series so far (usable segments, at their mid-times).
@@ -94,7 +181,20 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
   for (const auto& r : idx.add_folder(cfg_.paths.indices)) {
     for (const auto& p : r.problems) log_.warn("index_file_problem", "{}", p);
   }
-  const euler::SegmentResult seg = euler::run_segment(data, scalar, pre_, model_, idx, a, b, o_, nullptr, nullptr, nullptr);
+  euler::RunOptions o = o_;
+  std::optional<spline::EulerColumns> kept;  // calibration.model = spline: the selected samples, kept for the curve
+  if (cfg_.calibration.model == "spline") {
+    o.on_samples = [&](double, const std::vector<euler::VectorSample>& s) {
+      kept.emplace(o_.euler.external_dst, o_.euler.q1_induction);
+      kept->append_selected(s);
+    };
+  }
+  const euler::SegmentResult seg = euler::run_segment(data, scalar, pre_, model_, idx, a, b, o, nullptr, nullptr, nullptr);
+  if (kept) {
+    const std::string f = cfg_.euler_samples_file(start);
+    std::filesystem::create_directories(std::filesystem::path(f).parent_path());
+    kept->write(f, source_revision);  // before the record: a record never names samples not yet written
+  }
   const nlohmann::json rec = euler::segment_json(seg);
   const std::string end = rec["end_utc"];
   store_.put_euler({start, end, rec, rec.value("residuals", nlohmann::json::object()), kSoftware, cfg_.hash(), time::now_utc(),

@@ -68,7 +68,7 @@ void Scalar::refit_curve() {
   const double first_day = std::floor(time::TaiTime::parse_iso_utc(from).mjd2000_utc());
   const std::string to = time::TaiTime::from_mjd2000_utc(last_day + 1.0).iso_utc(0).substr(0, 10);
   // Fresh: a curve of this window computed from the window's current data.
-  for (const auto& c : store_.scalar_curves(false))
+  for (const auto& c : store_.curves(store::Curve::scalar))
     if (c.window_from == from && c.window_to == to && c.source_revision >= source) return;
   attempt("scalar_curve", from + "/" + to, [&] {
     spline::PairColumns cols(o_.scalar);
@@ -100,7 +100,7 @@ void Scalar::refit_curve() {
     if (curve.fit.usable)
       for (const auto& d : j["days"]) records.emplace_back(d["date"].get<std::string>(), d);
     j.erase("days");  // stored once, as the day records
-    const long rev = store_.put_scalar_curve({from, to, j, kSoftware, cfg_.hash(), time::now_utc(), source, 0,
+    const long rev = store_.put_curve(store::Curve::scalar, {from, to, j, kSoftware, cfg_.hash(), time::now_utc(), source, 0,
                                               curve.fit.usable},
                                              records);
     unit_done("scalar_curve", from + "/" + to);

@@ -87,6 +87,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
     std::int64_t idx_second = INT64_MIN;
     double kp = NAN, dst = NAN, ddst = NAN, by = NAN;
     constexpr double eps = 1e-6;
+    Mat3 r_curve;  // R(ε(t))ᵀ with an Euler curve
 
     for (std::size_t row = r0; row < r1; ++row) {
       if ((row & 16383u) == 0 && in.cancel && in.cancel->load()) {
@@ -129,6 +130,23 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
       bool covered = false;
       const std::size_t seg = segment_at(in.segments, t, covered);
       c.segment[row] = seg;
+      const Mat3* r_et = &r_euler_t[seg];
+      if (const auto& ec = in.euler_curve; ec.curve) {
+        // The curve at the sample (blended from the previous day's over the first hours), radians;
+        // beyond the curve's window, its value at the nearest end (flag bit 3, as a nearest segment).
+        const auto& g = ec.curve->fit.grid;
+        const double tc = std::clamp(t, g.t0(), g.t_end());
+        Eigen::Vector3d e = ec.curve->fit.at(tc).head<3>();
+        const double u = (f.t - t_from) / ec.blend_s;
+        if (ec.curve_before && u < 1.0) {
+          const auto& gb = ec.curve_before->fit.grid;
+          const double w = 1.0 - u * u * (3.0 - 2.0 * u);
+          e = w * ec.curve_before->fit.at(std::clamp(t, gb.t0(), gb.t_end())).head<3>() + (1.0 - w) * e;
+        }
+        r_curve = rotation::dcm_from_euler323({e[0], e[1], e[2]}).transpose();
+        r_et = &r_curve;
+        covered = tc == t;
+      }
       if (!covered) fb |= kEulerFromOtherSegment;
 
       // Attitude: the sample at the tag, or slerp across the gap between its neighbours.
@@ -179,7 +197,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         mlt = frames::magnetic_local_time_h(*r, C * sun(te), in.dipole_axis);
         if (q) {
           const Mat3 nec_crf = frames::dcm_nec_from_itrf(s) * C;
-          const Vec3 bn = nec_crf * (rotation::dcm_from_quaternion(*q).transpose() * (r_euler_t[seg] * b));
+          const Vec3 bn = nec_crf * (rotation::dcm_from_quaternion(*q).transpose() * (*r_et * b));
           for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = bn[k];
           const rotation::Quaternion qn = rotation::quaternion_from_dcm(nec_crf);
           c.q_nec_crf[4 * row + 0] = qn.q0;

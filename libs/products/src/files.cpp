@@ -142,6 +142,12 @@ std::vector<std::string> scalar_parameter_entries(const ProductMeta& m) {
 
 std::vector<std::string> euler_angle_entries(const ProductMeta& m) {
   std::vector<std::string> e;
+  if (const auto& c = m.euler_curve; c.curve) {
+    e.push_back("B-spline curve revision " + std::to_string(c.curve_revision) + " (window " + c.curve_window + ", knots " +
+                fmt("%.2f", c.curve->fit.grid.spacing() / 86400.0) +
+                " days apart), evaluated at each sample's time; the values below are the curve at the middle of each "
+                "segment's part of the day, sigma with the along-track correlation");
+  }
   for (const auto& s : m.segments) {
     e.push_back("alpha beta gamma = " + fmt("%.7f", s.euler_deg[0]) + " " + fmt("%.7f", s.euler_deg[1]) + " " +
                 fmt("%.7f", s.euler_deg[2]) + " deg; sigma = " + fmt("%.3f", s.sigma_arcsec[0]) + " " +
@@ -309,6 +315,11 @@ json calibration_json(const DayColumns& c, const ProductMeta& m) {
     segs.push_back(e);
   }
   j["euler_segments"] = segs;
+  const auto& ec = m.euler_curve;
+  j["euler"] = {{"model", ec.curve ? "spline" : "segments"},
+                {"curve_revision", ec.curve ? json(ec.curve_revision) : json(nullptr)},
+                {"curve_window", ec.curve ? json(ec.curve_window) : json(nullptr)},
+                {"curve_before_revision", ec.curve_before ? json(ec.curve_before_revision) : json(nullptr)}};
   j["selection"] = selection_entries(m);
   j["reference_model"] = reference_model_text(m);
   j["input_files"] = m.input_files;

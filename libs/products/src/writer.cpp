@@ -32,19 +32,25 @@ long day_number(const std::string& date) {
   return static_cast<long>(std::floor(time::TaiTime::parse_iso_utc(date).mjd2000_utc() + 1e-9));
 }
 
-// The curve applied to day n (MJD2000): preferably the first usable curve whose window also
-// holds the next day (the day then lies inside the curve, not at its end, where the spline is
-// least constrained); until one exists, the first that holds the day. Read once per plan.
-using CurveCache = std::map<long, std::shared_ptr<const spline::ScalarSplineResult>>;
-std::optional<std::pair<store::CurveRecord, std::shared_ptr<const spline::ScalarSplineResult>>> curve_for(
-    store::Store& s, long n, CurveCache& cache) {
+// The curve of a kind applied to day n (MJD2000): preferably the first usable curve whose window
+// also holds the next day (the day then lies inside the curve, not at its end, where the spline is
+// least constrained); until one exists, the first that holds the day. With `hold`, a day after
+// every window gets the latest curve ending before it (applied at its end value). Each read once
+// per plan.
+template <class T>
+using CurveCache = std::map<long, std::shared_ptr<const T>>;
+template <class T, class Read>
+std::optional<std::pair<store::CurveRecord, std::shared_ptr<const T>>> curve_for(store::Store& s, store::Curve kind, long n,
+                                                                                 CurveCache<T>& cache, Read read,
+                                                                                 bool hold = false) {
   auto date_of = [](long k) { return time::TaiTime::from_mjd2000_utc(static_cast<double>(k)).iso_utc(0).substr(0, 10); };
   const std::string day = date_of(n);
-  auto c = s.scalar_curve_covering(date_of(n + 1));
-  if (!c || c->window_from > day) c = s.scalar_curve_covering(day);
+  auto c = s.curve_covering(kind, date_of(n + 1));
+  if (!c || c->window_from > day) c = s.curve_covering(kind, day);
+  if (!c && hold) c = s.curve_ending_by(kind, day);
   if (!c) return std::nullopt;
   auto& curve = cache[c->revision];
-  if (!curve) curve = std::make_shared<const spline::ScalarSplineResult>(spline::read_spline_json(c->curve));
+  if (!curve) curve = std::make_shared<const T>(read(c->curve));
   return std::pair{std::move(*c), curve};
 }
 
@@ -141,7 +147,10 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
   }
   std::map<std::string, store::ProductRecord> have;
   for (auto& p : s.products(from, to)) have[p.date] = p;
-  CurveCache curves;  // read once per plan, by revision
+  CurveCache<spline::ScalarSplineResult> curves;  // read once per plan, by revision
+  CurveCache<spline::EulerSplineResult> euler_curves;
+  const auto read_scalar = [](const json& j) { return spline::read_spline_json(j); };
+  const auto read_euler = [](const json& j) { return spline::read_euler_spline_json(j); };
   const json shared_files = input_files();  // the same for every day of this plan
 
   std::vector<DueDay> due;
@@ -176,7 +185,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     // calibration.model = spline: the curve of the day (curve_for), and the previous day's when it
     // is another one (blended over the first hours of the day: continuous at midnight).
     if (cfg_.calibration.model == "spline") {
-      if (auto c = curve_for(s, n, curves)) {
+      if (auto c = curve_for(s, store::Curve::scalar, n, curves, read_scalar)) {
         const calib::ScalarResult noon = c->second->at(0.5 * (t0 + t1));
         d.scalar.date = d.date;
         d.scalar.own_day = true;
@@ -187,7 +196,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
         d.scalar.curve_window = c->first.window_from + "/" + c->first.window_to;
         d.scalar_reason.clear();
         d.scalar_record = {{"model", "spline"}, {"curve_revision", c->first.revision}, {"window", d.scalar.curve_window}};
-        if (auto b = curve_for(s, n - 1, curves); b && b->first.revision != c->first.revision) {
+        if (auto b = curve_for(s, store::Curve::scalar, n - 1, curves, read_scalar); b && b->first.revision != c->first.revision) {
           d.scalar.curve_before = b->second;
           d.scalar.curve_before_revision = b->first.revision;
           d.scalar_record["curve_before_revision"] = b->first.revision;
@@ -230,10 +239,38 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
       d.segment_records.push_back(g->rec);
       seg_records.push_back(g->rec.record);
     }
+    // calibration.model = spline: the Euler curve of the day, chosen and blended as the scalar curve
+    // (a day after every window holds on to the latest curve's end value: the newest days may have
+    // no usable segment); the segments applied then report the curve at their middle, with its
+    // correlated σ.
+    json euler_curve = nullptr;
+    if (cfg_.calibration.model == "spline") {
+      if (auto c = curve_for(s, store::Curve::euler, n, euler_curves, read_euler, true)) {
+        auto& ec = d.euler_curve;
+        ec.curve = c->second;
+        ec.curve_revision = c->first.revision;
+        ec.curve_window = c->first.window_from + "/" + c->first.window_to;
+        euler_curve = {{"model", "spline"}, {"curve_revision", ec.curve_revision}, {"window", ec.curve_window}};
+        if (auto b = curve_for(s, store::Curve::euler, n - 1, euler_curves, read_euler, true); b && b->first.revision != ec.curve_revision) {
+          ec.curve_before = b->second;
+          ec.curve_before_revision = b->first.revision;
+          euler_curve["curve_before_revision"] = b->first.revision;
+          euler_curve["blend_s"] = ec.blend_s;
+        }
+        for (auto& g : d.segments) {
+          const auto& grid = ec.curve->fit.grid;
+          const euler::EulerResult r =
+              ec.curve->at(std::clamp(0.5 * (std::max(g.t0, t0) + std::min(g.t1, t1)), grid.t0(), grid.t_end()));
+          g.euler_deg = r.euler_deg;
+          g.sigma_arcsec = r.sigma_correlated_arcsec;
+        }
+      }
+    }
     d.inputs = {{"layout", kProductLayout},
                 {"date", d.date},
                 {"scalar", {{"applied_day", d.scalar.date}, {"record", d.scalar_record}}},
                 {"segments", seg_records},
+                {"euler_curve", euler_curve},
                 {"index_values_sha256", index_values_sha256(idx_, static_cast<double>(n))},
                 {"selection", cfg_.euler.selection},
                 {"model_nmax", cfg_.euler.model_nmax},
@@ -267,6 +304,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   in.indices = &idx_;
   in.scalar = d.scalar;
   in.segments = d.segments;
+  in.euler_curve = d.euler_curve;
   in.selection = euler::Selection::preset(cfg_.euler.selection);
   in.cancel = cancel;
   geomag::EvalOptions lenient;
@@ -285,6 +323,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   meta.scalar_reason = d.scalar_reason;
   meta.segments = d.segments;
   meta.segment_records = d.segment_records;
+  meta.euler_curve = d.euler_curve;
   meta.selection_name = cfg_.euler.selection;
   meta.selection = in.selection;
   for (const auto& m : model_files_) meta.model_files.push_back(fs::path(m).filename().string());

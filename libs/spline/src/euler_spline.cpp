@@ -3,7 +3,11 @@
 #include "fgmcal/spline/euler_spline.hpp"
 
 #include <cmath>
+#include <cstring>
+#include <fstream>
+#include <stdexcept>
 
+#include "fgmcal/core/files.hpp"
 #include "fgmcal/core/frames.hpp"
 #include "fgmcal/core/parallel.hpp"
 #include "fgmcal/core/rotation.hpp"
@@ -84,11 +88,76 @@ void EulerColumns::append(const EulerColumns& o) {
   g_.insert(g_.end(), o.g_.begin(), o.g_.end());
 }
 
+namespace {
+constexpr char kColumnsMagic[16] = "FGMCAL-EULERCOL";  // with its terminating zero: 16 octets
+constexpr std::uint32_t kColumnsFormat = 1;
+struct ColumnsHeader {
+  char magic[16];
+  std::uint32_t format, external;
+  double q1;
+  std::int64_t tag;
+  std::uint64_t n;
+};
+}  // namespace
+
+void EulerColumns::write(const std::string& path, long tag) const {
+  ColumnsHeader h{};
+  std::memcpy(h.magic, kColumnsMagic, sizeof h.magic);
+  h.format = kColumnsFormat;
+  h.external = external_ ? 1 : 0;
+  h.q1 = q1_;
+  h.tag = tag;
+  h.n = t_.size();
+  files::AtomicFile f(path);
+  f.write(&h, sizeof h);
+  f.write(t_.data(), t_.size() * sizeof(double));
+  f.write(a_.data(), a_.size() * sizeof(euler::Vec3));
+  f.write(b_.data(), b_.size() * sizeof(euler::Vec3));
+  if (external_) f.write(g_.data(), g_.size() * sizeof(Eigen::Matrix<double, 3, 6>));
+  f.commit();
+}
+
+EulerColumns EulerColumns::read(const std::string& path, long& tag) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot be opened");
+  ColumnsHeader h{};
+  in.read(reinterpret_cast<char*>(&h), sizeof h);
+  if (!in || std::memcmp(h.magic, kColumnsMagic, sizeof h.magic) != 0)
+    throw std::runtime_error(path + ": not a file of Euler spline samples");
+  if (h.format != kColumnsFormat)
+    throw std::runtime_error(path + ": format " + std::to_string(h.format) + ", this program reads format " +
+                             std::to_string(kColumnsFormat));
+  const std::size_t per = sizeof(double) + 2 * sizeof(euler::Vec3) + (h.external ? sizeof(Eigen::Matrix<double, 3, 6>) : 0);
+  in.seekg(0, std::ios::end);
+  const auto octets = static_cast<std::uint64_t>(in.tellg());
+  if (octets != sizeof h + h.n * per)
+    throw std::runtime_error(path + ": " + std::to_string(octets) + " octets, the header's " + std::to_string(h.n) +
+                             " samples need " + std::to_string(sizeof h + h.n * per));
+  in.seekg(sizeof h);
+  EulerColumns c(h.external != 0, h.q1);
+  c.t_.resize(h.n);
+  c.a_.resize(h.n);
+  c.b_.resize(h.n);
+  in.read(reinterpret_cast<char*>(c.t_.data()), static_cast<std::streamsize>(h.n * sizeof(double)));
+  in.read(reinterpret_cast<char*>(c.a_.data()), static_cast<std::streamsize>(h.n * sizeof(euler::Vec3)));
+  in.read(reinterpret_cast<char*>(c.b_.data()), static_cast<std::streamsize>(h.n * sizeof(euler::Vec3)));
+  if (c.external_) {
+    c.g_.resize(h.n);
+    in.read(reinterpret_cast<char*>(c.g_.data()), static_cast<std::streamsize>(h.n * sizeof(Eigen::Matrix<double, 3, 6>)));
+  }
+  if (!in) throw std::runtime_error(path + ": cut short");
+  for (std::size_t i = 1; i < c.t_.size(); ++i)
+    if (c.t_[i] < c.t_[i - 1]) throw std::runtime_error(path + ": sample times decrease at sample " + std::to_string(i));
+  tag = static_cast<long>(h.tag);
+  return c;
+}
+
 euler::EulerResult EulerSplineResult::at(double t) const {
   euler::EulerResult r;
   r.usable = fit.usable;
   r.converged = fit.converged;
   r.reason = fit.reason;
+  if (!fit.usable) return r;
   const Eigen::VectorXd x = fit.at(t);
   const Eigen::MatrixXd cov = fit.covariance_at(t);
   r.covariance = cov;
@@ -161,6 +230,19 @@ EulerSplineResult estimate_euler_spline(const EulerColumns& s, double t_begin, d
   }
   res.correlation_time = ws > 0.0 ? std::max(1.0, ts / ws) : 1.0;
   return res;
+}
+
+EulerSplineResult read_euler_spline_json(const nlohmann::json& j) {
+  EulerSplineResult s;
+  try {
+    s.external = j.at("external").get<std::string>() == "dst";
+    s.q1_induction = j.at("q1_induction").get<double>();
+    s.correlation_time = j.at("correlation_time_samples").get<double>();
+    s.fit = read_fit_json(j, parameter_names(s.external), reported_units(s.external));
+  } catch (const std::exception& e) {
+    throw std::runtime_error(std::string("Euler spline: ") + e.what());
+  }
+  return s;
 }
 
 nlohmann::json euler_spline_json(const EulerSplineResult& s, const std::vector<std::array<double, 2>>& segments,

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <mutex>
 
 #include "fgmcal/core/parallel.hpp"
@@ -134,6 +135,8 @@ class ChunkCost final : public ceres::CostFunction {
 
 Eigen::VectorXd SplineFit::at(double t) const {
   const BasisAt b = grid.at(t);
+  if (coefficients.rows() < b.first + 4)  // no solution (a fit that is not usable)
+    return Eigen::VectorXd::Constant(coefficients.cols(), std::numeric_limits<double>::quiet_NaN());
   Eigen::VectorXd x = Eigen::VectorXd::Zero(coefficients.cols());
   for (int c = 0; c < 4; ++c) x += b.w[c] * coefficients.row(b.first + c).transpose();
   return x;
@@ -142,6 +145,8 @@ Eigen::VectorXd SplineFit::at(double t) const {
 Eigen::MatrixXd SplineFit::covariance_at(double t) const {
   const Eigen::Index p = coefficients.cols();
   const BasisAt b = grid.at(t);
+  if (covariance.rows() < (b.first + 4) * p)  // no solution (a fit that is not usable)
+    return Eigen::MatrixXd::Constant(p, p, std::numeric_limits<double>::quiet_NaN());
   Eigen::MatrixXd cov = Eigen::MatrixXd::Zero(p, p);
   for (int c = 0; c < 4; ++c)
     for (int d = 0; d < 4; ++d) cov += b.w[c] * b.w[d] * covariance.block((b.first + c) * p, (b.first + d) * p, p, p);

@@ -96,6 +96,7 @@ calib::ScalarResult ScalarSplineResult::at(double t) const {
   r.usable = fit.usable;
   r.converged = fit.converged;
   r.reason = fit.reason;
+  if (!fit.usable) return r;
   r.parameters = m.unpack(fit.at(t));
   const Eigen::VectorXd unit = reported_units(p);
   const Eigen::MatrixXd cov = unit.asDiagonal() * fit.covariance_at(t) * unit.asDiagonal();

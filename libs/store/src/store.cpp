@@ -199,6 +199,29 @@ CREATE TABLE scalar_spline_day (
   computed_utc TEXT NOT NULL
 );
 )sql",
+    // v8: the Euler angles as a B-spline curve in time, in the same shape: each fit of a trailing
+    // window, and the curve at the middle of each segment (the latest fit covering it).
+    R"sql(
+CREATE TABLE euler_curve (
+  revision INTEGER PRIMARY KEY,
+  window_from TEXT NOT NULL,
+  window_to TEXT NOT NULL,
+  usable INTEGER NOT NULL,
+  curve_json TEXT NOT NULL,
+  software_version TEXT NOT NULL,
+  config_hash TEXT NOT NULL,
+  computed_utc TEXT NOT NULL,
+  source_revision INTEGER NOT NULL
+);
+CREATE TABLE euler_spline_segment (
+  start_utc TEXT PRIMARY KEY,
+  end_utc TEXT NOT NULL,
+  usable INTEGER NOT NULL,
+  record_json TEXT NOT NULL,
+  curve_revision INTEGER NOT NULL,
+  computed_utc TEXT NOT NULL
+);
+)sql",
 };
 
 int open_flags(Store::Mode m) {
@@ -428,20 +451,32 @@ void Store::put_scalar(const ScalarRecord& r) {
   tx.commit();
 }
 
-long Store::put_scalar_curve(const CurveRecord& c, const std::vector<std::pair<std::string, nlohmann::json>>& days) {
+namespace {
+const char* curve_table(Curve k) { return k == Curve::scalar ? "scalar_curve" : "euler_curve"; }
+}  // namespace
+
+long Store::put_curve(Curve kind, const CurveRecord& c, const std::vector<std::pair<std::string, nlohmann::json>>& units) {
   SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
   const std::int64_t rev = next_revision(db_);
   const std::string when = stamp(c.computed_utc);
   exec_bound(db_,
-             "INSERT INTO scalar_curve (revision, window_from, window_to, usable, curve_json, software_version, config_hash, "
-             "computed_utc, source_revision) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
+             std::string("INSERT INTO ") + curve_table(kind) +
+                 " (revision, window_from, window_to, usable, curve_json, software_version, config_hash, "
+                 "computed_utc, source_revision) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?)",
              rev, c.window_from, c.window_to, flag(c.curve.value("usable", false)), text(c.curve), c.software_version,
              c.config_hash, when, i64(c.source_revision));
-  for (const auto& [date, rec] : days) {
-    exec_bound(db_,
-               upsert_sql("scalar_spline_day", {"date", "usable", "rms_nT", "record_json", "curve_revision", "computed_utc"},
-                          "date"),
-               date, flag(rec.value("usable", false)), number_or_null(rec, "rms_nT"), text(rec), rev, when);
+  for (const auto& [key, rec] : units) {
+    if (kind == Curve::scalar) {
+      exec_bound(db_,
+                 upsert_sql("scalar_spline_day", {"date", "usable", "rms_nT", "record_json", "curve_revision", "computed_utc"},
+                            "date"),
+                 key, flag(rec.value("usable", false)), number_or_null(rec, "rms_nT"), text(rec), rev, when);
+    } else {
+      exec_bound(db_,
+                 upsert_sql("euler_spline_segment",
+                            {"start_utc", "end_utc", "usable", "record_json", "curve_revision", "computed_utc"}, "start_utc"),
+                 key, rec.value("end_utc", std::string()), flag(rec.value("usable", false)), text(rec), rev, when);
+    }
   }
   tx.commit();
   return static_cast<long>(rev);
@@ -466,22 +501,58 @@ CurveRecord curve_row(SQLite::Statement& q, bool with_curve) {
 }
 }  // namespace
 
-std::vector<CurveRecord> Store::scalar_curves(bool with_curve) {
-  SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns + (with_curve ? ", curve_json" : "") +
-                               " FROM scalar_curve ORDER BY revision");
+std::vector<CurveRecord> Store::curves(Curve kind, bool with_curve) {
+  SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns + (with_curve ? ", curve_json" : "") + " FROM " +
+                               curve_table(kind) + " ORDER BY revision");
   std::vector<CurveRecord> out;
   while (q.executeStep()) out.push_back(curve_row(q, with_curve));
   return out;
 }
 
-std::optional<CurveRecord> Store::scalar_curve_covering(const std::string& date) {
-  SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns +
-                               ", curve_json FROM scalar_curve WHERE usable = 1 AND window_from <= ? AND ? < window_to "
+std::optional<CurveRecord> Store::curve_covering(Curve kind, const std::string& date) {
+  SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns + ", curve_json FROM " + curve_table(kind) +
+                               " WHERE usable = 1 AND window_from <= ? AND ? < window_to "
                                "ORDER BY window_to, revision DESC LIMIT 1");
   q.bind(1, date);
   q.bind(2, date);
   if (!q.executeStep()) return std::nullopt;
   return curve_row(q, true);
+}
+
+std::string euler_curve_window_end(const std::vector<EulerRecord>& segments) {
+  for (auto it = segments.rbegin(); it != segments.rend(); ++it)
+    if (it->record.value("usable", false)) return it->end_utc.substr(0, 10);
+  return "";
+}
+
+std::optional<CurveRecord> Store::curve_ending_by(Curve kind, const std::string& date) {
+  SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns + ", curve_json FROM " + curve_table(kind) +
+                               " WHERE usable = 1 AND window_to <= ? ORDER BY window_to DESC, revision DESC LIMIT 1");
+  q.bind(1, date);
+  if (!q.executeStep()) return std::nullopt;
+  return curve_row(q, true);
+}
+
+std::vector<EulerRecord> Store::euler_spline_segments(const std::string& from, const std::string& to) {
+  SQLite::Statement q(db_, "SELECT d.start_utc, d.end_utc, d.record_json, c.software_version, c.config_hash, d.computed_utc, "
+                           "c.source_revision, d.curve_revision FROM euler_spline_segment d JOIN euler_curve c "
+                           "ON c.revision = d.curve_revision WHERE 1=1" + range_sql("d.start_utc", from, to) +
+                           " ORDER BY d.start_utc");
+  bind_range(q, from, to);
+  std::vector<EulerRecord> out;
+  while (q.executeStep()) {
+    EulerRecord r;
+    r.start_utc = q.getColumn(0).getString();
+    r.end_utc = q.getColumn(1).getString();
+    r.record = nlohmann::json::parse(q.getColumn(2).getString());
+    r.software_version = q.getColumn(3).getString();
+    r.config_hash = q.getColumn(4).getString();
+    r.computed_utc = q.getColumn(5).getString();
+    r.source_revision = static_cast<long>(q.getColumn(6).getInt64());
+    r.revision = static_cast<long>(q.getColumn(7).getInt64());
+    out.push_back(std::move(r));
+  }
+  return out;
 }
 
 std::vector<ScalarRecord> Store::scalar_spline_days(const std::string& from, const std::string& to) {

@@ -117,6 +117,9 @@ struct Config {
   [[nodiscard]] Config resolved(const std::string& base) const;
   /// The archive file of a UTC day (YYYY-MM-DD): accepted packets of that day.
   [[nodiscard]] std::string archive_file(const std::string& date) const;
+  /// The selected samples of the Euler segment starting at `start_utc`, kept beside the
+  /// archive for the spline refits (calibration.model = spline).
+  [[nodiscard]] std::string euler_samples_file(const std::string& start_utc) const;
   /// A short hash of the configuration (stored with every result).
   [[nodiscard]] std::string hash() const;
 };

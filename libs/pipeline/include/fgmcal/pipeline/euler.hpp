@@ -2,6 +2,14 @@
 // scalar results, when it has none or its inputs (the days' scalar results,
 // the index files) have a newer revision than the one it was computed from; stores the segment record (euler::segment_json) and
 // the periodogram of each angle's series so far.
+//
+// With calibration.model = spline it also keeps each segment's selected samples
+// (spline::EulerColumns, in Config::euler_samples_file, tagged with the input
+// revision they were computed from) and, whenever a segment is made, refits the
+// angles (and the external terms) as B-splines over the trailing window of
+// calibration.window_days ending with the newest usable segment, from the samples of the
+// window's segments; it stores the curve with its revision and the curve at the
+// middle of each of the window's segments (store::put_curve, Curve::euler).
 #pragma once
 
 #include <string>
@@ -21,6 +29,7 @@ class Euler final : public Service {
  private:
   void work(const bus::Message* m) override;
   void store_periodograms();
+  void refit_curve();
   void run_segment(double a, double b, const std::vector<std::string>& dates, const std::string& start, long source_revision);
   auxdata::Preflight pre_;
   geomag::FieldModel model_;

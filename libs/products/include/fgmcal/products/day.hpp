@@ -24,6 +24,7 @@
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/dataset/dataset.hpp"
 #include "fgmcal/euler/euler.hpp"
+#include "fgmcal/spline/euler_spline.hpp"
 #include "fgmcal/spline/scalar_spline.hpp"
 
 namespace fgmcal::products {
@@ -77,6 +78,19 @@ struct AppliedSegment {
   std::array<double, 3> euler_deg{}, sigma_arcsec{};
 };
 
+/// calibration.model = spline: the Euler angles as a B-spline curve, evaluated at each
+/// sample's time (the segments then only say which rows lie in which segment).
+struct AppliedEulerCurve {
+  std::shared_ptr<const spline::EulerSplineResult> curve;  ///< null: the segments' angles
+  long curve_revision = 0;
+  std::string curve_window;          ///< first date/last date (exclusive) of the curve's window
+  /// The curve the previous day's product applies, when it is another one (as for the
+  /// scalar curve: the first `blend_s` of the day go from it to `curve`).
+  std::shared_ptr<const spline::EulerSplineResult> curve_before;
+  long curve_before_revision = 0;
+  double blend_s = 3.0 * 3600.0;
+};
+
 /// Thrown by compute_day when its cancel flag is raised (a service stopping): not a failure of the day.
 struct Cancelled {};
 
@@ -86,6 +100,7 @@ struct DayInputs {
   const auxdata::GeomagneticIndices* indices = nullptr;
   AppliedScalar scalar;
   std::vector<AppliedSegment> segments;  ///< at least one
+  AppliedEulerCurve euler_curve;         ///< with a curve: its angles, not the segments'
   euler::Selection selection;
   euler::Vec3 dipole_axis = euler::Vec3::UnitZ();  ///< of the reference model (for MLT)
   const std::atomic<bool>* cancel = nullptr;       ///< looked at every 16 384 rows; raised: throws Cancelled

@@ -25,6 +25,7 @@ struct ProductMeta {
   std::string scalar_reason;               ///< why the day's own fit is not applied
   std::vector<AppliedSegment> segments;
   std::vector<store::EulerRecord> segment_records;
+  AppliedEulerCurve euler_curve;
   std::string selection_name;
   euler::Selection selection;
   std::vector<std::string> model_files;

@@ -38,6 +38,7 @@ struct DueDay {
   nlohmann::json scalar_record;            ///< the record applied
   std::vector<AppliedSegment> segments;    ///< usable segments that may apply (covering or nearest)
   std::vector<store::EulerRecord> segment_records;
+  AppliedEulerCurve euler_curve;           ///< calibration.model = spline, once a curve holds the day
   nlohmann::json inputs;                   ///< what the calibration version identifies
   std::string fingerprint;                 ///< SHA-256 of `inputs`
   long calibration_version = 0;

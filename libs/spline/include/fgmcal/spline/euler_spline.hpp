@@ -14,6 +14,7 @@
 #pragma once
 
 #include <array>
+#include <string>
 #include <nlohmann/json.hpp>
 #include <vector>
 
@@ -40,6 +41,14 @@ class EulerColumns {
   [[nodiscard]] const euler::Vec3& a(std::size_t i) const { return a_[i]; }
   [[nodiscard]] const euler::Vec3& b(std::size_t i) const { return b_[i]; }
   [[nodiscard]] const Eigen::Matrix<double, 3, 6>& g(std::size_t i) const { return g_[i]; }
+
+  /// Writes the columns to `path` whole or not at all (a binary file: a header naming the
+  /// format, the options and `tag`, then the columns in native doubles), so that a service
+  /// refitting a curve over many segments reads their samples instead of recomputing them.
+  void write(const std::string& path, long tag) const;
+  /// Reads a file of write(); throws naming the file and what is wrong (not such a file,
+  /// cut short, other options). `tag` receives the tag written with it.
+  static EulerColumns read(const std::string& path, long& tag);
 
  private:
   bool external_ = false;
@@ -73,6 +82,10 @@ EulerSplineResult estimate_euler_spline(const EulerColumns& samples, double t_be
 /// nT), covariance blocks of coefficients at most three apart, the fit's
 /// statistics, and `segments`: the curve at the middle of each segment given
 /// (start and end MJD2000), with the keys of the segment records that apply.
+/// Reads the curve back from euler_spline_json (its `segments` are not needed); throws
+/// naming the key of a malformed object.
+EulerSplineResult read_euler_spline_json(const nlohmann::json& j);
+
 nlohmann::json euler_spline_json(const EulerSplineResult& s, const std::vector<std::array<double, 2>>& segments,
                                  double knot_spacing_days_requested);
 

@@ -18,7 +18,7 @@
 
 namespace fgmcal::store {
 
-inline constexpr int kSchemaVersion = 7;
+inline constexpr int kSchemaVersion = 8;
 
 struct IngestDay {
   std::string date;           ///< YYYY-MM-DD (UTC)
@@ -37,7 +37,10 @@ struct ScalarRecord {
   long revision = 0;          ///< set by the store when the record is written
 };
 
-/// A fit of the scalar calibration as B-splines over a window of days (calibration.model = spline).
+/// The calibrations fitted as B-spline curves in time (calibration.model = spline).
+enum class Curve { scalar, euler };
+
+/// A fit of a calibration as B-splines over a window of days (calibration.model = spline).
 struct CurveRecord {
   std::string window_from, window_to;  ///< first date, and the day after the last
   nlohmann::json curve;                ///< spline::spline_json (empty when listed without it)
@@ -129,6 +132,10 @@ struct InversionRecord {
   std::string software_version, computed_utc;
 };
 
+/// The end date (exclusive) of the Euler curve's trailing window, given the segments in time
+/// order: that of the newest usable segment ("" when none is usable).
+std::string euler_curve_window_end(const std::vector<EulerRecord>& segments);
+
 class StoreError : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
@@ -178,17 +185,24 @@ class Store {
   std::vector<EulerRecord> euler_segments(const std::string& from = "", const std::string& to = "");
   /// Revisions of every scalar day and Euler segment, in key order, without parsing records.
   std::vector<UnitRevision> scalar_revisions();
-  /// Stores a curve and, in the same transaction, its day records (date, record at 12:00 UTC),
-  /// which replace those of earlier curves; returns the curve's revision.
-  long put_scalar_curve(const CurveRecord& c, const std::vector<std::pair<std::string, nlohmann::json>>& days);
-  /// Every curve in revision order (with the curve JSON when asked).
-  std::vector<CurveRecord> scalar_curves(bool with_curve = false);
+  /// Stores a curve and, in the same transaction, the curve's unit records, which replace
+  /// those of earlier curves: for the scalar curve (date, record at 12:00 UTC), for the Euler
+  /// curve (segment start, record at the segment's middle with its `end_utc`); returns the
+  /// curve's revision.
+  long put_curve(Curve kind, const CurveRecord& c, const std::vector<std::pair<std::string, nlohmann::json>>& units);
+  /// Every curve of a kind in revision order (with the curve JSON when asked).
+  std::vector<CurveRecord> curves(Curve kind, bool with_curve = false);
   /// The usable curve of the first window that holds the date (the one fitted when the
   /// date completed, or soon after), in its latest revision: a day's product keeps the
   /// curve it was first made with unless that window's data change.
-  std::optional<CurveRecord> scalar_curve_covering(const std::string& date);
-  /// The spline's day records (the latest curve covering each day), with that curve's revision.
+  std::optional<CurveRecord> curve_covering(Curve kind, const std::string& date);
+  /// The latest usable curve whose window ends on or before the date (what a day after every
+  /// window holds on to).
+  std::optional<CurveRecord> curve_ending_by(Curve kind, const std::string& date);
+  /// The scalar spline's day records (the latest curve covering each day), with that curve's revision.
   std::vector<ScalarRecord> scalar_spline_days(const std::string& from = "", const std::string& to = "");
+  /// The Euler spline's segment records (the latest curve covering each segment), with that curve's revision.
+  std::vector<EulerRecord> euler_spline_segments(const std::string& from = "", const std::string& to = "");
   std::vector<UnitRevision> euler_revisions();
   /// The angles of every usable segment, in time order.
   std::vector<SegmentAngles> euler_angles();
