@@ -13,8 +13,12 @@
 
 #include "../support/process.hpp"
 #include "../support/sim.hpp"
+#include "fgmcal/core/time.hpp"
+#include "fgmcal/spline/euler_spline.hpp"
+#include "fgmcal/store/store.hpp"
 
 using nlohmann::json;
+using namespace fgmcal;
 
 namespace {
 std::pair<int, std::string> run(const std::string& cmd) {
@@ -42,7 +46,7 @@ TEST(CliScalarEuler, JsonOutputsOnASimulatedPass) {
 
   // The spline beside the daily fits: the same day records at 12:00 UTC, the curve with its covariance.
   const auto [s4, o4] = run(bin + " calibrate-scalar --telemetry " + tm + " --preflight " + pf +
-                            " --spline-knots-days 1 --json --quiet");
+                            " --spline-knots-days 1 --json --quiet --db " + (dir / "spline.db").string());
   ASSERT_EQ(s4, 0) << o4;
   const json sp = json::parse(o4);
   ASSERT_EQ(sp["days"].size(), 2u);
@@ -86,7 +90,8 @@ TEST(CliScalarEuler, JsonOutputsOnASimulatedPass) {
   // The angles as splines beside the segments: the curve, and its value at the middle of each segment.
   const auto [s5, o5] = run(bin + " estimate-euler --telemetry " + tm + " --preflight " + pf + " --indices " +
                             (dir / "indices").string() + " --scalar " + (dir / "scalar.json").string() +
-                            " --select night --external dst --spline-knots-days 2 --json --quiet");
+                            " --select night --external dst --spline-knots-days 2 --json --quiet --db " +
+                            (dir / "spline.db").string());
   ASSERT_EQ(s5, 0) << o5;
   const json es = json::parse(o5);
   ASSERT_EQ(es["segments"].size(), 2u);
@@ -106,6 +111,28 @@ TEST(CliScalarEuler, JsonOutputsOnASimulatedPass) {
       EXPECT_LT(std::abs(a["euler_deg"][k].get<double>() - b["euler_deg"][k].get<double>()) * 3600.0,
                 5.0 * a["sigma_correlated_arcsec"][k].get<double>() + 0.05) << g << " " << k;
     }
+  }
+  {
+    // With --db the curves go into the history beside the daily records, as the pipeline stores them.
+    store::Store db((dir / "spline.db").string(), store::Store::Mode::read_only);
+    const auto sc = db.curves(store::Curve::scalar, true), ec = db.curves(store::Curve::euler, true);
+    ASSERT_EQ(sc.size(), 1u);
+    ASSERT_EQ(ec.size(), 1u);
+    EXPECT_TRUE(sc[0].usable);
+    EXPECT_TRUE(ec[0].usable);
+    EXPECT_EQ(sc[0].curve["coefficients"], spl["coefficients"]);
+    EXPECT_EQ(ec[0].curve["coefficients"], spe["coefficients"]);
+    EXPECT_EQ(sc[0].window_to, ec[0].window_to);
+    ASSERT_EQ(db.scalar_spline_days().size(), 2u);
+    EXPECT_EQ(db.scalar_spline_days()[1].record, spl["days"][1]);
+    ASSERT_EQ(db.euler_spline_segments().size(), 2u);
+    EXPECT_EQ(db.euler_spline_segments()[0].record, spe["segments"][0]);
+    // The curves read back evaluate as written.
+    const auto back = spline::read_euler_spline_json(ec[0].curve);
+    const double mid = time::TaiTime::parse_iso_utc(spe["segments"][0]["start_utc"].get<std::string>()).seconds_since_1958() +
+                       43200.0;
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(back.at(mid).euler_deg[k], spe["segments"][0]["euler_deg"][k].get<double>(), 1e-9) << k;  // JSON keeps 17 digits
   }
   // Without --scalar it runs the calibration itself and must give the same angles.
   const auto [s3, o3] = run(bin + " estimate-euler --telemetry " + tm + " --preflight " + pf + " --indices " +

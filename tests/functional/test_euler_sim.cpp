@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <map>
+#include <mutex>
 
 #include "../support/models.hpp"
 #include "../support/sim.hpp"
@@ -12,6 +14,7 @@
 #include "fgmcal/euler/run.hpp"
 #include "fgmcal/sim/environment.hpp"
 #include "fgmcal/spline/euler_spline.hpp"
+#include "fgmcal/spline/scalar_spline.hpp"
 
 using namespace fgmcal;
 using nlohmann::json;
@@ -127,12 +130,21 @@ TEST(EulerOnSimulation, LocalTimePrecessionShowsInTheSeries) {
   const Mission m = simulate("euler-120", 120, 0.05, 9);
   calib::DailyOptions dopt;
   dopt.scalar.min_pairs = 2000;
-  const auto scalar = calib::parameters_by_day(calib::calibrate_days(m.data, m.pre, dopt));
+  const auto days = calib::calibrate_days(m.data, m.pre, dopt);
+  const auto scalar = calib::parameters_by_day(days);
   euler::RunOptions o;
   o.segment_days = 3.0;
   o.selection = euler::Selection::preset("paper");
   o.selection_name = "paper";
   o.euler.min_samples = 300;
+  std::map<double, spline::EulerColumns> kept;  // each segment's selected samples, for part 2
+  o.on_samples = [&](double start, const std::vector<euler::VectorSample>& v) {
+    spline::EulerColumns c(o.euler.external_dst, o.euler.q1_induction);
+    c.append_selected(v);
+    static std::mutex mx;
+    std::lock_guard<std::mutex> lock(mx);
+    kept.emplace(start, std::move(c));
+  };
   const json j = euler::run(m.data, scalar, m.pre, reference(), m.idx, o);
   const double period = m.truth["orbit"]["local_time_precession_period_days"].get<double>();
   std::printf("precession period %.2f d; periodogram: %s\n", period, j["periodogram"].dump().c_str());
@@ -140,6 +152,69 @@ TEST(EulerOnSimulation, LocalTimePrecessionShowsInTheSeries) {
   EXPECT_NEAR(j["periodogram"]["beta"]["period_days"].get<double>(), period, 3.0);
   EXPECT_NEAR(j["periodogram"]["gamma"]["period_days"].get<double>(), period, 3.0);
   EXPECT_LT(j["periodogram"]["gamma"]["false_alarm"].get<double>(), 0.01);
+
+  // Part 2, the evidence behind calibration.model's default: on the same mission, the B-splines
+  // (knots 10 days apart, the default) against the daily fits and the segments, each compared with
+  // the truth: the instrument of each day at 12:00 UTC, the constant angles.
+  const double t_begin = dataset::day_start_tai(days.front().day_mjd2000);
+  const double t_end = dataset::day_start_tai(days.back().day_mjd2000 + 1.0);
+  spline::ScalarSplineOptions so;
+  so.scalar = dopt.scalar;
+  const spline::PairColumns cols = spline::pair_columns(m.data, m.pre, days, dopt);
+  const spline::ScalarSplineResult sc = spline::calibrate_scalar_spline(cols, t_begin, t_end, so);
+  ASSERT_TRUE(sc.fit.usable) << sc.fit.reason;
+  const auto sdays = spline::spline_days(sc, cols, days);
+  std::map<std::string, json> truth_of;
+  for (const auto& d : m.truth["per_day"]) truth_of[d["date"].get<std::string>()] = d;
+  double ss_daily_S = 0, ss_spline_S = 0, ss_daily_b = 0, ss_spline_b = 0;
+  int n_days = 0;
+  for (std::size_t i = 0; i < days.size(); ++i) {
+    if (!days[i].fit.usable || !sdays[i].fit.usable) continue;
+    const json& t = truth_of.at(days[i].date);
+    for (int k = 0; k < 3; ++k) {
+      const double S = t["sensitivities"][k].get<double>(), b = t["offsets_nT"][k].get<double>();
+      ss_daily_S += std::pow((days[i].fit.parameters.sensitivities[k] - S) * 1e6, 2);
+      ss_spline_S += std::pow((sdays[i].fit.parameters.sensitivities[k] - S) * 1e6, 2);
+      ss_daily_b += std::pow(days[i].fit.parameters.offsets_nT[k] - b, 2);
+      ss_spline_b += std::pow(sdays[i].fit.parameters.offsets_nT[k] - b, 2);
+    }
+    ++n_days;
+  }
+  ASSERT_GT(n_days, 100);
+  const double rd_S = std::sqrt(ss_daily_S / (3 * n_days)), rs_S = std::sqrt(ss_spline_S / (3 * n_days));
+  const double rd_b = std::sqrt(ss_daily_b / (3 * n_days)), rs_b = std::sqrt(ss_spline_b / (3 * n_days));
+  std::printf("scalar, rms error over %d days: S daily %.3f ppm, spline %.3f ppm; b daily %.4f nT, spline %.4f nT\n", n_days,
+              rd_S, rs_S, rd_b, rs_b);
+
+  spline::EulerColumns all(o.euler.external_dst, o.euler.q1_induction);
+  for (auto& [start, c] : kept) all.append(c);
+  spline::EulerSplineOptions eo;
+  eo.euler = o.euler;
+  const spline::EulerSplineResult ec = spline::estimate_euler_spline(all, t_begin, t_end, eo);
+  ASSERT_TRUE(ec.fit.usable) << ec.fit.reason;
+  const auto te = m.truth["euler_deg"].get<std::array<double, 3>>();
+  double ss_seg = 0, ss_spl = 0;
+  int n_seg = 0;
+  for (const auto& g : j["segments"]) {
+    if (!g["usable"].get<bool>()) continue;
+    const double a = time::TaiTime::parse_iso_utc(g["start_utc"].get<std::string>()).seconds_since_1958();
+    const double b = time::TaiTime::parse_iso_utc(g["end_utc"].get<std::string>()).seconds_since_1958();
+    const euler::EulerResult r = ec.at(0.5 * (a + b));
+    for (int k = 0; k < 3; ++k) {
+      ss_seg += std::pow((g["euler_deg"][k].get<double>() - te[k]) * 3600.0, 2);
+      ss_spl += std::pow((r.euler_deg[k] - te[k]) * 3600.0, 2);
+    }
+    ++n_seg;
+  }
+  ASSERT_GT(n_seg, 30);
+  const double r_seg = std::sqrt(ss_seg / (3 * n_seg)), r_spl = std::sqrt(ss_spl / (3 * n_seg));
+  std::printf("Euler angles, rms error over %d segments: segments %.3f arcsec, spline %.3f arcsec\n", n_seg, r_seg, r_spl);
+  // The spline pools ~3 segments per knot interval: its noise is smaller; what both keep is the
+  // dayside bias that follows the precession (52 days, resolved by 10-day knots). Strictly smaller
+  // errors are the claim behind the default; the size of the gain is in docs/calibration.md.
+  EXPECT_LT(rs_S, rd_S);
+  EXPECT_LT(rs_b, rd_b);
+  EXPECT_LT(r_spl, r_seg);
 }
 
 // A σ is a promise: over ten independent two-day passes (1 Hz, the simulator's default

@@ -111,15 +111,7 @@ void run_calibrate(const CalibrateArgs& a) {
   std::optional<spline::ScalarSplineResult> curve;
   std::vector<calib::DayResult> curve_days;
   if (a.spline_knots_days > 0.0 && !days.empty()) {
-    spline::PairColumns cols(o.scalar);
-    std::size_t total = 0;
-    for (const auto& r : days) total += r.pairing.paired;
-    cols.reserve(total);
-    for (const auto& r : days) {
-      calib::PairingStats st;
-      const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
-      for (const auto& p : calib::pair_scalar(d, pre, t0, t1, o.scalar.hk_coupling, o.pairing, st)) cols.append(p);
-    }
+    const spline::PairColumns cols = spline::pair_columns(d, pre, days, o);
     spline::ScalarSplineOptions so;
     so.scalar = o.scalar;
     so.knot_spacing_days = a.spline_knots_days;
@@ -135,6 +127,19 @@ void run_calibrate(const CalibrateArgs& a) {
     store::Store s(a.db);
     const std::string hash = std::to_string(std::hash<std::string>{}(pre.to_json().dump() + day_options(o.scalar)));
     for (const auto& r : days) s.put_scalar({r.date, calib::day_json(r, o.scalar), kSoftware, hash, ""});
+    // With the spline, the curve too (what `fgmcal trend --model spline` and the products read).
+    if (curve) {
+      nlohmann::json cj = spline::spline_json(*curve, curve_days, a.spline_knots_days);
+      std::vector<std::pair<std::string, nlohmann::json>> records;
+      if (curve->fit.usable)
+        for (const auto& d : cj["days"]) records.emplace_back(d["date"].get<std::string>(), d);
+      cj.erase("days");
+      const auto date_of = [](double mjd) { return time::TaiTime::from_mjd2000_utc(mjd).iso_utc(0).substr(0, 10); };
+      s.put_curve(store::Curve::scalar,
+                  {date_of(days.front().day_mjd2000), date_of(days.back().day_mjd2000 + 1.0), cj, kSoftware, hash, "", 0, 0,
+                   curve->fit.usable},
+                  records);
+    }
   }
   // No usable day: say why, and exit non-zero (after the output, which shows each day's reason).
   std::size_t usable = 0;

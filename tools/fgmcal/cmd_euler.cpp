@@ -127,6 +127,20 @@ void run_euler(const EulerArgs& a) {
       s.put_euler({seg["start_utc"], seg["end_utc"], seg, seg.value("residuals", nlohmann::json::object()),
                    kSoftware, hash, ""});
     }
+    // With the spline, the curve too, with its records at the segments' middles.
+    if (j.contains("spline")) {
+      nlohmann::json cj = j["spline"];
+      std::vector<std::pair<std::string, nlohmann::json>> records;
+      if (cj.value("usable", false))
+        for (const auto& g : cj["segments"]) records.emplace_back(g["start_utc"].get<std::string>(), g);
+      cj.erase("segments");
+      const auto& segs = j["segments"];
+      s.put_curve(store::Curve::euler,
+                  {segs.front()["start_utc"].get<std::string>().substr(0, 10),
+                   segs.back()["end_utc"].get<std::string>().substr(0, 10), cj, kSoftware, hash, "", 0, 0,
+                   cj.value("usable", false)},
+                  records);
+    }
   }
   // No usable segment: say why, and exit non-zero (after the output, which shows each segment's reason).
   std::size_t usable = 0;

@@ -111,6 +111,20 @@ calib::ScalarResult ScalarSplineResult::at(double t) const {
   return r;
 }
 
+PairColumns pair_columns(const dataset::Dataset& d, const auxdata::Preflight& pre, const std::vector<calib::DayResult>& daily,
+                         const calib::DailyOptions& o) {
+  PairColumns cols(o.scalar);
+  std::size_t total = 0;
+  for (const auto& r : daily) total += r.pairing.paired;
+  cols.reserve(total);
+  for (const auto& r : daily) {
+    calib::PairingStats st;
+    const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
+    for (const auto& p : calib::pair_scalar(d, pre, t0, t1, o.scalar.hk_coupling, o.pairing, st)) cols.append(p);
+  }
+  return cols;
+}
+
 ScalarSplineResult calibrate_scalar_spline(const PairColumns& pairs, double t_begin, double t_end,
                                            const ScalarSplineOptions& o) {
   ScalarSplineResult res;

@@ -70,6 +70,10 @@ struct ScalarSplineResult {
   [[nodiscard]] calib::ScalarResult at(double t) const;
 };
 
+/// The pairs of the days of `daily` (their pairing as in calibrate_days with `o`), in one set of columns.
+PairColumns pair_columns(const dataset::Dataset& d, const auxdata::Preflight& pre, const std::vector<calib::DayResult>& daily,
+                         const calib::DailyOptions& o);
+
 ScalarSplineResult calibrate_scalar_spline(const PairColumns& pairs, double t_begin, double t_end,
                                            const ScalarSplineOptions& o);
 
