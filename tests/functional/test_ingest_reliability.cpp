@@ -185,7 +185,16 @@ TEST_F(IngestReliability, ADayThatFailsHoldsBackNoOtherDayAndIsDoneWhenTheCauseI
   fs::rename(archive("2023-11-20"), hidden);
   ASSERT_TRUE(run_until({&scalar}, [&] { return db.scalar("2023-11-21").has_value() && !db.failures().empty(); }));
   EXPECT_FALSE(db.scalar("2023-11-20").has_value());
-  const auto f = db.failures();
+  // The day fails, and (calibration.model = spline) so does each curve window that holds it.
+  std::vector<store::UnitFailure> f;
+  for (const auto& x : db.failures()) {
+    if (x.kind == "scalar_day") {
+      f.push_back(x);
+    } else {
+      EXPECT_EQ(x.kind, "scalar_curve") << x.unit;
+      EXPECT_EQ(x.unit.substr(0, 10), "2023-11-20") << x.unit;
+    }
+  }
   ASSERT_EQ(f.size(), 1u);
   EXPECT_EQ(f[0].kind, "scalar_day");
   EXPECT_EQ(f[0].unit, "2023-11-20");
@@ -193,7 +202,6 @@ TEST_F(IngestReliability, ADayThatFailsHoldsBackNoOtherDayAndIsDoneWhenTheCauseI
   EXPECT_GE(f[0].attempts, 1);
   // The cause is gone: the day is done by itself (after its back-off) and the failure cleared.
   fs::rename(hidden, archive("2023-11-20"));
-  ASSERT_TRUE(run_until({&scalar}, [&] { return db.scalar("2023-11-20").has_value(); }, 60s));
-  EXPECT_TRUE(db.failures().empty());
+  ASSERT_TRUE(run_until({&scalar}, [&] { return db.scalar("2023-11-20").has_value() && db.failures().empty(); }, 60s));
   EXPECT_TRUE(db.scalar("2023-11-20")->record["usable"].get<bool>());
 }

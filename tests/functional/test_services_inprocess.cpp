@@ -27,6 +27,9 @@ TEST(ServicesInProcess, TwoDaysThroughAllFourServices) {
   const fs::path work = dir / "work";
   config::Config c = test::local_config(dir, work, test::Sockets::inproc);
   c.ingest.idle_complete_s = 0.5;
+  // One product a day, announced once: the daily model (with the spline a product is made
+  // again when a curve holding the next day arrives; MidnightJump runs that flow).
+  c.calibration.model = "daily";
   c.validate();
   test::spool_telemetry(dir, c);
 

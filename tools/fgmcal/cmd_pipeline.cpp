@@ -108,12 +108,15 @@ bool all_done(store::Store& s, std::size_t expected_days, bool spline, std::stri
     const auto curves = s.curves(store::Curve::scalar);
     const double last = std::floor(time::TaiTime::parse_iso_utc(ingest.back().date).mjd2000_utc());
     const std::string after_last = time::TaiTime::from_mjd2000_utc(last + 1.0).iso_utc(0).substr(0, 10);
-    curve_done = !curves.empty() && curves.back().window_to == after_last;
+    const auto ends = [](const std::vector<store::CurveRecord>& cs, const std::string& to) {
+      return std::any_of(cs.begin(), cs.end(), [&](const auto& c) { return c.window_to == to; });
+    };
+    curve_done = ends(curves, after_last);
     state += ", " + std::to_string(curves.size()) + " scalar curves";
     // The Euler curve over the window that ends with the newest usable segment.
     const auto ecurves = s.curves(store::Curve::euler);
     const std::string end = store::euler_curve_window_end(euler);
-    curve_done = curve_done && (end.empty() || (!ecurves.empty() && ecurves.back().window_to == end));
+    curve_done = curve_done && (end.empty() || ends(ecurves, end));
     state += ", " + std::to_string(ecurves.size()) + " Euler curves";
   }
   return expected_days > 0 && ingest.size() >= expected_days && done == ingest.size() && curve_done;

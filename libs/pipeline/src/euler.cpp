@@ -83,13 +83,27 @@ void Euler::work(const bus::Message*) {
   if (spline && !stop_requested()) refit_curve();
 }
 
+// As the scalar curves: every usable segment ends a window, and each window's curve is fitted in
+// time order (again when one of its segments is recomputed), so that the curves depend on the
+// data only. The window ends with a usable segment: segments after it hold too few selected
+// samples (disturbed days) and would leave the curve's last knot interval without data.
 void Euler::refit_curve() {
   const auto segs = store_.euler_segments();
-  // The window ends with the newest usable segment: segments after it hold too few selected
-  // samples (disturbed days), and would leave the curve's last knot interval without data.
-  const std::string end = store::euler_curve_window_end(segs);
-  if (end.empty()) return;
-  const double last_end = time::TaiTime::parse_iso_utc(end).mjd2000_utc();
+  std::map<std::pair<std::string, std::string>, long> fitted;  // window → newest source revision fitted
+  for (const auto& c : store_.curves(store::Curve::euler)) {
+    long& r = fitted[{c.window_from, c.window_to}];
+    r = std::max(r, c.source_revision);
+  }
+  for (const auto& last : segs) {
+    if (stop_requested()) return;
+    if (!last.record.value("usable", false)) continue;
+    fit_curve_window(segs, last, fitted);
+  }
+}
+
+void Euler::fit_curve_window(const std::vector<store::EulerRecord>& segs, const store::EulerRecord& last,
+                             std::map<std::pair<std::string, std::string>, long>& fitted) {
+  const double last_end = time::TaiTime::parse_iso_utc(last.end_utc).mjd2000_utc();
   const double window_start = last_end - std::ceil(cfg_.calibration.window_days);
   std::vector<const store::EulerRecord*> window;
   long source = 0;
@@ -102,8 +116,7 @@ void Euler::refit_curve() {
   if (window.empty()) return;
   const std::string from = window.front()->start_utc.substr(0, 10);
   const std::string to = window.back()->end_utc.substr(0, 10);
-  for (const auto& c : store_.curves(store::Curve::euler))
-    if (c.window_from == from && c.window_to == to && c.source_revision >= source) return;
+  if (auto it = fitted.find({from, to}); it != fitted.end() && it->second >= source) return;  // fresh
   attempt("euler_curve", from + "/" + to, [&] {
     spline::EulerColumns all(o_.euler.external_dst, o_.euler.q1_induction);
     std::vector<std::array<double, 2>> bounds;
@@ -133,6 +146,7 @@ void Euler::refit_curve() {
     const long rev = store_.put_curve(store::Curve::euler,
                                       {from, to, j, kSoftware, cfg_.hash(), time::now_utc(), source, 0, curve.fit.usable},
                                       records);
+    fitted[{from, to}] = source;
     unit_done("euler_curve", from + "/" + to);
     if (curve.fit.usable) {
       const auto mid = curve.at(0.5 * (t0 + t1));

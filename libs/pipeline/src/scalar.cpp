@@ -47,71 +47,95 @@ void Scalar::work(const bus::Message*) {
   if (cfg_.calibration.model == "spline" && !stop_requested()) refit_curve();
 }
 
+// Every complete day ends a window, and each window's curve is fitted, in date order, whether
+// the days completed one by one or many at once (a replay, a restart): the curves, and so the
+// products, depend on the data only, not on when it arrived. A window is fitted again when
+// the data of one of its days change. The days' pairs are loaded once while the windows slide.
 void Scalar::refit_curve() {
   std::vector<store::IngestDay> complete;
   for (auto& d : store_.ingest_days())
     if (d.complete) complete.push_back(std::move(d));
   if (complete.empty()) return;
-  const std::string last = complete.back().date;
-  const double last_day = std::floor(time::TaiTime::parse_iso_utc(last).mjd2000_utc());
-  // The trailing window of complete days, from its first day with data (the mission's start, a long gap).
-  const double window_start = last_day - std::ceil(cfg_.calibration.window_days) + 1.0;
-  const std::string earliest = time::TaiTime::from_mjd2000_utc(window_start).iso_utc(0).substr(0, 10);
-  std::vector<const store::IngestDay*> window;
-  long source = 0;
-  for (const auto& d : complete) {
-    if (d.date < earliest) continue;
-    window.push_back(&d);
-    source = std::max(source, d.revision);
+  std::map<std::pair<std::string, std::string>, long> fitted;  // window → newest source revision fitted
+  for (const auto& c : store_.curves(store::Curve::scalar)) {
+    long& r = fitted[{c.window_from, c.window_to}];
+    r = std::max(r, c.source_revision);
   }
-  const std::string from = window.front()->date;
-  const double first_day = std::floor(time::TaiTime::parse_iso_utc(from).mjd2000_utc());
-  const std::string to = time::TaiTime::from_mjd2000_utc(last_day + 1.0).iso_utc(0).substr(0, 10);
-  // Fresh: a curve of this window computed from the window's current data.
-  for (const auto& c : store_.curves(store::Curve::scalar))
-    if (c.window_from == from && c.window_to == to && c.source_revision >= source) return;
-  attempt("scalar_curve", from + "/" + to, [&] {
-    spline::PairColumns cols(o_.scalar);
-    std::vector<calib::DayResult> stubs;  // each day's date, pairing and mean temperatures
-    for (const store::IngestDay* d : window) {
-      const auto data = dataset::load_archive({cfg_.archive_file(d->date)});
-      calib::DayResult r;
-      r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(d->date).mjd2000_utc());
-      r.date = d->date;
-      const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
-      const auto pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, r.pairing);
-      for (const auto& p : pairs) {
-        cols.append(p);
-        r.fit.mean_t_sensor_degC += p.t_sensor_degC / static_cast<double>(pairs.size());
-        r.fit.mean_t_electronics_degC += p.t_electronics_degC / static_cast<double>(pairs.size());
+  struct Day {
+    long revision = 0;
+    spline::PairColumns pairs;
+    calib::DayResult stub;  // the day's date, pairing and mean temperatures
+  };
+  std::map<std::string, Day> loaded;
+  for (const auto& end : complete) {
+    if (stop_requested()) return;
+    const double last_day = std::floor(time::TaiTime::parse_iso_utc(end.date).mjd2000_utc());
+    // The trailing window of complete days, from its first day with data (the mission's start, a long gap).
+    const std::string earliest =
+        time::TaiTime::from_mjd2000_utc(last_day - std::ceil(cfg_.calibration.window_days) + 1.0).iso_utc(0).substr(0, 10);
+    std::vector<const store::IngestDay*> window;
+    long source = 0;
+    for (const auto& d : complete) {
+      if (d.date < earliest || d.date > end.date) continue;
+      window.push_back(&d);
+      source = std::max(source, d.revision);
+    }
+    const std::string from = window.front()->date;
+    const std::string to = time::TaiTime::from_mjd2000_utc(last_day + 1.0).iso_utc(0).substr(0, 10);
+    if (auto it = fitted.find({from, to}); it != fitted.end() && it->second >= source) continue;  // fresh
+    const double first_day = std::floor(time::TaiTime::parse_iso_utc(from).mjd2000_utc());
+    attempt("scalar_curve", from + "/" + to, [&] {
+      for (auto it = loaded.begin(); it != loaded.end();) it = it->first < from ? loaded.erase(it) : std::next(it);
+      spline::PairColumns cols(o_.scalar);
+      std::vector<calib::DayResult> stubs;
+      for (const store::IngestDay* d : window) {
+        auto it = loaded.find(d->date);
+        if (it == loaded.end() || it->second.revision != d->revision) {
+          Day day{d->revision, spline::PairColumns(o_.scalar), {}};
+          const auto data = dataset::load_archive({cfg_.archive_file(d->date)});
+          calib::DayResult& r = day.stub;
+          r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(d->date).mjd2000_utc());
+          r.date = d->date;
+          const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
+          const auto pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, r.pairing);
+          day.pairs.reserve(pairs.size());
+          for (const auto& p : pairs) {
+            day.pairs.append(p);
+            r.fit.mean_t_sensor_degC += p.t_sensor_degC / static_cast<double>(pairs.size());
+            r.fit.mean_t_electronics_degC += p.t_electronics_degC / static_cast<double>(pairs.size());
+          }
+          it = loaded.insert_or_assign(d->date, std::move(day)).first;
+        }
+        cols.append(it->second.pairs);
+        stubs.push_back(it->second.stub);
+        if (stop_requested()) throw std::runtime_error("stopped");
       }
-      stubs.push_back(std::move(r));
-      if (stop_requested()) throw std::runtime_error("stopped");
-    }
-    spline::ScalarSplineOptions so;
-    so.scalar = o_.scalar;
-    so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
-    so.threads = 1;  // the services share the machine
-    const spline::ScalarSplineResult curve = spline::calibrate_scalar_spline(
-        cols, dataset::day_start_tai(first_day), dataset::day_start_tai(last_day + 1.0), so);
-    const auto days = spline::spline_days(curve, cols, stubs);
-    nlohmann::json j = spline::spline_json(curve, days, cfg_.calibration.knot_spacing_days);
-    std::vector<std::pair<std::string, nlohmann::json>> records;
-    if (curve.fit.usable)
-      for (const auto& d : j["days"]) records.emplace_back(d["date"].get<std::string>(), d);
-    j.erase("days");  // stored once, as the day records
-    const long rev = store_.put_curve(store::Curve::scalar, {from, to, j, kSoftware, cfg_.hash(), time::now_utc(), source, 0,
-                                              curve.fit.usable},
-                                             records);
-    unit_done("scalar_curve", from + "/" + to);
-    if (curve.fit.usable) {
-      spdlog::info("event=scalar_curve window={}/{} revision={} usable=true pairs={} rms_nT={:.4f} seconds={:.1f}", from,
-                   to, rev, curve.fit.n_used, curve.fit.rms, curve.fit.solve_seconds);
-    } else {
-      spdlog::info("event=scalar_curve window={}/{} revision={} usable=false reason=\"{}\"", from, to, rev,
-                   curve.fit.reason);
-    }
-  });
+      spline::ScalarSplineOptions so;
+      so.scalar = o_.scalar;
+      so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
+      so.threads = 1;  // the services share the machine
+      const spline::ScalarSplineResult curve = spline::calibrate_scalar_spline(
+          cols, dataset::day_start_tai(first_day), dataset::day_start_tai(last_day + 1.0), so);
+      const auto days = spline::spline_days(curve, cols, stubs);
+      nlohmann::json j = spline::spline_json(curve, days, cfg_.calibration.knot_spacing_days);
+      std::vector<std::pair<std::string, nlohmann::json>> records;
+      if (curve.fit.usable)
+        for (const auto& d : j["days"]) records.emplace_back(d["date"].get<std::string>(), d);
+      j.erase("days");  // stored once, as the day records
+      const long rev = store_.put_curve(store::Curve::scalar, {from, to, j, kSoftware, cfg_.hash(), time::now_utc(), source, 0,
+                                                               curve.fit.usable},
+                                        records);
+      fitted[{from, to}] = source;
+      unit_done("scalar_curve", from + "/" + to);
+      if (curve.fit.usable) {
+        spdlog::info("event=scalar_curve window={}/{} revision={} usable=true pairs={} rms_nT={:.4f} seconds={:.1f}", from,
+                     to, rev, curve.fit.n_used, curve.fit.rms, curve.fit.solve_seconds);
+      } else {
+        spdlog::info("event=scalar_curve window={}/{} revision={} usable=false reason=\"{}\"", from, to, rev,
+                     curve.fit.reason);
+      }
+    });
+  }
 }
 
 }  // namespace fgmcal::pipeline

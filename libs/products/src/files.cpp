@@ -111,7 +111,7 @@ std::vector<std::string> scalar_parameter_entries(const ProductMeta& m) {
   const auto& s = m.scalar.sigma;
   std::vector<std::string> e;
   if (m.scalar.curve) {
-    e.push_back("B-spline curve revision " + std::to_string(m.scalar.curve_revision) + " (window " + m.scalar.curve_window +
+    e.push_back("B-spline curve " + m.scalar.curve_id.substr(0, 16) + " (window " + m.scalar.curve_window +
                 ", knots " + std::to_string(m.scalar.curve->fit.grid.spacing() / 86400.0).substr(0, 5) +
                 " days apart), evaluated at each sample's time; the values below are the curve at 12:00 UTC");
   } else {
@@ -143,7 +143,7 @@ std::vector<std::string> scalar_parameter_entries(const ProductMeta& m) {
 std::vector<std::string> euler_angle_entries(const ProductMeta& m) {
   std::vector<std::string> e;
   if (const auto& c = m.euler_curve; c.curve) {
-    e.push_back("B-spline curve revision " + std::to_string(c.curve_revision) + " (window " + c.curve_window + ", knots " +
+    e.push_back("B-spline curve " + c.curve_id.substr(0, 16) + " (window " + c.curve_window + ", knots " +
                 fmt("%.2f", c.curve->fit.grid.spacing() / 86400.0) +
                 " days apart), evaluated at each sample's time; the values below are the curve at the middle of each "
                 "segment's part of the day, sigma with the along-track correlation");
@@ -286,6 +286,7 @@ json calibration_json(const DayColumns& c, const ProductMeta& m) {
                   {"dF_robust_sigma_nT", c.df_robust_sigma_nT}, {"flag_counts", c.counts}};
   j["scalar"] = {{"model", m.scalar.curve ? "spline" : "daily"},
                  {"curve_revision", m.scalar.curve ? json(m.scalar.curve_revision) : json(nullptr)},
+                 {"curve_sha256", m.scalar.curve ? json(m.scalar.curve_id) : json(nullptr)},
                  {"curve_window", m.scalar.curve ? json(m.scalar.curve_window) : json(nullptr)},
                  {"applied_day", m.scalar.date},
                  {"own_day", m.scalar.own_day},
@@ -318,6 +319,7 @@ json calibration_json(const DayColumns& c, const ProductMeta& m) {
   const auto& ec = m.euler_curve;
   j["euler"] = {{"model", ec.curve ? "spline" : "segments"},
                 {"curve_revision", ec.curve ? json(ec.curve_revision) : json(nullptr)},
+                {"curve_sha256", ec.curve ? json(ec.curve_id) : json(nullptr)},
                 {"curve_window", ec.curve ? json(ec.curve_window) : json(nullptr)},
                 {"curve_before_revision", ec.curve_before ? json(ec.curve_before_revision) : json(nullptr)}};
   j["selection"] = selection_entries(m);

@@ -54,6 +54,12 @@ std::optional<std::pair<store::CurveRecord, std::shared_ptr<const T>>> curve_for
   return std::pair{std::move(*c), curve};
 }
 
+// What identifies a curve in the products: its window and coefficients (not the store's revision,
+// which depends on the order things were computed in).
+std::string curve_sha256(const store::CurveRecord& c) {
+  return sha256::of(c.window_from + "/" + c.window_to + c.curve.at("coefficients").dump());
+}
+
 // The index values the day's Flags_Q depend on, every 10 minutes from an hour before to an hour after.
 std::string index_values_sha256(const auxdata::GeomagneticIndices& idx, double day_mjd) {
   std::vector<double> v;
@@ -193,13 +199,15 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
         d.scalar.sigma = noon.sigma;
         d.scalar.curve = c->second;
         d.scalar.curve_revision = c->first.revision;
+        d.scalar.curve_id = curve_sha256(c->first);
         d.scalar.curve_window = c->first.window_from + "/" + c->first.window_to;
         d.scalar_reason.clear();
-        d.scalar_record = {{"model", "spline"}, {"curve_revision", c->first.revision}, {"window", d.scalar.curve_window}};
+        // The inputs name the curves by content: a refit to the same curve makes no new version.
+        d.scalar_record = {{"model", "spline"}, {"curve_sha256", d.scalar.curve_id}, {"window", d.scalar.curve_window}};
         if (auto b = curve_for(s, store::Curve::scalar, n - 1, curves, read_scalar); b && b->first.revision != c->first.revision) {
           d.scalar.curve_before = b->second;
           d.scalar.curve_before_revision = b->first.revision;
-          d.scalar_record["curve_before_revision"] = b->first.revision;
+          d.scalar_record["curve_before_sha256"] = curve_sha256(b->first);
           d.scalar_record["blend_s"] = d.scalar.blend_s;
         }
       }
@@ -249,12 +257,13 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
         auto& ec = d.euler_curve;
         ec.curve = c->second;
         ec.curve_revision = c->first.revision;
+        ec.curve_id = curve_sha256(c->first);
         ec.curve_window = c->first.window_from + "/" + c->first.window_to;
-        euler_curve = {{"model", "spline"}, {"curve_revision", ec.curve_revision}, {"window", ec.curve_window}};
+        euler_curve = {{"model", "spline"}, {"curve_sha256", ec.curve_id}, {"window", ec.curve_window}};
         if (auto b = curve_for(s, store::Curve::euler, n - 1, euler_curves, read_euler, true); b && b->first.revision != ec.curve_revision) {
           ec.curve_before = b->second;
           ec.curve_before_revision = b->first.revision;
-          euler_curve["curve_before_revision"] = b->first.revision;
+          euler_curve["curve_before_sha256"] = curve_sha256(b->first);
           euler_curve["blend_s"] = ec.blend_s;
         }
         for (auto& g : d.segments) {

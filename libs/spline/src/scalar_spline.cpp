@@ -35,6 +35,18 @@ void PairColumns::append(const calib::ScalarPair& p) {
   if (o_.hk_coupling) hk_.push_back(p.hk);
 }
 
+void PairColumns::append(const PairColumns& o) {
+  if (o.t_.empty()) return;
+  if (!t_.empty() && o.t_.front() < t_.back()) throw std::invalid_argument("spline pairs: times must not decrease");
+  auto add = [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); };
+  add(t_, o.t_);
+  add(b_, o.b_);
+  add(f_, o.f_);
+  if (o_.time_shift) add(db_, o.db_);
+  if (o_.temperature_terms) add(dT_, o.dT_);
+  if (o_.hk_coupling) add(hk_, o.hk_);
+}
+
 calib::ScalarPair PairColumns::pair(std::size_t i) const {
   calib::ScalarPair p;
   p.t = t_[i];

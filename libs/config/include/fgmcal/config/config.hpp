@@ -59,13 +59,16 @@ struct Euler {
   std::string external = "dst";     ///< none or dst
 };
 
-/// How the calibration is modelled in time: `daily` (one scalar fit per UTC day,
-/// the source paper's method) or `spline` (besides the daily fits, the scalar
-/// service refits every parameter as a cubic B-spline over the trailing
-/// `window_days` complete days whenever a day completes, knots
-/// `knot_spacing_days` apart, and stores the curve with its revision).
+/// How the calibration is modelled in time: `daily` (one scalar fit per UTC day
+/// and one Euler estimate per segment, the source paper's method) or `spline`
+/// (besides those, the scalar service refits every parameter as a cubic B-spline
+/// over the trailing `window_days` complete days whenever a day completes, and the
+/// Euler service the angles over the trailing window of segments, knots
+/// `knot_spacing_days` apart; each curve is stored with its revision and the
+/// products apply the curves). The default is the one closer to the truth on
+/// simulation (docs/calibration.md, "Which model by default").
 struct Calibration {
-  std::string model = "daily";
+  std::string model = "spline";
   double knot_spacing_days = 10.0;
   double window_days = 30.0;
 };

@@ -5,14 +5,16 @@
 //
 // With calibration.model = spline it also keeps each segment's selected samples
 // (spline::EulerColumns, in Config::euler_samples_file, tagged with the input
-// revision they were computed from) and, whenever a segment is made, refits the
-// angles (and the external terms) as B-splines over the trailing window of
-// calibration.window_days ending with the newest usable segment, from the samples of the
+// revision they were computed from) and fits the angles (and the external terms)
+// as B-splines over the trailing window of calibration.window_days ending with
+// each usable segment, in time order, from the samples of the
 // window's segments; it stores the curve with its revision and the curve at the
 // middle of each of the window's segments (store::put_curve, Curve::euler).
 #pragma once
 
+#include <map>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "fgmcal/auxdata/preflight.hpp"
@@ -30,6 +32,8 @@ class Euler final : public Service {
   void work(const bus::Message* m) override;
   void store_periodograms();
   void refit_curve();
+  void fit_curve_window(const std::vector<store::EulerRecord>& segments, const store::EulerRecord& last,
+                        std::map<std::pair<std::string, std::string>, long>& fitted);
   void run_segment(double a, double b, const std::vector<std::string>& dates, const std::string& start, long source_revision);
   auxdata::Preflight pre_;
   geomag::FieldModel model_;

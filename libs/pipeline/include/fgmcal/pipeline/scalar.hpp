@@ -1,10 +1,11 @@
 // The scalar-calibration service: calibrates every complete day that has no
 // result, or whose data changed after its result, and stores the day record
 // (calib::day_json) with the software version and configuration hash. With
-// calibration.model = spline it then refits the B-spline curve over the
-// trailing window of complete days ending at the latest one (when that day's
-// data or the window changed since the last fit) and stores the curve with
-// its revision and the curve's day records (store::put_scalar_curve).
+// calibration.model = spline it then fits the B-spline curve over the trailing
+// window of complete days ending with each complete day, in date order (each
+// window once, again when the data of one of its days change), and stores
+// each curve with its revision and its day records (store::put_curve): the
+// curves depend on the data, not on when or how fast the days completed.
 #pragma once
 
 #include "fgmcal/auxdata/preflight.hpp"

@@ -61,7 +61,8 @@ struct AppliedScalar {
   /// calibration.model = spline: the B-spline curve covering the day, evaluated at
   /// each sample's time (no step at midnight); null: the day's parameters above.
   std::shared_ptr<const spline::ScalarSplineResult> curve;
-  long curve_revision = 0;
+  long curve_revision = 0;           ///< the store's revision of the curve (the operators' handle)
+  std::string curve_id;              ///< SHA-256 of the curve's coefficients (what the files name: reproducible)
   std::string curve_window;          ///< first date/day after the last of the curve's window
   /// The curve the previous day's product applies, when it is another one: the first
   /// `blend_s` of the day go from it to `curve` (weight 1 − smoothstep), so that the
@@ -83,6 +84,7 @@ struct AppliedSegment {
 struct AppliedEulerCurve {
   std::shared_ptr<const spline::EulerSplineResult> curve;  ///< null: the segments' angles
   long curve_revision = 0;
+  std::string curve_id;              ///< SHA-256 of the curve's coefficients
   std::string curve_window;          ///< first date/last date (exclusive) of the curve's window
   /// The curve the previous day's product applies, when it is another one (as for the
   /// scalar curve: the first `blend_s` of the day go from it to `curve`).

@@ -30,6 +30,8 @@ class PairColumns {
   void reserve(std::size_t n);
   /// Appends a pair (its time must not precede the last one's).
   void append(const calib::ScalarPair& p);
+  /// Appends another period's columns (later than this one's, same options).
+  void append(const PairColumns& o);
   [[nodiscard]] std::size_t size() const { return t_.size(); }
   [[nodiscard]] double t(std::size_t i) const { return t_[i]; }
   [[nodiscard]] const std::vector<double>& times() const { return t_; }
