@@ -93,7 +93,7 @@ TEST(FaultInjection, KillsLocksAndAFullDiskChangeNothing) {
   ASSERT_EQ(::geteuid(), 0u) << "the fault-injection test mounts a tmpfs: it runs as root (as CI does)";
   json sc;
   sc["swarm"] = {{"enabled", false}};
-  const fs::path dir = fgmcal::test::run_sim("faults", 10, 0.2, 41, sc);
+  const fs::path dir = fgmcal::test::run_sim("fault-injection", 10, 0.2, 41, sc);
   const std::string tm = (dir / "telemetry").string();
 
   // The undisturbed run.
