@@ -76,6 +76,7 @@ fgmcal_test(test_services_inprocess functional functional/test_services_inproces
 add_dependencies(test_services_inprocess fgmcal-ingest fgmcal-scalar fgmcal-euler fgmcal-products)
 fgmcal_test(test_midnight_jump functional functional/test_midnight_jump.cpp)
 target_link_libraries(test_midnight_jump PRIVATE fgmcal::products fgmcal::spline fgmcal::calib fgmcal::dataset fgmcal::auxdata)
+add_dependencies(test_midnight_jump fgmcal)
 fgmcal_test_suite(test_ingest_reliability functional functional/test_ingest_reliability.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::products fgmcal::calib fgmcal::dataset fgmcal::sim)
 # One simulated day shared by the product tests (one ctest entry); jcdf is the reader.

@@ -18,6 +18,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "../support/process.hpp"
 #include "../support/services.hpp"
 #include "../support/sim.hpp"
 #include "fgmcal/calib/scalar.hpp"
@@ -67,7 +68,7 @@ std::pair<Row, Row> ends_of(const std::string& path) {
 }
 
 // The pipeline on the simulation `dir` with the calibration model given; the product CSV per date.
-std::map<std::string, std::string> run_pipeline(const fs::path& dir, const std::string& model) {
+void run_pipeline(const fs::path& dir, const std::string& model, std::map<std::string, std::string>& out) {
   const fs::path work = dir / ("work-" + model);
   config::Config c = test::local_config(dir, work, test::Sockets::inproc);
   c.ingest.idle_complete_s = 0.5;
@@ -102,6 +103,7 @@ std::map<std::string, std::string> run_pipeline(const fs::path& dir, const std::
     products.step(5ms);
   }
   EXPECT_TRUE(settled()) << model << ": products up to date before the time-out";
+  for (const auto& p : db.products()) out[p.date] = p.path;
   if (model == "spline") {
     // The Euler curve's history: the latest fit over the window ending with the newest usable
     // segment, its records at the middle of the window's segments, the samples it was fitted from.
@@ -114,6 +116,14 @@ std::map<std::string, std::string> run_pipeline(const fs::path& dir, const std::
       EXPECT_EQ(r.revision, ec.back().revision) << r.start_utc;
       EXPECT_TRUE(r.record.value("usable", false)) << r.start_utc;
     }
+    // The operators' view of the angles' curve: its value at each segment's middle.
+    const auto t = test::run_command(std::string(FGMCAL_BIN_DIR) + "/fgmcal trend --db " + c.paths.database +
+                                         " --param alpha --json --model spline",
+                                     false);
+    // (two points: it says there are too few for a trend, and exits non-zero)
+    const auto tj = nlohmann::json::parse(t.out, nullptr, false);
+    ASSERT_FALSE(tj.is_discarded()) << t.out;
+    EXPECT_EQ(tj["n"].get<std::size_t>(), recs.size()) << t.out;
     for (const auto& g : db.euler_segments()) {
       long tag = -1;
       const auto cols = spline::EulerColumns::read(c.euler_samples_file(g.start_utc), tag);
@@ -121,9 +131,6 @@ std::map<std::string, std::string> run_pipeline(const fs::path& dir, const std::
       EXPECT_EQ(cols.size(), g.record.at("n_used").get<std::size_t>()) << g.start_utc;  // the selected samples
     }
   }
-  std::map<std::string, std::string> out;
-  for (const auto& p : db.products()) out[p.date] = p.path;
-  return out;
 }
 
 }  // namespace
@@ -186,7 +193,8 @@ TEST(MidnightJump, SplineCalibrationIsContinuousDailyFitsStep) {
 
   std::map<std::string, double> worst, worst_euler;
   for (const std::string model : {"daily", "spline"}) {
-    const auto files = run_pipeline(dir, model);
+    std::map<std::string, std::string> files;
+    run_pipeline(dir, model, files);
     ASSERT_EQ(files.size(), 3u) << model;
     for (const auto& [a, b] : {std::pair{"2023-11-20", "2023-11-21"}, std::pair{"2023-11-21", "2023-11-22"}}) {
       const Row before = ends_of(files.at(a)).second, after = ends_of(files.at(b)).first;

@@ -54,7 +54,8 @@ Series parameter_series(store::Store& st, const std::string& param, const std::s
     return out;
   }
   const int e = euler_index(param);
-  for (const auto& rec : st.euler_segments(from, to)) {
+  // The spline: the Euler curve at the middle of each segment (the latest curve covering it).
+  for (const auto& rec : model == "spline" ? st.euler_spline_segments(from, to) : st.euler_segments(from, to)) {
     const euler::SegmentSummary r = euler::read_segment_record(rec.record);
     if (!r.usable) continue;
     const double a = time::TaiTime::parse_iso_utc(r.start_utc).mjd2000_utc();
