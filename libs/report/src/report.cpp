@@ -273,7 +273,8 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
   tables["table1"] = t1;
 
   // ---- Euler angles: Fig. 2 and the periodograms ----------------------------------------
-  h.h2("2. Euler angles between the FGM and the star tracker");
+  h.h2(spline ? "2. Euler angles between the FGM and the star tracker: the B-spline curve at each segment's middle"
+              : "2. Euler angles between the FGM and the star tracker");
   const auto euler_records = st.euler_segments(o.from, o.to);
   const Series& al = ser.at("alpha");
   json t2 = json::array();
@@ -297,7 +298,8 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
     }
     const std::string df = gp.data("fig2.dat", d.str());
     std::ostringstream c;
-    c << kTimeAxis << "set multiplot layout 4,1 title 'Fig. 2  Euler angles (3-2-3, star tracker → FGM) per segment, ± σ' font ',13'\n"
+    c << kTimeAxis << "set multiplot layout 4,1 title 'Fig. 2  Euler angles (3-2-3, star tracker → FGM) "
+      << (spline ? "of the B-spline curve, at the middle of each segment" : "per segment") << ", ± σ' font ',13'\n"
       ;
     int col = 2, k = 0;
     for (const char* p : {"alpha", "beta", "gamma"}) {
@@ -319,7 +321,9 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
     }
     c << "unset multiplot\n";
     gp.figure("fig2_euler", c.str(), 1000, 1200);
-    h.figure("fig2_euler", "Fig. 2: α, β, γ per segment with σ bars, and the magnetic local time of the ascending node");
+    h.figure("fig2_euler", spline ? "Fig. 2: α, β, γ of the B-spline curve at each segment's middle with σ bars (with the "
+                                    "along-track correlation), and the magnetic local time of the ascending node"
+                                  : "Fig. 2: α, β, γ per segment with σ bars, and the magnetic local time of the ascending node");
     for (const char* p : {"alpha", "beta", "gamma"}) {
       const auto& t = trends[p];
       json row = {{"param", p}, {"n", t.n}, {"mean", t.mean}, {"slope_per_day", t.slope_per_day},
