@@ -68,7 +68,12 @@ TEST(Pipeline, ReplayThroughTheServicesEqualsTheBatchTools) {
   }
   // The verdict against the simulation's truth: every injected link fault found.
   const auto v = run_command(fgmcal_bin() + " verdict --db " + db + " --truth " + (dir / "truth.json").string());
-  for (const char* line : {"scalar calibration, 3 usable days", "offsets b1 b2 b3", "alpha beta gamma", "products: 3 days"})
+  // (calibration.model = spline, the default: the daily results and the curves the products apply; over
+  // three days the scalar curve, one cubic with knots 10 days apart, is not yet usable: ill-conditioned,
+  // condition 1.1e6 with `calibrate-scalar --spline-knots-days 10` on this simulation)
+  for (const char* line : {"scalar calibration, daily fits, 3 usable days", "Euler angles per segment",
+                           "Euler angles, B-spline curve, 3 usable segments", "offsets b1 b2 b3", "alpha beta gamma",
+                           "products: 3 days"})
     EXPECT_NE(v.out.find(line), std::string::npos) << line << "\n" << v.out;
   for (const char* fault : {"corrupted packets", "duplicated packets", "NaN samples"}) {
     const auto at = v.out.find(fault);

@@ -35,65 +35,75 @@ int run_verdict(const VerdictArgs& a) {
   for (const auto& d : truth.at("per_day")) by_date[d.at("date").get<std::string>()] = d;
   bool ok = true;
 
-  // Scalar parameters: worst |estimate − truth| over the usable days.
-  std::array<double, 3> wb{}, ws{}, wu{}, sb{}, ss{}, su{};
-  int usable = 0, unusable = 0;
-  for (const auto& rec : s.scalar_days()) {
-    const calib::DayRecord r = calib::read_day_record(rec.record);
-    const auto t = by_date.find(r.date);
-    if (t == by_date.end()) continue;
-    if (!r.usable) {
-      ++unusable;
-      continue;
-    }
-    ++usable;
-    for (int k = 0; k < 3; ++k) {
-      const double eb = std::abs(r.parameters.offsets_nT[k] - t->second.at("offsets_nT")[k].get<double>());
-      const double es = std::abs(r.parameters.sensitivities[k] - t->second.at("sensitivities")[k].get<double>()) * 1e6;
-      const double eu = std::abs(r.parameters.nonorthogonality_deg[k] - t->second.at("nonorthogonality_deg")[k].get<double>());
-      if (eb > wb[k]) wb[k] = eb, sb[k] = r.sigma.offsets_nT[k];
-      if (es > ws[k]) ws[k] = es, ss[k] = r.sigma.sensitivities[k] * 1e6;
-      if (eu > wu[k]) wu[k] = eu, su[k] = r.sigma.nonorthogonality_deg[k];
-    }
-  }
   auto miss = [&](bool bad) {
     ok = ok && !bad;
     return bad ? "  MISS" : "";
   };
   std::printf("verdict against the simulation's truth (%s)\n", a.truth.c_str());
-  std::printf("  scalar calibration, %d usable days (%d not usable); worst error over the days (σ of that day):\n", usable,
-              unusable);
-  std::printf("    offsets b1 b2 b3             %8.4f %8.4f %8.4f nT    (σ %.4f %.4f %.4f)%s\n", wb[0], wb[1], wb[2], sb[0],
-              sb[1], sb[2], miss(std::max({wb[0], wb[1], wb[2]}) > kOffsetTolNt || usable == 0));
-  std::printf("    sensitivities S1 S2 S3       %8.3f %8.3f %8.3f ppm   (σ %.3f %.3f %.3f)%s\n", ws[0], ws[1], ws[2], ss[0],
-              ss[1], ss[2], miss(std::max({ws[0], ws[1], ws[2]}) > kSensitivityTolPpm));
-  std::printf("    non-orthogonality u1 u2 u3   %8.6f %8.6f %8.6f deg   (σ %.6f %.6f %.6f)%s\n", wu[0], wu[1], wu[2], su[0],
-              su[1], su[2], miss(std::max({wu[0], wu[1], wu[2]}) > kAngleTolDeg));
+
+  // Scalar parameters: worst |estimate − truth| over the usable days.
+  auto scalar_verdict = [&](const std::vector<store::ScalarRecord>& records, const char* what) {
+    std::array<double, 3> wb{}, ws{}, wu{}, sb{}, ss{}, su{};
+    int usable = 0, unusable = 0;
+    for (const auto& rec : records) {
+      const calib::DayRecord r = calib::read_day_record(rec.record);
+      const auto t = by_date.find(r.date);
+      if (t == by_date.end()) continue;
+      if (!r.usable) {
+        ++unusable;
+        continue;
+      }
+      ++usable;
+      for (int k = 0; k < 3; ++k) {
+        const double eb = std::abs(r.parameters.offsets_nT[k] - t->second.at("offsets_nT")[k].get<double>());
+        const double es = std::abs(r.parameters.sensitivities[k] - t->second.at("sensitivities")[k].get<double>()) * 1e6;
+        const double eu = std::abs(r.parameters.nonorthogonality_deg[k] - t->second.at("nonorthogonality_deg")[k].get<double>());
+        if (eb > wb[k]) wb[k] = eb, sb[k] = r.sigma.offsets_nT[k];
+        if (es > ws[k]) ws[k] = es, ss[k] = r.sigma.sensitivities[k] * 1e6;
+        if (eu > wu[k]) wu[k] = eu, su[k] = r.sigma.nonorthogonality_deg[k];
+      }
+    }
+    std::printf("  %s, %d usable days (%d not usable); worst error over the days (σ of that day):\n", what, usable,
+                unusable);
+    std::printf("    offsets b1 b2 b3             %8.4f %8.4f %8.4f nT    (σ %.4f %.4f %.4f)%s\n", wb[0], wb[1], wb[2], sb[0],
+                sb[1], sb[2], miss(std::max({wb[0], wb[1], wb[2]}) > kOffsetTolNt || usable == 0));
+    std::printf("    sensitivities S1 S2 S3       %8.3f %8.3f %8.3f ppm   (σ %.3f %.3f %.3f)%s\n", ws[0], ws[1], ws[2], ss[0],
+                ss[1], ss[2], miss(std::max({ws[0], ws[1], ws[2]}) > kSensitivityTolPpm));
+    std::printf("    non-orthogonality u1 u2 u3   %8.6f %8.6f %8.6f deg   (σ %.6f %.6f %.6f)%s\n", wu[0], wu[1], wu[2], su[0],
+                su[1], su[2], miss(std::max({wu[0], wu[1], wu[2]}) > kAngleTolDeg));
+  };
 
   // Euler angles: worst error in arcseconds and in units of the reported σ.
   const auto e_true = truth.at("euler_deg").get<std::array<double, 3>>();
-  std::array<double, 3> we{}, wz{};
-  int segs = 0, bad_segs = 0;
-  std::string reasons;
-  for (const auto& rec : s.euler_segments()) {
-    const euler::SegmentSummary g = euler::read_segment_record(rec.record);
-    if (!g.usable) {
-      ++bad_segs;
-      reasons += (reasons.empty() ? "" : "; ") + g.start_utc.substr(0, 10) + ": " + g.reason;
-      continue;
+  auto euler_verdict = [&](const std::vector<store::EulerRecord>& records, const char* what) {
+    std::array<double, 3> we{}, wz{};
+    int segs = 0, bad_segs = 0;
+    std::string reasons;
+    for (const auto& rec : records) {
+      const euler::SegmentSummary g = euler::read_segment_record(rec.record);
+      if (!g.usable) {
+        ++bad_segs;
+        reasons += (reasons.empty() ? "" : "; ") + g.start_utc.substr(0, 10) + ": " + g.reason;
+        continue;
+      }
+      ++segs;
+      for (int k = 0; k < 3; ++k) {
+        const double e = std::abs(g.euler_deg[k] - e_true[k]) * 3600.0;
+        we[k] = std::max(we[k], e);
+        // Against the σ with the along-track correlation (the honest one; the formal σ for older records).
+        if (g.sigma_correlated_arcsec[k] > 0) wz[k] = std::max(wz[k], e / g.sigma_correlated_arcsec[k]);
+      }
     }
-    ++segs;
-    for (int k = 0; k < 3; ++k) {
-      const double e = std::abs(g.euler_deg[k] - e_true[k]) * 3600.0;
-      we[k] = std::max(we[k], e);
-      // Against the σ with the along-track correlation (the honest one; the formal σ for older records).
-      if (g.sigma_correlated_arcsec[k] > 0) wz[k] = std::max(wz[k], e / g.sigma_correlated_arcsec[k]);
-    }
-  }
-  std::printf("  Euler angles, %d usable segments (%d not usable); worst error:\n", segs, bad_segs);
-  std::printf("    alpha beta gamma             %8.3f %8.3f %8.3f arcsec (%.1f %.1f %.1f × the σ)%s\n", we[0], we[1],
-              we[2], wz[0], wz[1], wz[2], miss(std::max({wz[0], wz[1], wz[2]}) > kEulerTolSigma || segs == 0));
-  if (!reasons.empty()) std::printf("    %s", wrap("not usable: " + reasons, 4, 6).c_str());
+    std::printf("  %s, %d usable segments (%d not usable); worst error:\n", what, segs, bad_segs);
+    std::printf("    alpha beta gamma             %8.3f %8.3f %8.3f arcsec (%.1f %.1f %.1f × the σ)%s\n", we[0], we[1],
+                we[2], wz[0], wz[1], wz[2], miss(std::max({wz[0], wz[1], wz[2]}) > kEulerTolSigma || segs == 0));
+    if (!reasons.empty()) std::printf("    %s", wrap("not usable: " + reasons, 4, 6).c_str());
+  };
+  scalar_verdict(s.scalar_days(), "scalar calibration, daily fits");
+  euler_verdict(s.euler_segments(), "Euler angles per segment");
+  // calibration.model = spline: the curves the products apply, at 12:00 UTC and at the segments' middles.
+  if (const auto sd = s.scalar_spline_days(); !sd.empty()) scalar_verdict(sd, "scalar calibration, B-spline curve");
+  if (const auto es = s.euler_spline_segments(); !es.empty()) euler_verdict(es, "Euler angles, B-spline curve");
 
   // Link faults: injected (truth) against found (the reader's counts in the ingest history).
   long crc = 0, non_finite = 0, dup = 0;

@@ -370,7 +370,9 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
   if (!res.coefficients.allFinite() || !res.covariance.allFinite()) return unusable("non-finite solution");
   if (!res.converged) return unusable("did not converge in " + std::to_string(o.max_outer) + " robust-scale iterations");
   if (res.condition > o.max_condition) {
-    return unusable("ill-conditioned (condition " + std::to_string(res.condition) + "): poor attitude coverage");
+    return unusable("ill-conditioned (condition " + std::to_string(res.condition) +
+                    "): the data do not determine every coefficient (a period much shorter than the knot spacing, "
+                    "or poor coverage of field directions)");
   }
   res.usable = true;
   return res;
