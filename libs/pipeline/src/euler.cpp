@@ -31,9 +31,7 @@ long samples_tag(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return -1;
   try {
-    long tag = -1;
-    (void)spline::EulerColumns::read(path, tag);
-    return tag;
+    return spline::EulerColumns::read_tag(path);  // the header only: looked at for every segment on every pass
   } catch (const std::exception& e) {
     spdlog::warn("event=euler_samples_unreadable file=\"{}\" reason=\"{}\"", path, e.what());
     return -1;

@@ -117,8 +117,8 @@ void EulerColumns::write(const std::string& path, long tag) const {
   f.commit();
 }
 
-EulerColumns EulerColumns::read(const std::string& path, long& tag) {
-  std::ifstream in(path, std::ios::binary);
+namespace {
+ColumnsHeader read_header(std::ifstream& in, const std::string& path) {
   if (!in) throw std::runtime_error(path + ": cannot be opened");
   ColumnsHeader h{};
   in.read(reinterpret_cast<char*>(&h), sizeof h);
@@ -133,6 +133,18 @@ EulerColumns EulerColumns::read(const std::string& path, long& tag) {
   if (octets != sizeof h + h.n * per)
     throw std::runtime_error(path + ": " + std::to_string(octets) + " octets, the header's " + std::to_string(h.n) +
                              " samples need " + std::to_string(sizeof h + h.n * per));
+  return h;
+}
+}  // namespace
+
+long EulerColumns::read_tag(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return static_cast<long>(read_header(in, path).tag);
+}
+
+EulerColumns EulerColumns::read(const std::string& path, long& tag) {
+  std::ifstream in(path, std::ios::binary);
+  const ColumnsHeader h = read_header(in, path);
   in.seekg(sizeof h);
   EulerColumns c(h.external != 0, h.q1);
   c.t_.resize(h.n);

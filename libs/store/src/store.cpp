@@ -533,6 +533,23 @@ std::optional<CurveRecord> Store::curve_ending_by(Curve kind, const std::string&
   return curve_row(q, true);
 }
 
+namespace {
+// An Euler record from the columns start_utc, end_utc, record_json, software_version, config_hash,
+// computed_utc, source_revision, revision (the order both Euler queries select them in).
+EulerRecord euler_row(SQLite::Statement& q) {
+  EulerRecord r;
+  r.start_utc = q.getColumn(0).getString();
+  r.end_utc = q.getColumn(1).getString();
+  r.record = nlohmann::json::parse(q.getColumn(2).getString());
+  r.software_version = q.getColumn(3).getString();
+  r.config_hash = q.getColumn(4).getString();
+  r.computed_utc = q.getColumn(5).getString();
+  r.source_revision = static_cast<long>(q.getColumn(6).getInt64());
+  r.revision = static_cast<long>(q.getColumn(7).getInt64());
+  return r;
+}
+}  // namespace
+
 std::vector<EulerRecord> Store::euler_spline_segments(const std::string& from, const std::string& to) {
   SQLite::Statement q(db_, "SELECT d.start_utc, d.end_utc, d.record_json, c.software_version, c.config_hash, d.computed_utc, "
                            "c.source_revision, d.curve_revision FROM euler_spline_segment d JOIN euler_curve c "
@@ -541,16 +558,7 @@ std::vector<EulerRecord> Store::euler_spline_segments(const std::string& from, c
   bind_range(q, from, to);
   std::vector<EulerRecord> out;
   while (q.executeStep()) {
-    EulerRecord r;
-    r.start_utc = q.getColumn(0).getString();
-    r.end_utc = q.getColumn(1).getString();
-    r.record = nlohmann::json::parse(q.getColumn(2).getString());
-    r.software_version = q.getColumn(3).getString();
-    r.config_hash = q.getColumn(4).getString();
-    r.computed_utc = q.getColumn(5).getString();
-    r.source_revision = static_cast<long>(q.getColumn(6).getInt64());
-    r.revision = static_cast<long>(q.getColumn(7).getInt64());
-    out.push_back(std::move(r));
+    out.push_back(euler_row(q));
   }
   return out;
 }
@@ -648,15 +656,7 @@ std::vector<EulerRecord> Store::euler_segments(const std::string& from, const st
   bind_range(q, from, to);
   std::vector<EulerRecord> out;
   while (q.executeStep()) {
-    EulerRecord r;
-    r.start_utc = q.getColumn(0).getString();
-    r.end_utc = q.getColumn(1).getString();
-    r.record = nlohmann::json::parse(q.getColumn(2).getString());
-    r.software_version = q.getColumn(3).getString();
-    r.config_hash = q.getColumn(4).getString();
-    r.computed_utc = q.getColumn(5).getString();
-    r.source_revision = static_cast<long>(q.getColumn(6).getInt64());
-    r.revision = static_cast<long>(q.getColumn(7).getInt64());
+    EulerRecord r = euler_row(q);
     SQLite::Statement rs(db_, "SELECT kind, component, n, mean, std, rms FROM residual_stats WHERE segment_start_utc = ?");
     rs.bind(1, r.start_utc);
     while (rs.executeStep()) {

@@ -49,6 +49,8 @@ class EulerColumns {
   /// Reads a file of write(); throws naming the file and what is wrong (not such a file,
   /// cut short, other options). `tag` receives the tag written with it.
   static EulerColumns read(const std::string& path, long& tag);
+  /// The tag of a file of write(), from its header alone; throws as read() does.
+  static long read_tag(const std::string& path);
 
  private:
   bool external_ = false;
