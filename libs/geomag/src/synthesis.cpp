@@ -176,6 +176,12 @@ using KernelFn = void (*)(const Constants&, const Expansion&, const Expansion&, 
   kernel_impl<kBlock>(c, in, ex, r, t, p, dt, ri, re, out);
 }
 
+[[gnu::flatten, gnu::target("avx512f,avx512dq,avx512vl,avx2,fma,prefer-vector-width=512")]] void block_avx512(
+    const Constants& c, const Expansion& in, const Expansion& ex, const double* r, const double* t, const double* p,
+    const double* dt, double* ri, double* re, FieldRtp* out) {
+  kernel_impl<kBlock>(c, in, ex, r, t, p, dt, ri, re, out);
+}
+
 [[gnu::flatten]] void single(const Constants& c, const Expansion& in, const Expansion& ex, const double* r,
                              const double* t, const double* p, const double* dt, double* ri, double* re,
                              FieldRtp* out) {
@@ -184,6 +190,7 @@ using KernelFn = void (*)(const Constants&, const Expansion&, const Expansion&, 
 
 KernelFn pick_block_kernel() {
   __builtin_cpu_init();
+  if (__builtin_cpu_supports("avx512f") && __builtin_cpu_supports("avx512dq")) return block_avx512;
   return (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) ? block_avx2 : block_generic;
 }
 

@@ -6,7 +6,11 @@
 // P_n^m / sin θ for m ≥ 1, so B_φ = −∂V/(r sin θ ∂φ) and ∂P/∂θ are finite and
 // correct at the poles. Points are processed in blocks of kBlock with the
 // per-point loops innermost, so the compiler vectorises across points; an
-// AVX2/FMA variant is chosen at run time where the processor has it.
+// AVX-512 or AVX2/FMA variant is chosen at run time where the processor has
+// it. 32 points a block keep several independent recursions in flight per
+// (n, m) step and spread the coefficient loads over more points: on the
+// development machine 32 ran 1.6× (AVX2) and 2× (AVX-512) faster than 8,
+// 64 slower again (bench-synthesis).
 #pragma once
 
 #include <span>
@@ -28,7 +32,7 @@ struct Expansion {
   int nmax = 0;  ///< 0: no expansion
 };
 
-inline constexpr int kBlock = 8;
+inline constexpr int kBlock = 32;
 
 /// Scratch memory for one thread's calls (radial factors per degree and point).
 struct SynthesisWorkspace {
