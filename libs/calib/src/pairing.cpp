@@ -18,7 +18,9 @@ std::vector<ScalarPair> pair_scalar(const dataset::Dataset& d, const auxdata::Pr
   const auto& hk = d.hk;
   std::size_t k = dataset::lower_index(c, t_from - 10.0);
   std::size_t h = dataset::lower_index(hk, t_from - 10.0);
-  for (std::size_t i = dataset::lower_index(d.fgm, t_from); i < d.fgm.size() && d.fgm[i].t < t_to; ++i) {
+  const std::size_t first = dataset::lower_index(d.fgm, t_from);
+  out.reserve(dataset::lower_index(d.fgm, t_to) - first);  // at most one pair per FGM sample: no regrowth
+  for (std::size_t i = first; i < d.fgm.size() && d.fgm[i].t < t_to; ++i) {
     const dataset::FgmSample& f = d.fgm[i];
     ++st.fgm;
     // k: the last CDSM sample at or before the FGM tag.

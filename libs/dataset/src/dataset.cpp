@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <filesystem>
 
+#include "fgmcal/core/memory.hpp"
+
 namespace fgmcal::dataset {
 
 void Dataset::add(const telemetry::Packet& p) {
@@ -67,7 +69,15 @@ namespace {
 // Room for as many samples of each kind as the files could hold (packet sizes of ICD §3),
 // so that the series never regrow. Reserved pages that are never written cost no memory;
 // beyond 1 GiB of files the series grow as they go.
-void reserve_for(Dataset& d, const std::vector<std::string>& files) {
+void reserve_for(Dataset& d, const std::vector<std::string>& files, const LoadOptions& o) {
+  const auto& keep = o.keep;
+  auto reserve = [&](auto& v, std::size_t n) {
+    if (o.huge_pages) {
+      memory::reserve_huge(v, n);
+    } else {
+      v.reserve(n);
+    }
+  };
   std::uintmax_t octets = 0;
   for (const auto& f : files) {
     std::error_code ec;
@@ -75,12 +85,12 @@ void reserve_for(Dataset& d, const std::vector<std::string>& files) {
     if (!ec) octets += n;
   }
   if (octets > 0 && octets < (std::uintmax_t{1} << 30)) {
-    d.fgm.reserve(octets / 50);
-    d.cdsm.reserve(octets / 26);
-    d.asc.reserve(octets / 50);
-    d.gps.reserve(octets / 66);
-    d.vfm.reserve(octets / 42);
-    d.hk.reserve(octets / 38);
+    if (keep[0]) reserve(d.fgm, octets / 50);
+    if (keep[1]) reserve(d.cdsm, octets / 26);
+    if (keep[2]) reserve(d.asc, octets / 50);
+    if (keep[3]) reserve(d.gps, octets / 66);
+    if (keep[4]) reserve(d.vfm, octets / 42);
+    if (keep[5]) reserve(d.hk, octets / 38);
   }
 }
 
@@ -88,12 +98,12 @@ void reserve_for(Dataset& d, const std::vector<std::string>& files) {
 
 Dataset load(const std::vector<std::string>& paths, const LoadOptions& o) {
   Dataset d;
-  reserve_for(d, telemetry::expand_paths(paths));
+  reserve_for(d, telemetry::expand_paths(paths), o);
   const double lo = o.from_mjd2000 ? day_start_tai(*o.from_mjd2000) : -1e300;
   const double hi = o.to_mjd2000 ? day_start_tai(*o.to_mjd2000) : 1e300;
   telemetry::PacketReader reader(o.reader, [&](const telemetry::Packet& p) {
     const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
-    if (t >= lo && t < hi) d.add(p);
+    if (t >= lo && t < hi && o.keep[static_cast<std::size_t>(telemetry::apid_index(p.apid))]) d.add(p);
   });
   telemetry::read_paths(paths, reader);
   d.reader = reader.stats();
@@ -103,7 +113,7 @@ Dataset load(const std::vector<std::string>& paths, const LoadOptions& o) {
 
 Dataset load_archive(const std::vector<std::string>& files, const LoadOptions& o) {
   Dataset d;
-  reserve_for(d, files);
+  reserve_for(d, files, o);
   const double lo = o.from_mjd2000 ? day_start_tai(*o.from_mjd2000) : -1e300;
   const double hi = o.to_mjd2000 ? day_start_tai(*o.to_mjd2000) : 1e300;
   std::vector<std::uint8_t> buf;
@@ -131,7 +141,7 @@ Dataset load_archive(const std::vector<std::string>& files, const LoadOptions& o
                                    std::string(telemetry::status_name(r.status)) + ")");
         }
         const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
-        if (t >= lo && t < hi) d.add(p);
+        if (t >= lo && t < hi && o.keep[static_cast<std::size_t>(telemetry::apid_index(p.apid))]) d.add(p);
         pos += r.octets;
       }
       if (got == 0) break;

@@ -286,10 +286,27 @@ DecodeResult decode(std::span<const std::uint8_t> data, Packet& out) {
 }
 
 std::uint32_t payload_hash(std::span<const std::uint8_t> packet) {
-  std::uint32_t h = 2166136261u;
-  if (packet.size() < kHeaderOctets + kCrcOctets) return h;
-  for (std::size_t i = kHeaderOctets; i + kCrcOctets < packet.size(); ++i) h = (h ^ packet[i]) * 16777619u;
-  return h;
+  // Eight octets at a time, each word mixed by a multiply (a 64-bit multiplicative hash,
+  // folded to 32 bits); the tail is zero-padded. Only equal payloads must hash equal.
+  std::uint64_t h = 0x243F6A8885A308D3ull;
+  if (packet.size() < kHeaderOctets + kCrcOctets) return static_cast<std::uint32_t>(h);
+  const std::uint8_t* p = packet.data() + kHeaderOctets;
+  std::size_t n = packet.size() - kHeaderOctets - kCrcOctets;
+  auto mix = [&](std::uint64_t w) {
+    h = (h ^ w) * 0x9E3779B97F4A7C15ull;
+    h ^= h >> 29;
+  };
+  for (; n >= 8; n -= 8, p += 8) {
+    std::uint64_t w;
+    std::memcpy(&w, p, 8);
+    mix(w);
+  }
+  if (n > 0) {
+    std::uint64_t w = 0;
+    std::memcpy(&w, p, n);
+    mix(w ^ (static_cast<std::uint64_t>(n) << 56));
+  }
+  return static_cast<std::uint32_t>(h ^ (h >> 32));
 }
 
 }  // namespace fgmcal::telemetry

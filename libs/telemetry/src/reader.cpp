@@ -61,23 +61,45 @@ PacketReader::PacketReader(ReaderOptions options, Sink sink, RejectSink on_rejec
 
 PacketReader::Seen::Result PacketReader::Seen::insert(std::int64_t ticks, std::uint32_t content) {
   auto verdict = [&](std::uint32_t c) { return c == content ? Result::duplicate : Result::conflict; };
-  if (ordered_.size() == start_ || ticks > ordered_.back().first) {
+  const bool empty = blocks_.empty() || (blocks_.size() == 1 && start_ == blocks_.front().size());
+  if (empty || ticks > blocks_.back().back().first) {
     const auto l = late_.find(ticks);
     if (l != late_.end()) return verdict(l->second);
-    ordered_.emplace_back(ticks, content);
+    if (blocks_.empty() || blocks_.back().size() == kBlockEntries) {
+      if (spare_.empty()) {
+        blocks_.emplace_back().reserve(kBlockEntries);
+      } else {
+        blocks_.push_back(std::move(spare_.back()));
+        spare_.pop_back();
+      }
+    }
+    blocks_.back().emplace_back(ticks, content);
     return Result::fresh;
   }
-  const auto it = std::lower_bound(ordered_.begin() + static_cast<std::ptrdiff_t>(start_), ordered_.end(), ticks,
-                                   [](const auto& e, std::int64_t t) { return e.first < t; });
-  if (it != ordered_.end() && it->first == ticks) return verdict(it->second);
+  // The first block whose last tag is ≥ ticks holds it if anything does.
+  const auto blk = std::lower_bound(blocks_.begin(), blocks_.end(), ticks,
+                                    [](const std::vector<Entry>& v, std::int64_t t) { return v.back().first < t; });
+  if (blk != blocks_.end()) {
+    const auto from = blk->begin() + static_cast<std::ptrdiff_t>(blk == blocks_.begin() ? start_ : 0);
+    const auto it = std::lower_bound(from, blk->end(), ticks, [](const Entry& e, std::int64_t t) { return e.first < t; });
+    if (it != blk->end() && it->first == ticks) return verdict(it->second);
+  }
   const auto [l, fresh] = late_.emplace(ticks, content);
   return fresh ? Result::fresh : verdict(l->second);
 }
 
 void PacketReader::Seen::prune_before(std::int64_t ticks) {
-  while (start_ < ordered_.size() && ordered_[start_].first < ticks) ++start_;
-  if (start_ > 4096 && start_ * 2 > ordered_.size()) {
-    ordered_.erase(ordered_.begin(), ordered_.begin() + static_cast<std::ptrdiff_t>(start_));
+  while (!blocks_.empty()) {
+    std::vector<Entry>& f = blocks_.front();
+    while (start_ < f.size() && f[start_].first < ticks) ++start_;
+    if (start_ < f.size() || blocks_.size() == 1) break;
+    f.clear();  // every entry pruned: the block goes to the spares
+    spare_.push_back(std::move(f));
+    blocks_.pop_front();
+    start_ = 0;
+  }
+  if (blocks_.size() == 1 && start_ == blocks_.front().size()) {
+    blocks_.front().clear();
     start_ = 0;
   }
   late_.erase(late_.begin(), late_.lower_bound(ticks));
@@ -192,20 +214,23 @@ void PacketReader::scan(bool final) {
   }
 }
 
-std::int64_t PacketReader::recent_median() const {
-  const std::size_t n = std::min(recent_n_, recent_.size());
-  std::array<std::int64_t, 15> v{};
-  std::copy(recent_.begin(), recent_.begin() + static_cast<std::ptrdiff_t>(n), v.begin());
-  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(n / 2), v.begin() + static_cast<std::ptrdiff_t>(n));
-  return v[n / 2];
-}
-
 bool PacketReader::plausible(std::int64_t t) const {
   const double s = static_cast<double>(t) / 65536.0;
   if (opt_.mission_start_tai > 0.0 && s < opt_.mission_start_tai) return false;
   if (opt_.mission_end_tai > 0.0 && s >= opt_.mission_end_tai) return false;
-  const double jump = static_cast<double>(std::llabs(t - recent_median())) / 65536.0;
-  return jump <= opt_.max_time_jump_s;
+  // |t − median| ≤ J without sorting: with the n recent tags sorted as v[0..n), the median
+  // v[n/2] is ≥ t − J exactly when at most n/2 tags lie below t − J, and ≤ t + J exactly
+  // when at most n − n/2 − 1 lie above t + J.
+  const std::size_t n = std::min(recent_n_, recent_.size());
+  const double jump = opt_.max_time_jump_s * 65536.0;
+  const double lo = static_cast<double>(t) - jump, hi = static_cast<double>(t) + jump;
+  std::size_t below = 0, above = 0;
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto v = static_cast<double>(recent_[i]);
+    below += v < lo;
+    above += v > hi;
+  }
+  return below <= n / 2 && above + n / 2 + 1 <= n;
 }
 
 // A CRC-valid packet: its time judged against the stream's recent time (the first

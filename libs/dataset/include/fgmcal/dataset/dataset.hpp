@@ -53,7 +53,7 @@ struct Dataset {
   std::vector<VfmSample> vfm;
   std::vector<HkSample> hk;
   telemetry::ReaderStats reader;
-  std::size_t status_invalid = 0;  ///< samples dropped for a clear status bit 0
+  std::size_t status_invalid = 0;  ///< samples of the kept series dropped for a clear status bit 0
 
   /// Appends one packet's sample (valid status only).
   void add(const telemetry::Packet& p);
@@ -63,6 +63,12 @@ struct Dataset {
 
 struct LoadOptions {
   std::optional<double> from_mjd2000, to_mjd2000;  ///< keep [from, to) only (UTC days)
+  /// The series kept, by APID (order of telemetry::kAllApids); the reader still checks and counts
+  /// every packet of the others. The scalar calibration needs FGM, CDSM and HK only.
+  std::array<bool, 6> keep{true, true, true, true, true, true};
+  /// Back the series with transparent huge pages (memory.hpp): fewer page faults for a
+  /// one-off batch run, at up to 2 MiB more resident memory per series (the services keep it off).
+  bool huge_pages = false;
   telemetry::ReaderOptions reader;
 };
 

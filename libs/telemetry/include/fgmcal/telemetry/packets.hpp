@@ -137,7 +137,7 @@ DecodeResult decode(std::span<const std::uint8_t> data, Packet& out);
 inline std::uint64_t packet_key(Apid a, const time::Cuc& t) {
   return (static_cast<std::uint64_t>(apid_index(a)) << 48) | (static_cast<std::uint64_t>(t.coarse) << 16) | t.fine;
 }
-/// The content of an encoded packet for duplicate checks: FNV-1a of its payload octets
+/// The content of an encoded packet for duplicate checks: a 32-bit hash of its payload octets
 /// (between the secondary header and the CRC; the sequence count is not content).
 std::uint32_t payload_hash(std::span<const std::uint8_t> packet);
 

@@ -31,6 +31,7 @@
 
 #include <array>
 #include <cstdint>
+#include <deque>
 #include <functional>
 #include <map>
 #include <optional>
@@ -146,7 +147,9 @@ class PacketReader {
     Packet packet;
   };
   /// Time tags and payload hashes of the packets taken (pending or released):
-  /// ascending tags in a vector, the few that arrive out of order in a map.
+  /// ascending tags in fixed blocks (a block pruned at the front is reused at the
+  /// back, so a stream in steady state allocates and faults in nothing), the few
+  /// that arrive out of order in a map.
   class Seen {
    public:
     enum class Result { fresh, duplicate, conflict };
@@ -154,8 +157,11 @@ class PacketReader {
     void prune_before(std::int64_t ticks);
 
    private:
-    std::vector<std::pair<std::int64_t, std::uint32_t>> ordered_;
-    std::size_t start_ = 0;  // entries before start_ are pruned
+    using Entry = std::pair<std::int64_t, std::uint32_t>;
+    static constexpr std::size_t kBlockEntries = 4096;  // 64 KiB
+    std::deque<std::vector<Entry>> blocks_;  // each holds ≤ kBlockEntries ascending tags
+    std::vector<std::vector<Entry>> spare_;  // emptied blocks, capacity kept
+    std::size_t start_ = 0;                  // entries of the first block before start_ are pruned
     std::map<std::int64_t, std::uint32_t> late_;
   };
   struct PerApid {
@@ -183,7 +189,6 @@ class PacketReader {
   // pushed out or at the end of the input.
   std::vector<Held> suspects_;
   void judge_suspects(bool final);
-  [[nodiscard]] std::int64_t recent_median() const;
 };
 
 /// Feeds whole files (or every file of a folder, sorted by name) through a
