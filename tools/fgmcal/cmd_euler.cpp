@@ -44,7 +44,6 @@ void run_euler(const EulerArgs& a) {
   dataset::LoadOptions lo;
   if (!a.from.empty()) lo.from_mjd2000 = time::TaiTime::parse_iso_utc(a.from).mjd2000_utc();
   if (!a.to.empty()) lo.to_mjd2000 = time::TaiTime::parse_iso_utc(a.to).mjd2000_utc();
-  lo.huge_pages = true;
   const dataset::Dataset d = dataset::load(a.telemetry, lo);
   euler::ScalarByDay scalar;
   if (!a.scalar.empty()) {

@@ -7,11 +7,15 @@
 #include <spdlog/spdlog.h>
 
 #include "commands.hpp"
+#include "fgmcal/core/memory.hpp"
 
 int main(int argc, char** argv) {
   // Log lines (progress when stderr is not a terminal, warnings of the libraries) on stderr: stdout is the output.
   spdlog::set_default_logger(spdlog::stderr_color_mt("fgmcal"));
   spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%eZ %n %l %v", spdlog::pattern_time_type::utc);
+  // Batch runs over whole days: large arrays in huge pages (fewer page faults; see memory.hpp).
+  // The services (their own executables) keep 4 KiB pages and a day's memory.
+  fgmcal::memory::set_prefer_huge_pages(true);
   CLI::App app{"fgmcal: in-flight calibration of a satellite fluxgate magnetometer"};
   app.require_subcommand(1);
   app.set_version_flag("--version", fgmcal::kSoftware);

@@ -6,6 +6,8 @@
 #include <cmath>
 #include <limits>
 
+#include "fgmcal/core/memory.hpp"
+
 namespace fgmcal::calib {
 
 std::vector<ScalarPair> pair_scalar(const dataset::Dataset& d, const auxdata::Preflight& pre, double t_from,
@@ -19,7 +21,7 @@ std::vector<ScalarPair> pair_scalar(const dataset::Dataset& d, const auxdata::Pr
   std::size_t k = dataset::lower_index(c, t_from - 10.0);
   std::size_t h = dataset::lower_index(hk, t_from - 10.0);
   const std::size_t first = dataset::lower_index(d.fgm, t_from);
-  out.reserve(dataset::lower_index(d.fgm, t_to) - first);  // at most one pair per FGM sample: no regrowth
+  memory::reserve(out, dataset::lower_index(d.fgm, t_to) - first);  // at most one pair per FGM sample: no regrowth
   for (std::size_t i = first; i < d.fgm.size() && d.fgm[i].t < t_to; ++i) {
     const dataset::FgmSample& f = d.fgm[i];
     ++st.fgm;

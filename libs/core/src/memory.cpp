@@ -3,9 +3,16 @@
 
 #include <sys/mman.h>
 
+#include <atomic>
 #include <cstdint>
 
 namespace fgmcal::memory {
+namespace {
+std::atomic<bool> g_prefer_huge{false};
+}  // namespace
+
+void set_prefer_huge_pages(bool on) { g_prefer_huge.store(on, std::memory_order_relaxed); }
+bool prefer_huge_pages() { return g_prefer_huge.load(std::memory_order_relaxed); }
 
 void advise_huge_pages(const void* p, std::size_t bytes) {
   if (p == nullptr || bytes < kHugeAdviseMin) return;

@@ -71,13 +71,7 @@ namespace {
 // beyond 1 GiB of files the series grow as they go.
 void reserve_for(Dataset& d, const std::vector<std::string>& files, const LoadOptions& o) {
   const auto& keep = o.keep;
-  auto reserve = [&](auto& v, std::size_t n) {
-    if (o.huge_pages) {
-      memory::reserve_huge(v, n);
-    } else {
-      v.reserve(n);
-    }
-  };
+  auto reserve = [](auto& v, std::size_t n) { memory::reserve(v, n); };
   std::uintmax_t octets = 0;
   for (const auto& f : files) {
     std::error_code ec;

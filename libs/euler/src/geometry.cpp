@@ -5,6 +5,7 @@
 #include <cmath>
 
 #include "fgmcal/core/frames.hpp"
+#include "fgmcal/core/memory.hpp"
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/euler/euler.hpp"
 
@@ -20,7 +21,7 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
                                         const GeometryOptions& o, GeometryStats& st) {
   std::vector<VectorSample> out;
   // At most one sample per FGM sample of the period: sized once (a 1 Hz day: 23 MB).
-  out.reserve(dataset::lower_index(d.fgm, t_to) - dataset::lower_index(d.fgm, t_from));
+  memory::reserve(out, dataset::lower_index(d.fgm, t_to) - dataset::lower_index(d.fgm, t_from));
   const double att_gap = o.max_attitude_gap_s > 0 ? o.max_attitude_gap_s : 1.5 * dataset::cadence(d.asc);
   const double pos_gap = o.max_position_gap_s > 0 ? o.max_position_gap_s : 1.5 * dataset::cadence(d.gps);
   const double hk_age = 1.5 * dataset::cadence(d.hk);

@@ -6,6 +6,11 @@
 // offers transparent huge pages on request (`madvise` mode, Debian's default),
 // advising the 2 MiB-aligned interior of such an array makes it fault in
 // 2 MiB at a time. Nothing changes where the kernel has THP off or always on.
+//
+// The hint costs up to 2 MiB of resident memory per array (a huge page is
+// whole once touched), so it is a process-wide choice: the batch tools make
+// it (set_prefer_huge_pages), the services, whose memory is bounded by a
+// day, do not.
 #pragma once
 
 #include <cstddef>
@@ -20,11 +25,15 @@ inline constexpr std::size_t kHugeAdviseMin = std::size_t{4} << 20;
 /// pages (MADV_HUGEPAGE). Blocks under kHugeAdviseMin and failures are ignored: it is a hint.
 void advise_huge_pages(const void* p, std::size_t bytes);
 
-/// v.reserve(n), then the hint on the reserved storage.
+/// Whether reserve() advises huge pages in this process (default: no).
+void set_prefer_huge_pages(bool on);
+[[nodiscard]] bool prefer_huge_pages();
+
+/// v.reserve(n), then (where the process prefers them) the hint on the reserved storage.
 template <class T, class A>
-void reserve_huge(std::vector<T, A>& v, std::size_t n) {
+void reserve(std::vector<T, A>& v, std::size_t n) {
   v.reserve(n);
-  advise_huge_pages(v.data(), v.capacity() * sizeof(T));
+  if (prefer_huge_pages()) advise_huge_pages(v.data(), v.capacity() * sizeof(T));
 }
 
 }  // namespace fgmcal::memory

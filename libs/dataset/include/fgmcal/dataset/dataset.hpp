@@ -66,9 +66,6 @@ struct LoadOptions {
   /// The series kept, by APID (order of telemetry::kAllApids); the reader still checks and counts
   /// every packet of the others. The scalar calibration needs FGM, CDSM and HK only.
   std::array<bool, 6> keep{true, true, true, true, true, true};
-  /// Back the series with transparent huge pages (memory.hpp): fewer page faults for a
-  /// one-off batch run, at up to 2 MiB more resident memory per series (the services keep it off).
-  bool huge_pages = false;
   telemetry::ReaderOptions reader;
 };
 
