@@ -347,3 +347,47 @@ TEST(Reader, OptionsOutOfRangeAreRefused) {
   o.mission_end_tai = 1e9;
   EXPECT_THROW(PacketReader{o}, std::invalid_argument);
 }
+
+// The duplicate index over many of its blocks (4096 tags each): copies and altered copies of
+// packets from anywhere in the last dedup_horizon_s are duplicates and conflicts, exactly;
+// older ones than the horizon (pruned, with the pruning's minute of slack) are taken again.
+TEST(Reader, DuplicatesAcrossTheWholeHorizonAndNoneBeyondIt) {
+  constexpr int kN = 30000;
+  const auto ps = fgm_series(kN);
+  std::mt19937 rng(7);
+  std::uniform_int_distribution<int> any(0, kN - 1), old(0, 20000), recent(kN - 3000, kN - 1);
+  for (const double horizon : {86400.0, 3600.0}) {
+    auto all = ps;
+    std::size_t copies = 0, altered = 0, beyond = 0;
+    std::vector<bool> used(kN, false);
+    auto pick = [&](auto& dist) {
+      int i;
+      do i = dist(rng); while (used[i]);
+      used[i] = true;
+      return i;
+    };
+    for (int k = 0; k < 400; ++k) {
+      const bool far = horizon < 86400.0 && k % 2 == 0;
+      const int i = far ? pick(old) : pick(horizon < 86400.0 ? recent : any);
+      Packet p = ps[i];
+      if (far) {
+        ++beyond;
+      } else if (k % 3 == 0) {
+        std::get<FgmPayload>(p.payload).f_raw_nT[1] += 0.5;
+        ++altered;
+      } else {
+        ++copies;
+      }
+      all.push_back(p);
+    }
+    ReaderOptions o;
+    o.dedup_horizon_s = horizon;
+    Collected c(o);
+    c.run(stream(all), 1 << 14);
+    const auto& s = c.reader.stats().of(Apid::fgm);
+    EXPECT_EQ(s.duplicates, copies) << horizon;
+    EXPECT_EQ(s.conflicts, altered) << horizon;
+    EXPECT_EQ(c.packets.size(), kN + beyond) << horizon;
+    EXPECT_EQ(s.late, beyond) << horizon;
+  }
+}
