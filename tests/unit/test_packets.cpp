@@ -391,3 +391,45 @@ TEST(Reader, DuplicatesAcrossTheWholeHorizonAndNoneBeyondIt) {
     EXPECT_EQ(s.late, beyond) << horizon;
   }
 }
+
+// The reader scans fed octets in place and joins only what it held back with the next chunk:
+// a damaged stream gives the same packets, counts and rejected offsets whatever the chunking
+// (one whole chunk is the reference: nothing is ever held back there but the end).
+TEST(Reader, ChunkingChangesNoPacketCountOrOffset) {
+  std::mt19937 rng(78);
+  std::vector<Packet> ps;
+  for (std::uint16_t i = 0; i < 6000; ++i) ps.push_back(make(kAllApids[i % 6], static_cast<std::uint16_t>(i / 6), 10000 + i / 6));
+  auto bytes = stream(ps);
+  std::uniform_int_distribution<std::size_t> at(0, bytes.size() - 1);
+  for (int k = 0; k < 400; ++k) bytes[at(rng)] = static_cast<std::uint8_t>(rng());
+  bytes.resize(bytes.size() - 20);  // a cut packet at the end
+  struct Run {
+    std::vector<Packet> packets;
+    std::vector<std::pair<std::uint64_t, DecodeStatus>> rejects;
+    ReaderStats stats;
+  };
+  auto run = [&](std::size_t chunk) {
+    Run r;
+    PacketReader reader({}, [&](const Packet& p) { r.packets.push_back(p); },
+                        [&](const RejectEvent& e) { r.rejects.emplace_back(e.offset, e.reason); });
+    for (std::size_t i = 0; i < bytes.size(); i += chunk)
+      reader.feed(std::span(bytes.data() + i, std::min(chunk, bytes.size() - i)), "damaged.bin");
+    reader.end_source();
+    reader.flush();
+    r.stats = reader.stats();
+    return r;
+  };
+  const Run whole = run(bytes.size());
+  ASSERT_GT(whole.rejects.size(), 100u);
+  ASSERT_GT(whole.packets.size(), 5000u);
+  for (std::size_t chunk : {1u, 13u, 131u, 264u, 265u, 4096u, 65536u}) {
+    const Run r = run(chunk);
+    ASSERT_EQ(r.packets.size(), whole.packets.size()) << chunk;
+    for (std::size_t i = 0; i < r.packets.size(); ++i) {
+      EXPECT_EQ(encode(r.packets[i]), encode(whole.packets[i])) << chunk << " packet " << i;
+    }
+    EXPECT_EQ(r.rejects, whole.rejects) << chunk;
+    EXPECT_EQ(r.stats.rejected.skipped_octets, whole.stats.rejected.skipped_octets) << chunk;
+    EXPECT_EQ(r.stats.rejected.total(), whole.stats.rejected.total()) << chunk;
+  }
+}

@@ -330,7 +330,13 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   if (usable == 0) return Read::held;
 
   // The batch: what it adds to each day, and the archive index entries it made (to undo).
-  std::map<std::string, std::vector<std::uint8_t>> out;  // per day: packets to archive
+  // Per day: packets to archive. The previous batch's buffers are emptied and reused.
+  for (auto& [date, bytes] : batch_out_) {
+    bytes.clear();
+    if (out_spare_.size() < 4) out_spare_.push_back(std::move(bytes));
+  }
+  batch_out_.clear();
+  auto& out = batch_out_;
   std::map<std::string, Day> delta;
   std::vector<std::pair<const std::string*, std::uint64_t>> inserted;  // the day (a key of delta), the packet
   double batch_max_time = max_time_;
@@ -358,7 +364,13 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
     inserted.emplace_back(&day_it->first, k);
     auto [o_it, new_out] = out.try_emplace(date);
     auto& o = o_it->second;
-    if (new_out) o.reserve(usable);  // a batch's packets of one day are at most its octets
+    if (new_out) {
+      if (!out_spare_.empty()) {
+        o = std::move(out_spare_.back());
+        out_spare_.pop_back();
+      }
+      o.reserve(usable);  // a batch's packets of one day are at most its octets
+    }
     o.insert(o.end(), encoded.begin(), encoded.end());
     ++d.valid[a];
     batch_last_date = date;

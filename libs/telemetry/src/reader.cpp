@@ -129,38 +129,62 @@ void PacketReader::feed(std::span<const std::uint8_t> bytes, const std::string& 
     in_junk_ = false;
   }
   stats_.bytes += bytes.size();
-  // Drop consumed octets, then append.
+  // Drop consumed octets.
   if (pos_ > 0) {
     buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(pos_));
     source_offset_ += pos_;
     pos_ = 0;
   }
-  buf_.insert(buf_.end(), bytes.begin(), bytes.end());
-  scan(false);
+  if (!buf_.empty()) {
+    // Octets held back (a packet's start, the look-ahead): joined with the start of the new
+    // ones only. The scan stops in the last 2 kMaxPacket octets it has, so it ends inside the
+    // new octets, and carries on over them in place.
+    constexpr std::size_t kJoin = 4 * kMaxPacket;
+    const std::size_t held = buf_.size();
+    const std::size_t take = std::min(bytes.size(), kJoin);
+    buf_.insert(buf_.end(), bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(take));
+    scan(buf_.data(), buf_.size(), pos_, false);
+    if (take == bytes.size()) return;
+    if (pos_ < held) {  // (not reached: the scan stops within the joined octets) keep it all
+      buf_.insert(buf_.end(), bytes.begin() + static_cast<std::ptrdiff_t>(take), bytes.end());
+      scan(buf_.data(), buf_.size(), pos_, false);
+      return;
+    }
+    const std::size_t resume = pos_ - held;
+    source_offset_ += pos_;
+    buf_.clear();
+    pos_ = 0;
+    bytes = bytes.subspan(resume);
+  }
+  // Nothing held back: scan the caller's octets where they are, keep only the unconsumed tail.
+  std::size_t pos = 0;
+  scan(bytes.data(), bytes.size(), pos, false);
+  buf_.assign(bytes.begin() + static_cast<std::ptrdiff_t>(pos), bytes.end());
+  source_offset_ += pos;
 }
 
 void PacketReader::end_source() {
-  scan(true);
+  scan(buf_.data(), buf_.size(), pos_, true);
   buf_.clear();
   pos_ = 0;
   in_junk_ = false;
 }
 
-void PacketReader::scan(bool final) {
+// Scans data[pos ..) where data[0] is at source_offset_ in the source (the held octets, or
+// the fed ones when nothing was held); pos ends at the first octet not consumed.
+void PacketReader::scan(const std::uint8_t* data, std::size_t n, std::size_t& pos, bool final) {
   Packet p;
-  const std::uint8_t* data = buf_.data();
-  const std::size_t n = buf_.size();
-  while (pos_ < n) {
-    const std::size_t avail = n - pos_;
+  while (pos < n) {
+    const std::size_t avail = n - pos;
     // Keep enough look-ahead to judge a corrupt packet by what follows it.
     if (!final && avail < 2 * kMaxPacket) break;
-    const DecodeResult r = decode(std::span(data + pos_, avail), p);
-    const std::uint64_t offset = source_offset_ + pos_;
+    const DecodeResult r = decode(std::span(data + pos, avail), p);
+    const std::uint64_t offset = source_offset_ + pos;
     switch (r.status) {
       case DecodeStatus::ok:
         in_junk_ = false;
-        accept(p, payload_hash(std::span(data + pos_, r.octets)), offset);
-        pos_ += r.octets;
+        accept(p, payload_hash(std::span(data + pos, r.octets)), offset);
+        pos += r.octets;
         continue;
       case DecodeStatus::apid:
       case DecodeStatus::length:
@@ -169,20 +193,20 @@ void PacketReader::scan(bool final) {
         // The CRC vouches for the octets: a real packet of a kind we must not guess at.
         in_junk_ = false;
         reject(r.status, offset, std::nullopt);
-        pos_ += r.octets;
+        pos += r.octets;
         continue;
       case DecodeStatus::truncated:
-        if (plausible_header(data + pos_, avail)) {
+        if (plausible_header(data + pos, avail)) {
           if (!final) return;  // wait for the rest of the packet
           if (!in_junk_) reject(DecodeStatus::truncated, offset, std::nullopt);
           stats_.rejected.skipped_octets += avail;
-          pos_ = n;
+          pos = n;
           return;
         }
         if (final && avail < kPrimaryHeaderOctets) {  // a few octets left at the end of a source
           if (!in_junk_) reject(DecodeStatus::truncated, offset, std::nullopt);
           stats_.rejected.skipped_octets += avail;
-          pos_ = n;
+          pos = n;
           return;
         }
         // A corrupt header claiming more octets than are here: junk, scan on.
@@ -191,14 +215,14 @@ void PacketReader::scan(bool final) {
       case DecodeStatus::header: {
         // A packet with an intact header and a valid packet (or the end)
         // right after it: one corrupt packet, skipped whole.
-        if (!in_junk_ && plausible_header(data + pos_, avail) && r.octets <= avail) {
+        if (!in_junk_ && plausible_header(data + pos, avail) && r.octets <= avail) {
           Packet next;
-          const std::size_t after = pos_ + r.octets;
+          const std::size_t after = pos + r.octets;
           const bool at_end = after == n;
           if (at_end || decode(std::span(data + after, n - after), next).status == DecodeStatus::ok) {
             reject(DecodeStatus::crc, offset, std::nullopt);
             stats_.rejected.skipped_octets += r.octets;
-            pos_ = after;
+            pos = after;
             continue;
           }
         }
@@ -207,7 +231,7 @@ void PacketReader::scan(bool final) {
           in_junk_ = true;
         }
         ++stats_.rejected.skipped_octets;
-        ++pos_;
+        ++pos;
         continue;
       }
     }

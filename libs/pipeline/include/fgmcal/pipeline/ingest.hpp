@@ -59,6 +59,8 @@ class Ingest final : public Service {
 
  private:
   std::vector<std::uint8_t> batch_buf_;  // the spool octets of the batch being read
+  std::map<std::string, std::vector<std::uint8_t>> batch_out_;  // per day: the batch's packets to archive
+  std::vector<std::vector<std::uint8_t>> out_spare_;             // emptied ones, capacity kept (no fresh pages per batch)
   struct Day {
     std::array<std::uint64_t, 6> valid{}, duplicates{}, conflicts{};  // per APID, in the order of kAllApids
     std::map<std::string, std::uint64_t> rejected;                      // by reason

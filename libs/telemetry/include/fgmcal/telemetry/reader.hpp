@@ -123,7 +123,7 @@ class PacketReader {
   [[nodiscard]] const ReaderStats& stats() const { return stats_; }
 
  private:
-  void scan(bool final);
+  void scan(const std::uint8_t* data, std::size_t n, std::size_t& pos, bool final);
   void accept(const Packet& p, std::uint32_t content, std::uint64_t offset);
   void admit(const Packet& p, std::uint32_t content, std::uint64_t offset);
   bool plausible(std::int64_t ticks) const;
