@@ -176,7 +176,7 @@ using KernelFn = void (*)(const Constants&, const Expansion&, const Expansion&, 
   kernel_impl<kBlock>(c, in, ex, r, t, p, dt, ri, re, out);
 }
 
-[[gnu::flatten, gnu::target("avx512f,avx512dq,avx512vl,avx2,fma,prefer-vector-width=512")]] void block_avx512(
+[[gnu::flatten, gnu::target("avx512f,avx512dq,avx512vl,avx2,fma")]] void block_avx512(
     const Constants& c, const Expansion& in, const Expansion& ex, const double* r, const double* t, const double* p,
     const double* dt, double* ri, double* re, FieldRtp* out) {
   kernel_impl<kBlock>(c, in, ex, r, t, p, dt, ri, re, out);
