@@ -402,7 +402,7 @@ TEST(Reader, ChunkingChangesNoPacketCountOrOffset) {
   auto bytes = stream(ps);
   std::uniform_int_distribution<std::size_t> at(0, bytes.size() - 1);
   for (int k = 0; k < 400; ++k) bytes[at(rng)] = static_cast<std::uint8_t>(rng());
-  bytes.resize(bytes.size() - 20);  // a cut packet at the end
+  bytes.erase(bytes.end() - 20, bytes.end());  // a cut packet at the end
   struct Run {
     std::vector<Packet> packets;
     std::vector<std::pair<std::uint64_t, DecodeStatus>> rejects;
