@@ -231,13 +231,21 @@ TEST(Reader, SequenceWrapAndTimeGap) {
   EXPECT_DOUBLE_EQ(c.reader.stats().gaps[0].before.seconds_after(c.reader.stats().gaps[0].after), 601.0);
 }
 
-TEST(Reader, RandomCorruptionNeverCrashesAndKeepsGoodPackets) {
-  std::mt19937 rng(77);
+namespace {
+// n packets of the six APIDs in turn, then `hits` random octets overwritten (seeded).
+std::vector<std::uint8_t> damaged_stream(std::uint16_t n, int hits, unsigned seed) {
+  std::mt19937 rng(seed);
   std::vector<Packet> ps;
-  for (std::uint16_t i = 0; i < 2000; ++i) ps.push_back(make(kAllApids[i % 6], static_cast<std::uint16_t>(i / 6), 10000 + i / 6));
+  for (std::uint16_t i = 0; i < n; ++i) ps.push_back(make(kAllApids[i % 6], static_cast<std::uint16_t>(i / 6), 10000 + i / 6));
   auto bytes = stream(ps);
   std::uniform_int_distribution<std::size_t> pos(0, bytes.size() - 1);
-  for (int k = 0; k < 300; ++k) bytes[pos(rng)] = static_cast<std::uint8_t>(rng());
+  for (int k = 0; k < hits; ++k) bytes[pos(rng)] = static_cast<std::uint8_t>(rng());
+  return bytes;
+}
+}  // namespace
+
+TEST(Reader, RandomCorruptionNeverCrashesAndKeepsGoodPackets) {
+  const auto bytes = damaged_stream(2000, 300, 77);
   Collected c;
   c.run(bytes, 1000);
   // ≤ 300 packets damaged; every delivered packet is one that was sent.
@@ -396,12 +404,7 @@ TEST(Reader, DuplicatesAcrossTheWholeHorizonAndNoneBeyondIt) {
 // a damaged stream gives the same packets, counts and rejected offsets whatever the chunking
 // (one whole chunk is the reference: nothing is ever held back there but the end).
 TEST(Reader, ChunkingChangesNoPacketCountOrOffset) {
-  std::mt19937 rng(78);
-  std::vector<Packet> ps;
-  for (std::uint16_t i = 0; i < 6000; ++i) ps.push_back(make(kAllApids[i % 6], static_cast<std::uint16_t>(i / 6), 10000 + i / 6));
-  auto bytes = stream(ps);
-  std::uniform_int_distribution<std::size_t> at(0, bytes.size() - 1);
-  for (int k = 0; k < 400; ++k) bytes[at(rng)] = static_cast<std::uint8_t>(rng());
+  auto bytes = damaged_stream(6000, 400, 78);
   bytes.erase(bytes.end() - 20, bytes.end());  // a cut packet at the end
   struct Run {
     std::vector<Packet> packets;

@@ -71,7 +71,6 @@ namespace {
 // beyond 1 GiB of files the series grow as they go.
 void reserve_for(Dataset& d, const std::vector<std::string>& files, const LoadOptions& o) {
   const auto& keep = o.keep;
-  auto reserve = [](auto& v, std::size_t n) { memory::reserve(v, n); };
   std::uintmax_t octets = 0;
   for (const auto& f : files) {
     std::error_code ec;
@@ -79,12 +78,12 @@ void reserve_for(Dataset& d, const std::vector<std::string>& files, const LoadOp
     if (!ec) octets += n;
   }
   if (octets > 0 && octets < (std::uintmax_t{1} << 30)) {
-    if (keep[0]) reserve(d.fgm, octets / 50);
-    if (keep[1]) reserve(d.cdsm, octets / 26);
-    if (keep[2]) reserve(d.asc, octets / 50);
-    if (keep[3]) reserve(d.gps, octets / 66);
-    if (keep[4]) reserve(d.vfm, octets / 42);
-    if (keep[5]) reserve(d.hk, octets / 38);
+    if (keep[0]) memory::reserve(d.fgm, octets / 50);
+    if (keep[1]) memory::reserve(d.cdsm, octets / 26);
+    if (keep[2]) memory::reserve(d.asc, octets / 50);
+    if (keep[3]) memory::reserve(d.gps, octets / 66);
+    if (keep[4]) memory::reserve(d.vfm, octets / 42);
+    if (keep[5]) memory::reserve(d.hk, octets / 38);
   }
 }
 
