@@ -205,3 +205,49 @@ TEST_F(IngestReliability, ADayThatFailsHoldsBackNoOtherDayAndIsDoneWhenTheCauseI
   ASSERT_TRUE(run_until({&scalar}, [&] { return db.scalar("2023-11-20").has_value() && db.failures().empty(); }, 60s));
   EXPECT_TRUE(db.scalar("2023-11-20")->record["usable"].get<bool>());
 }
+
+// A spool file is read to its end in one round when it arrived whole (not written within the
+// last second), and keeps the tail of a packet cut in two while it is still being written.
+TEST_F(IngestReliability, AWholeFileIsReadInOneStepAndAGrowingOneKeepsItsCutTail) {
+  const Counts truth = inspect(day_file(0));
+  const auto bytes = read_all(day_file(0));
+  {
+    pipeline::Ingest ingest(c_, &ctx_);
+    store::Store db(c_.paths.database, store::Store::Mode::read_only);
+    const fs::path whole = fs::path(c_.paths.spool) / "a_whole.bin";
+    fs::copy_file(day_file(0), whole);
+    fs::last_write_time(whole, fs::file_time_type::clock::now() - 10s);  // arrived ten seconds ago
+    ingest.step(5ms);  // one round: every batch of the file, the last one with it
+    EXPECT_EQ(db.cursor("ingest", "offset:a_whole.bin").value_or("0"), std::to_string(bytes.size()))
+        << "a file that no longer changes is read to its end in the round that first sees it";
+    EXPECT_EQ(inspect(archive("2023-11-20")).valid(telemetry::Apid::fgm), truth.valid(telemetry::Apid::fgm));
+  }
+  // Another pass, arriving in two writes: the first ends inside a packet (the sizes of the
+  // packets differ, so an odd cut near the middle falls inside one), the second a moment later.
+  fs::remove_all(work_);
+  c_ = test::local_config(sim_, work_, test::Sockets::inproc);
+  c_.ingest.idle_complete_s = 0.5;
+  fs::create_directories(c_.paths.spool);
+  pipeline::Ingest ingest(c_, &ctx_);
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  const fs::path growing = fs::path(c_.paths.spool) / "b_growing.bin";
+  const std::size_t cut = bytes.size() / 2 + 37;
+  write_all(growing, std::vector<std::uint8_t>(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(cut)));
+  ingest.step(5ms);
+  const auto held = std::stoull(db.cursor("ingest", "offset:b_growing.bin").value_or("0"));
+  EXPECT_GT(held, cut / 2) << "what has arrived is read";
+  EXPECT_LT(held, cut) << "the octets of the cut packet (and its look-ahead) wait for the rest";
+  {
+    std::ofstream out(growing, std::ios::binary | std::ios::app);
+    out.write(reinterpret_cast<const char*>(bytes.data() + cut), static_cast<std::streamsize>(bytes.size() - cut));
+  }
+  ASSERT_TRUE(run_until({&ingest}, [&] {
+    const auto d = db.ingest_days();
+    return !d.empty() && d.front().complete &&
+           db.cursor("ingest", "offset:b_growing.bin").value_or("0") == std::to_string(bytes.size());
+  }));
+  const Counts a = inspect(archive("2023-11-20"));
+  for (telemetry::Apid id : telemetry::kAllApids) EXPECT_EQ(a.valid(id), truth.valid(id)) << telemetry::apid_name(id);
+  const auto day = db.ingest_days().front();
+  EXPECT_EQ(day.rejected.value("truncated", std::uint64_t{0}), 0u) << "no packet is cut in two";
+}

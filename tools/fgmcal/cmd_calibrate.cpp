@@ -96,7 +96,7 @@ void run_calibrate(const CalibrateArgs& a) {
   dataset::LoadOptions lo;
   lo.from_mjd2000 = date_arg(a.from);
   lo.to_mjd2000 = date_arg(a.to);
-  lo.keep = {true, true, false, false, false, true};  // FGM, CDSM, HK (order of telemetry::kAllApids)
+  lo.keep = dataset::kScalarSeries;
   const dataset::Dataset d = dataset::load(a.telemetry, lo);
   calib::DailyOptions o;
   o.scalar.time_shift = a.time_shift;

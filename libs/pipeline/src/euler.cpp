@@ -180,7 +180,7 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
                         long source_revision) {
   std::vector<std::string> files;
   for (const auto& d : dates) files.push_back(cfg_.archive_file(d));
-  const auto data = dataset::load_archive(files);
+  const auto data = dataset::load_archive(files, dataset::keeping(dataset::kVectorSeries));
   euler::ScalarByDay scalar;
   for (const auto& d : dates) {
     const auto s = store_.scalar(d);

@@ -318,12 +318,18 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
   if (in.bad()) throw std::runtime_error(path + ": read error");
   buf.resize(static_cast<std::size_t>(in.gcount()));
-  // A file whose size changed within the last second may still grow: leave its
-  // last two packets' worth of octets for later, so no packet is cut in two.
-  auto& seen = sizes_[path];
+  // A file that changed within the last second may still grow: leave its last two
+  // packets' worth of octets for later, so no packet is cut in two. Changed: written
+  // (its modification time) or seen to grow by this service within the second. A file
+  // seen for the first time is judged by its modification time alone, so a file that
+  // arrived whole is read to its end in one round.
   const auto now = std::chrono::steady_clock::now();
-  if (seen.first != size) seen = {size, now};
-  const bool growing = now - seen.second < 1s;
+  const auto [seen_it, first_look] = sizes_.try_emplace(path, size, std::chrono::steady_clock::time_point{});
+  auto& seen = seen_it->second;
+  if (!first_look && seen.first != size) seen = {size, now};
+  seen.first = size;
+  const auto written = fs::last_write_time(path, ec);
+  const bool growing = now - seen.second < 1s || ec || fs::file_time_type::clock::now() - written < 1s;
   std::size_t usable = buf.size();
   const bool at_end = offset + buf.size() == size;
   if (growing && at_end) usable = buf.size() > 132 ? buf.size() - 132 : 0;

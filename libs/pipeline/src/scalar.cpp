@@ -31,7 +31,7 @@ void Scalar::work(const bus::Message*) {
     const auto it = done.find(d.date);
     if (it != done.end() && it->second >= d.revision) continue;
     attempt("scalar_day", d.date, [&] {
-      const auto data = dataset::load_archive({cfg_.archive_file(d.date)});
+      const auto data = dataset::load_archive({cfg_.archive_file(d.date)}, dataset::keeping(dataset::kScalarSeries));
       const double day = time::TaiTime::parse_iso_utc(d.date).mjd2000_utc();
       const calib::DayResult r = calib::calibrate_day(data, pre_, o_, day);
       store_.put_scalar({d.date, calib::day_json(r, o_.scalar), kSoftware, cfg_.hash(), time::now_utc(), d.revision});
@@ -92,7 +92,7 @@ void Scalar::refit_curve() {
         auto it = loaded.find(d->date);
         if (it == loaded.end() || it->second.revision != d->revision) {
           Day day{d->revision, spline::PairColumns(o_.scalar), {}};
-          const auto data = dataset::load_archive({cfg_.archive_file(d->date)});
+          const auto data = dataset::load_archive({cfg_.archive_file(d->date)}, dataset::keeping(dataset::kScalarSeries));
           calib::DayResult& r = day.stub;
           r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(d->date).mjd2000_utc());
           r.date = d->date;

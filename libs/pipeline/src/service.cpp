@@ -43,11 +43,16 @@ std::atomic<bool>& stop_requested() {
   return flag;
 }
 
-void bound_heap() {
-  // Blocks of 1 MiB and more come straight from the kernel and go back to it when freed
-  // (glibc would otherwise raise this threshold as large blocks are freed, and keep a day's
-  // worth of freed columns in the heap between units of work).
-  mallopt(M_MMAP_THRESHOLD, 1 << 20);
+void bound_heap(std::size_t mmap_octets) {
+  // Blocks of `mmap_octets` and more come straight from the kernel and go back to it when
+  // freed. Below that they stay in the heap, freed pages and all (no automatic trim below
+  // 64 MiB), so the next unit of work reuses them without faulting them in again: on this
+  // class of machine a 4 KiB page fault costs about 5 µs, and a day's columns are ~10⁴
+  // pages. Service::step gives the heap back when the service is idle and at most once a
+  // second while it is busy. A fixed threshold also stops glibc raising it as large
+  // blocks are freed.
+  mallopt(M_MMAP_THRESHOLD, static_cast<int>(mmap_octets));
+  mallopt(M_TRIM_THRESHOLD, 64 << 20);
 }
 
 void install_signal_handlers() {
@@ -90,7 +95,7 @@ void Service::unit_done(const std::string& kind, const std::string& unit) {
   status_.last_unit = unit;
   status_.last_unit_utc = time::now_utc();
   status_dirty_ = true;
-  malloc_trim(0);  // what the unit freed goes back to the system: a service's memory is one unit's
+  trim_pending_ = true;
 }
 
 void Service::record_status() {
@@ -119,10 +124,20 @@ void Service::step(std::chrono::milliseconds wait) {
   const auto now = std::chrono::steady_clock::now();
   if (m) heard_[m->header.producer] = now;
   if (!m || m->topic != bus::topic::heartbeat) {
+    const auto units = status_.units_done;
     try {
       work(m ? &*m : nullptr);
     } catch (const std::exception& e) {
       log_.warn("work_failed", "service={} error={}", name_, e.what());
+    }
+    // What the units freed goes back to the system when the service is idle (a step that did
+    // no unit), so an idle service holds little, and at most once a second while it is busy:
+    // a busy service keeps its freed pages for the next unit, which needs about as much.
+    const auto at = std::chrono::steady_clock::now();
+    if (trim_pending_ && (status_.units_done == units || at - last_trim_ > std::chrono::seconds(1))) {
+      malloc_trim(0);
+      trim_pending_ = false;
+      last_trim_ = at;
     }
   }
   watch_peers(now);

@@ -61,13 +61,23 @@ struct Dataset {
   void sort();
 };
 
+/// Series to keep, by APID in the order of telemetry::kAllApids (FGM, CDSM, ASC, GPS, VFM, HK).
+using Series = std::array<bool, 6>;
+inline constexpr Series kAllSeries{true, true, true, true, true, true};
+inline constexpr Series kScalarSeries{true, true, false, false, false, true};  ///< the scalar calibration: FGM, CDSM, HK
+inline constexpr Series kVectorSeries{true, false, true, true, true, true};    ///< the Euler angles: all but CDSM
+
 struct LoadOptions {
   std::optional<double> from_mjd2000, to_mjd2000;  ///< keep [from, to) only (UTC days)
-  /// The series kept, by APID (order of telemetry::kAllApids); the reader still checks and counts
-  /// every packet of the others. The scalar calibration needs FGM, CDSM and HK only.
-  std::array<bool, 6> keep{true, true, true, true, true, true};
+  /// The series kept; the reader still checks and counts every packet of the others.
+  Series keep = kAllSeries;
   telemetry::ReaderOptions reader;
 };
+inline LoadOptions keeping(const Series& s) {
+  LoadOptions o;
+  o.keep = s;
+  return o;
+}
 
 /// Reads packet files or folders into a dataset.
 Dataset load(const std::vector<std::string>& paths, const LoadOptions& options = {});

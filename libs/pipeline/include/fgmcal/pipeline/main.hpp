@@ -34,7 +34,7 @@ int service_main(int argc, char** argv, const char* name, const char* about) {
     spdlog::set_level(spdlog::level::from_str(c.logging.level));
     spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%eZ %n %l %v", spdlog::pattern_time_type::utc);
     install_signal_handlers();
-    bound_heap();
+    bound_heap(S::kHeapMmapOctets);
     S service(c);
     return service.run();
   } catch (const std::exception& e) {

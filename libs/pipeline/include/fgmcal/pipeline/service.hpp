@@ -36,8 +36,10 @@ namespace fgmcal::pipeline {
 /// Set by SIGTERM/SIGINT: finish the current unit of work, commit, exit 0.
 std::atomic<bool>& stop_requested();
 void install_signal_handlers();
-/// Large allocations straight from the kernel and back (see service.cpp): called by service_main.
-void bound_heap();
+/// Allocations of `mmap_octets` or more straight from the kernel and back, smaller ones kept
+/// in the heap between units (see service.cpp): called by service_main with the service's
+/// S::kHeapMmapOctets.
+void bound_heap(std::size_t mmap_octets);
 
 class Service {
  public:
@@ -46,6 +48,9 @@ class Service {
   Service(const config::Config& c, std::string name, const std::string& pub_endpoint, std::vector<std::string> subs,
           std::vector<std::string> topics, zmq::context_t* shared = nullptr);
   virtual ~Service() = default;
+  /// The heap's mmap threshold for this service's process (bound_heap): a day's columns
+  /// (up to ~25 MB at 1 Hz) stay in the heap and are reused from one unit to the next.
+  static constexpr std::size_t kHeapMmapOctets = std::size_t{64} << 20;
   Service(const Service&) = delete;
   Service& operator=(const Service&) = delete;
 
@@ -95,6 +100,8 @@ class Service {
   void record_status();
   store::ServiceStatus status_;
   bool status_dirty_ = false;
+  bool trim_pending_ = false;  ///< units were done since the heap was last given back
+  std::chrono::steady_clock::time_point last_trim_{};
   std::chrono::steady_clock::time_point last_status_{};
   bus::Subscriber sub_;
   std::size_t peers_;
