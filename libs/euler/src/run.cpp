@@ -14,16 +14,19 @@ namespace {
 std::string iso(double mjd2000) { return time::TaiTime::from_mjd2000_utc(mjd2000).iso_utc(0); }
 }  // namespace
 
-SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,
-                          const geomag::FieldModel& model, const auxdata::GeomagneticIndices& idx, double a, double b,
-                          const RunOptions& o, std::map<std::string, std::size_t>* counts, ResidualStats* mt,
-                          ResidualStats* vt) {
+namespace {
+// `release`: the dataset to free once the samples are built (it is `d`), or null.
+SegmentResult segment(const dataset::Dataset& d, dataset::Dataset* release, const ScalarByDay& scalar,
+                      const auxdata::Preflight& pre, const geomag::FieldModel& model,
+                      const auxdata::GeomagneticIndices& idx, double a, double b, const RunOptions& o,
+                      std::map<std::string, std::size_t>* counts, ResidualStats* mt, ResidualStats* vt) {
   SegmentResult seg;
   seg.start_mjd2000 = a;
   seg.end_mjd2000 = b;
   const double t0 = time::TaiTime::from_mjd2000_utc(a).seconds_since_1958();
   const double t1 = time::TaiTime::from_mjd2000_utc(b).seconds_since_1958();
   auto samples = build_samples(d, scalar, pre, model, idx, t0, t1, o.geometry, seg.geometry);
+  if (release) *release = dataset::Dataset{};
   const auto c = apply_selection(samples, o.selection);
   if (counts)
     for (const auto& [k, v] : c) (*counts)[k] += v;
@@ -62,6 +65,21 @@ SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, 
     if (vt) vt->merge(seg.vfm_residuals);
   }
   return seg;
+}
+}  // namespace
+
+SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,
+                          const geomag::FieldModel& model, const auxdata::GeomagneticIndices& idx, double a, double b,
+                          const RunOptions& o, std::map<std::string, std::size_t>* counts, ResidualStats* mt,
+                          ResidualStats* vt) {
+  return segment(d, nullptr, scalar, pre, model, idx, a, b, o, counts, mt, vt);
+}
+
+SegmentResult run_segment(dataset::Dataset&& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,
+                          const geomag::FieldModel& model, const auxdata::GeomagneticIndices& idx, double a, double b,
+                          const RunOptions& o, std::map<std::string, std::size_t>* counts, ResidualStats* mt,
+                          ResidualStats* vt) {
+  return segment(d, &d, scalar, pre, model, idx, a, b, o, counts, mt, vt);
 }
 
 nlohmann::json segment_json(const SegmentResult& s) {

@@ -180,7 +180,7 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
                         long source_revision) {
   std::vector<std::string> files;
   for (const auto& d : dates) files.push_back(cfg_.archive_file(d));
-  const auto data = dataset::load_archive(files, dataset::keeping(dataset::kVectorSeries));
+  auto data = dataset::load_archive(files, dataset::keeping(dataset::kVectorSeries));
   euler::ScalarByDay scalar;
   for (const auto& d : dates) {
     const auto s = store_.scalar(d);
@@ -201,7 +201,7 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
       kept->append_selected(s);
     };
   }
-  const euler::SegmentResult seg = euler::run_segment(data, scalar, pre_, model_, idx, a, b, o, nullptr, nullptr, nullptr);
+  const euler::SegmentResult seg = euler::run_segment(std::move(data), scalar, pre_, model_, idx, a, b, o, nullptr, nullptr, nullptr);
   if (kept) {
     const std::string f = cfg_.euler_samples_file(start);
     std::filesystem::create_directories(std::filesystem::path(f).parent_path());

@@ -132,25 +132,39 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     idx_.add_folder(cfg_.paths.indices);
     index_signature_ = sig;
   }
-  // Usable segments, and every segment made (usable or not).
+  // The history is read one record at a time and kept compact: a record's JSON as text
+  // (a tenth of its parsed size), parsed again only for the days that apply it. Over 200 days
+  // the parsed records alone would be ~40 MB. The text is the dump of the parsed record, so
+  // parsing it gives the same JSON (and the same fingerprints).
   struct Seg {
-    store::EulerRecord rec;
+    store::EulerRecord rec;  ///< without record and residuals (see the texts)
+    std::string record, residuals;
     euler::SegmentSummary sum;
     double t0, t1;
+    store::EulerRecord full() const {
+      store::EulerRecord r = rec;
+      r.record = json::parse(record);
+      r.residuals = json::parse(residuals);
+      return r;
+    }
   };
   std::vector<Seg> segs;
-  for (auto& e : s.euler_segments()) {
-    const auto sum = euler::read_segment_record(e.record);
-    segs.push_back({e, sum, tai_of(e.start_utc), tai_of(e.end_utc)});
-  }
-  // Every scalar day read once: the usable ones by day number, and those of [from, to).
-  std::map<long, std::pair<store::ScalarRecord, calib::DayRecord>> usable;
-  std::vector<std::pair<store::ScalarRecord, calib::DayRecord>> in_range;
-  for (auto& d : s.scalar_days()) {
+  s.euler_segments("", "", [&](store::EulerRecord& e) {
+    Seg g{{}, e.record.dump(), e.residuals.dump(), euler::read_segment_record(e.record), tai_of(e.start_utc), tai_of(e.end_utc)};
+    e.record = nullptr;
+    e.residuals = nullptr;
+    g.rec = std::move(e);
+    segs.push_back(std::move(g));
+  });
+  // Every scalar day read once: the usable ones by day number (their record as text), and those
+  // of [from, to).
+  std::map<long, std::pair<std::string, calib::DayRecord>> usable;
+  std::vector<std::pair<std::string, calib::DayRecord>> in_range;  // date, record
+  s.scalar_days("", "", [&](store::ScalarRecord& d) {
     calib::DayRecord r = calib::read_day_record(d.record);
-    if (r.usable) usable.emplace(day_number(d.date), std::pair{d, r});
-    if ((from.empty() || d.date >= from) && (to.empty() || d.date < to)) in_range.emplace_back(std::move(d), std::move(r));
-  }
+    if (r.usable) usable.emplace(day_number(d.date), std::pair{d.record.dump(), r});
+    if ((from.empty() || d.date >= from) && (to.empty() || d.date < to)) in_range.emplace_back(d.date, std::move(r));
+  });
   std::map<std::string, store::ProductRecord> have;
   for (auto& p : s.products(from, to)) have[p.date] = p;
   CurveCache<spline::ScalarSplineResult> curves;  // read once per plan, by revision
@@ -160,16 +174,16 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
   const json shared_files = input_files();  // the same for every day of this plan
 
   std::vector<DueDay> due;
-  for (const auto& [day, own] : in_range) {
+  for (const auto& [date, own] : in_range) {
     std::error_code ec;
-    const std::string archive = cfg_.archive_file(day.date);
+    const std::string archive = cfg_.archive_file(date);
     if (!fs::exists(archive, ec)) continue;
-    const double t0 = time::TaiTime::parse_iso_utc(day.date).seconds_since_1958(), t1 = t0 + 86400.0;
+    const double t0 = time::TaiTime::parse_iso_utc(date).seconds_since_1958(), t1 = t0 + 86400.0;
     DueDay d;
-    d.date = day.date;
+    d.date = date;
     // The scalar calibration applied: the day's own, or the nearest usable day's.
-    const long n = day_number(day.date);
-    const std::pair<store::ScalarRecord, calib::DayRecord>* applied = nullptr;
+    const long n = day_number(date);
+    const std::pair<std::string, calib::DayRecord>* applied = nullptr;
     if (own.usable) {
       applied = &usable.at(n);
     } else {
@@ -187,7 +201,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     d.scalar.own_day = own.usable;
     d.scalar.parameters = applied->second.parameters;
     d.scalar.sigma = applied->second.sigma;
-    d.scalar_record = applied->first.record;
+    d.scalar_record = json::parse(applied->first);
     // calibration.model = spline: the curve of the day (curve_for), and the previous day's when it
     // is another one (blended over the first hours of the day: continuous at midnight).
     if (cfg_.calibration.model == "spline") {
@@ -244,8 +258,8 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     json seg_records = json::array();
     for (const Seg* g : use) {
       d.segments.push_back({g->t0, g->t1, g->rec.start_utc, g->rec.end_utc, g->sum.euler_deg, g->sum.sigma_arcsec});
-      d.segment_records.push_back(g->rec);
-      seg_records.push_back(g->rec.record);
+      d.segment_records.push_back(g->full());
+      seg_records.push_back(d.segment_records.back().record);
     }
     // calibration.model = spline: the Euler curve of the day, chosen and blended as the scalar curve
     // (a day after every window holds on to the latest curve's end value: the newest days may have

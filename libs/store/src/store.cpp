@@ -585,16 +585,21 @@ std::optional<ScalarRecord> Store::scalar(const std::string& date) {
 }
 
 std::vector<ScalarRecord> Store::scalar_days(const std::string& from, const std::string& to) {
+  std::vector<ScalarRecord> out;
+  scalar_days(from, to, [&](ScalarRecord& r) { out.push_back(std::move(r)); });
+  return out;
+}
+
+void Store::scalar_days(const std::string& from, const std::string& to, const std::function<void(ScalarRecord&)>& each) {
   SQLite::Statement q(db_, "SELECT date, record_json, software_version, config_hash, computed_utc, source_revision, revision "
                            "FROM scalar_day WHERE 1=1" + range_sql("date", from, to) + " ORDER BY date");
   bind_range(q, from, to);
-  std::vector<ScalarRecord> out;
   while (q.executeStep()) {
-    out.push_back({q.getColumn(0).getString(), nlohmann::json::parse(q.getColumn(1).getString()),
+    ScalarRecord r{q.getColumn(0).getString(), nlohmann::json::parse(q.getColumn(1).getString()),
                    q.getColumn(2).getString(), q.getColumn(3).getString(), q.getColumn(4).getString(),
-                   static_cast<long>(q.getColumn(5).getInt64()), static_cast<long>(q.getColumn(6).getInt64())});
+                   static_cast<long>(q.getColumn(5).getInt64()), static_cast<long>(q.getColumn(6).getInt64())};
+    each(r);
   }
-  return out;
 }
 
 void Store::put_euler(const EulerRecord& r) {
@@ -650,11 +655,16 @@ std::vector<SegmentAngles> Store::euler_angles() {
 }
 
 std::vector<EulerRecord> Store::euler_segments(const std::string& from, const std::string& to) {
+  std::vector<EulerRecord> out;
+  euler_segments(from, to, [&](EulerRecord& r) { out.push_back(std::move(r)); });
+  return out;
+}
+
+void Store::euler_segments(const std::string& from, const std::string& to, const std::function<void(EulerRecord&)>& each) {
   SQLite::Statement q(db_, "SELECT start_utc, end_utc, record_json, software_version, config_hash, computed_utc, "
                            "source_revision, revision FROM euler_segment WHERE 1=1" +
                                range_sql("start_utc", from, to) + " ORDER BY start_utc");
   bind_range(q, from, to);
-  std::vector<EulerRecord> out;
   while (q.executeStep()) {
     EulerRecord r = euler_row(q);
     SQLite::Statement rs(db_, "SELECT kind, component, n, mean, std, rms FROM residual_stats WHERE segment_start_utc = ?");
@@ -664,9 +674,8 @@ std::vector<EulerRecord> Store::euler_segments(const std::string& from, const st
           {"n", rs.getColumn(2).getInt64()}, {"mean", rs.getColumn(3).getDouble()}, {"std", rs.getColumn(4).getDouble()},
           {"rms", rs.getColumn(5).getDouble()}};
     }
-    out.push_back(std::move(r));
+    each(r);
   }
-  return out;
 }
 
 std::optional<long> Store::find_product_version(const std::string& date, const std::string& fingerprint) {

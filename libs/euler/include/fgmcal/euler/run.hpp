@@ -42,6 +42,12 @@ SegmentResult run_segment(const dataset::Dataset& d, const ScalarByDay& scalar, 
                           const geomag::FieldModel& model, const auxdata::GeomagneticIndices& idx, double start_mjd2000,
                           double end_mjd2000, const RunOptions& o, std::map<std::string, std::size_t>* selection_counts,
                           ResidualStats* model_totals, ResidualStats* vfm_totals);
+/// The same, freeing the data once the samples are built: a service's peak memory then holds
+/// the day's telemetry or its samples with the fit's work, not both.
+SegmentResult run_segment(dataset::Dataset&& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,
+                          const geomag::FieldModel& model, const auxdata::GeomagneticIndices& idx, double start_mjd2000,
+                          double end_mjd2000, const RunOptions& o, std::map<std::string, std::size_t>* selection_counts,
+                          ResidualStats* model_totals, ResidualStats* vfm_totals);
 
 /// The whole run as JSON (keys of the estimate-euler CLI).
 nlohmann::json run(const dataset::Dataset& d, const ScalarByDay& scalar, const auxdata::Preflight& pre,

@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <utility>
 #include <optional>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -179,10 +180,14 @@ class Store {
   void put_scalar(const ScalarRecord& r);
   std::optional<ScalarRecord> scalar(const std::string& date);
   std::vector<ScalarRecord> scalar_days(const std::string& from = "", const std::string& to = "");
+  /// The same, one record at a time (a long history is never held parsed all at once).
+  void scalar_days(const std::string& from, const std::string& to, const std::function<void(ScalarRecord&)>& each);
 
   // Euler angles per segment (replaces the segment's previous record).
   void put_euler(const EulerRecord& r);
   std::vector<EulerRecord> euler_segments(const std::string& from = "", const std::string& to = "");
+  /// The same, one record at a time.
+  void euler_segments(const std::string& from, const std::string& to, const std::function<void(EulerRecord&)>& each);
   /// Revisions of every scalar day and Euler segment, in key order, without parsing records.
   std::vector<UnitRevision> scalar_revisions();
   /// Stores a curve and, in the same transaction, the curve's unit records, which replace
