@@ -1,6 +1,7 @@
 // Time scales: CUC, TAI, UTC with leap seconds, TT, MJD2000, decimal years.
 #include <gtest/gtest.h>
 
+#include <cmath>
 #include <random>
 
 #include "fgmcal/core/time.hpp"
@@ -74,6 +75,28 @@ TEST(Time, Mjd2000RoundTrip) {
     // 1e-9 d = 86 µs would be far too loose; the two-part path keeps ~1e-11 d.
     EXPECT_NEAR(TaiTime::from_mjd2000_utc(m).mjd2000_utc(), m, 1e-10);
   }
+}
+
+// MJD2000 of many tags from one conversion plus elapsed seconds, against the exact conversion
+// of each tag: over a two-day period without a leap second, and across the one at the end of
+// 2016 (where the offset changes and the exact path must be taken).
+TEST(Time, Mjd2000OfAPeriodEqualsTheExactConversion) {
+  for (const char* start : {"2023-11-20T00:00:00", "2016-12-31T00:00:00"}) {
+    const double t0 = TaiTime::parse_iso_utc(start).seconds_since_1958();
+    const double t1 = t0 + 2 * 86400.0;
+    const Mjd2000Of mjd(t0, t1);
+    double worst = 0.0;
+    for (double t = t0; t < t1; t += 0.37) {  // sub-second tags
+      const double w = std::floor(t);
+      worst = std::max(worst, std::abs(mjd(t) - TaiTime::from_seconds(static_cast<std::int64_t>(w), t - w).mjd2000_utc()));
+    }
+    // Rounding only: 1e-11 d is 0.9 µs, far below the 1 ms a tag's time shift is estimated to
+    // and the hour over which the indices change; a missed leap second would be 1 s = 1.2e-5 d.
+    EXPECT_LT(worst, 1e-11) << start;
+  }
+  // An open period falls back to the exact conversion.
+  const Mjd2000Of open(-INFINITY, INFINITY);
+  EXPECT_DOUBLE_EQ(open(TaiTime::parse_iso_utc("2017-01-01T00:00:00").seconds_since_1958()), 6210.0);
 }
 
 TEST(Time, DecimalYearConventions) {

@@ -42,6 +42,7 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     const auto c = model.coefficients(geomag::Source::internal, m0, lenient);
     if (c.size() >= 3) dipole = frames::dipole_axis(c[0], c[1], c[2]);
   }
+  const time::Mjd2000Of mjd2000_of(t_from, t_to);
   for (std::size_t i = dataset::lower_index(d.fgm, t_from); i < d.fgm.size() && d.fgm[i].t < t_to; ++i) {
     const dataset::FgmSample& f = d.fgm[i];
     ++st.fgm;
@@ -51,7 +52,7 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     }
     const auto whole = static_cast<std::int64_t>(std::floor(f.t));
     const time::TaiTime tag = time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole));
-    const double mjd = tag.mjd2000_utc();
+    const double mjd = mjd2000_of(f.t);
     const long day = static_cast<long>(std::floor(mjd));
     if (day != cached_day) {
       const auto it = scalar.find(day);

@@ -68,12 +68,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   std::vector<Mat3> r_euler_t(in.segments.size());  // R(ε)ᵀ: FGM → ASC
   for (std::size_t k = 0; k < in.segments.size(); ++k)
     r_euler_t[k] = rotation::dcm_from_euler323_deg(in.segments[k].euler_deg).transpose();
-  // MJD2000 from the TAI tag: a constant offset over the period unless a leap second falls in it.
-  const double m_from = time::TaiTime::from_seconds(static_cast<std::int64_t>(std::floor(t_from)),
-                                                    t_from - std::floor(t_from)).mjd2000_utc();
-  const bool plain_utc =
-      time::TaiTime::from_seconds(static_cast<std::int64_t>(std::floor(t_from))).tai_minus_utc() ==
-      time::TaiTime::from_seconds(static_cast<std::int64_t>(std::ceil(t_to))).tai_minus_utc();
+  const time::Mjd2000Of mjd2000_of(t_from, t_to);
   std::atomic<bool> cancelled{false};
   // Rows [r0, r1): each range has its own cursors and caches, so ranges run in parallel.
   auto rows = [&](std::size_t r0, std::size_t r1) {
@@ -97,7 +92,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
       const dataset::FgmSample& f = d.fgm[i0 + row];
       const auto whole = static_cast<std::int64_t>(std::floor(f.t));
       const time::TaiTime tag = time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole));
-      const double mjd = plain_utc ? m_from + (f.t - t_from) / 86400.0 : tag.mjd2000_utc();
+      const double mjd = mjd2000_of(f.t);
       c.mjd2000[row] = mjd;
       c.epoch[row] = cdf::epoch_from_mjd2000(mjd);
       std::uint32_t fb = in.scalar.own_day ? 0u : kScalarFromOtherDay;

@@ -111,4 +111,18 @@ int days_in_year(int year);
 /// stamps and message headers; never for deciding what to compute).
 std::string now_utc();
 
+/// MJD2000 (UTC) of TAI tags in [t_from, t_to] (s since 1958): the first tag's plus the
+/// elapsed seconds / 86 400 when no leap second falls in the period (the common case: no
+/// calendar work per sample; it differs from the exact conversion by rounding only, below
+/// 1e-11 day), the exact conversion otherwise.
+class Mjd2000Of {
+ public:
+  Mjd2000Of(double t_from, double t_to);
+  [[nodiscard]] double operator()(double t) const;
+
+ private:
+  double t_from_ = 0.0, m_from_ = 0.0;
+  bool plain_ = false;
+};
+
 }  // namespace fgmcal::time
