@@ -7,6 +7,8 @@
 // <build>/test-artifacts/dashboard.png. Without a database, or with one of an
 // older schema, the page and the API say so instead of failing.
 #include <gtest/gtest.h>
+
+#include <algorithm>
 #include <unistd.h>
 #include <httplib.h>
 
@@ -94,7 +96,19 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
     if (!fs::exists(db)) continue;
     try {
       fgmcal::store::Store s(db, fgmcal::store::Store::Mode::read_only);
-      done = s.products().size() == 3 && s.euler_segments().size() == 3 && s.scalar_days().size() == 3;
+      // Done as `fgmcal pipeline` sees it: with calibration.model = spline, also the curves of
+      // the last window (scalar: ending the day after the last; Euler: ending with the newest
+      // usable segment). A curve refit is a unit of many seconds under ASan, and a service inside
+      // one records no status meanwhile (it would read as silent).
+      const auto segs = s.euler_segments();
+      const auto ends = [](const std::vector<fgmcal::store::CurveRecord>& cs, const std::string& to) {
+        return std::any_of(cs.begin(), cs.end(), [&](const auto& k) { return k.window_to == to; });
+      };
+      const std::string euler_end = fgmcal::store::euler_curve_window_end(segs);
+      done = s.products().size() == 3 && segs.size() == 3 && s.scalar_days().size() == 3 &&
+             (c.calibration.model != "spline" ||
+              (ends(s.curves(fgmcal::store::Curve::scalar), "2023-11-23") &&
+               (euler_end.empty() || ends(s.curves(fgmcal::store::Curve::euler), euler_end))));
     } catch (const std::exception&) {
     }
   }
