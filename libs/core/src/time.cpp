@@ -344,11 +344,7 @@ std::string now_utc() {
 Mjd2000Of::Mjd2000Of(double t_from, double t_to) : t_from_(t_from) {
   // An open period (±∞, or beyond any instant the calendar holds): the exact conversion.
   if (!(std::abs(t_from) < 1e12 && std::abs(t_to) < 1e12)) return;
-  const auto at = [](double t) {
-    const double w = std::floor(t);
-    return TaiTime::from_seconds(static_cast<std::int64_t>(w), t - w);
-  };
-  m_from_ = at(t_from).mjd2000_utc();
+  m_from_ = (*this)(t_from);  // exact: plain_ is still false
   plain_ = TaiTime::from_seconds(static_cast<std::int64_t>(std::floor(t_from))).tai_minus_utc() ==
            TaiTime::from_seconds(static_cast<std::int64_t>(std::ceil(t_to))).tai_minus_utc();
 }

@@ -327,7 +327,6 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   const auto [seen_it, first_look] = sizes_.try_emplace(path, size, std::chrono::steady_clock::time_point{});
   auto& seen = seen_it->second;
   if (!first_look && seen.first != size) seen = {size, now};
-  seen.first = size;
   const auto written = fs::last_write_time(path, ec);
   const bool growing = now - seen.second < 1s || ec || fs::file_time_type::clock::now() - written < 1s;
   std::size_t usable = buf.size();

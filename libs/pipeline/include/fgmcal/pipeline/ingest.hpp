@@ -57,7 +57,7 @@ class Ingest final : public Service {
  public:
   explicit Ingest(const config::Config& c, zmq::context_t* shared = nullptr);
   /// Its 1–2 MiB batch buffers and growing index series fragment a heap that keeps them;
-  /// from the kernel and back they cost it less memory (58 → 40 MB) at no measured cost in time.
+  /// from the kernel and back they cost it less memory (58 → 46 MB over 30 days at 1 Hz).
   static constexpr std::size_t kHeapMmapOctets = std::size_t{1} << 20;
 
  private:
