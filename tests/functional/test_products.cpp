@@ -13,6 +13,7 @@
 #include "fgmcal/core/frames.hpp"
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/core/sha256.hpp"
+#include "fgmcal/euler/day_geometry.hpp"
 #include "fgmcal/geomag/field_model.hpp"
 #include "fgmcal/products/day.hpp"
 #include "fgmcal/products/files.hpp"
@@ -228,6 +229,164 @@ TEST(ProductDay, VectorsFollowTheFramesOfTheIcd) {
     ++checked;
   }
   EXPECT_GT(checked, 60);
+}
+
+namespace {
+
+bool same_columns(const products::DayColumns& a, const products::DayColumns& b) {
+  return a.n == b.n && a.mjd2000 == b.mjd2000 && a.latitude_deg == b.latitude_deg && a.longitude_deg == b.longitude_deg &&
+         a.radius_m == b.radius_m && a.f_nT == b.f_nT && a.df_nT == b.df_nT && a.b_fgm == b.b_fgm && a.b_nec == b.b_nec &&
+         a.q_nec_crf == b.q_nec_crf && a.flags_b == b.flags_b && a.flags_f == b.flags_f && a.flags_q == b.flags_q &&
+         a.counts == b.counts;
+}
+
+// Every field of two sample sets, bit for bit.
+void expect_same_samples(const std::vector<euler::VectorSample>& a, const std::vector<euler::VectorSample>& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    ASSERT_EQ(a[i].t, b[i].t) << i;
+    ASSERT_EQ(a[i].r_itrf_m, b[i].r_itrf_m) << i;
+    ASSERT_EQ(a[i].dcm_asc_itrf, b[i].dcm_asc_itrf) << i;
+    ASSERT_EQ(a[i].b_model_itrf, b[i].b_model_itrf) << i;
+    ASSERT_EQ(a[i].b_fgm, b[i].b_fgm) << i;
+    ASSERT_EQ(a[i].mlt_h, b[i].mlt_h) << i;
+    ASSERT_EQ(a[i].sza_deg, b[i].sza_deg) << i;
+  }
+}
+
+}  // namespace
+
+// The day cache (euler/day_geometry.hpp) on the day with attitude gaps: the Euler estimation
+// writes it, reads it back and the product reads it, each giving exactly (bit for bit) what
+// the rows computed in memory give; a change of anything in its key is a miss.
+TEST(ProductDay, TheDayGeometryCacheGivesTheSameRowsAndFollowsItsKey) {
+  const Day& d = day();
+  const fs::path dir = fs::temp_directory_path() / "fgmcal-test-day-geometry";
+  fs::remove_all(dir);
+  const std::string file = (dir / "geometry" / "MSS1A_GEO_2023-11-20.bin").string();
+  const std::string models = std::string(FGMCAL_SOURCE_DIR) + "/config/models/";
+  const std::vector<std::string> model_files{models + "CHAOS-7.18_core.shc", models + "CHAOS-7_static.shc"};
+  const auto model = geomag::FieldModel::load(model_files);
+  const std::string model_id = euler::model_files_id(model_files);
+
+  // Euler: samples in memory, then with the cache (written), then again (read).
+  euler::ScalarByDay scalar;
+  scalar[8724] = d.fit.fit.parameters;  // 2023-11-20
+  euler::GeometryOptions go;
+  go.model_id = model_id;
+  euler::GeometryStats st_mem, st_w, st_r;
+  const auto mem = euler::build_samples(d.data, scalar, d.pre, model, d.idx, d.t0, d.t0 + 86400.0, go, st_mem);
+  go.cache_file = [&](const std::string& date) {
+    EXPECT_EQ(date, "2023-11-20");
+    return file;
+  };
+  const auto written = euler::build_samples(d.data, scalar, d.pre, model, d.idx, d.t0, d.t0 + 86400.0, go, st_w);
+  EXPECT_EQ(st_w.cache_written, 1u);
+  EXPECT_EQ(st_w.cache_read, 0u);
+  EXPECT_TRUE(st_w.cache_problems.empty());
+  ASSERT_TRUE(fs::exists(file));
+  EXPECT_EQ(fs::file_size(file) % 64, 0u);  // header padded to 64 octets, rows of 192
+  const auto read = euler::build_samples(d.data, scalar, d.pre, model, d.idx, d.t0, d.t0 + 86400.0, go, st_r);
+  EXPECT_EQ(st_r.cache_read, 1u);
+  EXPECT_EQ(st_r.cache_written, 0u);
+  EXPECT_EQ(st_mem.no_attitude, st_r.no_attitude);
+  EXPECT_GT(st_r.no_attitude, 100u);  // the 121 s gap and the thinned stretch (Euler: 1.5 s limit)
+  expect_same_samples(mem, written);
+  expect_same_samples(mem, read);
+  ASSERT_GT(mem.size(), 80000u);
+
+  // The model field of the rows is the reference field: against the synthesis at every 97th
+  // sample's GPS position. The interpolation between nodes is within 0.002 nT of the
+  // synthesis on a smooth track (test_along_track); here the positions carry the simulated
+  // GPS noise (0.5 m per axis), which the interpolation in time smooths and the synthesis
+  // follows: with the field's gradient at 450 km (≤ 0.04 nT/m) that is 0.02 nT per σ, so
+  // the largest of ~2 700 differences (3 axes, 885 positions) stays below 0.1 nT and their rms below 0.03 nT. A
+  // wrong time, position or frame would give differences of nT or more.
+  {
+    std::vector<geomag::FieldPoint> pts;
+    std::vector<double> ts;
+    std::vector<std::size_t> at;
+    for (std::size_t i = 0; i < read.size(); i += 97) {
+      const auto s3 = frames::spherical_from_cartesian(read[i].r_itrf_m);
+      pts.push_back({read[i].mjd2000, s3.r / 1000.0, s3.theta, s3.phi});
+      ts.push_back(read[i].t);
+      at.push_back(i);
+    }
+    std::vector<std::array<double, 3>> exact(pts.size());
+    geomag::EvalOptions eo;
+    eo.nmax = go.model_nmax;
+    model.evaluate_along_track(pts, ts, exact, 0.0, eo);  // node spacing 0: the synthesis at every point
+    double worst = 0.0, ss = 0.0;
+    for (std::size_t m = 0; m < at.size(); ++m) {
+      for (int k = 0; k < 3; ++k) {
+        const double e = read[at[m]].b_model_itrf[k] - exact[m][k];
+        worst = std::max(worst, std::abs(e));
+        ss += e * e;
+      }
+    }
+    const double rms = std::sqrt(ss / (3.0 * static_cast<double>(at.size())));
+    std::printf("model field of the rows against the synthesis at %zu GPS positions: largest %.3f nT, rms %.4f nT\n",
+                at.size(), worst, rms);
+    EXPECT_LT(worst, 0.1);
+    EXPECT_LT(rms, 0.03);
+  }
+
+  // The product reads the rows the Euler estimation wrote: the same columns as without them.
+  products::DayInputs in = inputs(d, true, d.t0 + 86400.0);
+  const auto c_mem = products::compute_day(in, d.t0, d.t0 + 86400.0);
+  EXPECT_EQ(c_mem.geometry, "memory");
+  in.geometry_file = file;
+  in.model = &model;
+  in.model_id = model_id;
+  const auto c_read = products::compute_day(in, d.t0, d.t0 + 86400.0);
+  EXPECT_EQ(c_read.geometry, "read");
+  EXPECT_TRUE(same_columns(c_mem, c_read));
+
+  // Anything of the key changed: a miss, never the old rows.
+  const euler::DayGeometry::Spec base = [&] {
+    euler::DayGeometry::Spec g;
+    g.data = &d.data;
+    g.i0 = 0;
+    g.i1 = d.data.fgm.size();
+    g.t_from = d.t0;
+    g.t_to = d.t0 + 86400.0;
+    g.time_shift_s = d.fit.fit.parameters.time_shift_s;
+    g.model = &model;
+    g.model_id = model_id;
+    g.file = file;
+    g.read_only = true;
+    return g;
+  }();
+  EXPECT_TRUE(euler::DayGeometry(base).cached());
+  auto changed = [&](auto edit) {
+    euler::DayGeometry::Spec g = base;
+    edit(g);
+    return euler::DayGeometry(g).cached();
+  };
+  EXPECT_FALSE(changed([](auto& g) { g.time_shift_s += 1e-9; }));          // δ, bit for bit
+  EXPECT_FALSE(changed([](auto& g) { g.model_id[0] ^= 1; }));              // another model file
+  EXPECT_FALSE(changed([](auto& g) { g.model_nmax = 59; }));
+  EXPECT_FALSE(changed([](auto& g) { g.node_spacing_s = 5.0; }));
+  EXPECT_FALSE(changed([](auto& g) { g.i1 -= 1; }));                       // another set of samples
+  dataset::Dataset fewer = d.data;
+  fewer.asc.pop_back();
+  EXPECT_FALSE(changed([&](auto& g) { g.data = &fewer; }));                // the star-tracker series changed
+  dataset::Dataset longer = d.data;
+  longer.archive_octets += 132;
+  EXPECT_FALSE(changed([&](auto& g) { g.data = &longer; }));               // the archive file grew
+  // A cut file is a miss too; the Euler estimation then writes it whole again.
+  fs::resize_file(file, fs::file_size(file) - 1);
+  EXPECT_FALSE(euler::DayGeometry(base).cached());
+  euler::GeometryStats st_again;
+  const auto again = euler::build_samples(d.data, scalar, d.pre, model, d.idx, d.t0, d.t0 + 86400.0, go, st_again);
+  EXPECT_EQ(st_again.cache_written, 1u);
+  expect_same_samples(mem, again);
+  EXPECT_TRUE(euler::DayGeometry(base).cached());
+  // No temporary file is left beside it.
+  std::size_t entries = 0;
+  for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir / "geometry")) ++entries;
+  EXPECT_EQ(entries, 1u);
+  fs::remove_all(dir);
 }
 
 namespace {

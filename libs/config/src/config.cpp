@@ -88,7 +88,7 @@ Config Config::from_json(const json& j) {
   {
     Section s(sub(j, "euler"), "euler.");
     s("models", c.euler.models)("model_nmax", c.euler.model_nmax)("segment_days", c.euler.segment_days)(
-        "selection", c.euler.selection)("external", c.euler.external);
+        "selection", c.euler.selection)("external", c.euler.external)("geometry_cache", c.euler.geometry_cache);
     s.done();
   }
   {
@@ -216,7 +216,7 @@ json Config::to_json() const {
             {"temperature_terms", scalar.temperature_terms}, {"huber_k", scalar.huber_k}, {"min_pairs", scalar.min_pairs}}},
           {"euler",
            {{"models", euler.models}, {"model_nmax", euler.model_nmax}, {"segment_days", euler.segment_days},
-            {"selection", euler.selection}, {"external", euler.external}}},
+            {"selection", euler.selection}, {"external", euler.external}, {"geometry_cache", euler.geometry_cache}}},
           {"calibration",
            {{"model", calibration.model}, {"knot_spacing_days", calibration.knot_spacing_days},
             {"window_days", calibration.window_days}}},
@@ -256,6 +256,10 @@ std::string Config::hash() const {
 
 std::string Config::archive_file(const std::string& date) const {
   return paths.archive + "/MSS1A_" + date + ".bin";
+}
+
+std::string Config::geometry_file(const std::string& date) const {
+  return paths.archive + "/geometry/MSS1A_GEO_" + date + ".bin";
 }
 
 std::string Config::euler_samples_file(const std::string& start_utc) const {

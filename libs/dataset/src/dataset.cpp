@@ -137,7 +137,10 @@ Dataset load_archive(const std::vector<std::string>& files, const LoadOptions& o
         if (t >= lo && t < hi && o.keep[static_cast<std::size_t>(telemetry::apid_index(p.apid))]) d.add(p);
         pos += r.octets;
       }
-      if (got == 0) break;
+      if (got == 0) {
+        d.archive_octets += base + pos;
+        break;
+      }
       std::memmove(buf.data(), buf.data() + pos, have - pos);
       base += pos;
       have -= pos;

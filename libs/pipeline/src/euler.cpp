@@ -7,6 +7,7 @@
 #include <optional>
 
 #include "dates.hpp"
+#include "fgmcal/euler/day_geometry.hpp"
 #include "fgmcal/geomag/io.hpp"
 #include "fgmcal/spline/euler_spline.hpp"
 #include "fgmcal/version.hpp"
@@ -23,9 +24,18 @@ Euler::Euler(const config::Config& c, zmq::context_t* shared)
   o_.selection_name = c.euler.selection;
   o_.euler.external_dst = c.euler.external == "dst";
   o_.geometry.model_nmax = c.euler.model_nmax;
+  if (c.euler.geometry_cache) {
+    o_.geometry.cache_file = [this](const std::string& date) { return cfg_.geometry_file(date); };
+    o_.geometry.model_id = euler::model_files_id(geomag::resolve_models(c.euler.models, c.paths.models));
+  }
 }
 
 namespace {
+// How a segment's geometry was had: read from the day cache, written to it, or in memory.
+const char* geometry_of(const euler::GeometryStats& g) {
+  return g.cache_read > 0 ? "read" : g.cache_written > 0 ? "written" : "memory";
+}
+
 // The input revision a segment's sample file was computed from (−1: none, or unreadable).
 long samples_tag(const std::string& path) {
   std::error_code ec;
@@ -207,6 +217,7 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
     std::filesystem::create_directories(std::filesystem::path(f).parent_path());
     kept->write(f, source_revision);  // before the record: a record never names samples not yet written
   }
+  for (const auto& p : seg.geometry.cache_problems) log_.warn("geometry_cache_unwritten", "{}", p);
   const nlohmann::json rec = euler::segment_json(seg);
   const std::string end = rec["end_utc"];
   store_.put_euler({start, end, rec, rec.value("residuals", nlohmann::json::object()), kSoftware, cfg_.hash(), time::now_utc(),
@@ -214,10 +225,11 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
   unit_done("euler_segment", start);
   pub_.publish(bus::EulerDone{start, end, seg.fit.usable});
   if (seg.fit.usable) {
-    spdlog::info("event=euler_done start={} usable=true alpha={:.7f} beta={:.7f} gamma={:.7f}", start, seg.fit.euler_deg[0],
-                 seg.fit.euler_deg[1], seg.fit.euler_deg[2]);
+    spdlog::info("event=euler_done start={} usable=true alpha={:.7f} beta={:.7f} gamma={:.7f} geometry={}", start,
+                 seg.fit.euler_deg[0], seg.fit.euler_deg[1], seg.fit.euler_deg[2], geometry_of(seg.geometry));
   } else {
-    spdlog::info("event=euler_done start={} usable=false reason=\"{}\"", start, seg.fit.reason);
+    spdlog::info("event=euler_done start={} usable=false reason=\"{}\" geometry={}", start, seg.fit.reason,
+                 geometry_of(seg.geometry));
   }
 }
 

@@ -20,7 +20,8 @@ void Products::work(const bus::Message* m) {
         const store::ProductRecord p = writer_.write(store_, due, &stop_requested());
         pub_.publish(bus::ProductDone{p.date, p.path, p.calibration_version});
         unit_done("product", p.date);
-        spdlog::info("event=product_done date={} rows={} version={}", p.date, p.rows, p.calibration_version);
+        spdlog::info("event=product_done date={} rows={} version={} geometry={}", p.date, p.rows, p.calibration_version,
+                     writer_.last_geometry());
       });
     } catch (const products::Cancelled&) {
       spdlog::info("event=product_cancelled date={}: stopping; the day is written after the restart", due.date);

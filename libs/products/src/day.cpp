@@ -12,6 +12,7 @@
 #include "fgmcal/cdf/writer.hpp"
 #include "fgmcal/core/frames.hpp"
 #include "fgmcal/core/rotation.hpp"
+#include "fgmcal/euler/day_geometry.hpp"
 #include "fgmcal/robust/huber.hpp"
 
 namespace fgmcal::products {
@@ -69,14 +70,34 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   for (std::size_t k = 0; k < in.segments.size(); ++k)
     r_euler_t[k] = rotation::dcm_from_euler323_deg(in.segments[k].euler_deg).transpose();
   const time::Mjd2000Of mjd2000_of(t_from, t_to);
+  // The geometry rows: with one time shift for the day, the day's (cached) rows, which the
+  // Euler estimation reads too; with a scalar curve, computed here at each row's time shift.
+  std::optional<euler::DayGeometry> geo;
+  if (!in.scalar.curve) {
+    euler::DayGeometry::Spec g;
+    g.data = &d;
+    g.i0 = i0;
+    g.i1 = i1;
+    g.t_from = t_from;
+    g.t_to = t_to;
+    g.time_shift_s = sp.time_shift_s;
+    g.model = in.model;
+    g.model_nmax = in.model_nmax;
+    g.node_spacing_s = in.model_node_spacing_s;
+    g.model_id = in.model_id;
+    g.file = in.geometry_file;
+    g.read_only = true;  // the Euler service writes it; a miss is computed here without the model field
+    geo.emplace(std::move(g));
+  }
   std::atomic<bool> cancelled{false};
   // Rows [r0, r1): each range has its own cursors and caches, so ranges run in parallel.
   auto rows = [&](std::size_t r0, std::size_t r1) {
     if (r0 >= r1) return;
-    frames::CrfToItrf c2t;
-    frames::SunDirection sun;
     const double t_first = d.fgm[i0 + r0].t;
-    std::size_t ia = dataset::lower_index(d.asc, t_first - 60.0), ig = dataset::lower_index(d.gps, t_first - 120.0);
+    std::optional<euler::DayGeometry::Cursor> rows_of_day;
+    std::optional<euler::RowComputer> rows_here;
+    if (geo) rows_of_day.emplace(*geo); else rows_here.emplace(d, t_first);
+    euler::GeometryRow here{};
     std::size_t ic = dataset::lower_index(d.cdsm, t_first - 10.0), ih = dataset::lower_index(d.hk, t_first - 3600.0);
     // Indices change on the scale of hours: looked up once per second of time.
     std::int64_t idx_second = INT64_MIN;
@@ -91,7 +112,6 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
       }
       const dataset::FgmSample& f = d.fgm[i0 + row];
       const auto whole = static_cast<std::int64_t>(std::floor(f.t));
-      const time::TaiTime tag = time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole));
       const double mjd = mjd2000_of(f.t);
       c.mjd2000[row] = mjd;
       c.epoch[row] = cdf::epoch_from_mjd2000(mjd);
@@ -144,42 +164,19 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
       }
       if (!covered) fb |= kEulerFromOtherSegment;
 
-      // Attitude: the sample at the tag, or slerp across the gap between its neighbours.
+      // Attitude and position at the time of validity: at a sample's tag, or interpolated
+      // (slerp; cubic Hermite with the GPS velocities) across a gap up to ICD §7.2's limits.
+      const euler::GeometryRow* gr = &here;
+      if (rows_of_day) gr = &rows_of_day->row(i0 + row); else rows_here->compute(i0 + row, spi.time_shift_s, here);
       std::optional<rotation::Quaternion> q;
-      while (ia + 1 < d.asc.size() && d.asc[ia + 1].t <= t + eps) ++ia;
-      if (!d.asc.empty() && d.asc[ia].t <= t + eps) {
-        const auto& a0 = d.asc[ia];
-        if (std::abs(a0.t - t) <= eps) {
-          q = rotation::Quaternion{a0.q[0], a0.q[1], a0.q[2], a0.q[3]};
-        } else if (ia + 1 < d.asc.size()) {
-          const auto& a1 = d.asc[ia + 1];
-          const double gap = a1.t - a0.t;
-          if (gap <= kAttitudeGapMaxS + eps) {
-            q = rotation::slerp({a0.q[0], a0.q[1], a0.q[2], a0.q[3]}, {a1.q[0], a1.q[1], a1.q[2], a1.q[3]}, (t - a0.t) / gap);
-            if (gap > kAttitudeGapInterpolatedS + eps) fb |= kAttitudeInterpolated;
-          }
-        }
+      if (gr->has_attitude() && gr->attitude_gap_s <= kAttitudeGapMaxS + eps) {
+        q = rotation::Quaternion{gr->q_crf_asc[0], gr->q_crf_asc[1], gr->q_crf_asc[2], gr->q_crf_asc[3]};
+        if (gr->attitude_gap_s > kAttitudeGapInterpolatedS + eps) fb |= kAttitudeInterpolated;
       }
-
-      // Position: the GPS sample at the tag, or cubic Hermite with the velocities.
       std::optional<Vec3> r;
-      while (ig + 1 < d.gps.size() && d.gps[ig + 1].t <= t + eps) ++ig;
-      if (!d.gps.empty() && d.gps[ig].t <= t + eps) {
-        const auto& g0 = d.gps[ig];
-        const Vec3 p0(g0.r_itrf_m[0], g0.r_itrf_m[1], g0.r_itrf_m[2]);
-        if (std::abs(g0.t - t) <= eps) {
-          r = p0;
-        } else if (ig + 1 < d.gps.size() && d.gps[ig + 1].t - g0.t <= kPositionGapMaxS + eps) {
-          const auto& g1 = d.gps[ig + 1];
-          const double h = g1.t - g0.t, u = (t - g0.t) / h, u2 = u * u, u3 = u2 * u;
-          const Vec3 p1(g1.r_itrf_m[0], g1.r_itrf_m[1], g1.r_itrf_m[2]);
-          const Vec3 v0(g0.v_itrf_m_s[0], g0.v_itrf_m_s[1], g0.v_itrf_m_s[2]);
-          const Vec3 v1(g1.v_itrf_m_s[0], g1.v_itrf_m_s[1], g1.v_itrf_m_s[2]);
-          r = (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * v0 + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * h * v1;
-        }
-      }
+      if (gr->has_position() && gr->position_gap_s <= kPositionGapMaxS + eps)
+        r = Vec3(gr->r_itrf_m[0], gr->r_itrf_m[1], gr->r_itrf_m[2]);
 
-      const time::TaiTime te = tag.plus_seconds(spi.time_shift_s);
       double mlt = NAN;
       if (r) {
         const frames::Spherical s = frames::spherical_from_cartesian(*r);
@@ -188,8 +185,8 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         if (lon > 180.0) lon -= 360.0;
         c.longitude_deg[row] = lon;
         c.radius_m[row] = s.r;
-        const Mat3 C = c2t(te);  // CRF → ITRF
-        mlt = frames::magnetic_local_time_h(*r, C * sun(te), in.dipole_axis);
+        const Mat3 C = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(gr->c2t);  // CRF → ITRF
+        mlt = frames::magnetic_local_time_h(*r, Vec3(gr->sun_itrf[0], gr->sun_itrf[1], gr->sun_itrf[2]), in.dipole_axis);
         if (q) {
           const Mat3 nec_crf = frames::dcm_nec_from_itrf(s) * C;
           const Vec3 bn = nec_crf * (rotation::dcm_from_quaternion(*q).transpose() * (*r_et * b));
@@ -266,6 +263,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
     rows(0, n);
   }
   if (cancelled) throw Cancelled{};
+  c.geometry = geo && geo->cached() ? "read" : "memory";
   // Spikes: |dF| beyond kSpikeSigmas robust standard deviations of the day's dF.
   std::vector<double> dfs;
   dfs.reserve(n);

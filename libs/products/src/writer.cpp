@@ -1,6 +1,8 @@
 // Which days need a product, and writing one (see writer.hpp).
 #include "fgmcal/products/writer.hpp"
 
+#include "fgmcal/euler/day_geometry.hpp"
+
 
 #include <cmath>
 #include <cstdio>
@@ -88,6 +90,7 @@ Writer::Writer(const config::Config& c)
       pre_(auxdata::Preflight::read(c.paths.preflight)),
       model_files_(geomag::resolve_models(c.euler.models, c.paths.models)) {
   model_ = geomag::FieldModel::load(model_files_);
+  model_id_ = euler::model_files_id(model_files_);
   // Absolute, so that a product is recognised as up to date however its folder was named.
   cfg_.paths.products = fs::absolute(c.paths.products).lexically_normal().string();
   fs::create_directories(cfg_.paths.products);
@@ -330,12 +333,18 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   in.euler_curve = d.euler_curve;
   in.selection = euler::Selection::preset(cfg_.euler.selection);
   in.cancel = cancel;
+  if (cfg_.euler.geometry_cache) in.geometry_file = cfg_.geometry_file(d.date);
+  in.model = &model_;
+  in.model_nmax = cfg_.euler.model_nmax;
+  in.model_node_spacing_s = euler::GeometryOptions{}.model_node_spacing_s;
+  in.model_id = model_id_;
   geomag::EvalOptions lenient;
   lenient.extrapolate = true;
   const auto g = model_.coefficients(geomag::Source::internal, m0, lenient);
   if (g.size() >= 3) in.dipole_axis = frames::dipole_axis(g[0], g[1], g[2]);
   const DayColumns cols = compute_day(in, t0, t1);
   last_counts_ = cols.counts;
+  last_geometry_ = cols.geometry;
 
   ProductMeta meta;
   meta.date = d.date;

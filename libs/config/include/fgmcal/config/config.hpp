@@ -57,6 +57,10 @@ struct Euler {
   double segment_days = 1.0;
   std::string selection = "night";  ///< paper, night or none
   std::string external = "dst";     ///< none or dst
+  /// A day's geometry (positions, attitude, Earth rotation, Sun, model field) kept beside the
+  /// archive (`<archive>/geometry/`, about 190 octets per FGM sample), computed once by the
+  /// Euler service and read by the products service (euler/day_geometry.hpp).
+  bool geometry_cache = true;
 };
 
 /// How the calibration is modelled in time: `daily` (one scalar fit per UTC day
@@ -120,6 +124,8 @@ struct Config {
   [[nodiscard]] Config resolved(const std::string& base) const;
   /// The archive file of a UTC day (YYYY-MM-DD): accepted packets of that day.
   [[nodiscard]] std::string archive_file(const std::string& date) const;
+  /// The day cache of a UTC day's geometry (Euler::geometry_cache).
+  [[nodiscard]] std::string geometry_file(const std::string& date) const;
   /// The selected samples of the Euler segment starting at `start_utc`, kept beside the
   /// archive for the spline refits (calibration.model = spline).
   [[nodiscard]] std::string euler_samples_file(const std::string& start_utc) const;

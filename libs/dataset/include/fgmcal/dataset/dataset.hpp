@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <optional>
 #include <span>
 #include <string>
@@ -54,6 +55,7 @@ struct Dataset {
   std::vector<HkSample> hk;
   telemetry::ReaderStats reader;
   std::size_t status_invalid = 0;  ///< samples of the kept series dropped for a clear status bit 0
+  std::uint64_t archive_octets = 0;  ///< load_archive: the octets of the files read (the geometry cache's key)
 
   /// Appends one packet's sample (valid status only).
   void add(const telemetry::Packet& p);

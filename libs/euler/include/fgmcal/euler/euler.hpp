@@ -17,6 +17,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <map>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -59,12 +60,22 @@ struct GeometryOptions {
   /// them (≤ 0.002 nT at degree 60 for 10 s; 0: exact at every sample).
   double model_node_spacing_s = 10.0;
   double min_spacing_s = 0.0;  ///< > 0: keep samples at least this far apart (decimation before selection)
+  /// The day cache (day_geometry.hpp): the file holding a UTC day's geometry rows, given the
+  /// date (YYYY-MM-DD). Used when the period is whole UTC days, one archive file each; unset
+  /// or empty: rows in memory only.
+  std::function<std::string(const std::string& date)> cache_file;
+  std::string model_id;  ///< SHA-256 of the model files (the cache's key)
 };
 
 struct GeometryStats {
   std::size_t fgm = 0, built = 0, no_scalar = 0, no_attitude = 0, no_position = 0, decimated = 0;
+  std::size_t cache_read = 0, cache_written = 0;  ///< days of the day cache read, and computed and written
+  std::vector<std::string> cache_problems;        ///< why a day's cache file could not be written
   GeometryStats& operator+=(const GeometryStats& o) {
     fgm += o.fgm;
+    cache_read += o.cache_read;
+    cache_written += o.cache_written;
+    cache_problems.insert(cache_problems.end(), o.cache_problems.begin(), o.cache_problems.end());
     built += o.built;
     no_scalar += o.no_scalar;
     no_attitude += o.no_attitude;

@@ -106,6 +106,14 @@ struct DayInputs {
   euler::Selection selection;
   euler::Vec3 dipole_axis = euler::Vec3::UnitZ();  ///< of the reference model (for MLT)
   const std::atomic<bool>* cancel = nullptr;       ///< looked at every 16 384 rows; raised: throws Cancelled
+  /// The day's geometry rows (euler/day_geometry.hpp): with one time shift for the day (no
+  /// scalar curve) they are read from this day cache file, which the Euler estimation
+  /// wrote, when it is given and its key matches; else they are computed here.
+  std::string geometry_file;
+  const geomag::FieldModel* model = nullptr;  ///< the Euler estimation's reference model (part of the key)
+  int model_nmax = 60;
+  double model_node_spacing_s = 10.0;
+  std::string model_id;                       ///< SHA-256 of the model files
 };
 
 struct DayColumns {
@@ -116,6 +124,8 @@ struct DayColumns {
   std::vector<std::size_t> segment;  ///< index into DayInputs::segments applied to each row
   double df_robust_sigma_nT = 0.0;   ///< of the day's dF (the spike threshold / kSpikeSigmas)
   std::map<std::string, std::size_t> counts;  ///< rows per flag name
+  /// The geometry: "read" from the day cache, or "memory" (computed here).
+  std::string geometry;
 };
 
 /// The product rows of the FGM samples in [t_from, t_to) (TAI seconds since 1958).

@@ -59,6 +59,8 @@ class Writer {
   [[nodiscard]] std::string path(const std::string& date, long version) const;
   /// Flag counts of the last day written (rows per flag name).
   [[nodiscard]] const std::map<std::string, std::size_t>& last_counts() const { return last_counts_; }
+  /// How the last day's geometry was had (DayColumns::geometry: read or memory).
+  [[nodiscard]] const std::string& last_geometry() const { return last_geometry_; }
 
  private:
   std::string file_sha256(const std::string& path);
@@ -67,10 +69,12 @@ class Writer {
   auxdata::Preflight pre_;
   geomag::FieldModel model_;
   std::vector<std::string> model_files_;
+  std::string model_id_;  ///< SHA-256 of the model files (the geometry cache's key)
   auxdata::GeomagneticIndices idx_;
   std::string index_signature_;
   std::map<std::string, std::pair<std::string, std::string>> hash_cache_;  // path → (size:mtime, sha256)
   std::map<std::string, std::size_t> last_counts_;
+  std::string last_geometry_;
 };
 
 }  // namespace fgmcal::products

@@ -1,0 +1,293 @@
+// A day's geometry, computed once and shared (see day_geometry.hpp).
+#include "fgmcal/euler/day_geometry.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cerrno>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <limits>
+#include <optional>
+
+#include "fgmcal/core/rotation.hpp"
+#include "fgmcal/core/sha256.hpp"
+#include "fgmcal/core/time.hpp"
+#include "fgmcal/euler/euler.hpp"
+
+namespace fgmcal::euler {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kEps = 1e-6;  // [s] a sample this close to the time is "at" it
+constexpr char kMagic[16] = {'F', 'G', 'M', 'C', 'A', 'L', '-', 'G', 'E', 'O', 'M', 'E', 'T', 'R', 'Y', '\n'};
+static_assert(sizeof(GeometryRow) == 24 * sizeof(double), "GeometryRow is 24 doubles, no padding");
+
+bool write_all(int fd, const void* p, std::size_t n, std::uint64_t at) {
+  const auto* c = static_cast<const char*>(p);
+  while (n > 0) {
+    const ssize_t w = ::pwrite(fd, c, n, static_cast<off_t>(at));
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0) return false;
+    c += w;
+    n -= static_cast<std::size_t>(w);
+    at += static_cast<std::uint64_t>(w);
+  }
+  return true;
+}
+
+bool read_all(int fd, void* p, std::size_t n, std::uint64_t at) {
+  auto* c = static_cast<char*>(p);
+  while (n > 0) {
+    const ssize_t r = ::pread(fd, c, n, static_cast<off_t>(at));
+    if (r < 0 && errno == EINTR) continue;
+    if (r <= 0) return false;
+    c += r;
+    n -= static_cast<std::size_t>(r);
+    at += static_cast<std::uint64_t>(r);
+  }
+  return true;
+}
+
+template <class S>
+void append_series(std::string& k, const char* name, const std::vector<S>& v) {
+  char b[160];
+  std::snprintf(b, sizeof b, ",\"%s\":[%zu,\"%a\",\"%a\"]", name, v.size(), v.empty() ? 0.0 : v.front().t,
+                v.empty() ? 0.0 : v.back().t);
+  k += b;
+}
+
+std::string make_key(const DayGeometry::Spec& s) {
+  const dataset::Dataset& d = *s.data;
+  char b[512];
+  std::snprintf(b, sizeof b,
+                "{\"layout\":%d,\"row_octets\":%zu,\"chunk_rows\":%zu,\"rows\":[%zu,\"%a\",\"%a\"],\"archive_octets\":%llu,"
+                "\"time_shift_s\":\"%a\",\"model_sha256\":\"%s\",\"model_nmax\":%d,\"node_spacing_s\":\"%a\","
+                "\"eop\":\"none: zero polar motion and UT1-UTC (ICD 1)\"",
+                kGeometryLayout, sizeof(GeometryRow), kGeometryChunkRows, s.i1 - s.i0, s.i1 > s.i0 ? d.fgm[s.i0].t : 0.0,
+                s.i1 > s.i0 ? d.fgm[s.i1 - 1].t : 0.0, static_cast<unsigned long long>(d.archive_octets), s.time_shift_s,
+                s.model ? s.model_id.c_str() : "none", s.model_nmax, s.node_spacing_s);
+  std::string k = b;
+  append_series(k, "asc", d.asc);
+  append_series(k, "gps", d.gps);
+  return k + "}";
+}
+
+std::atomic<unsigned> g_tmp_counter{0};
+
+}  // namespace
+
+RowComputer::RowComputer(const dataset::Dataset& d, double t_first)
+    : d_(d),
+      ia_(dataset::lower_index(d.asc, t_first - kGeometryLookbackS)),
+      ig_(dataset::lower_index(d.gps, t_first - kGeometryLookbackS)) {
+  if (ia_ >= d.asc.size() && !d.asc.empty()) ia_ = d.asc.size() - 1;
+  if (ig_ >= d.gps.size() && !d.gps.empty()) ig_ = d.gps.size() - 1;
+}
+
+void RowComputer::compute(std::size_t i, double time_shift_s, GeometryRow& out) {
+  const dataset::FgmSample& f = d_.fgm[i];
+  const double t = f.t + time_shift_s;  // the FGM samples the field δ after its tag
+  const auto whole = static_cast<std::int64_t>(std::floor(f.t));
+  const time::TaiTime te = time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole)).plus_seconds(time_shift_s);
+
+  // Attitude: the sample at the time, or slerp between its neighbours.
+  const auto& asc = d_.asc;
+  for (double& v : out.q_crf_asc) v = kNaN;
+  out.attitude_gap_s = kNaN;
+  while (ia_ + 1 < asc.size() && asc[ia_ + 1].t <= t + kEps) ++ia_;
+  if (!asc.empty() && asc[ia_].t <= t + kEps) {
+    const auto& a0 = asc[ia_];
+    rotation::Quaternion q{a0.q[0], a0.q[1], a0.q[2], a0.q[3]};
+    bool have = true;
+    if (std::abs(a0.t - t) <= kEps) {
+      out.attitude_gap_s = 0.0;
+    } else if (ia_ + 1 < asc.size()) {
+      const auto& a1 = asc[ia_ + 1];
+      out.attitude_gap_s = a1.t - a0.t;
+      q = rotation::slerp(q, {a1.q[0], a1.q[1], a1.q[2], a1.q[3]}, (t - a0.t) / (a1.t - a0.t));
+    } else {
+      have = false;
+    }
+    if (have) {
+      out.q_crf_asc[0] = q.q0;
+      out.q_crf_asc[1] = q.q1;
+      out.q_crf_asc[2] = q.q2;
+      out.q_crf_asc[3] = q.q3;
+    }
+  }
+
+  // Position: the GPS sample at the time, or cubic Hermite with the velocities.
+  const auto& gps = d_.gps;
+  for (double& v : out.r_itrf_m) v = kNaN;
+  out.position_gap_s = kNaN;
+  while (ig_ + 1 < gps.size() && gps[ig_ + 1].t <= t + kEps) ++ig_;
+  if (!gps.empty() && gps[ig_].t <= t + kEps) {
+    const auto& g0 = gps[ig_];
+    const Vec3 p0(g0.r_itrf_m[0], g0.r_itrf_m[1], g0.r_itrf_m[2]);
+    std::optional<Vec3> r;
+    if (std::abs(g0.t - t) <= kEps) {
+      r = p0;
+      out.position_gap_s = 0.0;
+    } else if (ig_ + 1 < gps.size()) {
+      const auto& g1 = gps[ig_ + 1];
+      const double h = g1.t - g0.t, u = (t - g0.t) / h, u2 = u * u, u3 = u2 * u;
+      const Vec3 p1(g1.r_itrf_m[0], g1.r_itrf_m[1], g1.r_itrf_m[2]);
+      const Vec3 v0(g0.v_itrf_m_s[0], g0.v_itrf_m_s[1], g0.v_itrf_m_s[2]);
+      const Vec3 v1(g1.v_itrf_m_s[0], g1.v_itrf_m_s[1], g1.v_itrf_m_s[2]);
+      r = (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * v0 + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * h * v1;
+      out.position_gap_s = h;
+    }
+    if (r)
+      for (int k = 0; k < 3; ++k) out.r_itrf_m[k] = (*r)[k];
+  }
+
+  // Earth rotation and the Sun at the time of validity.
+  const Mat3 C = c2t_(te);
+  for (int a = 0; a < 3; ++a)
+    for (int b = 0; b < 3; ++b) out.c2t[3 * a + b] = C(a, b);
+  const Vec3 s = C * sun_(te);
+  for (int k = 0; k < 3; ++k) out.sun_itrf[k] = s[k];
+  for (double& v : out.b_model_itrf) v = kNaN;
+}
+
+DayGeometry::DayGeometry(Spec s) : s_(std::move(s)) {
+  const std::size_t n = s_.i1 > s_.i0 ? s_.i1 - s_.i0 : 0;
+  n_chunks_ = (n + kGeometryChunkRows - 1) / kGeometryChunkRows;
+  if (s_.file.empty() || n == 0) return;
+  key_ = make_key(s_);
+  header_octets_ = (sizeof kMagic + 8 + key_.size() + 63) / 64 * 64;
+  const std::uint64_t expected = header_octets_ + static_cast<std::uint64_t>(n) * sizeof(GeometryRow);
+  // A file whose size and key match: the rows are read from it.
+  if (const int fd = ::open(s_.file.c_str(), O_RDONLY | O_CLOEXEC); fd >= 0) {
+    struct stat st{};
+    std::string head(header_octets_, '\0');
+    std::uint64_t len = 0;
+    const bool ok = ::fstat(fd, &st) == 0 && static_cast<std::uint64_t>(st.st_size) == expected &&
+                    read_all(fd, head.data(), head.size(), 0) && std::memcmp(head.data(), kMagic, sizeof kMagic) == 0 &&
+                    (std::memcpy(&len, head.data() + sizeof kMagic, 8), len == key_.size()) &&
+                    head.compare(sizeof kMagic + 8, key_.size(), key_) == 0;
+    if (ok) {
+      fd_ = fd;
+      cached_ = true;
+      return;
+    }
+    ::close(fd);
+  }
+  if (s_.read_only) return;
+  // Else written as the rows are computed, into a temporary file renamed by commit().
+  std::error_code ec;
+  std::filesystem::create_directories(std::filesystem::path(s_.file).parent_path(), ec);
+  tmp_ = s_.file + ".tmp." + std::to_string(::getpid()) + "." + std::to_string(g_tmp_counter++);
+  fd_ = ::open(tmp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
+  if (fd_ < 0) {
+    write_failed_ = true;
+    tmp_.clear();
+    return;
+  }
+  written_.assign(n_chunks_, false);
+}
+
+DayGeometry::~DayGeometry() {
+  if (fd_ >= 0) ::close(fd_);
+  if (!tmp_.empty()) ::unlink(tmp_.c_str());  // not committed: no partial file is left
+}
+
+void DayGeometry::compute_chunk(std::size_t k, std::vector<GeometryRow>& out) const {
+  const dataset::Dataset& d = *s_.data;
+  const std::size_t a = s_.i0 + k * kGeometryChunkRows, b = std::min(s_.i1, a + kGeometryChunkRows);
+  out.resize(b - a);
+  RowComputer rc(d, d.fgm[a].t + s_.time_shift_s);
+  for (std::size_t i = a; i < b; ++i) rc.compute(i, s_.time_shift_s, out[i - a]);
+  if (!s_.model || s_.read_only) return;
+  // The model field along the chunk's track (at the tag's time; exact at nodes, cubic between).
+  std::vector<geomag::FieldPoint> pts;
+  std::vector<double> ts;
+  std::vector<std::size_t> at;
+  pts.reserve(out.size());
+  ts.reserve(out.size());
+  at.reserve(out.size());
+  const time::Mjd2000Of mjd2000_of(s_.t_from, s_.t_to);
+  for (std::size_t j = 0; j < out.size(); ++j) {
+    if (!out[j].has_position()) continue;
+    const frames::Spherical sp = frames::spherical_from_cartesian(Vec3(out[j].r_itrf_m[0], out[j].r_itrf_m[1], out[j].r_itrf_m[2]));
+    pts.push_back({mjd2000_of(d.fgm[a + j].t), sp.r / 1000.0, sp.theta, sp.phi});
+    ts.push_back(d.fgm[a + j].t);
+    at.push_back(j);
+  }
+  if (pts.empty()) return;
+  std::vector<std::array<double, 3>> bm(pts.size());
+  geomag::EvalOptions eo;
+  eo.nmax = s_.model_nmax;
+  s_.model->evaluate_along_track(pts, ts, bm, s_.node_spacing_s, eo);  // Earth-fixed Cartesian: the ITRF's axes
+  for (std::size_t m = 0; m < at.size(); ++m)
+    for (int c = 0; c < 3; ++c) out[at[m]].b_model_itrf[c] = bm[m][c];
+}
+
+void DayGeometry::chunk(std::size_t k, std::vector<GeometryRow>& out) {
+  const std::size_t a = k * kGeometryChunkRows, b = std::min(s_.i1 - s_.i0, a + kGeometryChunkRows);
+  if (cached_) {
+    out.resize(b - a);
+    if (read_all(fd_, out.data(), out.size() * sizeof(GeometryRow), header_octets_ + a * sizeof(GeometryRow))) return;
+    // A file cut or damaged since it was opened: computed instead.
+  }
+  compute_chunk(k, out);
+  if (cached_ || write_failed_ || fd_ < 0) return;
+  std::lock_guard lock(mutex_);
+  if (written_[k] || write_failed_) return;
+  if (write_all(fd_, out.data(), out.size() * sizeof(GeometryRow), header_octets_ + a * sizeof(GeometryRow)))
+    written_[k] = true;
+  else
+    write_failed_ = true;
+}
+
+const GeometryRow& DayGeometry::Cursor::row(std::size_t i) {
+  const std::size_t k = (i - g_->s_.i0) / kGeometryChunkRows;
+  if (k != chunk_) {
+    g_->chunk(k, rows_);
+    chunk_ = k;
+  }
+  return rows_[i - g_->s_.i0 - k * kGeometryChunkRows];
+}
+
+std::string DayGeometry::commit() {
+  if (cached_ || s_.file.empty() || s_.read_only || n_chunks_ == 0) return "";
+  if (write_failed_ || fd_ < 0) return "cannot write " + (tmp_.empty() ? s_.file : tmp_) + ": " + std::strerror(errno);
+  std::vector<GeometryRow> rows;
+  for (std::size_t k = 0; k < n_chunks_; ++k) {
+    bool done = false;
+    {
+      std::lock_guard lock(mutex_);
+      done = written_[k];
+    }
+    if (!done) chunk(k, rows);
+  }
+  std::string head(header_octets_, '\0');
+  std::memcpy(head.data(), kMagic, sizeof kMagic);
+  const std::uint64_t len = key_.size();
+  std::memcpy(head.data() + sizeof kMagic, &len, 8);
+  std::memcpy(head.data() + sizeof kMagic + 8, key_.data(), key_.size());
+  std::string why;
+  if (write_failed_ || !write_all(fd_, head.data(), head.size(), 0)) why = "cannot write " + tmp_ + ": " + std::strerror(errno);
+  if (::close(fd_) != 0 && why.empty()) why = "cannot close " + tmp_ + ": " + std::strerror(errno);
+  fd_ = -1;
+  if (why.empty() && std::rename(tmp_.c_str(), s_.file.c_str()) != 0)
+    why = "cannot rename " + tmp_ + " to " + s_.file + ": " + std::strerror(errno);
+  if (why.empty()) tmp_.clear();  // in place: nothing to remove
+  return why;
+}
+
+std::string model_files_id(const std::vector<std::string>& paths) {
+  sha256::Hasher h;
+  for (const auto& p : paths) {
+    const std::string d = sha256::of_file(p);
+    h.update(d.data(), d.size());
+  }
+  return h.hex();
+}
+
+}  // namespace fgmcal::euler
