@@ -53,10 +53,12 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     cur.reset();
     geo.reset();
   };
+  bool have_prev = false;  // the previous built sample (for the equator crossings)
+  double prev_z = 0.0, prev_t = 0.0;
   for (std::size_t i = first; i < d.fgm.size() && d.fgm[i].t < t_to; ++i) {
     const dataset::FgmSample& f = d.fgm[i];
     ++st.fgm;
-    if (o.min_spacing_s > 0.0 && !out.empty() && f.t < out.back().t + o.min_spacing_s - 1e-6) {
+    if (o.min_spacing_s > 0.0 && have_prev && f.t < prev_t + o.min_spacing_s - 1e-6) {  // from the last sample built
       ++st.decimated;
       continue;
     }
@@ -128,6 +130,20 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     s.dst = idx.dst(mjd);
     s.ddst_dt = idx.ddst_dt(mjd);
     s.imf_by = idx.imf_by(mjd);
+    if (have_prev && prev_z < 0.0 && r.z() >= 0.0 && f.t - prev_t < 120.0) st.ascending.push_back({f.t, s.lt_h, s.mlt_h});
+    have_prev = true;
+    prev_z = r.z();
+    prev_t = f.t;
+    ++st.built;
+    if (o.keep_selected) {
+      s.flags = selection_flags(*o.keep_selected, s.kp, s.dst, s.ddst_dt, s.imf_by, s.mlt_h, s.mlat_deg, s.sza_deg);
+      if (s.flags != 0) {
+        ++st.unselected;
+        for (Criterion c : {kKp, kDst, kDstRate, kImfBy, kMlt, kIndexMissing, kLatitude, kSza})
+          if (s.flags & c) ++st.unselected_by[criterion_name(c)];
+        continue;
+      }
+    }
     while (iv < d.vfm.size() && d.vfm[iv].t < f.t - 1e-6) ++iv;
     if (iv < d.vfm.size() && std::abs(d.vfm[iv].t - f.t) < 1e-6) {
       s.b_vfm = Vec3(d.vfm[iv].b_vfm_nT[0], d.vfm[iv].b_vfm_nT[1], d.vfm[iv].b_vfm_nT[2]);
@@ -135,7 +151,6 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     out.push_back(std::move(s));
   }
   close_day();
-  st.built = out.size();
   return out;
 }
 

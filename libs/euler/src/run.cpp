@@ -25,9 +25,14 @@ SegmentResult segment(const dataset::Dataset& d, dataset::Dataset* release, cons
   seg.end_mjd2000 = b;
   const double t0 = time::TaiTime::from_mjd2000_utc(a).seconds_since_1958();
   const double t1 = time::TaiTime::from_mjd2000_utc(b).seconds_since_1958();
-  auto samples = build_samples(d, scalar, pre, model, idx, t0, t1, o.geometry, seg.geometry);
+  // Only the selected samples are kept (the fit and the residuals use no others); the
+  // selection's counts and the equator crossings come with the geometry's statistics.
+  GeometryOptions go = o.geometry;
+  go.keep_selected = &o.selection;
+  auto samples = build_samples(d, scalar, pre, model, idx, t0, t1, go, seg.geometry);
   if (release) *release = dataset::Dataset{};
-  const auto c = apply_selection(samples, o.selection);
+  auto c = apply_selection(samples, o.selection);
+  for (const auto& [k, v] : seg.geometry.unselected_by) c[k] += v;
   if (counts)
     for (const auto& [k, v] : c) (*counts)[k] += v;
   if (o.on_samples) o.on_samples(a, samples);
@@ -35,14 +40,14 @@ SegmentResult segment(const dataset::Dataset& d, dataset::Dataset* release, cons
   if (!seg.fit.usable) {
     // Say where the data went: the geometry that could not be built, or the criterion that removed most.
     const auto& g = seg.geometry;
-    if (samples.empty()) {
+    if (g.built == 0) {
       seg.fit.reason += "; of " + std::to_string(g.fgm) + " FGM samples none had geometry (no scalar calibration " +
                         std::to_string(g.no_scalar) + ", no attitude " + std::to_string(g.no_attitude) + ", no position " +
                         std::to_string(g.no_position) + ")";
     } else {
       const auto most = std::max_element(c.begin(), c.end(), [](const auto& x, const auto& y) { return x.second < y.second; });
       if (most != c.end() && most->second > 0) {
-        seg.fit.reason += "; of " + std::to_string(samples.size()) + " samples, " + std::to_string(most->second) +
+        seg.fit.reason += "; of " + std::to_string(g.built) + " samples, " + std::to_string(most->second) +
                           " removed by the " + most->first + " criterion";
       }
     }
@@ -50,12 +55,11 @@ SegmentResult segment(const dataset::Dataset& d, dataset::Dataset* release, cons
   // Local time of the ascending node: the northward equator crossing nearest the middle.
   const double mid = 0.5 * (t0 + t1);
   double best = 1e300;
-  for (std::size_t i = 1; i < samples.size(); ++i) {
-    if (samples[i - 1].r_itrf_m.z() < 0.0 && samples[i].r_itrf_m.z() >= 0.0 && samples[i].t - samples[i - 1].t < 120.0 &&
-        std::abs(samples[i].t - mid) < best) {
-      best = std::abs(samples[i].t - mid);
-      seg.ascending_node_lt_h = samples[i].lt_h;
-      seg.ascending_node_mlt_h = samples[i].mlt_h;
+  for (const auto& x : seg.geometry.ascending) {
+    if (std::abs(x.t - mid) < best) {
+      best = std::abs(x.t - mid);
+      seg.ascending_node_lt_h = x.lt_h;
+      seg.ascending_node_mlt_h = x.mlt_h;
     }
   }
   if (seg.fit.usable) {

@@ -38,7 +38,7 @@
 namespace fgmcal::euler {
 
 inline constexpr int kGeometryLayout = 1;
-inline constexpr std::size_t kGeometryChunkRows = 16384;
+inline constexpr std::size_t kGeometryChunkRows = 4096;
 /// Attitude and position neighbours are looked for this far before a chunk's first row [s]
 /// (beyond any reader's gap limit, so a chunk's rows equal those of a whole-day pass).
 inline constexpr double kGeometryLookbackS = 600.0;

@@ -52,6 +52,8 @@ struct VectorSample {
 /// Scalar calibration in force per UTC day (see calib::parameters_by_day).
 using ScalarByDay = calib::ParametersByDay;
 
+struct Selection;
+
 struct GeometryOptions {
   double max_attitude_gap_s = 0.0;  ///< 0: 1.5 × the ASC cadence
   double max_position_gap_s = 0.0;  ///< 0: 1.5 × the GPS cadence
@@ -65,14 +67,30 @@ struct GeometryOptions {
   /// or empty: rows in memory only.
   std::function<std::string(const std::string& date)> cache_file;
   std::string model_id;  ///< SHA-256 of the model files (the cache's key)
+  /// Set: only the samples this selection keeps are returned (their flags 0); the others are
+  /// counted per criterion in GeometryStats::unselected (a segment's fit needs no more, and
+  /// a day's samples take a fifth of the memory with the night selection).
+  const Selection* keep_selected = nullptr;
 };
 
 struct GeometryStats {
   std::size_t fgm = 0, built = 0, no_scalar = 0, no_attitude = 0, no_position = 0, decimated = 0;
   std::size_t cache_read = 0, cache_written = 0;  ///< days of the day cache read, and computed and written
   std::vector<std::string> cache_problems;        ///< why a day's cache file could not be written
+  /// GeometryOptions::keep_selected: samples built but not kept, in all and per criterion.
+  std::size_t unselected = 0;
+  std::map<std::string, std::size_t> unselected_by;
+  /// Northward equator crossings between consecutive built samples (< 120 s apart): time of
+  /// the second sample, its local time and magnetic local time.
+  struct Crossing {
+    double t, lt_h, mlt_h;
+  };
+  std::vector<Crossing> ascending;
   GeometryStats& operator+=(const GeometryStats& o) {
     fgm += o.fgm;
+    unselected += o.unselected;
+    for (const auto& [k, v] : o.unselected_by) unselected_by[k] += v;
+    ascending.insert(ascending.end(), o.ascending.begin(), o.ascending.end());
     cache_read += o.cache_read;
     cache_written += o.cache_written;
     cache_problems.insert(cache_problems.end(), o.cache_problems.begin(), o.cache_problems.end());
