@@ -331,16 +331,31 @@ TEST(ProductDay, TheDayGeometryCacheGivesTheSameRowsAndFollowsItsKey) {
     EXPECT_LT(rms, 0.03);
   }
 
-  // The product reads the rows the Euler estimation wrote: the same columns as without them.
+  // The product reads the rows the Euler estimation wrote: the same columns as without them,
+  // and with them it needs no attitude or position series (what the products service skips).
   products::DayInputs in = inputs(d, true, d.t0 + 86400.0);
   const auto c_mem = products::compute_day(in, d.t0, d.t0 + 86400.0);
   EXPECT_EQ(c_mem.geometry, "memory");
   in.geometry_file = file;
   in.model = &model;
   in.model_id = model_id;
+  in.geometry = products::open_geometry(in, d.t0, d.t0 + 86400.0);
+  ASSERT_TRUE(in.geometry);
   const auto c_read = products::compute_day(in, d.t0, d.t0 + 86400.0);
   EXPECT_EQ(c_read.geometry, "read");
   EXPECT_TRUE(same_columns(c_mem, c_read));
+  dataset::Dataset bare = d.data;
+  bare.asc.clear();
+  bare.gps.clear();
+  bare.vfm.clear();
+  in.data = &bare;
+  in.geometry = products::open_geometry(in, d.t0, d.t0 + 86400.0);
+  ASSERT_TRUE(in.geometry);
+  EXPECT_TRUE(same_columns(c_mem, products::compute_day(in, d.t0, d.t0 + 86400.0)));
+  // Rows of another time shift are refused, not applied.
+  in.scalar.parameters.time_shift_s += 0.001;
+  EXPECT_THROW(products::compute_day(in, d.t0, d.t0 + 86400.0), std::invalid_argument);
+  EXPECT_FALSE(products::open_geometry(in, d.t0, d.t0 + 86400.0));
 
   // Anything of the key changed: a miss, never the old rows.
   const euler::DayGeometry::Spec base = [&] {
@@ -368,12 +383,12 @@ TEST(ProductDay, TheDayGeometryCacheGivesTheSameRowsAndFollowsItsKey) {
   EXPECT_FALSE(changed([](auto& g) { g.model_nmax = 59; }));
   EXPECT_FALSE(changed([](auto& g) { g.node_spacing_s = 5.0; }));
   EXPECT_FALSE(changed([](auto& g) { g.i1 -= 1; }));                       // another set of samples
-  dataset::Dataset fewer = d.data;
-  fewer.asc.pop_back();
-  EXPECT_FALSE(changed([&](auto& g) { g.data = &fewer; }));                // the star-tracker series changed
   dataset::Dataset longer = d.data;
   longer.archive_octets += 132;
   EXPECT_FALSE(changed([&](auto& g) { g.data = &longer; }));               // the archive file grew
+  dataset::Dataset touched = d.data;
+  touched.archive_mtime_ns += 1;
+  EXPECT_FALSE(changed([&](auto& g) { g.data = &touched; }));              // or was written again
   // A cut file is a miss too; the Euler estimation then writes it whole again.
   fs::resize_file(file, fs::file_size(file) - 1);
   EXPECT_FALSE(euler::DayGeometry(base).cached());

@@ -8,6 +8,8 @@
 #include <stdexcept>
 #include <filesystem>
 
+#include <sys/stat.h>
+
 #include "fgmcal/core/memory.hpp"
 
 namespace fgmcal::dataset {
@@ -112,6 +114,10 @@ Dataset load_archive(const std::vector<std::string>& files, const LoadOptions& o
   std::vector<std::uint8_t> buf;
   telemetry::Packet p;
   for (const auto& path : files) {
+    struct stat st{};
+    if (::stat(path.c_str(), &st) == 0)
+      d.archive_mtime_ns = std::max<std::int64_t>(d.archive_mtime_ns, static_cast<std::int64_t>(st.st_mtim.tv_sec) * 1000000000 +
+                                                                          st.st_mtim.tv_nsec);
     std::FILE* f = std::fopen(path.c_str(), "rb");
     if (!f) throw std::runtime_error(path + ": cannot open the archive file");
     std::uint64_t base = 0;  // file offset of buf[0]

@@ -53,28 +53,19 @@ bool read_all(int fd, void* p, std::size_t n, std::uint64_t at) {
   return true;
 }
 
-template <class S>
-void append_series(std::string& k, const char* name, const std::vector<S>& v) {
-  char b[160];
-  std::snprintf(b, sizeof b, ",\"%s\":[%zu,\"%a\",\"%a\"]", name, v.size(), v.empty() ? 0.0 : v.front().t,
-                v.empty() ? 0.0 : v.back().t);
-  k += b;
-}
-
 std::string make_key(const DayGeometry::Spec& s) {
   const dataset::Dataset& d = *s.data;
   char b[512];
   std::snprintf(b, sizeof b,
                 "{\"layout\":%d,\"row_octets\":%zu,\"chunk_rows\":%zu,\"rows\":[%zu,\"%a\",\"%a\"],\"archive_octets\":%llu,"
+                "\"archive_mtime_ns\":%lld,"
                 "\"time_shift_s\":\"%a\",\"model_sha256\":\"%s\",\"model_nmax\":%d,\"node_spacing_s\":\"%a\","
                 "\"eop\":\"none: zero polar motion and UT1-UTC (ICD 1)\"",
                 kGeometryLayout, sizeof(GeometryRow), kGeometryChunkRows, s.i1 - s.i0, s.i1 > s.i0 ? d.fgm[s.i0].t : 0.0,
-                s.i1 > s.i0 ? d.fgm[s.i1 - 1].t : 0.0, static_cast<unsigned long long>(d.archive_octets), s.time_shift_s,
+                s.i1 > s.i0 ? d.fgm[s.i1 - 1].t : 0.0, static_cast<unsigned long long>(d.archive_octets),
+                static_cast<long long>(d.archive_mtime_ns), s.time_shift_s,
                 s.model ? s.model_id.c_str() : "none", s.model_nmax, s.node_spacing_s);
-  std::string k = b;
-  append_series(k, "asc", d.asc);
-  append_series(k, "gps", d.gps);
-  return k + "}";
+  return std::string(b) + "}";
 }
 
 std::atomic<unsigned> g_tmp_counter{0};

@@ -41,13 +41,48 @@ std::size_t segment_at(const std::vector<AppliedSegment>& segs, double t, bool& 
   return best;
 }
 
+// The time shift of every row of the day, when it is one: the day's fit, or a curve (and the
+// curve blended from) without a time-shift parameter (δ then 0 throughout).
+std::optional<double> constant_time_shift(const AppliedScalar& s) {
+  if (!s.curve) return s.parameters.time_shift_s;
+  if (s.curve->options.time_shift || (s.curve_before && s.curve_before->options.time_shift)) return std::nullopt;
+  return calib::ScalarParameters{}.time_shift_s;
+}
+
 }  // namespace
+
+std::shared_ptr<euler::DayGeometry> open_geometry(const DayInputs& in, double t_from, double t_to) {
+  const std::optional<double> shift = constant_time_shift(in.scalar);
+  if (in.geometry_file.empty() || !shift || !in.data) return nullptr;
+  const dataset::Dataset& d = *in.data;
+  euler::DayGeometry::Spec g;
+  g.data = &d;
+  g.i0 = dataset::lower_index(d.fgm, t_from);
+  g.i1 = dataset::lower_index(d.fgm, t_to);
+  g.t_from = t_from;
+  g.t_to = t_to;
+  g.time_shift_s = *shift;
+  g.model = in.model;
+  g.model_nmax = in.model_nmax;
+  g.node_spacing_s = in.model_node_spacing_s;
+  g.model_id = in.model_id;
+  g.file = in.geometry_file;
+  g.read_only = true;  // the Euler service writes it
+  auto geo = std::make_shared<euler::DayGeometry>(std::move(g));
+  return geo->cached() ? geo : nullptr;
+}
 
 DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   const dataset::Dataset& d = *in.data;
   const calib::ScalarParameters& sp = in.scalar.parameters;
   if (in.segments.empty()) throw std::invalid_argument("compute_day: no usable Euler segment to apply");
   const std::size_t i0 = dataset::lower_index(d.fgm, t_from), i1 = dataset::lower_index(d.fgm, t_to);
+  if (in.geometry) {
+    const auto& g = in.geometry->spec();
+    const std::optional<double> shift = constant_time_shift(in.scalar);
+    if (g.data != in.data || g.i0 != i0 || g.i1 != i1 || !shift || g.time_shift_s != *shift)
+      throw std::invalid_argument("compute_day: the geometry rows given are not those of this day and time shift");
+  }
   DayColumns c;
   c.n = i1 - i0;
   const std::size_t n = c.n;
@@ -70,33 +105,15 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   for (std::size_t k = 0; k < in.segments.size(); ++k)
     r_euler_t[k] = rotation::dcm_from_euler323_deg(in.segments[k].euler_deg).transpose();
   const time::Mjd2000Of mjd2000_of(t_from, t_to);
-  // The geometry rows: with one time shift for the day, the day's (cached) rows, which the
-  // Euler estimation reads too; with a scalar curve, computed here at each row's time shift.
-  std::optional<euler::DayGeometry> geo;
-  if (!in.scalar.curve) {
-    euler::DayGeometry::Spec g;
-    g.data = &d;
-    g.i0 = i0;
-    g.i1 = i1;
-    g.t_from = t_from;
-    g.t_to = t_to;
-    g.time_shift_s = sp.time_shift_s;
-    g.model = in.model;
-    g.model_nmax = in.model_nmax;
-    g.node_spacing_s = in.model_node_spacing_s;
-    g.model_id = in.model_id;
-    g.file = in.geometry_file;
-    g.read_only = true;  // the Euler service writes it; a miss is computed here without the model field
-    geo.emplace(std::move(g));
-  }
   std::atomic<bool> cancelled{false};
   // Rows [r0, r1): each range has its own cursors and caches, so ranges run in parallel.
   auto rows = [&](std::size_t r0, std::size_t r1) {
     if (r0 >= r1) return;
     const double t_first = d.fgm[i0 + r0].t;
+    // The geometry: the day cache's rows (the Euler estimation's), or computed here.
     std::optional<euler::DayGeometry::Cursor> rows_of_day;
     std::optional<euler::RowComputer> rows_here;
-    if (geo) rows_of_day.emplace(*geo); else rows_here.emplace(d, t_first);
+    if (in.geometry) rows_of_day.emplace(*in.geometry); else rows_here.emplace(d, t_first);
     euler::GeometryRow here{};
     std::size_t ic = dataset::lower_index(d.cdsm, t_first - 10.0), ih = dataset::lower_index(d.hk, t_first - 3600.0);
     // Indices change on the scale of hours: looked up once per second of time.
@@ -263,7 +280,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
     rows(0, n);
   }
   if (cancelled) throw Cancelled{};
-  c.geometry = geo && geo->cached() ? "read" : "memory";
+  c.geometry = in.geometry ? "read" : "memory";
   // Spikes: |dF| beyond kSpikeSigmas robust standard deviations of the day's dF.
   std::vector<double> dfs;
   dfs.reserve(n);

@@ -323,7 +323,13 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   dataset::LoadOptions lo;
   lo.from_mjd2000 = m0 - 1.0 / 1440.0;  // a minute either side: attitude and CDSM neighbours at midnight
   lo.to_mjd2000 = m0 + 1.0 + 1.0 / 1440.0;
-  const dataset::Dataset data = dataset::load_archive({cfg_.archive_file(d.date)}, lo);
+  // The VFM is not in the product. With the day's geometry in the cache the attitude and
+  // position series are not needed either: read without them first, and again with them on a miss.
+  const std::string geometry_file = cfg_.euler.geometry_cache ? cfg_.geometry_file(d.date) : "";
+  std::error_code fe;
+  const bool try_cache = !geometry_file.empty() && fs::exists(geometry_file, fe);
+  lo.keep = try_cache ? dataset::Series{true, true, false, false, false, true} : dataset::Series{true, true, true, true, false, true};
+  dataset::Dataset data = dataset::load_archive({cfg_.archive_file(d.date)}, lo);
   DayInputs in;
   in.data = &data;
   in.preflight = &pre_;
@@ -333,11 +339,18 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   in.euler_curve = d.euler_curve;
   in.selection = euler::Selection::preset(cfg_.euler.selection);
   in.cancel = cancel;
-  if (cfg_.euler.geometry_cache) in.geometry_file = cfg_.geometry_file(d.date);
+  in.geometry_file = geometry_file;
   in.model = &model_;
   in.model_nmax = cfg_.euler.model_nmax;
   in.model_node_spacing_s = euler::GeometryOptions{}.model_node_spacing_s;
   in.model_id = model_id_;
+  if (try_cache) {
+    in.geometry = open_geometry(in, t0, t1);
+    if (!in.geometry) {
+      lo.keep = dataset::Series{true, true, true, true, false, true};
+      data = dataset::load_archive({cfg_.archive_file(d.date)}, lo);
+    }
+  }
   geomag::EvalOptions lenient;
   lenient.extrapolate = true;
   const auto g = model_.coefficients(geomag::Source::internal, m0, lenient);

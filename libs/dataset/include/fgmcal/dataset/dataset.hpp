@@ -55,7 +55,11 @@ struct Dataset {
   std::vector<HkSample> hk;
   telemetry::ReaderStats reader;
   std::size_t status_invalid = 0;  ///< samples of the kept series dropped for a clear status bit 0
-  std::uint64_t archive_octets = 0;  ///< load_archive: the octets of the files read (the geometry cache's key)
+  /// load_archive: the octets of the files read, and the newest modification time of those files
+  /// taken before they were read [ns since 1970] (an append-only archive file named by both: the
+  /// geometry cache's key).
+  std::uint64_t archive_octets = 0;
+  std::int64_t archive_mtime_ns = 0;
 
   /// Appends one packet's sample (valid status only).
   void add(const telemetry::Packet& p);

@@ -6,19 +6,23 @@
 //
 // Rows come in chunks of kGeometryChunkRows, computed when first asked for
 // (each chunk from the dataset alone: its result does not depend on which
-// rows were asked before). With a cache file (the pipeline's
-// `<archive>/geometry/MSS1A_GEO_<date>.bin`), a chunk is read from the file
-// when the file's key matches, else computed and written; commit() writes
-// the chunks nobody asked for, then the header, then renames the file into
-// place, so a reader sees a whole file or none.
+// rows were asked before). The Euler service writes the cache file
+// (`<archive>/geometry/MSS1A_GEO_<date>.bin`) as it computes the chunks;
+// commit() writes the chunks nobody asked for, then the header, and renames
+// the file into place, so a reader sees a whole file or none. The products
+// service opens it and reads the rows; on a miss it computes them itself.
+// A reader holds the file open: a file replaced meanwhile does not change
+// the rows it reads.
 //
 // The key is the file's header and names everything the rows depend on: the
-// layout version, the day's archive octets and its FGM, ASC and GPS samples
-// (counts and first and last times), δ (bit for bit), the model files'
-// SHA-256, the model degree, the node spacing of the along-track model and
-// the Earth-orientation parameters in use (none: zero polar motion and
-// UT1 − UTC, ICD §1). Any change of these makes the file a miss, computed
-// again and replaced. The cache is derived data: deleting it loses nothing.
+// layout version, the day's FGM samples (count, first and last time), the
+// archive file they were read from (its octets, and its modification time
+// taken before the read: the archive is append-only, so these name its
+// content), δ (bit for bit), the model files' SHA-256, the model degree, the
+// node spacing of the along-track model and the Earth-orientation parameters
+// in use (none: zero polar motion and UT1 − UTC, ICD §1). Any change of
+// these makes the file a miss, computed again and replaced. The cache is
+// derived data: deleting it loses nothing.
 //
 // Gaps: an attitude or position between two samples is stored with the
 // interval it was interpolated across (0 at a sample's own tag), so each
@@ -96,6 +100,7 @@ class DayGeometry {
   /// True when the rows come from a cache file whose key matched.
   [[nodiscard]] bool cached() const { return cached_; }
   [[nodiscard]] const std::string& key() const { return key_; }
+  [[nodiscard]] const Spec& spec() const { return s_; }
 
   /// Sequential access for one thread (several cursors may run at once).
   class Cursor {

@@ -23,6 +23,7 @@
 #include "fgmcal/auxdata/preflight.hpp"
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/dataset/dataset.hpp"
+#include "fgmcal/euler/day_geometry.hpp"
 #include "fgmcal/euler/euler.hpp"
 #include "fgmcal/spline/euler_spline.hpp"
 #include "fgmcal/spline/scalar_spline.hpp"
@@ -106,11 +107,12 @@ struct DayInputs {
   euler::Selection selection;
   euler::Vec3 dipole_axis = euler::Vec3::UnitZ();  ///< of the reference model (for MLT)
   const std::atomic<bool>* cancel = nullptr;       ///< looked at every 16 384 rows; raised: throws Cancelled
-  /// The day's geometry rows (euler/day_geometry.hpp): with one time shift for the day (no
-  /// scalar curve) they are read from this day cache file, which the Euler estimation
-  /// wrote, when it is given and its key matches; else they are computed here.
+  /// The day's geometry rows (euler/day_geometry.hpp) that the Euler estimation wrote, opened
+  /// by open_geometry; null: computed here at each row's time shift.
+  std::shared_ptr<euler::DayGeometry> geometry;
+  /// What open_geometry looks for: the day cache file and the rest of its key.
   std::string geometry_file;
-  const geomag::FieldModel* model = nullptr;  ///< the Euler estimation's reference model (part of the key)
+  const geomag::FieldModel* model = nullptr;  ///< the Euler estimation's reference model
   int model_nmax = 60;
   double model_node_spacing_s = 10.0;
   std::string model_id;                       ///< SHA-256 of the model files
@@ -130,5 +132,11 @@ struct DayColumns {
 
 /// The product rows of the FGM samples in [t_from, t_to) (TAI seconds since 1958).
 DayColumns compute_day(const DayInputs& in, double t_from, double t_to);
+
+/// The day cache's rows for [t_from, t_to), opened, when `in.geometry_file` holds them for
+/// this data, time shift and model (one time shift for the day: a daily fit, or a scalar
+/// curve without a time-shift parameter); else null. With rows,
+/// compute_day needs no attitude or position series.
+std::shared_ptr<euler::DayGeometry> open_geometry(const DayInputs& in, double t_from, double t_to);
 
 }  // namespace fgmcal::products
