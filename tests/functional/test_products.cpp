@@ -285,7 +285,7 @@ TEST(ProductDay, TheDayGeometryCacheGivesTheSameRowsAndFollowsItsKey) {
   EXPECT_EQ(st_w.cache_read, 0u);
   EXPECT_TRUE(st_w.cache_problems.empty());
   ASSERT_TRUE(fs::exists(file));
-  EXPECT_EQ(fs::file_size(file) % 64, 0u);  // header padded to 64 octets, rows of 192
+  EXPECT_EQ(fs::file_size(file) % 64, 0u);  // header padded to 64 octets, rows of 128
   const auto read = euler::build_samples(d.data, scalar, d.pre, model, d.idx, d.t0, d.t0 + 86400.0, go, st_r);
   EXPECT_EQ(st_r.cache_read, 1u);
   EXPECT_EQ(st_r.cache_written, 0u);

@@ -25,7 +25,7 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kEps = 1e-6;  // [s] a sample this close to the time is "at" it
 constexpr char kMagic[16] = {'F', 'G', 'M', 'C', 'A', 'L', '-', 'G', 'E', 'O', 'M', 'E', 'T', 'R', 'Y', '\n'};
-static_assert(sizeof(GeometryRow) == 24 * sizeof(double), "GeometryRow is 24 doubles, no padding");
+static_assert(sizeof(GeometryRow) == 16 * sizeof(double), "GeometryRow is 16 doubles, no padding");
 
 bool write_all(int fd, const void* p, std::size_t n, std::uint64_t at) {
   const auto* c = static_cast<const char*>(p);
@@ -137,12 +137,12 @@ void RowComputer::compute(std::size_t i, double time_shift_s, GeometryRow& out) 
       for (int k = 0; k < 3; ++k) out.r_itrf_m[k] = (*r)[k];
   }
 
-  // Earth rotation and the Sun at the time of validity.
-  const Mat3 C = c2t_(te);
-  for (int a = 0; a < 3; ++a)
-    for (int b = 0; b < 3; ++b) out.c2t[3 * a + b] = C(a, b);
-  const Vec3 s = C * sun_(te);
-  for (int k = 0; k < 3; ++k) out.sun_itrf[k] = s[k];
+  // Earth rotation at the time of validity.
+  const rotation::Quaternion c = rotation::quaternion_from_dcm(c2t_(te));
+  out.q_crf_itrf[0] = c.q0;
+  out.q_crf_itrf[1] = c.q1;
+  out.q_crf_itrf[2] = c.q2;
+  out.q_crf_itrf[3] = c.q3;
   for (double& v : out.b_model_itrf) v = kNaN;
 }
 

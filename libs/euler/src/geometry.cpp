@@ -53,6 +53,7 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
     cur.reset();
     geo.reset();
   };
+  frames::SunDirection sun;
   bool have_prev = false;  // the previous built sample (for the equator crossings)
   double prev_z = 0.0, prev_t = 0.0;
   for (std::size_t i = first; i < d.fgm.size() && d.fgm[i].t < t_to; ++i) {
@@ -111,9 +112,11 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
       ++st.no_position;
       continue;
     }
-    const Mat3 C = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(g.c2t);
+    const Mat3 C = rotation::dcm_from_quaternion({g.q_crf_itrf[0], g.q_crf_itrf[1], g.q_crf_itrf[2], g.q_crf_itrf[3]});
     const Vec3 r(g.r_itrf_m[0], g.r_itrf_m[1], g.r_itrf_m[2]);
-    const Vec3 sun_itrf(g.sun_itrf[0], g.sun_itrf[1], g.sun_itrf[2]);
+    const auto whole = static_cast<std::int64_t>(std::floor(f.t));
+    const time::TaiTime te = time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole)).plus_seconds(sp->time_shift_s);
+    const Vec3 sun_itrf = C * sun(te);
     VectorSample s;
     s.t = f.t;
     s.mjd2000 = mjd;

@@ -115,6 +115,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
     std::optional<euler::RowComputer> rows_here;
     if (in.geometry) rows_of_day.emplace(*in.geometry); else rows_here.emplace(d, t_first);
     euler::GeometryRow here{};
+    frames::SunDirection sun;
     std::size_t ic = dataset::lower_index(d.cdsm, t_first - 10.0), ih = dataset::lower_index(d.hk, t_first - 3600.0);
     // Indices change on the scale of hours: looked up once per second of time.
     std::int64_t idx_second = INT64_MIN;
@@ -202,8 +203,10 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         if (lon > 180.0) lon -= 360.0;
         c.longitude_deg[row] = lon;
         c.radius_m[row] = s.r;
-        const Mat3 C = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(gr->c2t);  // CRF → ITRF
-        mlt = frames::magnetic_local_time_h(*r, Vec3(gr->sun_itrf[0], gr->sun_itrf[1], gr->sun_itrf[2]), in.dipole_axis);
+        const Mat3 C = rotation::dcm_from_quaternion({gr->q_crf_itrf[0], gr->q_crf_itrf[1], gr->q_crf_itrf[2], gr->q_crf_itrf[3]});
+        const time::TaiTime te =
+            time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole)).plus_seconds(spi.time_shift_s);
+        mlt = frames::magnetic_local_time_h(*r, C * sun(te), in.dipole_axis);  // CRF → ITRF, the Sun
         if (q) {
           const Mat3 nec_crf = frames::dcm_nec_from_itrf(s) * C;
           const Vec3 bn = nec_crf * (rotation::dcm_from_quaternion(*q).transpose() * (*r_et * b));

@@ -58,7 +58,7 @@ struct Euler {
   std::string selection = "night";  ///< paper, night or none
   std::string external = "dst";     ///< none or dst
   /// A day's geometry (positions, attitude, Earth rotation, Sun, model field) kept beside the
-  /// archive (`<archive>/geometry/`, about 190 octets per FGM sample), computed once by the
+  /// archive (`<archive>/geometry/`, 128 octets per FGM sample), computed once by the
   /// Euler service and read by the products service (euler/day_geometry.hpp).
   bool geometry_cache = true;
 };

@@ -1,6 +1,6 @@
 // A day's geometry, computed once: for every FGM sample, the position, the
-// star-tracker attitude, CRF → ITRF, the Sun direction and the reference
-// model field at the time of validity (tag + the scalar calibration's time
+// star-tracker attitude, CRF → ITRF and the reference model field at the
+// time of validity (tag + the scalar calibration's time
 // shift δ). The Euler estimation and the day's product read the same rows,
 // so that both see one geometry and neither computes it twice.
 //
@@ -47,21 +47,20 @@ inline constexpr std::size_t kGeometryChunkRows = 4096;
 /// (beyond any reader's gap limit, so a chunk's rows equal those of a whole-day pass).
 inline constexpr double kGeometryLookbackS = 600.0;
 
-/// One FGM sample's geometry at its time of validity.
+/// One FGM sample's geometry at its time of validity (128 octets).
 struct GeometryRow {
   double r_itrf_m[3];        ///< NaN: no position (no GPS sample at or before and after)
   double position_gap_s;     ///< 0: at a GPS tag; else the interval interpolated across
   double q_crf_asc[4];       ///< CRF → ASC, scalar first; NaN: no attitude
   double attitude_gap_s;     ///< 0: at an ASC tag; else the interval interpolated across
-  double c2t[9];             ///< CRF → ITRF, row-major (IAU 2006/2000A)
-  double sun_itrf[3];        ///< unit vector to the Sun, Earth-fixed
+  double q_crf_itrf[4];      ///< CRF → ITRF (IAU 2006/2000A) as a unit quaternion, scalar first, q0 ≥ 0
   double b_model_itrf[3];    ///< reference model field [nT], Earth-fixed; NaN without position
 
   [[nodiscard]] bool has_position() const { return r_itrf_m[0] == r_itrf_m[0]; }
   [[nodiscard]] bool has_attitude() const { return q_crf_asc[0] == q_crf_asc[0]; }
 };
 
-/// Rows one after another for one thread: position, attitude, CRF → ITRF and Sun (no model
+/// Rows one after another for one thread: position, attitude and CRF → ITRF (no model
 /// field), for any δ per row. Rows must be asked for in increasing time.
 class RowComputer {
  public:
@@ -72,7 +71,6 @@ class RowComputer {
   const dataset::Dataset& d_;
   std::size_t ia_, ig_;
   frames::CrfToItrf c2t_;
-  frames::SunDirection sun_;
 };
 
 class DayGeometry {
