@@ -27,7 +27,6 @@ using nlohmann::json;
 
 namespace {
 
-constexpr double kT0 = 0.0;  // offsets of the stretches below, from the first FGM tag [s]
 constexpr double kAscOutFrom = 20000, kAscOutTo = 20120;        // ASC removed: a 121 s gap
 constexpr double kAscThinFrom = 30000, kAscThinTo = 30600;      // every ASC sample but one in five: 5 s gaps
 constexpr double kCdsmOutFrom = 40000, kCdsmOutTo = 40060;      // CDSM removed
