@@ -27,30 +27,27 @@ constexpr double kEps = 1e-6;  // [s] a sample this close to the time is "at" it
 constexpr char kMagic[16] = {'F', 'G', 'M', 'C', 'A', 'L', '-', 'G', 'E', 'O', 'M', 'E', 'T', 'R', 'Y', '\n'};
 static_assert(sizeof(GeometryRow) == 16 * sizeof(double), "GeometryRow is 16 doubles, no padding");
 
-bool write_all(int fd, const void* p, std::size_t n, std::uint64_t at) {
-  const auto* c = static_cast<const char*>(p);
+// Moves all n octets at offset `at` with pread or pwrite (`op`), retrying partial transfers and EINTR.
+template <class Op, class Octet>
+bool all_at(Op op, int fd, Octet* p, std::size_t n, std::uint64_t at) {
   while (n > 0) {
-    const ssize_t w = ::pwrite(fd, c, n, static_cast<off_t>(at));
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0) return false;
-    c += w;
-    n -= static_cast<std::size_t>(w);
-    at += static_cast<std::uint64_t>(w);
+    const ssize_t k = op(fd, p, n, static_cast<off_t>(at));
+    if (k < 0 && errno == EINTR) continue;
+    if (k <= 0) return false;
+    p += k;
+    n -= static_cast<std::size_t>(k);
+    at += static_cast<std::uint64_t>(k);
   }
   return true;
 }
 
+bool write_all(int fd, const void* p, std::size_t n, std::uint64_t at) {
+  return all_at([](int f, const char* c, std::size_t m, off_t o) { return ::pwrite(f, c, m, o); }, fd,
+                static_cast<const char*>(p), n, at);
+}
+
 bool read_all(int fd, void* p, std::size_t n, std::uint64_t at) {
-  auto* c = static_cast<char*>(p);
-  while (n > 0) {
-    const ssize_t r = ::pread(fd, c, n, static_cast<off_t>(at));
-    if (r < 0 && errno == EINTR) continue;
-    if (r <= 0) return false;
-    c += r;
-    n -= static_cast<std::size_t>(r);
-    at += static_cast<std::uint64_t>(r);
-  }
-  return true;
+  return all_at([](int f, char* c, std::size_t m, off_t o) { return ::pread(f, c, m, o); }, fd, static_cast<char*>(p), n, at);
 }
 
 std::string make_key(const DayGeometry::Spec& s) {
@@ -227,7 +224,7 @@ void DayGeometry::chunk(std::size_t k, std::vector<GeometryRow>& out) {
     // A file cut or damaged since it was opened: computed instead.
   }
   compute_chunk(k, out);
-  if (cached_ || write_failed_ || fd_ < 0) return;
+  if (cached_ || fd_ < 0) return;
   std::lock_guard lock(mutex_);
   if (written_[k] || write_failed_) return;
   if (write_all(fd_, out.data(), out.size() * sizeof(GeometryRow), header_octets_ + a * sizeof(GeometryRow)))

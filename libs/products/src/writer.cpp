@@ -328,7 +328,9 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   const std::string geometry_file = cfg_.euler.geometry_cache ? cfg_.geometry_file(d.date) : "";
   std::error_code fe;
   const bool try_cache = !geometry_file.empty() && fs::exists(geometry_file, fe);
-  lo.keep = try_cache ? dataset::Series{true, true, false, false, false, true} : dataset::Series{true, true, true, true, false, true};
+  constexpr dataset::Series kWithGeometry{true, true, true, true, false, true};  // all but the VFM
+  constexpr dataset::Series kWithoutGeometry{true, true, false, false, false, true};  // FGM, CDSM, HK
+  lo.keep = try_cache ? kWithoutGeometry : kWithGeometry;
   dataset::Dataset data = dataset::load_archive({cfg_.archive_file(d.date)}, lo);
   DayInputs in;
   in.data = &data;
@@ -347,7 +349,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   if (try_cache) {
     in.geometry = open_geometry(in, t0, t1);
     if (!in.geometry) {
-      lo.keep = dataset::Series{true, true, true, true, false, true};
+      lo.keep = kWithGeometry;
       data = dataset::load_archive({cfg_.archive_file(d.date)}, lo);
     }
   }
