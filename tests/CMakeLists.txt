@@ -88,7 +88,7 @@ set(FGMCAL_TEST_LIBS fgmcal::sim fgmcal::config fgmcal::store)
 fgmcal_test(test_restart system system/test_restart.cpp)
 add_dependencies(test_restart fgmcal)
 fgmcal_test(test_dashboard system system/test_dashboard.cpp)
-target_link_libraries(test_dashboard PRIVATE PkgConfig::HTTPLIB SQLiteCpp)
+target_link_libraries(test_dashboard PRIVATE PkgConfig::HTTPLIB SQLiteCpp fgmcal::products)
 # httplib.h: see libs/web/CMakeLists.txt (a false -Wmaybe-uninitialized in libstdc++'s <regex> under the sanitizers).
 target_compile_options(test_dashboard PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
 add_dependencies(test_dashboard fgmcal)

@@ -8,6 +8,9 @@
 // older schema, the page and the API say so instead of failing.
 #include <gtest/gtest.h>
 
+// Before httplib.h: it brings <resolv.h>, whose macro _res renames a parameter of Eigen's.
+#include "fgmcal/products/writer.hpp"
+
 #include <algorithm>
 #include <unistd.h>
 #include <httplib.h>
@@ -16,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <regex>
 #include <sstream>
 #include <thread>
@@ -91,6 +95,7 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
   }
   const std::string db = c.paths.database;
   bool done = false;
+  std::optional<fgmcal::products::Writer> watcher;  // whether every product is up to date with its inputs
   for (auto t0 = std::chrono::steady_clock::now(); !done && std::chrono::steady_clock::now() - t0 < 180s;) {
     std::this_thread::sleep_for(200ms);
     if (!fs::exists(db)) continue;
@@ -99,7 +104,9 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
       // Done as `fgmcal pipeline` sees it: with calibration.model = spline, also the curves of
       // the last window (scalar: ending the day after the last; Euler: ending with the newest
       // usable segment). A curve refit is a unit of many seconds under ASan, and a service inside
-      // one records no status meanwhile (it would read as silent).
+      // one records no status meanwhile (it would read as silent). And every product written from
+      // the newest calibration: a refit after the last day gives a day a new calibration version,
+      // whose product comes seconds later (the API and the CLI read apart would then differ).
       const auto segs = s.euler_segments();
       const auto ends = [](const std::vector<fgmcal::store::CurveRecord>& cs, const std::string& to) {
         return std::any_of(cs.begin(), cs.end(), [&](const auto& k) { return k.window_to == to; });
@@ -109,6 +116,10 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
              (c.calibration.model != "spline" ||
               (ends(s.curves(fgmcal::store::Curve::scalar), "2023-11-23") &&
                (euler_end.empty() || ends(s.curves(fgmcal::store::Curve::euler), euler_end))));
+      if (done) {
+        if (!watcher) watcher.emplace(c);
+        done = watcher->plan(s, "", "", true).empty();
+      }
     } catch (const std::exception&) {
     }
   }
