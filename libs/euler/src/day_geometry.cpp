@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <limits>
 #include <optional>
+#include <stdexcept>
 
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/core/sha256.hpp"
@@ -146,6 +147,7 @@ void RowComputer::compute(std::size_t i, double time_shift_s, GeometryRow& out) 
 DayGeometry::DayGeometry(Spec s) : s_(std::move(s)) {
   const std::size_t n = s_.i1 > s_.i0 ? s_.i1 - s_.i0 : 0;
   n_chunks_ = (n + kGeometryChunkRows - 1) / kGeometryChunkRows;
+  if (s_.sparse && !s_.file.empty()) throw std::invalid_argument("day geometry: sparse rows are not cached");
   if (s_.file.empty() || n == 0) return;
   key_ = make_key(s_);
   header_octets_ = (sizeof kMagic + 8 + key_.size() + 63) / 64 * 64;
@@ -234,6 +236,13 @@ void DayGeometry::chunk(std::size_t k, std::vector<GeometryRow>& out) {
 }
 
 const GeometryRow& DayGeometry::Cursor::row(std::size_t i) {
+  const Spec& s = g_->s_;
+  if (s.sparse) {
+    if (!one_by_one_) one_by_one_.emplace(*s.data, s.data->fgm[i].t + s.time_shift_s);
+    rows_.resize(1);
+    one_by_one_->compute(i, s.time_shift_s, rows_[0]);
+    return rows_[0];
+  }
   const std::size_t k = (i - g_->s_.i0) / kGeometryChunkRows;
   if (k != chunk_) {
     g_->chunk(k, rows_);

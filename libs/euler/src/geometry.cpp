@@ -42,8 +42,27 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
   // when the period is one whole day and a cache file is given, else computed in memory.
   std::optional<DayGeometry> geo;
   std::optional<DayGeometry::Cursor> cur;
+  std::size_t day_out0 = 0;  // the day's first sample in out
   auto close_day = [&] {
     if (!geo) return;
+    if (geo->spec().sparse && out.size() > day_out0) {
+      // Rows without the model field: synthesised exactly at the samples kept, all at once.
+      std::vector<geomag::FieldPoint> pts;
+      std::vector<double> ts;
+      pts.reserve(out.size() - day_out0);
+      ts.reserve(out.size() - day_out0);
+      for (std::size_t j = day_out0; j < out.size(); ++j) {
+        const frames::Spherical p = frames::spherical_from_cartesian(out[j].r_itrf_m);
+        pts.push_back({out[j].mjd2000, p.r / 1000.0, p.theta, p.phi});
+        ts.push_back(out[j].t);
+      }
+      std::vector<std::array<double, 3>> bm(pts.size());
+      geomag::EvalOptions eo;
+      eo.nmax = o.model_nmax;
+      model.evaluate_along_track(pts, ts, bm, 0.0, eo);  // node spacing 0: exact at every point
+      for (std::size_t j = day_out0; j < out.size(); ++j)
+        out[j].b_model_itrf = Vec3(bm[j - day_out0][0], bm[j - day_out0][1], bm[j - day_out0][2]);
+    }
     if (geo->cached()) {
       ++st.cache_read;
     } else if (!geo->key().empty()) {
@@ -85,8 +104,11 @@ std::vector<VectorSample> build_samples(const dataset::Dataset& d, const ScalarB
         g.node_spacing_s = o.model_node_spacing_s;
         g.model_id = o.model_id;
         if (o.cache_file && t_from == d0 && t_to == d1) g.file = o.cache_file(dataset::utc_date(d0));
+        // Decimated (e.g. the inversion's 30 s): only the rows built, the model exactly at each.
+        g.sparse = o.min_spacing_s > 0.0 && g.file.empty();
         geo.emplace(std::move(g));
         cur.emplace(*geo);
+        day_out0 = out.size();
       }
     }
     if (!sp) {

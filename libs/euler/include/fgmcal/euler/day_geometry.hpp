@@ -32,6 +32,7 @@
 
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -88,6 +89,10 @@ class DayGeometry {
     /// Read the cache file only: on a miss, rows in memory without the model field (a reader
     /// that does not need it, and must not fail where the model does not reach).
     bool read_only = false;
+    /// Rows computed one at a time as asked for, without the model field (no file, no chunks):
+    /// for a reader that takes a few rows of many (e.g. every 30th) and synthesises the model
+    /// at those it keeps, together.
+    bool sparse = false;
   };
 
   explicit DayGeometry(Spec s);
@@ -111,6 +116,7 @@ class DayGeometry {
     DayGeometry* g_;
     std::size_t chunk_ = SIZE_MAX;
     std::vector<GeometryRow> rows_;
+    std::optional<RowComputer> one_by_one_;  // Spec::sparse
   };
   Cursor cursor() { return Cursor(*this); }
 
