@@ -87,6 +87,28 @@ TEST(EulerOnSimulation, GeometryChainAgainstAnIndependentConstruction) {
       EXPECT_LT((R * (b_asc + Rq * C.transpose() * ext) - x.b_fgm).norm(), 5.0) << i;
     }
   }
+  // Decimated (the inversion's 30 s): rows computed one by one and the model synthesised at
+  // the samples kept give the samples of the whole-day build at those times. Geometry bit for
+  // bit; the model to 1e-6 nT (the batch model's bound above): at 0.1 Hz the whole day's
+  // samples fall on or next to the along-track model's nodes (10 s apart), where its cubic
+  // equals the synthesis to rounding (1e-8 nT seen), and the decimated ones are synthesised.
+  euler::GeometryOptions dec;
+  dec.min_spacing_s = 30.0;
+  euler::GeometryStats sd;
+  const auto k = euler::build_samples(m.data, scalar, m.pre, model, m.idx, t0, t0 + 86400, dec, sd);
+  ASSERT_GT(k.size(), s.size() / 4);
+  ASSERT_LT(k.size(), s.size() / 2);
+  EXPECT_EQ(sd.decimated + sd.built, sd.fgm);
+  std::size_t j = 0;
+  for (const auto& x : k) {
+    while (j < s.size() && s[j].t < x.t) ++j;
+    ASSERT_LT(j, s.size());
+    ASSERT_EQ(s[j].t, x.t);
+    EXPECT_EQ(s[j].r_itrf_m, x.r_itrf_m);
+    EXPECT_EQ(s[j].b_fgm, x.b_fgm);
+    EXPECT_EQ(s[j].dcm_asc_itrf, x.dcm_asc_itrf);
+    EXPECT_LT((s[j].b_model_itrf - x.b_model_itrf).norm(), 1e-6) << x.t;
+  }
 }
 
 TEST(EulerOnSimulation, TwoDaysNightAndDstWithinTwoArcsec) {
