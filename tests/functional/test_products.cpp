@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <filesystem>
+#include <chrono>
 #include <fstream>
 #include <set>
 
@@ -400,6 +401,25 @@ TEST(ProductDay, TheDayGeometryCacheGivesTheSameRowsAndFollowsItsKey) {
   std::size_t entries = 0;
   for ([[maybe_unused]] const auto& e : fs::directory_iterator(dir / "geometry")) ++entries;
   EXPECT_EQ(entries, 1u);
+
+  // Retention: the day files before the oldest date kept and the temporary files a killed
+  // writer left (older than an hour) go; the rest, and every other name, stay.
+  const fs::path g = dir / "geometry";
+  const auto touch = [&](const std::string& name, std::chrono::hours age) {
+    std::ofstream(g / name) << "x";
+    fs::last_write_time(g / name, fs::file_time_type::clock::now() - age);
+  };
+  touch("MSS1A_GEO_2023-11-18.bin", std::chrono::hours(0));
+  touch("MSS1A_GEO_2023-11-19.bin", std::chrono::hours(0));
+  touch("MSS1A_GEO_2023-11-19.bin.tmp.12345.0", std::chrono::hours(2));  // a writer killed
+  touch("MSS1A_GEO_2023-11-20.bin.tmp.12345.1", std::chrono::hours(0));  // a writer at work
+  touch("MSS1A_2023-11-01.bin", std::chrono::hours(0));                  // not the cache's
+  EXPECT_EQ(euler::prune_geometry_files(g.string(), "2023-11-19"), 2u);
+  std::set<std::string> left;
+  for (const auto& e : fs::directory_iterator(g)) left.insert(e.path().filename().string());
+  EXPECT_EQ(left, (std::set<std::string>{fs::path(file).filename().string(), "MSS1A_GEO_2023-11-19.bin",
+                                         "MSS1A_GEO_2023-11-20.bin.tmp.12345.1", "MSS1A_2023-11-01.bin"}));
+  EXPECT_EQ(euler::prune_geometry_files((dir / "none").string(), "2023-11-19"), 0u);  // no folder: nothing
   fs::remove_all(dir);
 }
 

@@ -7,6 +7,8 @@
 
 #include <chrono>
 #include <filesystem>
+#include <string>
+#include <vector>
 
 #include "../support/process.hpp"
 #include "../support/services.hpp"
@@ -30,6 +32,7 @@ TEST(ServicesInProcess, TwoDaysThroughAllFourServices) {
   // One product a day, announced once: the daily model (with the spline a product is made
   // again when a curve holding the next day arrives; MidnightJump runs that flow).
   c.calibration.model = "daily";
+  c.euler.geometry_cache_days = 1;  // the day cache keeps the file of the day last written only
   c.validate();
   test::spool_telemetry(dir, c);
 
@@ -81,6 +84,11 @@ TEST(ServicesInProcess, TwoDaysThroughAllFourServices) {
   // Nothing is due any more: the batch writer (fgmcal products) agrees with the service.
   store::Store rw(c.paths.database);
   EXPECT_TRUE(products::Writer(c).plan(rw).empty());
+  // The day cache's retention: only the last day's file is left, and no temporary file.
+  std::vector<std::string> cache;
+  for (const auto& e : fs::directory_iterator(fs::path(c.geometry_file("2023-11-21")).parent_path()))
+    cache.push_back(e.path().filename().string());
+  EXPECT_EQ(cache, std::vector<std::string>{"MSS1A_GEO_2023-11-21.bin"});
 }
 
 // calibration.model = spline: the scalar service keeps the daily fits and refits the

@@ -88,7 +88,8 @@ Config Config::from_json(const json& j) {
   {
     Section s(sub(j, "euler"), "euler.");
     s("models", c.euler.models)("model_nmax", c.euler.model_nmax)("segment_days", c.euler.segment_days)(
-        "selection", c.euler.selection)("external", c.euler.external)("geometry_cache", c.euler.geometry_cache);
+        "selection", c.euler.selection)("external", c.euler.external)("geometry_cache", c.euler.geometry_cache)(
+        "geometry_cache_days", c.euler.geometry_cache_days);
     s.done();
   }
   {
@@ -174,6 +175,7 @@ void Config::validate() const {
     bad("euler.selection", "must be paper, night or none");
   }
   if (euler.external != "none" && euler.external != "dst") bad("euler.external", "must be none or dst");
+  range("euler.geometry_cache_days", euler.geometry_cache_days, 0, 100000);
   if (calibration.model != "daily" && calibration.model != "spline") bad("calibration.model", "must be daily or spline");
   range("calibration.knot_spacing_days", calibration.knot_spacing_days, 1.0, 366.0);
   range("calibration.window_days", calibration.window_days, 1.0, 3660.0);
@@ -216,7 +218,8 @@ json Config::to_json() const {
             {"temperature_terms", scalar.temperature_terms}, {"huber_k", scalar.huber_k}, {"min_pairs", scalar.min_pairs}}},
           {"euler",
            {{"models", euler.models}, {"model_nmax", euler.model_nmax}, {"segment_days", euler.segment_days},
-            {"selection", euler.selection}, {"external", euler.external}, {"geometry_cache", euler.geometry_cache}}},
+            {"selection", euler.selection}, {"external", euler.external}, {"geometry_cache", euler.geometry_cache},
+            {"geometry_cache_days", euler.geometry_cache_days}}},
           {"calibration",
            {{"model", calibration.model}, {"knot_spacing_days", calibration.knot_spacing_days},
             {"window_days", calibration.window_days}}},

@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cerrno>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -14,6 +15,7 @@
 #include <limits>
 #include <optional>
 #include <stdexcept>
+#include <string_view>
 
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/core/sha256.hpp"
@@ -276,6 +278,29 @@ std::string DayGeometry::commit() {
     why = "cannot rename " + tmp_ + " to " + s_.file + ": " + std::strerror(errno);
   if (why.empty()) tmp_.clear();  // in place: nothing to remove
   return why;
+}
+
+std::size_t prune_geometry_files(const std::string& folder, const std::string& oldest_kept) {
+  namespace fs = std::filesystem;
+  std::size_t n = 0;
+  std::error_code ec;
+  const auto now = fs::file_time_type::clock::now();
+  for (fs::directory_iterator it(folder, ec), end; !ec && it != end; it.increment(ec)) {
+    const std::string name = it->path().filename().string();
+    static constexpr std::string_view prefix = "MSS1A_GEO_";
+    if (name.rfind(prefix, 0) != 0) continue;
+    bool remove = false;
+    if (name.size() == prefix.size() + 14 && name.compare(prefix.size() + 10, 4, ".bin") == 0) {
+      remove = name.compare(prefix.size(), 10, oldest_kept) < 0;  // ISO dates sort as strings
+    } else if (name.find(".bin.tmp.") != std::string::npos) {
+      std::error_code te;
+      const auto t = fs::last_write_time(it->path(), te);
+      remove = !te && now - t > std::chrono::hours(1);
+    }
+    std::error_code re;
+    if (remove && fs::remove(it->path(), re)) ++n;
+  }
+  return n;
 }
 
 std::string model_files_id(const std::vector<std::string>& paths) {

@@ -218,6 +218,15 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
     kept->write(f, source_revision);  // before the record: a record never names samples not yet written
   }
   for (const auto& p : seg.geometry.cache_problems) log_.warn("geometry_cache_unwritten", "{}", p);
+  if (seg.geometry.cache_written > 0 && cfg_.euler.geometry_cache_days > 0) {
+    // Retention: the files of the geometry_cache_days days up to this segment's first stay.
+    const double day = std::floor(time::TaiTime::parse_iso_utc(start.substr(0, 10)).mjd2000_utc());
+    const std::string oldest =
+        time::TaiTime::from_mjd2000_utc(day - (cfg_.euler.geometry_cache_days - 1)).iso_utc(0).substr(0, 10);
+    const std::string folder = std::filesystem::path(cfg_.geometry_file(oldest)).parent_path().string();
+    if (const std::size_t n = euler::prune_geometry_files(folder, oldest); n > 0)
+      spdlog::info("event=geometry_cache_pruned files={} before={}", n, oldest);
+  }
   const nlohmann::json rec = euler::segment_json(seg);
   const std::string end = rec["end_utc"];
   store_.put_euler({start, end, rec, rec.value("residuals", nlohmann::json::object()), kSoftware, cfg_.hash(), time::now_utc(),

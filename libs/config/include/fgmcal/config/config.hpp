@@ -61,6 +61,9 @@ struct Euler {
   /// archive (`<archive>/geometry/`, 128 octets per FGM sample), computed once by the
   /// Euler service and read by the products service (euler/day_geometry.hpp).
   bool geometry_cache = true;
+  /// The cache files kept: those of this many days up to the day last written (older ones
+  /// are removed; a day asked for again is computed again). 0: all are kept.
+  int geometry_cache_days = 35;
 };
 
 /// How the calibration is modelled in time: `daily` (one scalar fit per UTC day

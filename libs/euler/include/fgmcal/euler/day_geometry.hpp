@@ -141,6 +141,11 @@ class DayGeometry {
   bool write_failed_ = false;
 };
 
+/// Retention of the cache folder: removes the day files (`MSS1A_GEO_<date>.bin`) of dates before
+/// `oldest_kept` (YYYY-MM-DD), and temporary files a process left (a kill during a write) that
+/// are older than an hour. Returns the files removed; what cannot be removed is left, unnamed.
+std::size_t prune_geometry_files(const std::string& folder, const std::string& oldest_kept);
+
 /// SHA-256 over the contents of the model files, in order (the cache key's model identity).
 std::string model_files_id(const std::vector<std::string>& paths);
 
