@@ -5,8 +5,11 @@
 // receives typed notifications. Waits are bounded by a time-out.
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
 #include <chrono>
 #include <filesystem>
+#include <thread>
 #include <string>
 #include <vector>
 
@@ -17,6 +20,7 @@
 #include "fgmcal/pipeline/ingest.hpp"
 #include "fgmcal/pipeline/products.hpp"
 #include "fgmcal/pipeline/scalar.hpp"
+#include "fgmcal/pipeline/service.hpp"
 
 namespace fs = std::filesystem;
 using namespace std::chrono_literals;
@@ -157,6 +161,65 @@ TEST(ServicesInProcess, SplineModelStoresTheCurveAndItsDays) {
 }
 
 // The service processes take exactly `--config FILE` (CLI11): anything else is refused with a message.
+// A round of work longer than the status interval (a curve refit, a 50 Hz day): the service
+// records "busy" with a fresh heartbeat meanwhile, so it does not read as silent, and
+// "running" as soon as the round ends.
+namespace {
+class SlowUnit : public pipeline::Service {
+ public:
+  SlowUnit(const config::Config& c, zmq::context_t& ctx) : Service(c, "slow", "inproc://slow", {}, {}, &ctx) {}
+  std::chrono::milliseconds unit{0};
+
+ protected:
+  void work(const bus::Message*) override {
+    std::this_thread::sleep_for(unit);
+    if (unit > 0ms) unit_done("probe", "one");
+    unit = 0ms;
+  }
+};
+}  // namespace
+
+TEST(ServicesInProcess, ALongUnitRecordsBusyWithAFreshHeartbeat) {
+  const fs::path work = fs::temp_directory_path() / ("fgmcal-test-busy-" + std::to_string(::getpid()));
+  fs::remove_all(work);
+  fs::create_directories(work);
+  config::Config c = test::local_config(work, work, test::Sockets::inproc);
+  c.web.status_interval_s = 0.2;
+  zmq::context_t ctx;
+  SlowUnit svc(c, ctx);
+  store::Store db(c.paths.database, store::Store::Mode::read_only);
+  auto status = [&] {
+    for (const auto& s : db.service_status())
+      if (s.service == "slow") return s;
+    return store::ServiceStatus{};
+  };
+  svc.step(1ms);  // a short round: nothing but the start's record
+  EXPECT_EQ(status().state, "running");
+  svc.unit = 3000ms;
+  std::thread round([&] { svc.step(1ms); });
+  // The keeper records once the round has lasted an interval, then every interval: within
+  // 1.5 s of the round's start "busy", and the heartbeat moves on while it lasts.
+  std::this_thread::sleep_for(1500ms);
+  const auto a = status();
+  std::this_thread::sleep_for(700ms);
+  const auto b = status();
+  round.join();
+  EXPECT_EQ(a.state, "busy");
+  EXPECT_EQ(b.state, "busy");
+  EXPECT_LT(a.heartbeat_utc, b.heartbeat_utc);  // ISO 8601 UTC: ordered as text
+  EXPECT_EQ(a.units_done, 0);
+  // The round's end: "running" at once, with the unit.
+  const auto c2 = status();
+  EXPECT_EQ(c2.state, "running");
+  EXPECT_EQ(c2.units_done, 1);
+  EXPECT_EQ(c2.last_unit, "one");
+  // And it stays so: no late "busy" from the keeper.
+  std::this_thread::sleep_for(500ms);
+  svc.step(1ms);
+  EXPECT_EQ(status().state, "running");
+  fs::remove_all(work);
+}
+
 TEST(ServiceMains, RefuseUnknownArgumentsAndMissingConfiguration) {
   for (const char* svc : {"fgmcal-ingest", "fgmcal-scalar", "fgmcal-euler", "fgmcal-products"}) {
     const std::string exe = std::string(FGMCAL_BIN_DIR) + "/" + svc;

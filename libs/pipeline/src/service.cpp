@@ -87,6 +87,40 @@ Service::Service(const config::Config& c, std::string name, const std::string& p
   status_.started_utc = time::now_utc();
   status_.interval_s = cfg_.web.status_interval_s;
   record_status();
+  keeper_ = std::thread([this, service = name_, db = cfg_.paths.database, interval_s = cfg_.web.status_interval_s,
+                         per_minute = cfg_.logging.max_repeats_per_minute] { keep_status(service, db, interval_s, per_minute); });
+}
+
+Service::~Service() {
+  {
+    std::lock_guard lock(keeper_mutex_);
+    keeper_stop_ = true;
+  }
+  keeper_cv_.notify_all();
+  if (keeper_.joinable()) keeper_.join();
+}
+
+// Everything it reads of the service is given (copies) or under keeper_mutex_.
+void Service::keep_status(const std::string& service, const std::string& db, double interval_s, double per_minute) {
+  const auto interval =
+      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(interval_s));
+  std::optional<store::Store> store;  // opened when first needed: most rounds are short
+  RateLimited log(per_minute);        // its own: the service's is the main thread's
+  std::unique_lock lock(keeper_mutex_);
+  auto last = std::chrono::steady_clock::now();
+  while (!keeper_cv_.wait_for(lock, interval / 4, [this] { return keeper_stop_; })) {
+    const auto now = std::chrono::steady_clock::now();
+    if (!busy_ || now - busy_since_ < interval || now - last < interval) continue;
+    // Under the lock: the round cannot end and record "running" between this check and the write.
+    try {
+      if (!store) store.emplace(db, store::Store::Mode::read_write, kBusyTimeoutMs);
+      store->touch_service_status(service, "busy", time::now_utc());
+      busy_recorded_ = true;
+      last = now;
+    } catch (const std::exception& e) {
+      log.warn("status_not_recorded", "service={} state=busy error={}", service, e.what());
+    }
+  }
 }
 
 void Service::unit_done(const std::string& kind, const std::string& unit) {
@@ -125,10 +159,24 @@ void Service::step(std::chrono::milliseconds wait) {
   if (m) heard_[m->header.producer] = now;
   if (!m || m->topic != bus::topic::heartbeat) {
     const auto units = status_.units_done;
+    {
+      std::lock_guard lock(keeper_mutex_);
+      busy_ = true;
+      busy_since_ = std::chrono::steady_clock::now();
+    }
     try {
       work(m ? &*m : nullptr);
     } catch (const std::exception& e) {
       log_.warn("work_failed", "service={} error={}", name_, e.what());
+    }
+    {
+      std::lock_guard lock(keeper_mutex_);
+      busy_ = false;
+      // The keeper said "busy": "running" again now, before the lock lets it write anything else.
+      if (busy_recorded_) {
+        busy_recorded_ = false;
+        record_status();
+      }
     }
     // What the units freed goes back to the system when the service is idle (a step that did
     // no unit), so an idle service holds little, and at most once a second while it is busy:

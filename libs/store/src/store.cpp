@@ -403,6 +403,14 @@ void Store::put_service_status(const ServiceStatus& st) {
          st.last_unit, st.last_unit_utc, i64(st.units_done), i64(st.units_failed), st.interval_s);
 }
 
+void Store::touch_service_status(const std::string& service, const std::string& state, const std::string& heartbeat_utc) {
+  SQLite::Statement q(db_, "UPDATE service_status SET state = ?, heartbeat_utc = ? WHERE service = ?");
+  q.bind(1, state);
+  q.bind(2, stamp(heartbeat_utc));
+  q.bind(3, service);
+  q.exec();
+}
+
 std::vector<ServiceStatus> Store::service_status() {
   SQLite::Statement q(db_, "SELECT service, state, host, pid, started_utc, heartbeat_utc, last_unit_kind, last_unit, "
                            "last_unit_utc, units_done, units_failed, interval_s FROM service_status ORDER BY service");

@@ -27,6 +27,7 @@ const char* page_html() {
   td { font-variant-numeric: tabular-nums; }
   .state { font-weight: 600; border-radius: 3px; padding: 1px 6px; }
   .running { background: #d9f2dd; color: #16602a; }
+  .busy { background: #dbe9fb; color: #1a4f8b; }
   .silent { background: #fde2c8; color: #8a4300; }
   .stopped { background: #e4e6ea; color: #444; }
   .bad { color: #b00020; font-weight: 600; }

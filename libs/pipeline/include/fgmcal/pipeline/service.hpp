@@ -18,11 +18,14 @@
 
 #include <atomic>
 #include <chrono>
+#include <condition_variable>
 #include <functional>
 #include <map>
 #include <optional>
 #include <memory>
+#include <mutex>
 #include <string>
+#include <thread>
 #include <vector>
 #include <zmq.hpp>
 
@@ -47,7 +50,7 @@ class Service {
   /// `topics`: what it subscribes to (heartbeats are added when it has peers).
   Service(const config::Config& c, std::string name, const std::string& pub_endpoint, std::vector<std::string> subs,
           std::vector<std::string> topics, zmq::context_t* shared = nullptr);
-  virtual ~Service() = default;
+  virtual ~Service();
   /// The heap's mmap threshold for this service's process (bound_heap): a day's columns
   /// (up to ~25 MB at 1 Hz) stay in the heap and are reused from one unit to the next.
   static constexpr std::size_t kHeapMmapOctets = std::size_t{64} << 20;
@@ -114,7 +117,19 @@ class Service {
   };
   std::map<std::string, Backoff> backoff_;  // by kind/unit
   std::chrono::steady_clock::time_point store_busy_until_{};
-  static constexpr int kBusyTimeoutMs = 500;  // a locked database is waited for this long per write, then retried
+  static constexpr int kBusyTimeoutMs = 500;
+  // The keeper: while a round's work lasts longer than web.status_interval_s (a curve refit,
+  // a 50 Hz day), a thread with its own database connection records the state "busy" with a
+  // fresh heartbeat every interval, so the service does not read as silent. The round's end
+  // records "running" again (under the same lock: a stale "busy" never follows it).
+  void keep_status(const std::string& service, const std::string& db, double interval_s, double per_minute);
+  std::mutex keeper_mutex_;
+  std::condition_variable keeper_cv_;
+  bool keeper_stop_ = false;
+  bool busy_ = false;           ///< inside work()
+  bool busy_recorded_ = false;  ///< the keeper recorded "busy" during this round
+  std::chrono::steady_clock::time_point busy_since_{};
+  std::thread keeper_;  // a locked database is waited for this long per write, then retried
 };
 
 }  // namespace fgmcal::pipeline

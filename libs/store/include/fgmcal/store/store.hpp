@@ -174,6 +174,8 @@ class Store {
 
   // The services' own state records (one row a service).
   void put_service_status(const ServiceStatus& s);
+  /// A recorded service's state and heartbeat only (a service inside a long unit: "busy").
+  void touch_service_status(const std::string& service, const std::string& state, const std::string& heartbeat_utc);
   std::vector<ServiceStatus> service_status();
 
   // Scalar calibration per day (replaces the day's previous record).
