@@ -77,6 +77,9 @@ std::string prometheus_label(const std::string& v) {
   return o;
 }
 
+// A service's recorded state that says it is up: idle between units, or inside a long one.
+bool up(const std::string& state) { return state == "running" || state == "busy"; }
+
 }  // namespace
 
 json status_json(store::Store& s) {
@@ -91,7 +94,7 @@ json status_json(store::Store& s) {
     std::string now = st.state;
     // A service inside a long unit records "busy" with its heartbeat; either way, three records
     // missed mean it is silent (hung, or killed without recording "stopped").
-    if ((st.state == "running" || st.state == "busy") && !(age <= 3.0 * st.interval_s + 5.0)) now = "silent";
+    if (up(st.state) && !(age <= 3.0 * st.interval_s + 5.0)) now = "silent";
     services.push_back({{"service", st.service}, {"state", now}, {"recorded_state", st.state}, {"host", st.host},
                         {"pid", st.pid}, {"started_utc", st.started_utc}, {"heartbeat_utc", st.heartbeat_utc},
                         {"heartbeat_age_s", std::isfinite(age) ? json(age) : json()}, {"last_unit_kind", st.last_unit_kind},
@@ -164,7 +167,7 @@ std::string metrics_text(store::Store& s) {
   }
   head("fgmcal_service_up", "gauge", "1 when the service is running and recording its state, 0 otherwise.");
   for (const auto& sv : st["services"])
-    m << "fgmcal_service_up{service=\"" << prometheus_label(sv["service"]) << "\"} " << (sv["state"] == "running" || sv["state"] == "busy" ? 1 : 0) << '\n';
+    m << "fgmcal_service_up{service=\"" << prometheus_label(sv["service"]) << "\"} " << (up(sv["state"].get<std::string>()) ? 1 : 0) << '\n';
   head("fgmcal_service_units_done", "counter", "Units of work done since the service started.");
   for (const auto& sv : st["services"])
     m << "fgmcal_service_units_done{service=\"" << prometheus_label(sv["service"]) << "\"} " << sv["units_done"].get<long>() << '\n';

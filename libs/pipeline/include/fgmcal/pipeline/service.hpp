@@ -117,7 +117,7 @@ class Service {
   };
   std::map<std::string, Backoff> backoff_;  // by kind/unit
   std::chrono::steady_clock::time_point store_busy_until_{};
-  static constexpr int kBusyTimeoutMs = 500;
+  static constexpr int kBusyTimeoutMs = 500;  // a locked database is waited for this long per write, then retried
   // The keeper: while a round's work lasts longer than web.status_interval_s (a curve refit,
   // a 50 Hz day), a thread with its own database connection records the state "busy" with a
   // fresh heartbeat every interval, so the service does not read as silent. The round's end
@@ -129,7 +129,7 @@ class Service {
   bool busy_ = false;           ///< inside work()
   bool busy_recorded_ = false;  ///< the keeper recorded "busy" during this round
   std::chrono::steady_clock::time_point busy_since_{};
-  std::thread keeper_;  // a locked database is waited for this long per write, then retried
+  std::thread keeper_;
 };
 
 }  // namespace fgmcal::pipeline
