@@ -3,8 +3,13 @@
 
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <limits>
 #include <random>
+#include <tuple>
+
+#include <unistd.h>
 
 #include "fgmcal/telemetry/packets.hpp"
 #include "fgmcal/telemetry/reader.hpp"
@@ -435,4 +440,99 @@ TEST(Reader, ChunkingChangesNoPacketCountOrOffset) {
     EXPECT_EQ(r.stats.rejected.skipped_octets, whole.stats.rejected.skipped_octets) << chunk;
     EXPECT_EQ(r.stats.rejected.total(), whole.stats.rejected.total()) << chunk;
   }
+}
+
+// Reading files with the framing on a second thread (what dataset::load does) is the same
+// reading: on damaged files, with a packet cut at a file's end, duplicates and conflicts
+// across files, packets out of order and implausible time tags, the same packets, reject
+// events (source, offset, reason) and counts in the same order as on one thread; and a file
+// that cannot be opened stops both at the same point with the same message.
+TEST(Reader, FramingOnASecondThreadChangesNothing) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("fgmcal-pipelined-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  auto write = [&](const std::string& name, const std::vector<std::uint8_t>& b) {
+    std::ofstream(dir / name, std::ios::binary).write(reinterpret_cast<const char*>(b.data()), static_cast<std::streamsize>(b.size()));
+    return (dir / name).string();
+  };
+  // 1: ~2.4 MB (three chunks), damaged, its last packet cut.
+  auto a = damaged_stream(60000, 3000, 5);
+  {
+    const auto tail = stream({make(Apid::gps, 1, 20001), make(Apid::gps, 2, 20002)});
+    a.insert(a.end(), tail.begin(), tail.end() - 20);
+  }
+  // 2: junk, then the second half of file 1 again (duplicates), one packet altered (a conflict).
+  std::vector<std::uint8_t> b(333, 0x5A);
+  {
+    std::vector<Packet> ps;
+    for (std::uint16_t i = 30000; i < 60000; ++i) ps.push_back(make(kAllApids[i % 6], static_cast<std::uint16_t>(i / 6), 10000 + i / 6));
+    std::get<FgmPayload>(ps[6].payload).f_raw_nT[1] += 1.0;
+    const auto s = stream(ps);
+    b.insert(b.end(), s.begin(), s.end());
+  }
+  // 3: later packets in descending order, and one time tag a year away.
+  std::vector<Packet> late;
+  for (std::uint32_t i = 0; i < 3000; ++i) late.push_back(make(Apid::cdsm, static_cast<std::uint16_t>(i), 30000 - i));
+  late.insert(late.begin() + 1500, make(Apid::cdsm, 9999, 30000 + 365 * 86400));
+  const std::vector<std::string> files = {write("1.bin", a), write("2.bin", b), write("3.bin", stream(late))};
+
+  struct Run {
+    std::vector<std::vector<std::uint8_t>> packets;
+    std::vector<std::tuple<std::string, std::uint64_t, DecodeStatus, int, bool>> rejects;
+    ReaderStats stats;
+    int chunks = 0;
+    std::string error;
+  };
+  auto run = [&](const std::vector<std::string>& fs_, bool pipelined) {
+    Run r;
+    PacketReader reader({}, [&](const Packet& p) { r.packets.push_back(encode(p)); },
+                        [&](const RejectEvent& e) {
+                          r.rejects.emplace_back(e.source, e.offset, e.reason, e.apid ? static_cast<int>(*e.apid) : -1, e.conflict);
+                        });
+    try {
+      read_paths(fs_, reader, [&] { ++r.chunks; }, pipelined);
+    } catch (const std::runtime_error& e) {
+      r.error = e.what();
+    }
+    r.stats = reader.stats();
+    return r;
+  };
+  auto same = [](const Run& x, const Run& y) {
+    EXPECT_EQ(x.packets, y.packets);
+    EXPECT_EQ(x.rejects, y.rejects);
+    EXPECT_EQ(x.chunks, y.chunks);
+    EXPECT_EQ(x.error, y.error);
+    EXPECT_EQ(x.stats.bytes, y.stats.bytes);
+    EXPECT_EQ(x.stats.rejected.skipped_octets, y.stats.rejected.skipped_octets);
+    EXPECT_EQ(x.stats.rejected.by_reason(), y.stats.rejected.by_reason());
+    EXPECT_EQ(x.stats.gaps.size(), y.stats.gaps.size());
+    for (std::size_t k = 0; k < 6; ++k) {
+      const ApidStats &p = x.stats.apids[k], &q = y.stats.apids[k];
+      EXPECT_EQ(std::make_tuple(p.valid, p.duplicates, p.conflicts, p.gaps, p.missing_packets, p.late, p.status_invalid),
+                std::make_tuple(q.valid, q.duplicates, q.conflicts, q.gaps, q.missing_packets, q.late, q.status_invalid))
+          << k;
+      EXPECT_EQ(p.first.has_value(), q.first.has_value()) << k;
+      if (p.first && q.first) {
+        EXPECT_TRUE(*p.first == *q.first && *p.last == *q.last) << k;
+      }
+    }
+  };
+  const Run one = run(files, false);
+  // The case is what it says: every kind of event happened.
+  ASSERT_GT(one.packets.size(), 50000u);
+  ASSERT_GE(one.chunks, 4);
+  const auto& s = one.stats;
+  ASSERT_GT(s.rejected.crc, 100u);
+  ASSERT_EQ(s.rejected.truncated, 1u);
+  ASSERT_EQ(s.rejected.time, 1u);
+  ASSERT_GT(s.of(Apid::fgm).duplicates, 1000u);
+  ASSERT_EQ(s.of(Apid::fgm).conflicts, 1u);
+  ASSERT_GT(s.of(Apid::cdsm).late, 0u);
+  same(one, run(files, true));
+
+  const std::vector<std::string> broken = {files[0], (dir / "missing.bin").string(), files[1]};
+  const Run stopped = run(broken, false);
+  ASSERT_NE(stopped.error.find("missing.bin"), std::string::npos);
+  same(stopped, run(broken, true));
+  fs::remove_all(dir);
 }

@@ -7,10 +7,13 @@
 // Usage: bench-telemetry [FILE...]
 #include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
 #include <string>
 #include <vector>
+
+#include <unistd.h>
 
 #include "fgmcal/telemetry/reader.hpp"
 
@@ -62,5 +65,30 @@ int main(int argc, char** argv) {
   std::printf("telemetry decode + validation, one thread: %.1f MB in %.1f ms: %.0f MB/s, %.2f M packets/s (%llu packets)\n",
               bytes.size() / 1e6, best * 1e3, bytes.size() / 1e6 / best, packets / 1e6 / best,
               static_cast<unsigned long long>(packets));
+  // From files (the given ones, or the day above written to a temporary file), as `dataset::load`
+  // reads them: on the calling thread, and with the framing on a second thread.
+  std::vector<std::string> files;
+  std::string scratch;
+  if (argc > 1) {
+    files.assign(argv + 1, argv + argc);
+  } else {
+    scratch = (std::filesystem::temp_directory_path() / ("bench-telemetry-" + std::to_string(::getpid()) + ".bin")).string();
+    std::ofstream(scratch, std::ios::binary).write(reinterpret_cast<const char*>(bytes.data()),
+                                                  static_cast<std::streamsize>(bytes.size()));
+    files.push_back(scratch);
+  }
+  for (const bool pipelined : {false, true}) {
+    double t_best = 1e30;
+    for (int rep = 0; rep < 5; ++rep) {
+      std::uint64_t n = 0;
+      PacketReader reader({}, [&](const Packet&) { ++n; });
+      const auto t0 = std::chrono::steady_clock::now();
+      read_paths(files, reader, {}, pipelined);
+      t_best = std::min(t_best, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    }
+    std::printf("from files, %s: %.1f ms: %.0f MB/s\n", pipelined ? "framing on a second thread" : "one thread",
+                t_best * 1e3, bytes.size() / 1e6 / t_best);
+  }
+  if (!scratch.empty()) std::filesystem::remove(scratch);
   return 0;
 }

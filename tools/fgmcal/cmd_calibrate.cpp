@@ -97,6 +97,7 @@ void run_calibrate(const CalibrateArgs& a) {
   lo.from_mjd2000 = date_arg(a.from);
   lo.to_mjd2000 = date_arg(a.to);
   lo.keep = dataset::kScalarSeries;
+  lo.threads = a.threads;  // 1: decode on this thread alone
   const dataset::Dataset d = dataset::load(a.telemetry, lo);
   calib::DailyOptions o;
   o.scalar.time_shift = a.time_shift;

@@ -44,6 +44,7 @@ void run_euler(const EulerArgs& a) {
   dataset::LoadOptions lo;
   if (!a.from.empty()) lo.from_mjd2000 = time::TaiTime::parse_iso_utc(a.from).mjd2000_utc();
   if (!a.to.empty()) lo.to_mjd2000 = time::TaiTime::parse_iso_utc(a.to).mjd2000_utc();
+  lo.threads = a.threads;  // 1: decode on this thread alone
   const dataset::Dataset d = dataset::load(a.telemetry, lo);
   euler::ScalarByDay scalar;
   if (!a.scalar.empty()) {

@@ -104,10 +104,6 @@ TaiTime TaiTime::from_seconds(std::int64_t whole, double fraction) {
   return t;
 }
 
-TaiTime TaiTime::from_cuc(Cuc cuc) {
-  return from_seconds(static_cast<std::int64_t>(cuc.coarse), cuc.fine / 65536.0);
-}
-
 Cuc TaiTime::to_cuc() const {
   std::int64_t whole = whole_;
   auto ticks = static_cast<std::int64_t>(std::llround(frac_ * 65536.0));

@@ -19,7 +19,7 @@ void Dataset::add(const telemetry::Packet& p) {
     ++status_invalid;
     return;
   }
-  const double t = time::TaiTime::from_cuc(p.time).seconds_since_1958();
+  const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;  // TAI since 1958 (ICD §4)
   std::visit(
       [&](const auto& v) {
         using T = std::decay_t<decltype(v)>;
@@ -100,7 +100,7 @@ Dataset load(const std::vector<std::string>& paths, const LoadOptions& o) {
     const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
     if (t >= lo && t < hi && o.keep[static_cast<std::size_t>(telemetry::apid_index(p.apid))]) d.add(p);
   });
-  telemetry::read_paths(paths, reader);
+  telemetry::read_paths(paths, reader, {}, o.threads != 1);
   d.reader = reader.stats();
   d.sort();
   return d;

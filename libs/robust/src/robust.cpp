@@ -34,9 +34,32 @@ void HuberNormal::reset(int parameters, bool sandwich) {
     B_.setZero(p_, p_);
     Ap_.setZero(p_, p_);
   }
+  m_ = 0;
+  rows_.resize(static_cast<std::size_t>(kBlock) * static_cast<std::size_t>(p_));
+  w_.resize(kBlock);
+  wr_.resize(kBlock);
+  psi2_.resize(kBlock);
+  inside_.resize(kBlock);
+}
+
+// A += Jᵀ diag(w) J, g += Jᵀ (w r), and the sandwich sums, over the block's rows.
+void HuberNormal::flush() {
+  if (m_ == 0) return;
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> J(rows_.data(), m_, p_);
+  scaled_.noalias() = w_.head(m_).asDiagonal() * J;
+  A_.noalias() += J.transpose() * scaled_;
+  g_.noalias() += J.transpose() * wr_.head(m_);
+  if (sandwich_) {
+    scaled_.noalias() = psi2_.head(m_).asDiagonal() * J;
+    B_.noalias() += J.transpose() * scaled_;
+    scaled_.noalias() = inside_.head(m_).asDiagonal() * J;
+    Ap_.noalias() += J.transpose() * scaled_;
+  }
+  m_ = 0;
 }
 
 void HuberNormal::finish() {
+  flush();
   A_.triangularView<Eigen::StrictlyUpper>() = A_.transpose();
   if (sandwich_) {
     B_.triangularView<Eigen::StrictlyUpper>() = B_.transpose();

@@ -4,6 +4,11 @@
 
 #include <algorithm>
 #include <climits>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <mutex>
+#include <thread>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -57,6 +62,8 @@ void ReaderOptions::validate() const {
 PacketReader::PacketReader(ReaderOptions options, Sink sink, RejectSink on_reject)
     : opt_(options), sink_(std::move(sink)), on_reject_(std::move(on_reject)) {
   opt_.validate();
+  window_ticks_ = static_cast<std::int64_t>(std::llround(opt_.reorder_window_s * 65536.0));
+  horizon_ticks_ = static_cast<std::int64_t>(std::llround(opt_.dedup_horizon_s * 65536.0));
 }
 
 PacketReader::Seen::Result PacketReader::Seen::insert(std::int64_t ticks, std::uint32_t content) {
@@ -119,71 +126,149 @@ void PacketReader::reject(DecodeStatus why, std::uint64_t offset, std::optional<
   if (on_reject_) on_reject_({source_, offset, why == DecodeStatus::header ? DecodeStatus::crc : why, apid});
 }
 
+// What framing finds, applied to the reader at once (feed) ...
+struct PacketReader::Direct {
+  PacketReader& r;
+  void bytes(std::uint64_t n) { r.stats_.bytes += n; }
+  void source(const std::string& name) { r.source_ = name; }
+  void packet(const Packet& p, std::uint32_t content, std::uint64_t offset) { r.accept(p, content, offset); }
+  void reject(DecodeStatus why, std::uint64_t offset) { r.reject(why, offset, std::nullopt); }
+  void skip(std::uint64_t n) { r.stats_.rejected.skipped_octets += n; }
+};
+
+// ... or recorded on the framing thread and applied in the same order later (feed_files).
+struct PacketReader::Batch {
+  enum class Kind : std::uint8_t { bytes, source, packet, reject, skip };
+  struct Event {
+    Kind kind;
+    DecodeStatus why;
+    std::uint32_t content;
+    std::uint64_t value;  // octets (bytes, skip), offset (packet, reject), index in `sources` (source)
+  };
+  std::vector<Event> events;
+  std::vector<Packet> packets;  // those of the packet events, in order
+  std::vector<std::string> sources;
+  bool after_chunk = false;
+  std::exception_ptr error;
+
+  void bytes(std::uint64_t n) { events.push_back({Kind::bytes, DecodeStatus::ok, 0, n}); }
+  void source(const std::string& name) {
+    sources.push_back(name);
+    events.push_back({Kind::source, DecodeStatus::ok, 0, sources.size() - 1});
+  }
+  void packet(const Packet& p, std::uint32_t content, std::uint64_t offset) {
+    packets.push_back(p);
+    events.push_back({Kind::packet, DecodeStatus::ok, content, offset});
+  }
+  void reject(DecodeStatus why, std::uint64_t offset) { events.push_back({Kind::reject, why, 0, offset}); }
+  void skip(std::uint64_t n) {  // a run of junk octets is one event
+    if (!events.empty() && events.back().kind == Kind::skip) {
+      events.back().value += n;
+    } else {
+      events.push_back({Kind::skip, DecodeStatus::ok, 0, n});
+    }
+  }
+  void clear() {
+    events.clear();
+    packets.clear();
+    sources.clear();
+    after_chunk = false;
+    error = nullptr;
+  }
+};
+
+void PacketReader::apply(const Batch& b) {
+  std::size_t k = 0;
+  for (const auto& e : b.events) {
+    switch (e.kind) {
+      case Batch::Kind::bytes: stats_.bytes += e.value; break;
+      case Batch::Kind::source: source_ = b.sources[e.value]; break;
+      case Batch::Kind::packet: accept(b.packets[k++], e.content, e.value); break;
+      case Batch::Kind::reject: reject(e.why, e.value, std::nullopt); break;
+      case Batch::Kind::skip: stats_.rejected.skipped_octets += e.value; break;
+    }
+  }
+}
+
 void PacketReader::feed(std::span<const std::uint8_t> bytes, const std::string& source) {
-  if (source != source_) {
-    if (pos_ < buf_.size()) end_source();
-    source_ = source;
-    source_offset_ = 0;
-    buf_.clear();
-    pos_ = 0;
-    in_junk_ = false;
+  Direct out{*this};
+  frame_feed(frame_, bytes, source, out);
+}
+
+void PacketReader::end_source() {
+  Direct out{*this};
+  frame_end(frame_, out);
+}
+
+template <class Out>
+void PacketReader::frame_feed(Frame& f, std::span<const std::uint8_t> bytes, const std::string& source, Out& out) {
+  if (source != f.source) {
+    if (f.pos < f.buf.size()) frame_end(f, out);
+    f.source = source;
+    out.source(source);
+    f.source_offset = 0;
+    f.buf.clear();
+    f.pos = 0;
+    f.in_junk = false;
   }
-  stats_.bytes += bytes.size();
+  out.bytes(bytes.size());
   // Drop consumed octets.
-  if (pos_ > 0) {
-    buf_.erase(buf_.begin(), buf_.begin() + static_cast<std::ptrdiff_t>(pos_));
-    source_offset_ += pos_;
-    pos_ = 0;
+  if (f.pos > 0) {
+    f.buf.erase(f.buf.begin(), f.buf.begin() + static_cast<std::ptrdiff_t>(f.pos));
+    f.source_offset += f.pos;
+    f.pos = 0;
   }
-  if (!buf_.empty()) {
+  if (!f.buf.empty()) {
     // Octets held back (a packet's start, the look-ahead): joined with the start of the new
     // ones only. The scan stops in the last 2 kMaxPacket octets it has, so it ends inside the
     // new octets, and carries on over them in place.
     constexpr std::size_t kJoin = 4 * kMaxPacket;
-    const std::size_t held = buf_.size();
+    const std::size_t held = f.buf.size();
     const std::size_t take = std::min(bytes.size(), kJoin);
-    buf_.insert(buf_.end(), bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(take));
-    scan(buf_.data(), buf_.size(), pos_, false);
+    f.buf.insert(f.buf.end(), bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(take));
+    scan(f, f.buf.data(), f.buf.size(), f.pos, false, out);
     if (take == bytes.size()) return;
-    if (pos_ < held) {  // (not reached: the scan stops within the joined octets) keep it all
-      buf_.insert(buf_.end(), bytes.begin() + static_cast<std::ptrdiff_t>(take), bytes.end());
-      scan(buf_.data(), buf_.size(), pos_, false);
+    if (f.pos < held) {  // (not reached: the scan stops within the joined octets) keep it all
+      f.buf.insert(f.buf.end(), bytes.begin() + static_cast<std::ptrdiff_t>(take), bytes.end());
+      scan(f, f.buf.data(), f.buf.size(), f.pos, false, out);
       return;
     }
-    const std::size_t resume = pos_ - held;
-    source_offset_ += pos_;
-    buf_.clear();
-    pos_ = 0;
+    const std::size_t resume = f.pos - held;
+    f.source_offset += f.pos;
+    f.buf.clear();
+    f.pos = 0;
     bytes = bytes.subspan(resume);
   }
   // Nothing held back: scan the caller's octets where they are, keep only the unconsumed tail.
   std::size_t pos = 0;
-  scan(bytes.data(), bytes.size(), pos, false);
-  buf_.assign(bytes.begin() + static_cast<std::ptrdiff_t>(pos), bytes.end());
-  source_offset_ += pos;
+  scan(f, bytes.data(), bytes.size(), pos, false, out);
+  f.buf.assign(bytes.begin() + static_cast<std::ptrdiff_t>(pos), bytes.end());
+  f.source_offset += pos;
 }
 
-void PacketReader::end_source() {
-  scan(buf_.data(), buf_.size(), pos_, true);
-  buf_.clear();
-  pos_ = 0;
-  in_junk_ = false;
+template <class Out>
+void PacketReader::frame_end(Frame& f, Out& out) {
+  scan(f, f.buf.data(), f.buf.size(), f.pos, true, out);
+  f.buf.clear();
+  f.pos = 0;
+  f.in_junk = false;
 }
 
-// Scans data[pos ..) where data[0] is at source_offset_ in the source (the held octets, or
+// Scans data[pos ..) where data[0] is at f.source_offset in the source (the held octets, or
 // the fed ones when nothing was held); pos ends at the first octet not consumed.
-void PacketReader::scan(const std::uint8_t* data, std::size_t n, std::size_t& pos, bool final) {
+template <class Out>
+void PacketReader::scan(Frame& f, const std::uint8_t* data, std::size_t n, std::size_t& pos, bool final, Out& out) {
   Packet p;
   while (pos < n) {
     const std::size_t avail = n - pos;
     // Keep enough look-ahead to judge a corrupt packet by what follows it.
     if (!final && avail < 2 * kMaxPacket) break;
     const DecodeResult r = decode(std::span(data + pos, avail), p);
-    const std::uint64_t offset = source_offset_ + pos;
+    const std::uint64_t offset = f.source_offset + pos;
     switch (r.status) {
       case DecodeStatus::ok:
-        in_junk_ = false;
-        accept(p, payload_hash(std::span(data + pos, r.octets)), offset);
+        f.in_junk = false;
+        out.packet(p, payload_hash(std::span(data + pos, r.octets)), offset);
         pos += r.octets;
         continue;
       case DecodeStatus::apid:
@@ -191,21 +276,21 @@ void PacketReader::scan(const std::uint8_t* data, std::size_t n, std::size_t& po
       case DecodeStatus::version:
       case DecodeStatus::time:  // (not a decode() verdict)
         // The CRC vouches for the octets: a real packet of a kind we must not guess at.
-        in_junk_ = false;
-        reject(r.status, offset, std::nullopt);
+        f.in_junk = false;
+        out.reject(r.status, offset);
         pos += r.octets;
         continue;
       case DecodeStatus::truncated:
         if (plausible_header(data + pos, avail)) {
           if (!final) return;  // wait for the rest of the packet
-          if (!in_junk_) reject(DecodeStatus::truncated, offset, std::nullopt);
-          stats_.rejected.skipped_octets += avail;
+          if (!f.in_junk) out.reject(DecodeStatus::truncated, offset);
+          out.skip(avail);
           pos = n;
           return;
         }
         if (final && avail < kPrimaryHeaderOctets) {  // a few octets left at the end of a source
-          if (!in_junk_) reject(DecodeStatus::truncated, offset, std::nullopt);
-          stats_.rejected.skipped_octets += avail;
+          if (!f.in_junk) out.reject(DecodeStatus::truncated, offset);
+          out.skip(avail);
           pos = n;
           return;
         }
@@ -215,22 +300,22 @@ void PacketReader::scan(const std::uint8_t* data, std::size_t n, std::size_t& po
       case DecodeStatus::header: {
         // A packet with an intact header and a valid packet (or the end)
         // right after it: one corrupt packet, skipped whole.
-        if (!in_junk_ && plausible_header(data + pos, avail) && r.octets <= avail) {
+        if (!f.in_junk && plausible_header(data + pos, avail) && r.octets <= avail) {
           Packet next;
           const std::size_t after = pos + r.octets;
           const bool at_end = after == n;
           if (at_end || decode(std::span(data + after, n - after), next).status == DecodeStatus::ok) {
-            reject(DecodeStatus::crc, offset, std::nullopt);
-            stats_.rejected.skipped_octets += r.octets;
+            out.reject(DecodeStatus::crc, offset);
+            out.skip(r.octets);
             pos = after;
             continue;
           }
         }
-        if (!in_junk_) {
-          reject(DecodeStatus::crc, offset, std::nullopt);
-          in_junk_ = true;
+        if (!f.in_junk) {
+          out.reject(DecodeStatus::crc, offset);
+          f.in_junk = true;
         }
-        ++stats_.rejected.skipped_octets;
+        out.skip(1);
         ++pos;
         continue;
       }
@@ -321,12 +406,10 @@ void PacketReader::admit(const Packet& p, std::uint32_t content, std::uint64_t o
   a.pending.push_back(Pending{t, p});
   std::push_heap(a.pending.begin(), a.pending.end(), [](const Pending& x, const Pending& y) { return later(x, y); });
   newest_ticks_ = std::max(newest_ticks_, t);
-  const auto window = static_cast<std::int64_t>(std::llround(opt_.reorder_window_s * 65536.0));
-  release_older_than(newest_ticks_ - window);
+  release_older_than(newest_ticks_ - window_ticks_);
   // The duplicate index reaches dedup_horizon_s back from the newest time (pruned every ~minute of data).
-  const auto horizon = static_cast<std::int64_t>(std::llround(opt_.dedup_horizon_s * 65536.0));
   if (pruned_at_ == INT64_MIN || newest_ticks_ - pruned_at_ > (std::int64_t{60} << 16)) {
-    for (auto& x : per_) x.seen.prune_before(newest_ticks_ - horizon);
+    for (auto& x : per_) x.seen.prune_before(newest_ticks_ - horizon_ticks_);
     pruned_at_ = newest_ticks_;
   }
 }
@@ -392,7 +475,7 @@ void PacketReader::release_decoded() {
 }
 
 void PacketReader::flush() {
-  if (pos_ < buf_.size()) end_source();
+  if (frame_.pos < frame_.buf.size()) end_source();
   if (!settled_) settle();
   judge_suspects(true);
   release_older_than(INT64_MAX);
@@ -419,22 +502,125 @@ std::vector<std::string> expand_paths(const std::vector<std::string>& paths) {
   return out;
 }
 
-void read_paths(const std::vector<std::string>& paths, PacketReader& reader, const std::function<void()>& after_chunk) {
-  std::vector<std::uint8_t> chunk(1 << 20);
-  for (const auto& path : expand_paths(paths)) {
+void PacketReader::feed_files(const std::vector<std::string>& files, const std::function<void()>& after_chunk,
+                              bool pipelined) {
+  constexpr std::size_t kChunk = std::size_t{1} << 20;
+  // Reads one file in chunks, handing each to `chunk` and then the end of the source to `end`.
+  auto read_file = [](const std::string& path, std::vector<std::uint8_t>& buf, const auto& chunk, const auto& end) {
     std::ifstream in(path, std::ios::binary);
     if (!in) throw std::runtime_error(path + ": cannot open telemetry file");
     while (in) {
-      in.read(reinterpret_cast<char*>(chunk.data()), static_cast<std::streamsize>(chunk.size()));
+      in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size()));
       const auto got = static_cast<std::size_t>(in.gcount());
       if (got == 0) break;
-      reader.feed(std::span(chunk.data(), got), path);
-      if (after_chunk) after_chunk();
+      if (!chunk(std::span<const std::uint8_t>(buf.data(), got))) return false;
     }
     if (in.bad()) throw std::runtime_error(path + ": read error");
-    reader.end_source();
+    return end();
+  };
+  if (!pipelined) {
+    std::vector<std::uint8_t> buf(kChunk);
+    for (const auto& path : files) {
+      read_file(
+          path, buf,
+          [&](std::span<const std::uint8_t> bytes) {
+            feed(bytes, path);
+            if (after_chunk) after_chunk();
+            return true;
+          },
+          [&] {
+            end_source();
+            return true;
+          });
+    }
+    flush();
+    return;
   }
-  reader.flush();
+  // Two threads: the framing one fills batches (a few in flight, recycled), this one applies them in order.
+  constexpr std::size_t kInFlight = 3;
+  std::mutex m;
+  std::condition_variable cv;
+  std::deque<Batch> full, spare;
+  bool done = false, stop = false;
+  auto take_spare = [&] {
+    std::lock_guard l(m);
+    Batch b;
+    if (!spare.empty()) {
+      b = std::move(spare.front());
+      spare.pop_front();
+    }
+    return b;
+  };
+  auto hand_over = [&](Batch&& b) {
+    std::unique_lock l(m);
+    cv.wait(l, [&] { return full.size() < kInFlight || stop; });
+    if (stop) return false;
+    full.push_back(std::move(b));
+    cv.notify_all();
+    return true;
+  };
+  std::thread framer([&] {
+    try {
+      std::vector<std::uint8_t> buf(kChunk);
+      for (const auto& path : files) {
+        const bool go_on = read_file(
+            path, buf,
+            [&](std::span<const std::uint8_t> bytes) {
+              Batch b = take_spare();
+              b.after_chunk = true;
+              frame_feed(frame_, bytes, path, b);
+              return hand_over(std::move(b));
+            },
+            [&] {
+              Batch b = take_spare();
+              frame_end(frame_, b);
+              return hand_over(std::move(b));
+            });
+        if (!go_on) break;
+      }
+    } catch (...) {
+      Batch b;
+      b.error = std::current_exception();
+      hand_over(std::move(b));
+    }
+    std::lock_guard l(m);
+    done = true;
+    cv.notify_all();
+  });
+  try {
+    for (;;) {
+      Batch b;
+      {
+        std::unique_lock l(m);
+        cv.wait(l, [&] { return !full.empty() || done; });
+        if (full.empty()) break;
+        b = std::move(full.front());
+        full.pop_front();
+        cv.notify_all();
+      }
+      if (b.error) std::rethrow_exception(b.error);
+      apply(b);
+      if (b.after_chunk && after_chunk) after_chunk();
+      b.clear();
+      std::lock_guard l(m);
+      spare.push_back(std::move(b));
+    }
+  } catch (...) {
+    {
+      std::lock_guard l(m);
+      stop = true;
+      cv.notify_all();
+    }
+    framer.join();
+    throw;
+  }
+  framer.join();
+  flush();
+}
+
+void read_paths(const std::vector<std::string>& paths, PacketReader& reader, const std::function<void()>& after_chunk,
+                bool pipelined) {
+  reader.feed_files(expand_paths(paths), after_chunk, pipelined);
 }
 
 }  // namespace fgmcal::telemetry

@@ -40,7 +40,12 @@ class TaiTime {
   constexpr TaiTime() = default;
   /// From TAI seconds since 1958-01-01 (any real value; normalised).
   static TaiTime from_seconds(std::int64_t whole, double fraction = 0.0);
-  static TaiTime from_cuc(Cuc cuc);
+  static TaiTime from_cuc(Cuc cuc) {  // exact: fine / 2^16 is in [0, 1)
+    TaiTime t;
+    t.whole_ = static_cast<std::int64_t>(cuc.coarse);
+    t.frac_ = cuc.fine / 65536.0;
+    return t;
+  }
   /// From a UTC calendar time (second 60 allowed on a leap-second day).
   static TaiTime from_utc(const UtcCalendar& utc);
   /// From an ERFA two-part UTC quasi-Julian date.

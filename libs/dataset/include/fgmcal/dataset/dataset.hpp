@@ -78,6 +78,9 @@ struct LoadOptions {
   /// The series kept; the reader still checks and counts every packet of the others.
   Series keep = kAllSeries;
   telemetry::ReaderOptions reader;
+  /// load(): 1 reads on the calling thread alone; any other value frames the octets on a
+  /// second thread (the same dataset, PacketReader::feed_files).
+  int threads = 0;
 };
 inline LoadOptions keeping(const Series& s) {
   LoadOptions o;

@@ -32,39 +32,32 @@ inline double huber_weight(double u, double k) { return std::abs(u) <= k ? 1.0 :
 inline double huber_loss(double u, double k) { return std::abs(u) <= k ? 0.5 * u * u : k * std::abs(u) - 0.5 * k * k; }
 
 /// Huber-weighted normal equations for p parameters, filled one residual at a time.
+/// Rows are gathered in blocks of kBlock and summed by matrix products (vectorised),
+/// the same sums as row by row up to the order of the additions.
 class HuberNormal {
  public:
+  static constexpr int kBlock = 128;
   explicit HuberNormal(int parameters = 0) : p_(parameters) {}
   /// Clears the sums; with `sandwich`, A' and B are accumulated as well.
   void reset(int parameters, bool sandwich);
   /// Adds residual r with Jacobian row J (p values) at Huber threshold c (in
-  /// the residual's units: k·σ). Only the lower triangles are filled.
+  /// the residual's units: k·σ).
   void add(const double* J, double r, double c) {
     const double a = std::abs(r);
     const bool inside = a <= c;
     const double w = inside ? 1.0 : c / a;
-    const int n = p_;
-    double* A = A_.data();  // column-major: (i, k) at i + k n
-    double* g = g_.data();
-    for (int i = 0; i < n; ++i) {
-      const double wj = w * J[i];
-      g[i] += wj * r;
-      for (int k = 0; k <= i; ++k) A[i + k * n] += wj * J[k];
+    double* row = rows_.data() + static_cast<std::ptrdiff_t>(m_) * p_;
+    for (int i = 0; i < p_; ++i) row[i] = J[i];
+    w_[m_] = w;
+    wr_[m_] = w * r;
+    if (sandwich_) {
+      psi2_[m_] = inside ? r * r : c * c;
+      inside_[m_] = inside ? 1.0 : 0.0;
     }
-    if (!sandwich_) return;
-    const double psi2 = inside ? r * r : c * c;
-    double* B = B_.data();
-    for (int i = 0; i < n; ++i) {
-      const double pj = psi2 * J[i];
-      for (int k = 0; k <= i; ++k) B[i + k * n] += pj * J[k];
-    }
-    if (inside) {
-      double* Ap = Ap_.data();
-      for (int i = 0; i < n; ++i)
-        for (int k = 0; k <= i; ++k) Ap[i + k * n] += J[i] * J[k];
-    }
+    if (++m_ == kBlock) flush();
   }
-  /// Completes the symmetric matrices from their lower triangles; call after the last add().
+  /// Sums the last rows and makes the matrices exactly symmetric (from their lower
+  /// triangles); call after the last add().
   void finish();
 
   [[nodiscard]] int parameters() const { return p_; }
@@ -82,10 +75,18 @@ class HuberNormal {
   [[nodiscard]] double scaled_condition() const;
 
  private:
+  void flush();
+
   int p_ = 0;
   bool sandwich_ = false;
   Eigen::MatrixXd A_, B_, Ap_;
   Eigen::VectorXd g_;
+  // The block of rows not yet summed: m_ rows of p_ values (row-major), their weights w,
+  // w·r, ψ² and whether inside the threshold (ψ' = 1).
+  int m_ = 0;
+  std::vector<double> rows_;
+  Eigen::VectorXd w_, wr_, psi2_, inside_;
+  Eigen::MatrixXd scaled_;
 };
 
 }  // namespace fgmcal::robust

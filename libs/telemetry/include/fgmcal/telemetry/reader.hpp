@@ -118,12 +118,37 @@ class PacketReader {
   /// complete (a file that may still grow): feed its continuation later.
   void release_decoded();
   /// Octets fed but not yet consumed (the start of an incomplete packet).
-  [[nodiscard]] std::size_t unconsumed_octets() const { return buf_.size() - pos_; }
+  [[nodiscard]] std::size_t unconsumed_octets() const { return frame_.buf.size() - frame_.pos; }
+  /// Feeds whole files in chunks, ending each file's source, and flushes. With `pipelined`,
+  /// one thread reads and frames the octets (CRC, decoding) while the calling thread judges,
+  /// re-orders and delivers the packets: the same packets, counts and reject events in the
+  /// same order as feeding the chunks one by one, with the sinks called on the calling thread.
+  /// `after_chunk` runs (on the calling thread) after each chunk's packets are judged.
+  /// Throws std::runtime_error naming a file that cannot be read, after the files before it.
+  void feed_files(const std::vector<std::string>& files, const std::function<void()>& after_chunk = {},
+                  bool pipelined = false);
 
   [[nodiscard]] const ReaderStats& stats() const { return stats_; }
 
  private:
-  void scan(const std::uint8_t* data, std::size_t n, std::size_t& pos, bool final);
+  // Framing: octets to packets, rejects and skipped octets, a function of each source's
+  // octets alone. Its results go to an `Out` (the reader itself, or a batch applied later).
+  struct Frame {
+    std::string source;
+    std::uint64_t source_offset = 0;  // offset of buf[0] in the source
+    std::vector<std::uint8_t> buf;
+    std::size_t pos = 0;
+    bool in_junk = false;
+  };
+  struct Direct;
+  struct Batch;
+  template <class Out>
+  static void frame_feed(Frame& f, std::span<const std::uint8_t> bytes, const std::string& source, Out& out);
+  template <class Out>
+  static void frame_end(Frame& f, Out& out);
+  template <class Out>
+  static void scan(Frame& f, const std::uint8_t* data, std::size_t n, std::size_t& pos, bool final, Out& out);
+  void apply(const Batch& b);
   void accept(const Packet& p, std::uint32_t content, std::uint64_t offset);
   void admit(const Packet& p, std::uint32_t content, std::uint64_t offset);
   bool plausible(std::int64_t ticks) const;
@@ -133,14 +158,12 @@ class PacketReader {
   void reject(DecodeStatus why, std::uint64_t offset, std::optional<Apid> apid);
 
   ReaderOptions opt_;
+  std::int64_t window_ticks_ = 0, horizon_ticks_ = 0;  // reorder_window_s, dedup_horizon_s in 2^-16 s
   Sink sink_;
   RejectSink on_reject_;
   ReaderStats stats_;
-  std::string source_;
-  std::uint64_t source_offset_ = 0;  // offset of buf_[0] in the source
-  std::vector<std::uint8_t> buf_;
-  std::size_t pos_ = 0;
-  bool in_junk_ = false;
+  Frame frame_;
+  std::string source_;  // the source named in reject events (that of the packets being judged)
 
   struct Pending {
     std::int64_t ticks;  // CUC time in 2^-16 s
@@ -194,8 +217,9 @@ class PacketReader {
 /// Feeds whole files (or every file of a folder, sorted by name) through a
 /// reader in chunks; throws std::runtime_error naming a file that cannot be read.
 /// `after_chunk` (optional) runs after each chunk fed, e.g. to process what the reader has released.
+/// `pipelined`: framing on a second thread, with the same result (PacketReader::feed_files).
 void read_paths(const std::vector<std::string>& paths, PacketReader& reader,
-                const std::function<void()>& after_chunk = {});
+                const std::function<void()>& after_chunk = {}, bool pipelined = false);
 /// The files named by `paths`: files as given, folders expanded (sorted).
 std::vector<std::string> expand_paths(const std::vector<std::string>& paths);
 
