@@ -4,7 +4,9 @@
 
 #include <Eigen/Dense>
 #include <cmath>
+#include <limits>
 #include <random>
+#include <tuple>
 
 #include "fgmcal/calib/daily.hpp"
 #include "fgmcal/calib/scalar.hpp"
@@ -230,4 +232,32 @@ TEST(Stability, CorrelationWithTemperature) {
   const Trend t = trend(d, v, ts, te);
   EXPECT_NEAR(t.corr_t_sensor, 1.0, 1e-9);
   EXPECT_LT(std::abs(t.corr_t_electronics), 0.3);
+}
+
+// The model's sines and cosines of the non-orthogonality angles (a series below 0.05 rad,
+// libm above) are libm's to rounding: within 2 ulp of std::sin and std::cos at angles on
+// both sides of the switch, and exact at zero.
+TEST(ScalarModel, SinesAndCosinesOfTheAnglesAreLibmsToRounding) {
+  const ScalarModel m(ScalarOptions{});
+  Eigen::VectorXd x = m.initial();
+  const double eps = std::numeric_limits<double>::epsilon();
+  int checked = 0;
+  for (double a = -0.1; a <= 0.1; a += 1.37e-4) {
+    for (double v : {a, a * 1e-3, a * 1e-7}) {
+      x[6] = v;
+      x[7] = -v;
+      x[8] = 0.5 * v;
+      const auto q = m.prepare(x);
+      for (const auto& [s, c, u] : {std::tuple{q.s1, q.c1, x[6]}, std::tuple{q.s2, q.c2, x[7]}, std::tuple{q.s3, q.c3, x[8]}}) {
+        EXPECT_LE(std::abs(s - std::sin(u)), 2 * eps * std::abs(std::sin(u))) << u;
+        EXPECT_LE(std::abs(c - std::cos(u)), 2 * eps) << u;
+        ++checked;
+      }
+    }
+  }
+  EXPECT_GT(checked, 4000);
+  x.segment<3>(6).setZero();
+  const auto q = m.prepare(x);
+  EXPECT_EQ(q.s1, 0.0);
+  EXPECT_EQ(q.c1, 1.0);
 }

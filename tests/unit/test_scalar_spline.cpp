@@ -82,11 +82,9 @@ spline::PairColumns make_pairs(const SmoothTruth& tr, int days, double cadence_s
 // The daily fits of the same pairs (the source paper's method), as day results.
 std::vector<calib::DayResult> daily_fits(const spline::PairColumns& pairs, int days) {
   std::vector<calib::DayResult> out;
-  const auto& t = pairs.times();
   for (int d = 0; d < days; ++d) {
     const double a = dataset::day_start_tai(kDay0 + d), b = dataset::day_start_tai(kDay0 + d + 1);
-    const auto lo = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), a) - t.begin());
-    const auto hi = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), b) - t.begin());
+    const std::size_t lo = pairs.lower_index(a), hi = pairs.lower_index(b);
     std::vector<calib::ScalarPair> day;
     for (std::size_t i = lo; i < hi; ++i) day.push_back(pairs.pair(i));
     calib::DayResult r;
@@ -98,10 +96,10 @@ std::vector<calib::DayResult> daily_fits(const spline::PairColumns& pairs, int d
   return out;
 }
 
-spline::ScalarSplineResult fit(const spline::PairColumns& pairs, int days, double knots_days) {
+spline::ScalarSplineResult fit(const spline::PairColumns& pairs, int days, double knots_days, int threads = 2) {
   spline::ScalarSplineOptions o;
   o.knot_spacing_days = knots_days;
-  o.threads = 2;
+  o.threads = threads;
   return spline::calibrate_scalar_spline(pairs, dataset::day_start_tai(kDay0), dataset::day_start_tai(kDay0 + days), o);
 }
 
@@ -237,4 +235,55 @@ TEST(ScalarSpline, TheJsonCarriesTheCurveAndItsSigma) {
   const spline::ScalarSplineResult g = fit(gap, 30, 5.0);
   EXPECT_FALSE(g.fit.usable);
   EXPECT_NE(g.fit.reason.find("too few"), std::string::npos) << g.fit.reason;
+}
+
+// The curve does not depend on the number of threads (the pipeline's `calibration.threads`):
+// the same coefficients, covariance and statistics, bit for bit, on one thread and on three.
+TEST(ScalarSpline, TheCurveIsTheSameOnAnyNumberOfThreads) {
+  const SmoothTruth truth;
+  const spline::PairColumns pairs = make_pairs(truth, 20, 10.0, 9);
+  const spline::ScalarSplineResult one = fit(pairs, 20, 7.0, 1), three = fit(pairs, 20, 7.0, 3);
+  ASSERT_TRUE(one.fit.usable) << one.fit.reason;
+  EXPECT_EQ(one.fit.coefficients, three.fit.coefficients);
+  EXPECT_EQ(one.fit.covariance, three.fit.covariance);
+  EXPECT_EQ(one.fit.solver_iterations, three.fit.solver_iterations);
+  EXPECT_EQ(one.fit.rms, three.fit.rms);
+  EXPECT_EQ(one.fit.residual, three.fit.residual);
+}
+
+// Columns appended to others share their storage, with the semantics of a copy: the window
+// holds every pair in order, and pairs added afterwards to a day (or to the window) reach
+// only the columns they were added to.
+TEST(PairColumns, AWindowSharesItsDaysAndBehavesAsACopy) {
+  auto pair_at = [](double t) {
+    calib::ScalarPair p;
+    p.t = t;
+    p.b_cdsm_nT = 40000.0 + t;
+    p.f_nT = {t, 2.0 * t, 3.0 * t};
+    return p;
+  };
+  spline::PairColumns day1, day2, window;
+  for (int i = 0; i < 5; ++i) day1.append(pair_at(i));
+  for (int i = 10; i < 13; ++i) day2.append(pair_at(i));
+  window.append(day1);
+  window.append(spline::PairColumns{});  // an empty day adds nothing
+  window.append(day2);
+  day2.append(pair_at(13));    // after the window took day 2: not in the window
+  window.append(pair_at(20));  // into the window only
+  const std::vector<double> want = {0, 1, 2, 3, 4, 10, 11, 12, 20};
+  ASSERT_EQ(window.size(), want.size());
+  for (std::size_t i = 0; i < want.size(); ++i) {
+    EXPECT_EQ(window.t(i), want[i]);
+    EXPECT_EQ(window.pair(i).b_cdsm_nT, 40000.0 + want[i]);
+    EXPECT_EQ(window.pair(i).f_nT[2], 3.0 * want[i]);
+  }
+  ASSERT_EQ(day2.size(), 4u);
+  EXPECT_EQ(day2.t(3), 13.0);
+  EXPECT_EQ(day1.size(), 5u);
+  EXPECT_EQ(window.lower_index(-1.0), 0u);
+  EXPECT_EQ(window.lower_index(4.5), 5u);
+  EXPECT_EQ(window.lower_index(12.0), 7u);
+  EXPECT_EQ(window.lower_index(99.0), window.size());
+  EXPECT_THROW(window.append(pair_at(19)), std::invalid_argument);
+  EXPECT_THROW(window.append(day1), std::invalid_argument);
 }

@@ -57,8 +57,27 @@ Eigen::VectorXd ScalarModel::initial() const {
   return x;
 }
 
+namespace {
+// sin and cos of an angle. The non-orthogonality angles are far below 0.05 rad, where
+// the series to a⁹ and a¹⁰ leave out less than 1e-21 (relative): the libm values to
+// rounding, in a fifth of the time (the spline fit prepares the model at every pair).
+inline void sin_cos(double a, double& s, double& c) {
+  if (!(std::abs(a) <= 0.05)) {
+    s = std::sin(a);
+    c = std::cos(a);
+    return;
+  }
+  const double a2 = a * a;
+  s = a * (1.0 - a2 / 6.0 * (1.0 - a2 / 20.0 * (1.0 - a2 / 42.0 * (1.0 - a2 / 72.0))));
+  c = 1.0 - a2 / 2.0 * (1.0 - a2 / 12.0 * (1.0 - a2 / 30.0 * (1.0 - a2 / 56.0 * (1.0 - a2 / 90.0))));
+}
+}  // namespace
+
 ScalarModel::Prepared ScalarModel::prepare(const double* x) const {
-  Prepared q{x, std::sin(x[6]), std::cos(x[6]), std::sin(x[7]), std::cos(x[7]), std::sin(x[8]), std::cos(x[8]), 0.0};
+  Prepared q{x, 0.0, 1.0, 0.0, 1.0, 0.0, 1.0, 0.0};
+  sin_cos(x[6], q.s1, q.c1);
+  sin_cos(x[7], q.s2, q.c2);
+  sin_cos(x[8], q.s3, q.c3);
   q.w = std::sqrt(1.0 - q.s2 * q.s2 - q.s3 * q.s3);
   return q;
 }

@@ -94,8 +94,8 @@ Config Config::from_json(const json& j) {
   }
   {
     Section s(sub(j, "calibration"), "calibration.");
-    s("model", c.calibration.model)("knot_spacing_days", c.calibration.knot_spacing_days)("window_days",
-                                                                                          c.calibration.window_days);
+    s("model", c.calibration.model)("knot_spacing_days", c.calibration.knot_spacing_days)(
+        "window_days", c.calibration.window_days)("threads", c.calibration.threads);
     s.done();
   }
   {
@@ -179,6 +179,7 @@ void Config::validate() const {
   if (calibration.model != "daily" && calibration.model != "spline") bad("calibration.model", "must be daily or spline");
   range("calibration.knot_spacing_days", calibration.knot_spacing_days, 1.0, 366.0);
   range("calibration.window_days", calibration.window_days, 1.0, 3660.0);
+  range("calibration.threads", calibration.threads, 0, 1024);
   if (products.format != "cdf" && products.format != "csv") bad("products.format", "must be cdf or csv");
   {
     const auto colon = web.listen.rfind(':');
@@ -222,7 +223,7 @@ json Config::to_json() const {
             {"geometry_cache_days", euler.geometry_cache_days}}},
           {"calibration",
            {{"model", calibration.model}, {"knot_spacing_days", calibration.knot_spacing_days},
-            {"window_days", calibration.window_days}}},
+            {"window_days", calibration.window_days}, {"threads", calibration.threads}}},
           {"products", {{"format", products.format}}},
           {"security",
            {{"key", security.key}, {"server_public_key", security.server_public_key},

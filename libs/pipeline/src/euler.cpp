@@ -142,7 +142,7 @@ void Euler::fit_curve_window(const std::vector<store::EulerRecord>& segs, const 
     spline::EulerSplineOptions so;
     so.euler = o_.euler;
     so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
-    so.threads = 1;  // the services share the machine
+    so.threads = cfg_.calibration.threads;  // the same curve whatever the number
     const double t0 = time::TaiTime::from_mjd2000_utc(bounds.front()[0]).seconds_since_1958();
     const double t1 = time::TaiTime::from_mjd2000_utc(bounds.back()[1]).seconds_since_1958();
     const spline::EulerSplineResult curve = spline::estimate_euler_spline(all, t0, t1, so);

@@ -113,7 +113,7 @@ void Scalar::refit_curve() {
       spline::ScalarSplineOptions so;
       so.scalar = o_.scalar;
       so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
-      so.threads = 1;  // the services share the machine
+      so.threads = cfg_.calibration.threads;  // the same curve whatever the number
       const spline::ScalarSplineResult curve = spline::calibrate_scalar_spline(
           cols, dataset::day_start_tai(first_day), dataset::day_start_tai(last_day + 1.0), so);
       const auto days = spline::spline_days(curve, cols, stubs);

@@ -9,7 +9,6 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
-#include <mutex>
 
 #include "fgmcal/core/parallel.hpp"
 #include "fgmcal/dataset/dataset.hpp"
@@ -300,9 +299,13 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
   res.robust_sigma = sigma;
   const int q = p * ncoef;
   Eigen::MatrixXd A = Eigen::MatrixXd::Zero(q, q), Ap = A, B = A;
-  std::mutex mx;
-  double ss = 0.0;
-  std::size_t used = 0, down = 0;
+  // Each chunk's sums, added in chunk order afterwards: the same covariance on any number of threads.
+  struct ChunkSums {
+    Eigen::MatrixXd la, lap, lb;
+    double ss = 0.0;
+    std::size_t used = 0, down = 0;
+  };
+  std::vector<ChunkSums> sums(chunks.size());
   parallel::for_each_index(chunks.size(), o.threads, [&](std::size_t ci) {
     const auto [i0, i1] = chunks[ci];
     const int first = grid.interval(model.time(i0));
@@ -344,14 +347,21 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
       }
     }
     flush();
-    std::lock_guard<std::mutex> lock(mx);
-    A.block(first * p, first * p, 4 * p, 4 * p) += la.selfadjointView<Eigen::Lower>().toDenseMatrix();
-    Ap.block(first * p, first * p, 4 * p, 4 * p) += lap.selfadjointView<Eigen::Lower>().toDenseMatrix();
-    B.block(first * p, first * p, 4 * p, 4 * p) += lb.selfadjointView<Eigen::Lower>().toDenseMatrix();
-    ss += lss;
-    used += lused;
-    down += ldown;
+    sums[ci] = {std::move(la), std::move(lap), std::move(lb), lss, lused, ldown};
   });
+  double ss = 0.0;
+  std::size_t used = 0, down = 0;
+  for (std::size_t ci = 0; ci < chunks.size(); ++ci) {
+    const ChunkSums& c = sums[ci];
+    const int first = grid.interval(model.time(chunks[ci].first));
+    A.block(first * p, first * p, 4 * p, 4 * p) += c.la.selfadjointView<Eigen::Lower>().toDenseMatrix();
+    Ap.block(first * p, first * p, 4 * p, 4 * p) += c.lap.selfadjointView<Eigen::Lower>().toDenseMatrix();
+    B.block(first * p, first * p, 4 * p, 4 * p) += c.lb.selfadjointView<Eigen::Lower>().toDenseMatrix();
+    ss += c.ss;
+    used += c.used;
+    down += c.down;
+  }
+  sums.clear();
   res.n_used = used;
   res.n_downweighted = down;
   const double mres = static_cast<double>(used) * m;

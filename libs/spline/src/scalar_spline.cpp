@@ -16,45 +16,66 @@ namespace {
 constexpr double kDeg = frames::kDegToRad;
 }
 
+PairColumns::Block& PairColumns::writable() {
+  if (blocks_.empty() || blocks_.back().use_count() > 1) {
+    blocks_.push_back(std::make_shared<Block>());
+    ends_.push_back(size());
+  }
+  return *blocks_.back();
+}
+
 void PairColumns::reserve(std::size_t n) {
-  t_.reserve(n);
-  b_.reserve(n);
-  f_.reserve(n);
-  if (o_.time_shift) db_.reserve(n);
-  if (o_.temperature_terms) dT_.reserve(n);
-  if (o_.hk_coupling) hk_.reserve(n);
+  Block& b = writable();
+  b.t.reserve(n);
+  b.b.reserve(n);
+  b.f.reserve(n);
+  if (o_.time_shift) b.db.reserve(n);
+  if (o_.temperature_terms) b.dT.reserve(n);
+  if (o_.hk_coupling) b.hk.reserve(n);
 }
 
 void PairColumns::append(const calib::ScalarPair& p) {
-  if (!t_.empty() && p.t < t_.back()) throw std::invalid_argument("spline pairs: times must not decrease");
-  t_.push_back(p.t);
-  b_.push_back(p.b_cdsm_nT);
-  f_.push_back(p.f_nT);
-  if (o_.time_shift) db_.push_back(p.db_cdsm_dt);
-  if (o_.temperature_terms) dT_.push_back(p.dt_sensor_degC);
-  if (o_.hk_coupling) hk_.push_back(p.hk);
+  if (size() > 0 && p.t < t(size() - 1)) throw std::invalid_argument("spline pairs: times must not decrease");
+  Block& b = writable();
+  b.t.push_back(p.t);
+  b.b.push_back(p.b_cdsm_nT);
+  b.f.push_back(p.f_nT);
+  if (o_.time_shift) b.db.push_back(p.db_cdsm_dt);
+  if (o_.temperature_terms) b.dT.push_back(p.dt_sensor_degC);
+  if (o_.hk_coupling) b.hk.push_back(p.hk);
+  ++ends_.back();
 }
 
 void PairColumns::append(const PairColumns& o) {
-  if (o.t_.empty()) return;
-  if (!t_.empty() && o.t_.front() < t_.back()) throw std::invalid_argument("spline pairs: times must not decrease");
-  auto add = [](auto& to, const auto& from) { to.insert(to.end(), from.begin(), from.end()); };
-  add(t_, o.t_);
-  add(b_, o.b_);
-  add(f_, o.f_);
-  if (o_.time_shift) add(db_, o.db_);
-  if (o_.temperature_terms) add(dT_, o.dT_);
-  if (o_.hk_coupling) add(hk_, o.hk_);
+  if (o.size() == 0) return;
+  if (size() > 0 && o.t(0) < t(size() - 1)) throw std::invalid_argument("spline pairs: times must not decrease");
+  const std::size_t base = size();
+  for (std::size_t k = 0; k < o.blocks_.size(); ++k) {
+    const std::size_t n = o.ends_[k] - (k == 0 ? 0 : o.ends_[k - 1]);
+    if (n == 0) continue;
+    blocks_.push_back(o.blocks_[k]);
+    ends_.push_back(base + o.ends_[k]);
+  }
+}
+
+std::size_t PairColumns::lower_index(double x) const {
+  std::size_t lo = 0, hi = size();
+  while (lo < hi) {
+    const std::size_t mid = lo + (hi - lo) / 2;
+    if (t(mid) < x) lo = mid + 1; else hi = mid;
+  }
+  return lo;
 }
 
 calib::ScalarPair PairColumns::pair(std::size_t i) const {
+  const auto [b, k] = locate(i);
   calib::ScalarPair p;
-  p.t = t_[i];
-  p.b_cdsm_nT = b_[i];
-  p.f_nT = f_[i];
-  if (o_.time_shift) p.db_cdsm_dt = db_[i];
-  if (o_.temperature_terms) p.dt_sensor_degC = dT_[i];
-  if (o_.hk_coupling) p.hk = hk_[i];
+  p.t = b->t[k];
+  p.b_cdsm_nT = b->b[k];
+  p.f_nT = b->f[k];
+  if (o_.time_shift) p.db_cdsm_dt = b->db[k];
+  if (o_.temperature_terms) p.dt_sensor_degC = b->dT[k];
+  if (o_.hk_coupling) p.hk = b->hk[k];
   return p;
 }
 
@@ -162,7 +183,6 @@ ScalarSplineResult calibrate_scalar_spline(const PairColumns& pairs, double t_be
 std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const PairColumns& pairs,
                                           const std::vector<calib::DayResult>& daily) {
   std::vector<calib::DayResult> out;
-  const auto& t = pairs.times();
   for (const calib::DayResult& d : daily) {
     calib::DayResult r;
     r.date = d.date;
@@ -172,8 +192,7 @@ std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const Pai
     r.fit = s.at(0.5 * (t0 + t1));
     r.fit.mean_t_sensor_degC = d.fit.mean_t_sensor_degC;
     r.fit.mean_t_electronics_degC = d.fit.mean_t_electronics_degC;
-    const auto lo = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), t0) - t.begin());
-    const auto hi = static_cast<std::size_t>(std::lower_bound(t.begin(), t.end(), t1) - t.begin());
+    const std::size_t lo = pairs.lower_index(t0), hi = pairs.lower_index(t1);
     double ss = 0.0;
     const double hc = s.options.huber_k * s.fit.robust_sigma;
     for (std::size_t i = lo; i < hi && i < s.fit.rejected.size(); ++i) {

@@ -78,6 +78,9 @@ struct Calibration {
   std::string model = "spline";
   double knot_spacing_days = 10.0;
   double window_days = 30.0;
+  /// Threads of a curve fit (0: every core). The curve does not depend on it; a window's
+  /// scalar curve is the longest unit of the pipeline in spline mode.
+  int threads = 0;
 };
 
 /// The daily products (ICD §7).

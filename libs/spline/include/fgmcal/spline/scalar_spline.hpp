@@ -10,7 +10,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -24,26 +26,46 @@ namespace fgmcal::spline {
 
 /// FGM–CDSM pairs in columns, in time order: what the spline fit needs of
 /// each pair (40 octets a pair, more only for the optional terms switched on).
+/// The columns are held in blocks that appending another set of columns shares
+/// rather than copies: a window made of the days' columns costs no second copy
+/// of them (the scalar service keeps the days and fits windows of them).
 class PairColumns {
  public:
   explicit PairColumns(const calib::ScalarOptions& o = {}) : o_(o) {}
   void reserve(std::size_t n);
   /// Appends a pair (its time must not precede the last one's).
   void append(const calib::ScalarPair& p);
-  /// Appends another period's columns (later than this one's, same options).
+  /// Appends another period's columns (later than this one's, same options), sharing their storage.
   void append(const PairColumns& o);
-  [[nodiscard]] std::size_t size() const { return t_.size(); }
-  [[nodiscard]] double t(std::size_t i) const { return t_[i]; }
-  [[nodiscard]] const std::vector<double>& times() const { return t_; }
+  [[nodiscard]] std::size_t size() const { return ends_.empty() ? 0 : ends_.back(); }
+  [[nodiscard]] double t(std::size_t i) const {
+    const auto [b, k] = locate(i);
+    return b->t[k];
+  }
+  /// Index of the first pair at or after time x (size() when none is).
+  [[nodiscard]] std::size_t lower_index(double x) const;
   /// The pair i with the fields the model uses (the rest zero).
   [[nodiscard]] calib::ScalarPair pair(std::size_t i) const;
   [[nodiscard]] const calib::ScalarOptions& options() const { return o_; }
 
  private:
+  struct Block {
+    std::vector<double> t, b, db, dT;
+    std::vector<std::array<double, 3>> f;
+    std::vector<std::array<double, 5>> hk;
+  };
+  /// The block holding pair i and the pair's index in it.
+  [[nodiscard]] std::pair<const Block*, std::size_t> locate(std::size_t i) const {
+    if (ends_.size() == 1) return {blocks_.front().get(), i};
+    const auto k = static_cast<std::size_t>(std::upper_bound(ends_.begin(), ends_.end(), i) - ends_.begin());
+    return {blocks_[k].get(), k == 0 ? i : i - ends_[k - 1]};
+  }
+  /// The last block when no other columns share it, else a new one.
+  Block& writable();
+
   calib::ScalarOptions o_;
-  std::vector<double> t_, b_, db_, dT_;
-  std::vector<std::array<double, 3>> f_;
-  std::vector<std::array<double, 5>> hk_;
+  std::vector<std::shared_ptr<Block>> blocks_;
+  std::vector<std::size_t> ends_;  ///< one past the last pair of each block
 };
 
 struct ScalarSplineOptions {
