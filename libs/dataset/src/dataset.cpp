@@ -19,7 +19,7 @@ void Dataset::add(const telemetry::Packet& p) {
     ++status_invalid;
     return;
   }
-  const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;  // TAI since 1958 (ICD §4)
+  const double t = time::TaiTime::from_cuc(p.time).seconds_since_1958();
   std::visit(
       [&](const auto& v) {
         using T = std::decay_t<decltype(v)>;
