@@ -46,6 +46,7 @@ add_dependencies(test_cli_field fgmcal)
 
 set(FGMCAL_TEST_LIBS fgmcal::calib fgmcal::dataset fgmcal::sim)
 fgmcal_test(test_calib_unit unit unit/test_scalar.cpp)
+target_link_libraries(test_calib_unit PRIVATE fgmcal::robust)
 fgmcal_test(test_scalar_sim functional functional/test_scalar_sim.cpp)
 fgmcal_test(test_archive_load functional functional/test_archive_load.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::spline fgmcal::calib fgmcal::dataset)

@@ -12,6 +12,7 @@
 #include "fgmcal/calib/scalar.hpp"
 #include "fgmcal/calib/stability.hpp"
 #include "fgmcal/core/frames.hpp"
+#include "fgmcal/robust/huber.hpp"
 
 using namespace fgmcal::calib;
 
@@ -260,4 +261,26 @@ TEST(ScalarModel, SinesAndCosinesOfTheAnglesAreLibmsToRounding) {
   const auto q = m.prepare(x);
   EXPECT_EQ(q.s1, 0.0);
   EXPECT_EQ(q.c1, 1.0);
+}
+
+// The single-precision median and MAD (the spline fit's scale over a window of millions of
+// residuals) select the same values as the double-precision ones on the same numbers, to the
+// last bit: odd and even counts, heavy tails, ties.
+TEST(RobustScale, SinglePrecisionMadEqualsTheDoubleOne) {
+  std::mt19937 rng(31);
+  std::student_t_distribution<double> heavy(2.0);
+  for (std::size_t n : {1u, 2u, 7u, 1000u, 100001u}) {
+    std::vector<float> f(n);
+    for (auto& x : f) x = static_cast<float>(0.3 * heavy(rng));
+    if (n > 10) f[3] = f[4] = f[5];  // ties
+    std::vector<double> d(f.begin(), f.end()), scratch;
+    const double mad = fgmcal::robust::mad_sigma(d, scratch);
+    std::vector<double> dm = d;
+    const double med = fgmcal::robust::median_inplace(dm);
+    std::vector<float> g = f;
+    EXPECT_EQ(fgmcal::robust::median_inplace(std::span<float>(g)), med) << n;
+    EXPECT_EQ(fgmcal::robust::mad_sigma_inplace(f), mad) << n;
+  }
+  std::vector<float> none;
+  EXPECT_TRUE(std::isnan(fgmcal::robust::mad_sigma_inplace(none)));
 }

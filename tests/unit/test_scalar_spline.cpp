@@ -4,7 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <Eigen/Dense>
+#include <unistd.h>
+
 #include <cmath>
+#include <filesystem>
 #include <random>
 
 #include "fgmcal/calib/daily.hpp"
@@ -286,4 +289,78 @@ TEST(PairColumns, AWindowSharesItsDaysAndBehavesAsACopy) {
   EXPECT_EQ(window.lower_index(99.0), window.size());
   EXPECT_THROW(window.append(pair_at(19)), std::invalid_argument);
   EXPECT_THROW(window.append(day1), std::invalid_argument);
+}
+
+// Columns moved to a file (spill) and read back a page at a time give the same pairs, the
+// same lower_index (duplicated times across the pages' edges included) and the same curve,
+// bit for bit, on three threads; a directory where no file can be made leaves them in memory.
+TEST(PairColumns, SpilledToAFileTheyReadBackTheSameAndTheCurveIsUnchanged) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("fgmcal-spill-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const SmoothTruth truth;
+  const spline::PairColumns mem = make_pairs(truth, 20, 10.0, 9);  // 172 800 pairs: 21 pages
+  spline::PairColumns disk;
+  for (int d = 0; d < 20; ++d) {  // as the scalar service builds a window: one set of columns a day
+    spline::PairColumns day;
+    const std::size_t lo = mem.lower_index(dataset::day_start_tai(kDay0 + d)),
+                      hi = mem.lower_index(dataset::day_start_tai(kDay0 + d + 1));
+    for (std::size_t i = lo; i < hi; ++i) day.append(mem.pair(i));
+    if (d != 7) day.spill(dir.string());  // day 7 stays in memory: both kinds in one window
+    disk.append(day);
+  }
+  EXPECT_EQ(disk.pairs_in_memory(), mem.size() / 20);
+  EXPECT_TRUE(fs::is_empty(dir));  // unnamed files: nothing to clean up
+  ASSERT_EQ(disk.size(), mem.size());
+  for (std::size_t i = 0; i < mem.size(); i += 7) {
+    ASSERT_EQ(disk.t(i), mem.t(i)) << i;
+    ASSERT_EQ(disk.pair(i).f_nT, mem.pair(i).f_nT) << i;
+    ASSERT_EQ(disk.pair(i).b_cdsm_nT, mem.pair(i).b_cdsm_nT) << i;
+  }
+  for (std::size_t i = 0; i < mem.size(); i += 997) EXPECT_EQ(disk.lower_index(mem.t(i)), i);
+  EXPECT_EQ(disk.lower_index(mem.t(0) - 1.0), 0u);
+  EXPECT_EQ(disk.lower_index(mem.t(mem.size() - 1) + 1.0), mem.size());
+  const spline::ScalarSplineResult a = fit(mem, 20, 7.0, 3), b = fit(disk, 20, 7.0, 3);
+  ASSERT_TRUE(a.fit.usable) << a.fit.reason;
+  EXPECT_EQ(a.fit.coefficients, b.fit.coefficients);
+  EXPECT_EQ(a.fit.covariance, b.fit.covariance);
+  EXPECT_EQ(a.fit.residual, b.fit.residual);
+
+  // Every column (the optional terms on), and equal times on both sides of a page's edge.
+  calib::ScalarOptions o;
+  o.time_shift = o.temperature_terms = o.hk_coupling = true;
+  spline::PairColumns all(o);
+  const std::size_t n = 2 * spline::PairColumns::kPage + 100, edge = spline::PairColumns::kPage;
+  for (std::size_t i = 0; i < n; ++i) {  // six equal times across the first page's edge
+    calib::ScalarPair p;
+    p.t = i < edge - 3 ? 0.1 * static_cast<double>(i) : i <= edge + 2 ? 1000.0 : 1000.0 + static_cast<double>(i);
+    p.b_cdsm_nT = 30000.0 + static_cast<double>(i);
+    p.f_nT = {1.0 * i, 2.0 * i, 3.0 * i};
+    p.db_cdsm_dt = 0.5 * i;
+    p.dt_sensor_degC = -0.25 * i;
+    p.hk = {1.0 * i, 2.0, 3.0, 4.0, 5.0 * i};
+    all.append(p);
+  }
+  std::vector<calib::ScalarPair> before;
+  for (std::size_t i = 0; i < n; ++i) before.push_back(all.pair(i));
+  EXPECT_THROW(all.spill((dir / "missing" / "deeper").string()), std::runtime_error);
+  EXPECT_EQ(all.pairs_in_memory(), n);  // a failed spill changes nothing
+  all.spill(dir.string());
+  EXPECT_EQ(all.pairs_in_memory(), 0u);
+  for (std::size_t i = n; i-- > 0;) {  // backwards: every page read again
+    const calib::ScalarPair p = all.pair(i);
+    ASSERT_EQ(p.t, before[i].t) << i;
+    ASSERT_EQ(p.b_cdsm_nT, before[i].b_cdsm_nT) << i;
+    ASSERT_EQ(p.f_nT, before[i].f_nT) << i;
+    ASSERT_EQ(p.db_cdsm_dt, before[i].db_cdsm_dt) << i;
+    ASSERT_EQ(p.dt_sensor_degC, before[i].dt_sensor_degC) << i;
+    ASSERT_EQ(p.hk, before[i].hk) << i;
+  }
+  EXPECT_EQ(all.lower_index(1000.0), edge - 3);  // the first of the equal times, in the page before the edge
+  EXPECT_EQ(all.lower_index(999.5), edge - 3);
+  EXPECT_EQ(all.lower_index(1000.5), edge + 3);
+  all.append(before.back());  // a spilled block is not written to: the pair goes to a new block in memory
+  EXPECT_EQ(all.pairs_in_memory(), 1u);
+  EXPECT_EQ(all.pair(n).hk, before.back().hk);
+  fs::remove_all(dir);
 }

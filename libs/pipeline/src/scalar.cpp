@@ -104,6 +104,14 @@ void Scalar::refit_curve() {
             r.fit.mean_t_sensor_degC += p.t_sensor_degC / static_cast<double>(pairs.size());
             r.fit.mean_t_electronics_degC += p.t_electronics_degC / static_cast<double>(pairs.size());
           }
+          // The window's days wait in files beside the archive, read back a page at a time by the
+          // fit: the service holds pages, not a window of pairs. Should that fail (a full disk),
+          // the day stays in memory and the curve is the same.
+          try {
+            day.pairs.spill(cfg_.paths.archive);
+          } catch (const std::exception& e) {
+            spdlog::warn("event=scalar_curve_pairs_in_memory date={} reason=\"{}\"", d->date, e.what());
+          }
           it = loaded.insert_or_assign(d->date, std::move(day)).first;
         }
         cols.append(it->second.pairs);

@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <exception>
 #include <limits>
 
 #include "fgmcal/core/parallel.hpp"
@@ -42,6 +43,16 @@ class ChunkCost final : public ceres::CostFunction {
   }
 
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override {
+    // A model that reads its items from a file may throw (an I/O error); Ceres then rejects the step.
+    try {
+      return evaluate(parameters, residuals, jacobians);
+    } catch (const std::exception&) {
+      return false;
+    }
+  }
+
+ private:
+  bool evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
     const SplineModel& model = *s_->model;
     const int p = model.parameters(), m = model.components(), q = 4 * p;
     const double sigma = s_->sigma, k = s_->k;
@@ -125,7 +136,6 @@ class ChunkCost final : public ceres::CostFunction {
     return true;
   }
 
- private:
   const Shared* s_;
   std::size_t i0_, i1_;
 };
@@ -205,8 +215,9 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
     for (int c = 0; c < 4; ++c) bl[c] = blocks[static_cast<std::size_t>(first + c)].data();
   };
 
-  // Residuals of every valid item at the current coefficients; those of the used ones for the scale.
-  std::vector<double> r_used, scratch;
+  // Residuals of every valid item at the current coefficients; those of the used ones for the scale
+  // (single precision, as the residuals are kept: a window of millions of items).
+  std::vector<float> r_used;
   auto residual_pass = [&]() {
     parallel::for_each_index(chunks.size(), o.threads, [&](std::size_t ci) {
       Eigen::VectorXd x(p), r(m);
@@ -233,7 +244,7 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
   sh.grid = &grid;
   sh.rejected = &res.rejected;
   sh.k = o.huber_k;
-  sh.sigma = std::max(robust::mad_sigma(r_used, scratch), 1e-9);
+  sh.sigma = std::max(robust::mad_sigma_inplace(r_used), 1e-9);
 
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -267,11 +278,10 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
       return unusable("solver: " + summary.message);
     }
     residual_pass();
-    double s_new = std::max(robust::mad_sigma(r_used, scratch), 1e-9);
+    double s_new = std::max(robust::mad_sigma_inplace(r_used), 1e-9);
     if (outer == 0 && std::isfinite(o.gross_sigma)) {
       // Gross outliers out (residuals about their median), then the scale again.
-      scratch.assign(r_used.begin(), r_used.end());
-      const double med = robust::median_inplace(scratch);
+      const double med = robust::median_inplace(r_used);
       for (std::size_t i = 0; i < n; ++i) {
         if (res.rejected[i] != 0) continue;
         for (int c = 0; c < m; ++c) {
@@ -283,7 +293,7 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
         }
       }
       residual_pass();
-      s_new = std::max(robust::mad_sigma(r_used, scratch), 1e-9);
+      s_new = std::max(robust::mad_sigma_inplace(r_used), 1e-9);
     }
     const bool settled = outer > 0 && std::abs(s_new / sh.sigma - 1.0) < 1e-3;
     sh.sigma = s_new;

@@ -2,9 +2,17 @@
 // fit itself is fit_spline (fit.hpp).
 #include "fgmcal/spline/scalar_spline.hpp"
 
+#include <fcntl.h>
+#include <unistd.h>
+
 #include <Eigen/Dense>
 #include <algorithm>
+#include <atomic>
+#include <cerrno>
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
+#include <cstring>
 #include <stdexcept>
 
 #include "fgmcal/core/frames.hpp"
@@ -16,8 +24,118 @@ namespace {
 constexpr double kDeg = frames::kDegToRad;
 }
 
+// A block of columns: in memory, or (spilled) in an unnamed file read back a page at a time.
+struct PairColumns::Block {
+  Block() : id(++last_id) {}
+  Block(const Block&) = delete;
+  Block& operator=(const Block&) = delete;
+  ~Block() {
+    if (fd >= 0) ::close(fd);
+  }
+  static constexpr std::uint64_t kAbsent = ~std::uint64_t{0};
+  static inline std::atomic<std::uint64_t> last_id{0};
+
+  const std::uint64_t id;   ///< unique: the key of the threads' pages
+  Columns c;                ///< the columns while in memory
+  int fd = -1;              ///< the file once spilled
+  std::size_t n = 0;        ///< pairs once spilled (the block no longer changes)
+  std::array<std::uint64_t, 6> offset{};  ///< of t, b, f, db, dT, hk in the file (kAbsent: not held)
+  std::vector<double> page_t;             ///< spilled: the time of each page's first pair
+  double t_last = 0.0;                    ///< spilled: the time of the last pair
+  std::string dir;                        ///< for messages
+};
+
+namespace {
+
+// The page of spilled pairs a thread read last.
+struct Page {
+  std::uint64_t id = 0;
+  std::size_t lo = 0, hi = 0;
+  PairColumns::Columns c;
+};
+thread_local Page tl_page;
+
+void write_all(int fd, const void* data, std::size_t bytes, std::uint64_t offset, const std::string& dir) {
+  const char* p = static_cast<const char*>(data);
+  while (bytes > 0) {
+    const ssize_t w = ::pwrite(fd, p, bytes, static_cast<off_t>(offset));
+    if (w < 0 && errno == EINTR) continue;
+    if (w <= 0)
+      throw std::runtime_error("spline pairs: writing a file in " + dir + ": " + std::strerror(w < 0 ? errno : EIO));
+    p += w;
+    bytes -= static_cast<std::size_t>(w);
+    offset += static_cast<std::uint64_t>(w);
+  }
+}
+
+void read_all(int fd, void* data, std::size_t bytes, std::uint64_t offset, const std::string& dir) {
+  char* p = static_cast<char*>(data);
+  while (bytes > 0) {
+    const ssize_t r = ::pread(fd, p, bytes, static_cast<off_t>(offset));
+    if (r < 0 && errno == EINTR) continue;
+    if (r < 0) throw std::runtime_error("spline pairs: reading back a file in " + dir + ": " + std::strerror(errno));
+    if (r == 0) throw std::runtime_error("spline pairs: a file in " + dir + " ends early");
+    p += r;
+    bytes -= static_cast<std::size_t>(r);
+    offset += static_cast<std::uint64_t>(r);
+  }
+}
+
+template <class T>
+void read_column(const PairColumns::Block& b, int col, std::size_t lo, std::size_t count, std::vector<T>& v) {
+  if (b.offset[static_cast<std::size_t>(col)] == PairColumns::Block::kAbsent) {
+    v.clear();
+    return;
+  }
+  v.resize(count);
+  read_all(b.fd, v.data(), count * sizeof(T), b.offset[static_cast<std::size_t>(col)] + lo * sizeof(T), b.dir);
+}
+
+// The page of spilled block b holding its pair k, read into this thread's page when it is not there.
+std::pair<const PairColumns::Columns*, std::size_t> page_of(const PairColumns::Block& b, std::size_t k) {
+  Page& pg = tl_page;
+  if (pg.id != b.id || k < pg.lo || k >= pg.hi) {
+    pg.id = 0;  // until the page is whole
+    const std::size_t lo = k / PairColumns::kPage * PairColumns::kPage, hi = std::min(lo + PairColumns::kPage, b.n);
+    read_column(b, 0, lo, hi - lo, pg.c.t);
+    read_column(b, 1, lo, hi - lo, pg.c.b);
+    read_column(b, 2, lo, hi - lo, pg.c.f);
+    read_column(b, 3, lo, hi - lo, pg.c.db);
+    read_column(b, 4, lo, hi - lo, pg.c.dT);
+    read_column(b, 5, lo, hi - lo, pg.c.hk);
+    pg.lo = lo;
+    pg.hi = hi;
+    pg.id = b.id;
+  }
+  return {&pg.c, k - pg.lo};
+}
+
+int unnamed_file(const std::string& dir) {
+  int fd = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
+  if (fd < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {  // no O_TMPFILE here
+    std::string name = dir + "/.spline-pairs-XXXXXX";
+    fd = ::mkostemp(name.data(), O_CLOEXEC);
+    if (fd >= 0) ::unlink(name.c_str());
+  }
+  if (fd < 0) throw std::runtime_error("spline pairs: cannot create a file in " + dir + ": " + std::strerror(errno));
+  return fd;
+}
+
+}  // namespace
+
+std::pair<const PairColumns::Columns*, std::size_t> PairColumns::columns(std::size_t i) const {
+  std::size_t kb = 0, k = i;
+  if (ends_.size() > 1) {
+    kb = static_cast<std::size_t>(std::upper_bound(ends_.begin(), ends_.end(), i) - ends_.begin());
+    k = kb == 0 ? i : i - ends_[kb - 1];
+  }
+  const Block& b = *blocks_[kb];
+  if (b.fd < 0) return {&b.c, k};
+  return page_of(b, k);
+}
+
 PairColumns::Block& PairColumns::writable() {
-  if (blocks_.empty() || blocks_.back().use_count() > 1) {
+  if (blocks_.empty() || blocks_.back().use_count() > 1 || blocks_.back()->fd >= 0) {
     blocks_.push_back(std::make_shared<Block>());
     ends_.push_back(size());
   }
@@ -25,7 +143,7 @@ PairColumns::Block& PairColumns::writable() {
 }
 
 void PairColumns::reserve(std::size_t n) {
-  Block& b = writable();
+  Columns& b = writable().c;
   b.t.reserve(n);
   b.b.reserve(n);
   b.f.reserve(n);
@@ -36,7 +154,7 @@ void PairColumns::reserve(std::size_t n) {
 
 void PairColumns::append(const calib::ScalarPair& p) {
   if (size() > 0 && p.t < t(size() - 1)) throw std::invalid_argument("spline pairs: times must not decrease");
-  Block& b = writable();
+  Columns& b = writable().c;
   b.t.push_back(p.t);
   b.b.push_back(p.b_cdsm_nT);
   b.f.push_back(p.f_nT);
@@ -59,16 +177,73 @@ void PairColumns::append(const PairColumns& o) {
 }
 
 std::size_t PairColumns::lower_index(double x) const {
-  std::size_t lo = 0, hi = size();
-  while (lo < hi) {
-    const std::size_t mid = lo + (hi - lo) / 2;
-    if (t(mid) < x) lo = mid + 1; else hi = mid;
+  for (std::size_t kb = 0; kb < blocks_.size(); ++kb) {
+    const std::size_t base = kb == 0 ? 0 : ends_[kb - 1], count = ends_[kb] - base;
+    if (count == 0) continue;
+    const Block& b = *blocks_[kb];
+    if (b.fd < 0) {
+      const auto first = b.c.t.begin(), last = first + static_cast<std::ptrdiff_t>(count);
+      if (*(last - 1) < x) continue;
+      return base + static_cast<std::size_t>(std::lower_bound(first, last, x) - first);
+    }
+    if (b.t_last < x) continue;  // a spilled block no longer changes: count == b.n
+    // The first page starting at or after x; the pair sought is in the page before it, or starts it.
+    const auto q = static_cast<std::size_t>(std::lower_bound(b.page_t.begin(), b.page_t.end(), x) - b.page_t.begin());
+    if (q == 0) return base;
+    const auto [c, k0] = page_of(b, (q - 1) * kPage);
+    return base + (q - 1) * kPage + k0 + static_cast<std::size_t>(std::lower_bound(c->t.begin(), c->t.end(), x) - c->t.begin());
   }
-  return lo;
+  return size();
+}
+
+void PairColumns::spill(const std::string& dir) {
+  for (std::size_t kb = 0; kb < blocks_.size(); ++kb) {
+    Block& b = *blocks_[kb];
+    if (b.fd >= 0 || b.c.t.empty()) continue;
+    const int fd = unnamed_file(dir);
+    std::array<std::uint64_t, 6> offset{};
+    try {
+      std::uint64_t at = 0;
+      auto put = [&](int col, const auto& v) {
+        if (v.empty()) {
+          offset[static_cast<std::size_t>(col)] = Block::kAbsent;
+          return;
+        }
+        const std::size_t bytes = v.size() * sizeof(v[0]);
+        write_all(fd, v.data(), bytes, at, dir);
+        offset[static_cast<std::size_t>(col)] = at;
+        at += bytes;
+      };
+      put(0, b.c.t);
+      put(1, b.c.b);
+      put(2, b.c.f);
+      put(3, b.c.db);
+      put(4, b.c.dT);
+      put(5, b.c.hk);
+    } catch (...) {
+      ::close(fd);
+      throw;
+    }
+    b.n = b.c.t.size();
+    b.page_t.clear();
+    for (std::size_t k = 0; k < b.n; k += kPage) b.page_t.push_back(b.c.t[k]);
+    b.t_last = b.c.t.back();
+    b.offset = offset;
+    b.dir = dir;
+    b.c = Columns{};  // frees the columns
+    b.fd = fd;
+  }
+}
+
+std::size_t PairColumns::pairs_in_memory() const {
+  std::size_t n = 0;
+  for (std::size_t kb = 0; kb < blocks_.size(); ++kb)
+    if (blocks_[kb]->fd < 0) n += ends_[kb] - (kb == 0 ? 0 : ends_[kb - 1]);
+  return n;
 }
 
 calib::ScalarPair PairColumns::pair(std::size_t i) const {
-  const auto [b, k] = locate(i);
+  const auto [b, k] = columns(i);
   calib::ScalarPair p;
   p.t = b->t[k];
   p.b_cdsm_nT = b->b[k];

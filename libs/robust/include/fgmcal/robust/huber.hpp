@@ -25,6 +25,11 @@ double median_inplace(std::vector<double>& v);
 double mad_sigma(std::span<const double> r, std::vector<double>& scratch);
 /// The same, allocating its own scratch.
 double mad_sigma(std::span<const double> r);
+/// The median and the MAD scale of single-precision values in place (reordering them), in
+/// half the memory of a double copy: the deviations are compared in double precision, so
+/// both equal median_inplace and mad_sigma on the same values held as doubles.
+double median_inplace(std::span<float> v);
+double mad_sigma_inplace(std::span<float> v);
 
 /// Huber weight of a standardised residual u = r/σ with threshold k.
 inline double huber_weight(double u, double k) { return std::abs(u) <= k ? 1.0 : k / std::abs(u); }

@@ -29,8 +29,13 @@ namespace fgmcal::spline {
 /// The columns are held in blocks that appending another set of columns shares
 /// rather than copies: a window made of the days' columns costs no second copy
 /// of them (the scalar service keeps the days and fits windows of them).
+/// A block can be moved to a file (spill): its pairs are then read back a page
+/// of kPage pairs at a time into a page of the reading thread, so that a window
+/// of many days holds about one page per thread in memory instead of its pairs.
 class PairColumns {
  public:
+  static constexpr std::size_t kPage = 8192;
+
   explicit PairColumns(const calib::ScalarOptions& o = {}) : o_(o) {}
   void reserve(std::size_t n);
   /// Appends a pair (its time must not precede the last one's).
@@ -39,8 +44,8 @@ class PairColumns {
   void append(const PairColumns& o);
   [[nodiscard]] std::size_t size() const { return ends_.empty() ? 0 : ends_.back(); }
   [[nodiscard]] double t(std::size_t i) const {
-    const auto [b, k] = locate(i);
-    return b->t[k];
+    const auto [c, k] = columns(i);
+    return c->t[k];
   }
   /// Index of the first pair at or after time x (size() when none is).
   [[nodiscard]] std::size_t lower_index(double x) const;
@@ -48,19 +53,26 @@ class PairColumns {
   [[nodiscard]] calib::ScalarPair pair(std::size_t i) const;
   [[nodiscard]] const calib::ScalarOptions& options() const { return o_; }
 
- private:
-  struct Block {
+  /// Moves the columns of every block held in memory to an unnamed file in `dir` (created
+  /// with O_TMPFILE, or created and unlinked at once: nothing is left behind, even after a
+  /// crash with O_TMPFILE) and frees them. The values read back are the same. Throws
+  /// naming the directory when a file cannot be created or written; the blocks not moved
+  /// stay in memory, unchanged.
+  void spill(const std::string& dir);
+  /// Pairs held in memory (those of blocks not moved to a file).
+  [[nodiscard]] std::size_t pairs_in_memory() const;
+
+  struct Columns {
     std::vector<double> t, b, db, dT;
     std::vector<std::array<double, 3>> f;
     std::vector<std::array<double, 5>> hk;
   };
-  /// The block holding pair i and the pair's index in it.
-  [[nodiscard]] std::pair<const Block*, std::size_t> locate(std::size_t i) const {
-    if (ends_.size() == 1) return {blocks_.front().get(), i};
-    const auto k = static_cast<std::size_t>(std::upper_bound(ends_.begin(), ends_.end(), i) - ends_.begin());
-    return {blocks_[k].get(), k == 0 ? i : i - ends_[k - 1]};
-  }
-  /// The last block when no other columns share it, else a new one.
+  struct Block;
+
+ private:
+  /// The columns holding pair i (the block's, or a page read from its file) and the pair's index in them.
+  [[nodiscard]] std::pair<const Columns*, std::size_t> columns(std::size_t i) const;
+  /// The last block when no other columns share it and it is in memory, else a new one.
   Block& writable();
 
   calib::ScalarOptions o_;
