@@ -263,24 +263,33 @@ TEST(ScalarModel, SinesAndCosinesOfTheAnglesAreLibmsToRounding) {
   EXPECT_EQ(q.c1, 1.0);
 }
 
-// The single-precision median and MAD (the spline fit's scale over a window of millions of
-// residuals) select the same values as the double-precision ones on the same numbers, to the
-// last bit: odd and even counts, heavy tails, ties.
-TEST(RobustScale, SinglePrecisionMadEqualsTheDoubleOne) {
+// The median and MAD of single-precision values by radix selection (the spline fit's scale over
+// a window of millions of residuals, with no copy of them) equal those of median_inplace and
+// mad_sigma on the same numbers held as doubles, to the last bit: odd and even counts, one and
+// two values, heavy tails, ties, negative zero, and values skipped by the visitor.
+TEST(RobustScale, RadixSelectedMadEqualsTheOneOnACopy) {
   std::mt19937 rng(31);
   std::student_t_distribution<double> heavy(2.0);
   for (std::size_t n : {1u, 2u, 7u, 1000u, 100001u}) {
     std::vector<float> f(n);
     for (auto& x : f) x = static_cast<float>(0.3 * heavy(rng));
-    if (n > 10) f[3] = f[4] = f[5];  // ties
-    std::vector<double> d(f.begin(), f.end()), scratch;
-    const double mad = fgmcal::robust::mad_sigma(d, scratch);
-    std::vector<double> dm = d;
-    const double med = fgmcal::robust::median_inplace(dm);
-    std::vector<float> g = f;
-    EXPECT_EQ(fgmcal::robust::median_inplace(std::span<float>(g)), med) << n;
-    EXPECT_EQ(fgmcal::robust::mad_sigma_inplace(f), mad) << n;
+    if (n > 10) {
+      f[3] = f[4] = f[5];  // ties
+      f[6] = -0.0f;
+      f[7] = 0.0f;
+    }
+    std::vector<double> d;
+    for (std::size_t i = 0; i < n; ++i)
+      if (i % 5 != 4 || n < 10) d.push_back(f[i]);  // every fifth value skipped (a rejected item)
+    std::vector<double> scratch, dm = d;
+    const double mad = fgmcal::robust::mad_sigma(d, scratch), med = fgmcal::robust::median_inplace(dm);
+    const auto [m2, s2] = fgmcal::robust::median_and_mad_sigma(d.size(), [&](auto&& visit) {
+      for (std::size_t i = 0; i < n; ++i)
+        if (i % 5 != 4 || n < 10) visit(f[i]);
+    });
+    EXPECT_EQ(m2, med) << n;
+    EXPECT_EQ(s2, mad) << n;
   }
-  std::vector<float> none;
-  EXPECT_TRUE(std::isnan(fgmcal::robust::mad_sigma_inplace(none)));
+  const auto [m0, s0] = fgmcal::robust::median_and_mad_sigma(0, [](auto&&) {});
+  EXPECT_TRUE(std::isnan(m0) && std::isnan(s0));
 }

@@ -92,12 +92,15 @@ void Scalar::refit_curve() {
         auto it = loaded.find(d->date);
         if (it == loaded.end() || it->second.revision != d->revision) {
           Day day{d->revision, spline::PairColumns(o_.scalar), {}};
-          const auto data = dataset::load_archive({cfg_.archive_file(d->date)}, dataset::keeping(dataset::kScalarSeries));
           calib::DayResult& r = day.stub;
           r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(d->date).mjd2000_utc());
           r.date = d->date;
           const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
-          const auto pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, r.pairing);
+          std::vector<calib::ScalarPair> pairs;
+          {  // the day's telemetry is freed before its columns are made
+            const auto data = dataset::load_archive({cfg_.archive_file(d->date)}, dataset::keeping(dataset::kScalarSeries));
+            pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, r.pairing);
+          }
           day.pairs.reserve(pairs.size());
           for (const auto& p : pairs) {
             day.pairs.append(p);

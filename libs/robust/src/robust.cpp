@@ -20,23 +20,6 @@ double mad_sigma(std::span<const double> r, std::vector<double>& scratch) {
   return 1.4826 * median_inplace(scratch);
 }
 
-double median_inplace(std::span<float> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
-}
-
-double mad_sigma_inplace(std::span<float> v) {
-  if (v.empty()) return std::numeric_limits<double>::quiet_NaN();
-  const double med = median_inplace(v);
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  // |x − med| in double, as mad_sigma computes it from doubles: the same element is selected.
-  std::nth_element(v.begin(), mid, v.end(),
-                   [med](float a, float b) { return std::abs(a - med) < std::abs(b - med); });
-  return 1.4826 * std::abs(*mid - med);
-}
-
 double mad_sigma(std::span<const double> r) {
   std::vector<double> scratch;
   return mad_sigma(r, scratch);

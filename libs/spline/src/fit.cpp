@@ -215,9 +215,15 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
     for (int c = 0; c < 4; ++c) bl[c] = blocks[static_cast<std::size_t>(first + c)].data();
   };
 
-  // Residuals of every valid item at the current coefficients; those of the used ones for the scale
-  // (single precision, as the residuals are kept: a window of millions of items).
-  std::vector<float> r_used;
+  // Residuals of every valid item at the current coefficients. The scale is taken from those of
+  // the used items where they are kept (radix selection: no copy of a window's residuals).
+  std::size_t n_used_items = 0;
+  auto each_used = [&](auto&& visit) {
+    for (std::size_t i = 0; i < n; ++i)
+      if (res.rejected[i] == 0)
+        for (int c = 0; c < m; ++c) visit(res.residual[i * m + c]);
+  };
+  auto median_and_scale = [&] { return robust::median_and_mad_sigma(n_used_items * m, each_used); };
   auto residual_pass = [&]() {
     parallel::for_each_index(chunks.size(), o.threads, [&](std::size_t ci) {
       Eigen::VectorXd x(p), r(m);
@@ -231,20 +237,17 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
         for (int c = 0; c < m; ++c) res.residual[i * m + c] = static_cast<float>(r[c]);
       }
     });
-    r_used.clear();
-    for (std::size_t i = 0; i < n; ++i)
-      if (res.rejected[i] == 0)
-        for (int c = 0; c < m; ++c) r_used.push_back(res.residual[i * m + c]);
+    n_used_items = static_cast<std::size_t>(std::count(res.rejected.begin(), res.rejected.end(), std::uint8_t{0}));
   };
   residual_pass();
-  if (r_used.size() / m < std::max(o.min_items, static_cast<std::size_t>(10 * p * ncoef)))
-    return unusable("too few items (" + std::to_string(r_used.size() / m) + ")");
+  if (n_used_items < std::max(o.min_items, static_cast<std::size_t>(10 * p * ncoef)))
+    return unusable("too few items (" + std::to_string(n_used_items) + ")");
   Shared sh;
   sh.model = &model;
   sh.grid = &grid;
   sh.rejected = &res.rejected;
   sh.k = o.huber_k;
-  sh.sigma = std::max(robust::mad_sigma_inplace(r_used), 1e-9);
+  sh.sigma = std::max(median_and_scale().second, 1e-9);
 
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -278,10 +281,10 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
       return unusable("solver: " + summary.message);
     }
     residual_pass();
-    double s_new = std::max(robust::mad_sigma_inplace(r_used), 1e-9);
+    const auto [med, scale] = median_and_scale();
+    double s_new = std::max(scale, 1e-9);
     if (outer == 0 && std::isfinite(o.gross_sigma)) {
       // Gross outliers out (residuals about their median), then the scale again.
-      const double med = robust::median_inplace(r_used);
       for (std::size_t i = 0; i < n; ++i) {
         if (res.rejected[i] != 0) continue;
         for (int c = 0; c < m; ++c) {
@@ -293,7 +296,7 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
         }
       }
       residual_pass();
-      s_new = std::max(robust::mad_sigma_inplace(r_used), 1e-9);
+      s_new = std::max(median_and_scale().second, 1e-9);
     }
     const bool settled = outer > 0 && std::abs(s_new / sh.sigma - 1.0) < 1e-3;
     sh.sigma = s_new;

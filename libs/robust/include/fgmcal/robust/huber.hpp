@@ -13,8 +13,12 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
+#include <bit>
 #include <cmath>
+#include <cstdint>
 #include <span>
+#include <utility>
 #include <vector>
 
 namespace fgmcal::robust {
@@ -25,11 +29,56 @@ double median_inplace(std::vector<double>& v);
 double mad_sigma(std::span<const double> r, std::vector<double>& scratch);
 /// The same, allocating its own scratch.
 double mad_sigma(std::span<const double> r);
-/// The median and the MAD scale of single-precision values in place (reordering them), in
-/// half the memory of a double copy: the deviations are compared in double precision, so
-/// both equal median_inplace and mad_sigma on the same values held as doubles.
-double median_inplace(std::span<float> v);
-double mad_sigma_inplace(std::span<float> v);
+
+/// Keys whose unsigned order is the order of the values: any float, non-negative doubles.
+inline std::uint64_t order_key(float x) {
+  const auto u = std::bit_cast<std::uint32_t>(x);
+  return (u & 0x80000000u) ? ~u : (u | 0x80000000u);
+}
+inline float from_order_key(std::uint64_t k) {
+  const auto u = static_cast<std::uint32_t>(k);
+  return std::bit_cast<float>((u & 0x80000000u) ? (u & 0x7fffffffu) : ~u);
+}
+inline std::uint64_t order_key_nonnegative(double x) { return std::bit_cast<std::uint64_t>(x); }
+
+/// The k-th smallest (0-based) of the keys of `bits` bits (32 or 64) that each(visit) passes to
+/// visit(key), one call per key, the same keys on every call: radix selection, 16 bits a pass,
+/// so it reads the keys bits/16 times and copies none of them. k must be below their count.
+template <class Each>
+std::uint64_t kth_smallest_key(std::size_t k, int bits, Each&& each) {
+  std::vector<std::size_t> hist(std::size_t{1} << 16);
+  std::uint64_t prefix = 0;
+  for (int fixed = 0; fixed < bits; fixed += 16) {
+    const int shift = bits - fixed - 16;
+    std::fill(hist.begin(), hist.end(), 0);
+    if (fixed == 0) {
+      each([&](std::uint64_t key) { ++hist[(key >> shift) & 0xffffu]; });
+    } else {
+      each([&](std::uint64_t key) {
+        if ((key >> (shift + 16)) == prefix) ++hist[(key >> shift) & 0xffffu];
+      });
+    }
+    std::size_t bin = 0;
+    for (; bin + 1 < hist.size() && k >= hist[bin]; ++bin) k -= hist[bin];
+    prefix = (prefix << 16) | bin;
+  }
+  return prefix;
+}
+
+/// The median (the upper one for an even count) and the MAD scale 1.4826 · median|r − median r|
+/// of the `count` single-precision values that each(visit) passes to visit(float): the values
+/// median_inplace and mad_sigma give on a copy of them held as doubles, with no copy.
+template <class Each>
+std::pair<double, double> median_and_mad_sigma(std::size_t count, Each&& each) {
+  if (count == 0) return {std::nan(""), std::nan("")};
+  const double med = from_order_key(kth_smallest_key(count / 2, 32, [&](auto&& visit) {
+    each([&](float x) { visit(order_key(x)); });
+  }));
+  const std::uint64_t dev = kth_smallest_key(count / 2, 64, [&](auto&& visit) {
+    each([&](float x) { visit(order_key_nonnegative(std::abs(x - med))); });
+  });
+  return {med, 1.4826 * std::bit_cast<double>(dev)};
+}
 
 /// Huber weight of a standardised residual u = r/σ with threshold k.
 inline double huber_weight(double u, double k) { return std::abs(u) <= k ? 1.0 : k / std::abs(u); }
