@@ -9,6 +9,7 @@ add_library(fgmcal_core
   src/files.cpp
   src/sha256.cpp
   src/memory.cpp
+  src/paged.cpp
 )
 add_library(fgmcal::core ALIAS fgmcal_core)
 target_include_directories(fgmcal_core PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)

@@ -2,20 +2,14 @@
 // fit itself is fit_spline (fit.hpp).
 #include "fgmcal/spline/scalar_spline.hpp"
 
-#include <fcntl.h>
-#include <unistd.h>
-
 #include <Eigen/Dense>
 #include <algorithm>
-#include <atomic>
-#include <cerrno>
 #include <cmath>
 #include <cstdint>
-#include <cstdlib>
-#include <cstring>
 #include <stdexcept>
 
 #include "fgmcal/core/frames.hpp"
+#include "fgmcal/core/paged.hpp"
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/dataset/dataset.hpp"
 
@@ -26,99 +20,42 @@ constexpr double kDeg = frames::kDegToRad;
 
 // A block of columns: in memory, or (spilled) in an unnamed file read back a page at a time.
 struct PairColumns::Block {
-  Block() : id(++last_id) {}
-  Block(const Block&) = delete;
-  Block& operator=(const Block&) = delete;
-  ~Block() {
-    if (fd >= 0) ::close(fd);
-  }
   static constexpr std::uint64_t kAbsent = ~std::uint64_t{0};
-  static inline std::atomic<std::uint64_t> last_id{0};
-
-  const std::uint64_t id;   ///< unique: the key of the threads' pages
-  Columns c;                ///< the columns while in memory
-  int fd = -1;              ///< the file once spilled
-  std::size_t n = 0;        ///< pairs once spilled (the block no longer changes)
-  std::array<std::uint64_t, 6> offset{};  ///< of t, b, f, db, dT, hk in the file (kAbsent: not held)
-  std::vector<double> page_t;             ///< spilled: the time of each page's first pair
-  double t_last = 0.0;                    ///< spilled: the time of the last pair
-  std::string dir;                        ///< for messages
+  const std::uint64_t id = paged::new_source_id();  ///< the key of the threads' pages
+  Columns c;                                        ///< the columns while in memory
+  paged::File file;                                 ///< the file once spilled
+  std::size_t n = 0;                                ///< pairs once spilled (the block no longer changes)
+  std::array<std::uint64_t, 6> offset{};            ///< of t, b, f, db, dT, hk in the file (kAbsent: not held)
+  std::vector<double> page_t;                       ///< spilled: the time of each page's first pair
+  double t_last = 0.0;                              ///< spilled: the time of the last pair
+  [[nodiscard]] bool spilled() const { return file.is_open(); }
 };
 
 namespace {
 
-// The page of spilled pairs a thread read last.
-struct Page {
-  std::uint64_t id = 0;
-  std::size_t lo = 0, hi = 0;
-  PairColumns::Columns c;
-};
-thread_local Page tl_page;
-
-void write_all(int fd, const void* data, std::size_t bytes, std::uint64_t offset, const std::string& dir) {
-  const char* p = static_cast<const char*>(data);
-  while (bytes > 0) {
-    const ssize_t w = ::pwrite(fd, p, bytes, static_cast<off_t>(offset));
-    if (w < 0 && errno == EINTR) continue;
-    if (w <= 0)
-      throw std::runtime_error("spline pairs: writing a file in " + dir + ": " + std::strerror(w < 0 ? errno : EIO));
-    p += w;
-    bytes -= static_cast<std::size_t>(w);
-    offset += static_cast<std::uint64_t>(w);
-  }
-}
-
-void read_all(int fd, void* data, std::size_t bytes, std::uint64_t offset, const std::string& dir) {
-  char* p = static_cast<char*>(data);
-  while (bytes > 0) {
-    const ssize_t r = ::pread(fd, p, bytes, static_cast<off_t>(offset));
-    if (r < 0 && errno == EINTR) continue;
-    if (r < 0) throw std::runtime_error("spline pairs: reading back a file in " + dir + ": " + std::strerror(errno));
-    if (r == 0) throw std::runtime_error("spline pairs: a file in " + dir + " ends early");
-    p += r;
-    bytes -= static_cast<std::size_t>(r);
-    offset += static_cast<std::uint64_t>(r);
-  }
-}
+thread_local paged::Page<PairColumns::Columns> tl_page;  // the page of spilled pairs this thread read last
 
 template <class T>
 void read_column(const PairColumns::Block& b, int col, std::size_t lo, std::size_t count, std::vector<T>& v) {
-  if (b.offset[static_cast<std::size_t>(col)] == PairColumns::Block::kAbsent) {
+  const std::uint64_t at = b.offset[static_cast<std::size_t>(col)];
+  if (at == PairColumns::Block::kAbsent) {
     v.clear();
-    return;
+  } else {
+    b.file.read_rows(v, at, lo, count);
   }
-  v.resize(count);
-  read_all(b.fd, v.data(), count * sizeof(T), b.offset[static_cast<std::size_t>(col)] + lo * sizeof(T), b.dir);
 }
 
 // The page of spilled block b holding its pair k, read into this thread's page when it is not there.
 std::pair<const PairColumns::Columns*, std::size_t> page_of(const PairColumns::Block& b, std::size_t k) {
-  Page& pg = tl_page;
-  if (pg.id != b.id || k < pg.lo || k >= pg.hi) {
-    pg.id = 0;  // until the page is whole
-    const std::size_t lo = k / PairColumns::kPage * PairColumns::kPage, hi = std::min(lo + PairColumns::kPage, b.n);
-    read_column(b, 0, lo, hi - lo, pg.c.t);
-    read_column(b, 1, lo, hi - lo, pg.c.b);
-    read_column(b, 2, lo, hi - lo, pg.c.f);
-    read_column(b, 3, lo, hi - lo, pg.c.db);
-    read_column(b, 4, lo, hi - lo, pg.c.dT);
-    read_column(b, 5, lo, hi - lo, pg.c.hk);
-    pg.lo = lo;
-    pg.hi = hi;
-    pg.id = b.id;
-  }
-  return {&pg.c, k - pg.lo};
-}
-
-int unnamed_file(const std::string& dir) {
-  int fd = ::open(dir.c_str(), O_TMPFILE | O_RDWR | O_CLOEXEC, 0600);
-  if (fd < 0 && (errno == EOPNOTSUPP || errno == EISDIR || errno == EINVAL)) {  // no O_TMPFILE here
-    std::string name = dir + "/.spline-pairs-XXXXXX";
-    fd = ::mkostemp(name.data(), O_CLOEXEC);
-    if (fd >= 0) ::unlink(name.c_str());
-  }
-  if (fd < 0) throw std::runtime_error("spline pairs: cannot create a file in " + dir + ": " + std::strerror(errno));
-  return fd;
+  const std::size_t row = tl_page.hold(b.id, k, b.n, [&](std::size_t lo, std::size_t hi, PairColumns::Columns& c) {
+    read_column(b, 0, lo, hi - lo, c.t);
+    read_column(b, 1, lo, hi - lo, c.b);
+    read_column(b, 2, lo, hi - lo, c.f);
+    read_column(b, 3, lo, hi - lo, c.db);
+    read_column(b, 4, lo, hi - lo, c.dT);
+    read_column(b, 5, lo, hi - lo, c.hk);
+  });
+  return {&tl_page.c, row};
 }
 
 }  // namespace
@@ -130,12 +67,12 @@ std::pair<const PairColumns::Columns*, std::size_t> PairColumns::columns(std::si
     k = kb == 0 ? i : i - ends_[kb - 1];
   }
   const Block& b = *blocks_[kb];
-  if (b.fd < 0) return {&b.c, k};
+  if (!b.spilled()) return {&b.c, k};
   return page_of(b, k);
 }
 
 PairColumns::Block& PairColumns::writable() {
-  if (blocks_.empty() || blocks_.back().use_count() > 1 || blocks_.back()->fd >= 0) {
+  if (blocks_.empty() || blocks_.back().use_count() > 1 || blocks_.back()->spilled()) {
     blocks_.push_back(std::make_shared<Block>());
     ends_.push_back(size());
   }
@@ -181,7 +118,7 @@ std::size_t PairColumns::lower_index(double x) const {
     const std::size_t base = kb == 0 ? 0 : ends_[kb - 1], count = ends_[kb] - base;
     if (count == 0) continue;
     const Block& b = *blocks_[kb];
-    if (b.fd < 0) {
+    if (!b.spilled()) {
       const auto first = b.c.t.begin(), last = first + static_cast<std::ptrdiff_t>(count);
       if (*(last - 1) < x) continue;
       return base + static_cast<std::size_t>(std::lower_bound(first, last, x) - first);
@@ -199,46 +136,35 @@ std::size_t PairColumns::lower_index(double x) const {
 void PairColumns::spill(const std::string& dir) {
   for (std::size_t kb = 0; kb < blocks_.size(); ++kb) {
     Block& b = *blocks_[kb];
-    if (b.fd >= 0 || b.c.t.empty()) continue;
-    const int fd = unnamed_file(dir);
+    if (b.spilled() || b.c.t.empty()) continue;
+    paged::File file = paged::File::unnamed(dir);
     std::array<std::uint64_t, 6> offset{};
-    try {
-      std::uint64_t at = 0;
-      auto put = [&](int col, const auto& v) {
-        if (v.empty()) {
-          offset[static_cast<std::size_t>(col)] = Block::kAbsent;
-          return;
-        }
-        const std::size_t bytes = v.size() * sizeof(v[0]);
-        write_all(fd, v.data(), bytes, at, dir);
-        offset[static_cast<std::size_t>(col)] = at;
-        at += bytes;
-      };
-      put(0, b.c.t);
-      put(1, b.c.b);
-      put(2, b.c.f);
-      put(3, b.c.db);
-      put(4, b.c.dT);
-      put(5, b.c.hk);
-    } catch (...) {
-      ::close(fd);
-      throw;
-    }
+    std::uint64_t at = 0;
+    auto put = [&](int col, const auto& v) {
+      offset[static_cast<std::size_t>(col)] = v.empty() ? Block::kAbsent : at;
+      file.write_at(v.data(), v.size() * sizeof(v[0]), at);
+      at += v.size() * sizeof(v[0]);
+    };
+    put(0, b.c.t);
+    put(1, b.c.b);
+    put(2, b.c.f);
+    put(3, b.c.db);
+    put(4, b.c.dT);
+    put(5, b.c.hk);
     b.n = b.c.t.size();
     b.page_t.clear();
     for (std::size_t k = 0; k < b.n; k += kPage) b.page_t.push_back(b.c.t[k]);
     b.t_last = b.c.t.back();
     b.offset = offset;
-    b.dir = dir;
     b.c = Columns{};  // frees the columns
-    b.fd = fd;
+    b.file = std::move(file);
   }
 }
 
 std::size_t PairColumns::pairs_in_memory() const {
   std::size_t n = 0;
   for (std::size_t kb = 0; kb < blocks_.size(); ++kb)
-    if (blocks_[kb]->fd < 0) n += ends_[kb] - (kb == 0 ? 0 : ends_[kb - 1]);
+    if (!blocks_[kb]->spilled()) n += ends_[kb] - (kb == 0 ? 0 : ends_[kb - 1]);
   return n;
 }
 

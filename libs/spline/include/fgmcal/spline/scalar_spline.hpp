@@ -19,6 +19,7 @@
 
 #include "fgmcal/calib/daily.hpp"
 #include "fgmcal/calib/scalar.hpp"
+#include "fgmcal/core/paged.hpp"
 #include "fgmcal/spline/bspline.hpp"
 #include "fgmcal/spline/fit.hpp"
 
@@ -34,7 +35,7 @@ namespace fgmcal::spline {
 /// of many days holds about one page per thread in memory instead of its pairs.
 class PairColumns {
  public:
-  static constexpr std::size_t kPage = 8192;
+  static constexpr std::size_t kPage = paged::kPage;
 
   explicit PairColumns(const calib::ScalarOptions& o = {}) : o_(o) {}
   void reserve(std::size_t n);
