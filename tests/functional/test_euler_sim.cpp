@@ -281,7 +281,7 @@ TEST(EulerOnSimulation, SigmaIsHonestOverTenSeeds) {
       ASSERT_TRUE(sp.fit.usable) << sp.fit.reason;
       // At the samples' mean time and at the middle of the pass (the truth is constant).
       double mean_t = 0.0;
-      for (double v : cols.times()) mean_t += v / static_cast<double>(cols.size());
+      for (std::size_t i = 0; i < cols.size(); ++i) mean_t += cols.t(i) / static_cast<double>(cols.size());
       for (double tm : {mean_t, 0.5 * (t0 + t1)}) {
         const euler::EulerResult r = sp.at(tm);
         for (int k = 0; k < 3; ++k) {

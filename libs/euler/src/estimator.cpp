@@ -43,6 +43,10 @@ Vec3 external_field_itrf(const std::array<double, 6>& p, double dst, const Vec3&
 Mat3 wahba(const std::vector<Vec3>& a, const std::vector<Vec3>& b) {
   Mat3 B = Mat3::Zero();
   for (std::size_t i = 0; i < a.size(); ++i) B += b[i] * a[i].transpose();
+  return wahba(B);
+}
+
+Mat3 wahba(const Mat3& B) {
   const Eigen::JacobiSVD<Mat3> svd(B, Eigen::ComputeFullU | Eigen::ComputeFullV);
   Mat3 d = Mat3::Identity();
   d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;

@@ -2,13 +2,18 @@
 // fit_spline's (fit.hpp), three residuals per sample.
 #include "fgmcal/spline/euler_spline.hpp"
 
+#include <sys/stat.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstring>
-#include <fstream>
+#include <limits>
 #include <stdexcept>
 
 #include "fgmcal/core/files.hpp"
 #include "fgmcal/core/frames.hpp"
+#include "fgmcal/core/paged.hpp"
 #include "fgmcal/core/parallel.hpp"
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/core/time.hpp"
@@ -67,27 +72,6 @@ std::string iso(double mjd2000) { return time::TaiTime::from_mjd2000_utc(mjd2000
 
 }  // namespace
 
-void EulerColumns::append_selected(const std::vector<euler::VectorSample>& s) {
-  for (const auto& x : s) {
-    if (x.flags != 0 || (external_ && !std::isfinite(x.dst))) continue;
-    if (!t_.empty() && x.t < t_.back()) throw std::invalid_argument("Euler spline samples: times must not decrease");
-    t_.push_back(x.t);
-    a_.push_back(x.dcm_asc_itrf * x.b_model_itrf);
-    b_.push_back(x.b_fgm);
-    if (external_) g_.push_back(x.dcm_asc_itrf * euler::external_design(x.dst, x.r_itrf_m, q1_));
-  }
-}
-
-void EulerColumns::append(const EulerColumns& o) {
-  if (o.external_ != external_ || o.q1_ != q1_) throw std::invalid_argument("Euler spline samples: different options");
-  if (o.t_.empty()) return;
-  if (!t_.empty() && o.t_.front() < t_.back()) throw std::invalid_argument("Euler spline samples: times must not decrease");
-  t_.insert(t_.end(), o.t_.begin(), o.t_.end());
-  a_.insert(a_.end(), o.a_.begin(), o.a_.end());
-  b_.insert(b_.end(), o.b_.begin(), o.b_.end());
-  g_.insert(g_.end(), o.g_.begin(), o.g_.end());
-}
-
 namespace {
 constexpr char kColumnsMagic[16] = "FGMCAL-EULERCOL";  // with its terminating zero: 16 octets
 constexpr std::uint32_t kColumnsFormat = 1;
@@ -100,6 +84,90 @@ struct ColumnsHeader {
 };
 }  // namespace
 
+// A part of the columns: in memory, or in a file of write() read back a page at a time.
+struct EulerColumns::Part {
+  const std::uint64_t id = paged::new_source_id();  ///< the key of the threads' pages
+  Columns c;                                        ///< the columns while in memory
+  paged::File file;                                 ///< the file, for a part read from one
+  std::size_t n = 0;                                ///< samples in the file
+  bool external = false;
+  [[nodiscard]] bool in_file() const { return file.is_open(); }
+  [[nodiscard]] std::uint64_t column(int k) const {  // octet offset of column k (t, a, b, g) in the file
+    const std::uint64_t per[3] = {sizeof(double), sizeof(euler::Vec3), sizeof(euler::Vec3)};
+    std::uint64_t at = sizeof(ColumnsHeader);
+    for (int j = 0; j < k; ++j) at += per[j] * n;
+    return at;
+  }
+};
+
+namespace {
+thread_local paged::Page<EulerColumns::Columns> tl_page;  // the page of file samples this thread read last
+
+void load_rows(const EulerColumns::Part& p, std::size_t lo, std::size_t hi, EulerColumns::Columns& c) {
+  p.file.read_rows(c.t, p.column(0), lo, hi - lo);
+  p.file.read_rows(c.a, p.column(1), lo, hi - lo);
+  p.file.read_rows(c.b, p.column(2), lo, hi - lo);
+  if (p.external) {
+    p.file.read_rows(c.g, p.column(3), lo, hi - lo);
+  } else {
+    c.g.clear();
+  }
+}
+}  // namespace
+
+std::pair<const EulerColumns::Columns*, std::size_t> EulerColumns::columns(std::size_t i) const {
+  std::size_t kp = 0, k = i;
+  if (ends_.size() > 1) {
+    kp = static_cast<std::size_t>(std::upper_bound(ends_.begin(), ends_.end(), i) - ends_.begin());
+    k = kp == 0 ? i : i - ends_[kp - 1];
+  }
+  const Part& p = *parts_[kp];
+  if (!p.in_file()) return {&p.c, k};
+  const std::size_t row = tl_page.hold(p.id, k, p.n, [&](std::size_t lo, std::size_t hi, Columns& c) { load_rows(p, lo, hi, c); });
+  return {&tl_page.c, row};
+}
+
+EulerColumns::Columns& EulerColumns::writable() {
+  if (parts_.empty() || parts_.back().use_count() > 1 || parts_.back()->in_file()) {
+    parts_.push_back(std::make_shared<Part>());
+    parts_.back()->external = external_;
+    ends_.push_back(size());
+  }
+  return parts_.back()->c;
+}
+
+std::size_t EulerColumns::samples_in_memory() const {
+  std::size_t n = 0;
+  for (std::size_t k = 0; k < parts_.size(); ++k)
+    if (!parts_[k]->in_file()) n += ends_[k] - (k == 0 ? 0 : ends_[k - 1]);
+  return n;
+}
+
+void EulerColumns::append_selected(const std::vector<euler::VectorSample>& s) {
+  for (const auto& x : s) {
+    if (x.flags != 0 || (external_ && !std::isfinite(x.dst))) continue;
+    if (size() > 0 && x.t < t(size() - 1)) throw std::invalid_argument("Euler spline samples: times must not decrease");
+    Columns& c = writable();
+    c.t.push_back(x.t);
+    c.a.push_back(x.dcm_asc_itrf * x.b_model_itrf);
+    c.b.push_back(x.b_fgm);
+    if (external_) c.g.push_back(x.dcm_asc_itrf * euler::external_design(x.dst, x.r_itrf_m, q1_));
+    ++ends_.back();
+  }
+}
+
+void EulerColumns::append(const EulerColumns& o) {
+  if (o.external_ != external_ || o.q1_ != q1_) throw std::invalid_argument("Euler spline samples: different options");
+  if (o.size() == 0) return;
+  if (size() > 0 && o.t(0) < t(size() - 1)) throw std::invalid_argument("Euler spline samples: times must not decrease");
+  const std::size_t base = size();
+  for (std::size_t k = 0; k < o.parts_.size(); ++k) {
+    if (o.ends_[k] == (k == 0 ? 0 : o.ends_[k - 1])) continue;
+    parts_.push_back(o.parts_[k]);
+    ends_.push_back(base + o.ends_[k]);
+  }
+}
+
 void EulerColumns::write(const std::string& path, long tag) const {
   ColumnsHeader h{};
   std::memcpy(h.magic, kColumnsMagic, sizeof h.magic);
@@ -107,29 +175,42 @@ void EulerColumns::write(const std::string& path, long tag) const {
   h.external = external_ ? 1 : 0;
   h.q1 = q1_;
   h.tag = tag;
-  h.n = t_.size();
+  h.n = size();
   files::AtomicFile f(path);
   f.write(&h, sizeof h);
-  f.write(t_.data(), t_.size() * sizeof(double));
-  f.write(a_.data(), a_.size() * sizeof(euler::Vec3));
-  f.write(b_.data(), b_.size() * sizeof(euler::Vec3));
-  if (external_) f.write(g_.data(), g_.size() * sizeof(Eigen::Matrix<double, 3, 6>));
+  // Each column in runs of consecutive samples held together (a part in memory, a page).
+  auto column = [&](auto member) {
+    for (std::size_t i = 0; i < size();) {
+      const auto [c, k] = columns(i);
+      const auto& v = (*c).*member;
+      const std::size_t part_end = *std::upper_bound(ends_.begin(), ends_.end(), i);
+      const std::size_t run = std::min(v.size() - k, part_end - i);
+      f.write(v.data() + k, run * sizeof(v[0]));
+      i += run;
+    }
+  };
+  column(&Columns::t);
+  column(&Columns::a);
+  column(&Columns::b);
+  if (external_) column(&Columns::g);
   f.commit();
 }
 
 namespace {
-ColumnsHeader read_header(std::ifstream& in, const std::string& path) {
-  if (!in) throw std::runtime_error(path + ": cannot be opened");
+// The header of a file of EulerColumns::write, checked against the file's length.
+ColumnsHeader read_header(const paged::File& f, const std::string& path) {
   ColumnsHeader h{};
-  in.read(reinterpret_cast<char*>(&h), sizeof h);
-  if (!in || std::memcmp(h.magic, kColumnsMagic, sizeof h.magic) != 0)
+  struct stat st{};
+  if (::fstat(f.fd(), &st) != 0) throw std::runtime_error(path + ": cannot be read: " + std::strerror(errno));
+  const auto octets = static_cast<std::uint64_t>(st.st_size);
+  if (octets < sizeof h) throw std::runtime_error(path + ": not a file of Euler spline samples");
+  f.read_at(&h, sizeof h, 0);
+  if (std::memcmp(h.magic, kColumnsMagic, sizeof h.magic) != 0)
     throw std::runtime_error(path + ": not a file of Euler spline samples");
   if (h.format != kColumnsFormat)
     throw std::runtime_error(path + ": format " + std::to_string(h.format) + ", this program reads format " +
                              std::to_string(kColumnsFormat));
-  const std::size_t per = sizeof(double) + 2 * sizeof(euler::Vec3) + (h.external ? sizeof(Eigen::Matrix<double, 3, 6>) : 0);
-  in.seekg(0, std::ios::end);
-  const auto octets = static_cast<std::uint64_t>(in.tellg());
+  const std::size_t per = sizeof(double) + 2 * sizeof(euler::Vec3) + (h.external ? sizeof(EulerColumns::Mat36) : 0);
   if (octets != sizeof h + h.n * per)
     throw std::runtime_error(path + ": " + std::to_string(octets) + " octets, the header's " + std::to_string(h.n) +
                              " samples need " + std::to_string(sizeof h + h.n * per));
@@ -138,28 +219,31 @@ ColumnsHeader read_header(std::ifstream& in, const std::string& path) {
 }  // namespace
 
 long EulerColumns::read_tag(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return static_cast<long>(read_header(in, path).tag);
+  return static_cast<long>(read_header(paged::File::open(path), path).tag);
 }
 
 EulerColumns EulerColumns::read(const std::string& path, long& tag) {
-  std::ifstream in(path, std::ios::binary);
-  const ColumnsHeader h = read_header(in, path);
-  in.seekg(sizeof h);
+  paged::File f = paged::File::open(path);
+  const ColumnsHeader h = read_header(f, path);
   EulerColumns c(h.external != 0, h.q1);
-  c.t_.resize(h.n);
-  c.a_.resize(h.n);
-  c.b_.resize(h.n);
-  in.read(reinterpret_cast<char*>(c.t_.data()), static_cast<std::streamsize>(h.n * sizeof(double)));
-  in.read(reinterpret_cast<char*>(c.a_.data()), static_cast<std::streamsize>(h.n * sizeof(euler::Vec3)));
-  in.read(reinterpret_cast<char*>(c.b_.data()), static_cast<std::streamsize>(h.n * sizeof(euler::Vec3)));
-  if (c.external_) {
-    c.g_.resize(h.n);
-    in.read(reinterpret_cast<char*>(c.g_.data()), static_cast<std::streamsize>(h.n * sizeof(Eigen::Matrix<double, 3, 6>)));
+  auto part = std::make_shared<Part>();
+  part->n = h.n;
+  part->external = h.external != 0;
+  part->file = std::move(f);
+  // The times in order, read through once a page at a time.
+  std::vector<double> t;
+  double last = -std::numeric_limits<double>::infinity();
+  for (std::size_t lo = 0; lo < part->n; lo += paged::kPage) {
+    part->file.read_rows(t, part->column(0), lo, std::min(paged::kPage, part->n - lo));
+    for (std::size_t k = 0; k < t.size(); ++k) {
+      if (t[k] < last) throw std::runtime_error(path + ": sample times decrease at sample " + std::to_string(lo + k));
+      last = t[k];
+    }
   }
-  if (!in) throw std::runtime_error(path + ": cut short");
-  for (std::size_t i = 1; i < c.t_.size(); ++i)
-    if (c.t_[i] < c.t_[i - 1]) throw std::runtime_error(path + ": sample times decrease at sample " + std::to_string(i));
+  if (part->n > 0) {
+    c.parts_.push_back(std::move(part));
+    c.ends_.push_back(h.n);
+  }
   tag = static_cast<long>(h.tag);
   return c;
 }
@@ -205,13 +289,10 @@ EulerSplineResult estimate_euler_spline(const EulerColumns& s, double t_begin, d
   // Start: the closed-form rotation of the whole period (Wahba), no external field.
   fo.initial = Eigen::VectorXd::Zero(model.parameters());
   if (s.size() > 0) {
-    std::vector<euler::Vec3> a, b;
+    euler::Mat3 profile = euler::Mat3::Zero();  // Σ b·aᵀ over up to 200 000 samples, in time order
     const std::size_t step = std::max<std::size_t>(1, s.size() / 200000);
-    for (std::size_t i = 0; i < s.size(); i += step) {
-      a.push_back(s.a(i));
-      b.push_back(s.b(i));
-    }
-    const auto e0 = rotation::euler323_from_dcm(euler::wahba(a, b));
+    for (std::size_t i = 0; i < s.size(); i += step) profile += s.b(i) * s.a(i).transpose();
+    const auto e0 = rotation::euler323_from_dcm(euler::wahba(profile));
     for (int k = 0; k < 3; ++k) fo.initial[k] = e0[k];
   }
   res.fit = fit_spline(model, UniformCubic::over(t_begin, t_end, o.knot_spacing_days * 86400.0), fo);

@@ -35,6 +35,7 @@ class File {
 
   [[nodiscard]] bool is_open() const { return fd_ >= 0; }
   [[nodiscard]] const std::string& name() const { return name_; }
+  [[nodiscard]] int fd() const { return fd_; }
   void write_at(const void* data, std::size_t bytes, std::uint64_t offset) const;
   void read_at(void* data, std::size_t bytes, std::uint64_t offset) const;
   /// Rows [lo, lo + count) of a column of T starting at `column` into v.

@@ -173,6 +173,8 @@ struct EulerResult {
 
 /// Wahba's problem: the rotation R minimising Σ |b_i − R a_i|² (SVD).
 Mat3 wahba(const std::vector<Vec3>& a, const std::vector<Vec3>& b);
+/// The same from the attitude profile matrix B = Σ b·aᵀ (summed by the caller, in the same order).
+Mat3 wahba(const Mat3& profile);
 
 /// Fits ε (and the external terms) to the samples whose flags are 0.
 EulerResult estimate_euler(const std::vector<VectorSample>& s, const EulerOptions& o = {});

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <array>
+#include <memory>
 #include <string>
 #include <nlohmann/json.hpp>
 #include <vector>
@@ -25,39 +26,71 @@ namespace fgmcal::spline {
 
 /// The selected samples of a period, in time order, with what the fit needs:
 /// a = R(q)·C2Tᵀ·B_model and b_FGM (and R(q)·C2Tᵀ·G with the external terms).
+/// The samples are held in parts that appending another set of columns shares
+/// rather than copies; a part read from a file of write() stays in the file and
+/// is read back a page of paged::kPage samples at a time into a page of the
+/// reading thread, so that a window of many segments costs about a page per
+/// thread of memory instead of its samples.
 class EulerColumns {
  public:
+  using Mat36 = Eigen::Matrix<double, 3, 6>;
   /// With the external terms, G of induction ratio q1 (euler::EulerOptions::q1_induction).
   explicit EulerColumns(bool external_dst = false, double q1 = 0.27) : external_(external_dst), q1_(q1) {}
   /// Appends the samples whose flags are 0 (and with a finite Dst, with the external terms).
   void append_selected(const std::vector<euler::VectorSample>& s);
-  /// Appends another period's columns (later than this one's, same options).
+  /// Appends another period's columns (later than this one's, same options), sharing their storage.
   void append(const EulerColumns& o);
-  [[nodiscard]] std::size_t size() const { return t_.size(); }
+  [[nodiscard]] std::size_t size() const { return ends_.empty() ? 0 : ends_.back(); }
   [[nodiscard]] bool external() const { return external_; }
   [[nodiscard]] double q1_induction() const { return q1_; }
-  [[nodiscard]] double t(std::size_t i) const { return t_[i]; }
-  [[nodiscard]] const std::vector<double>& times() const { return t_; }
-  [[nodiscard]] const euler::Vec3& a(std::size_t i) const { return a_[i]; }
-  [[nodiscard]] const euler::Vec3& b(std::size_t i) const { return b_[i]; }
-  [[nodiscard]] const Eigen::Matrix<double, 3, 6>& g(std::size_t i) const { return g_[i]; }
+  [[nodiscard]] double t(std::size_t i) const {
+    const auto [c, k] = columns(i);
+    return c->t[k];
+  }
+  [[nodiscard]] euler::Vec3 a(std::size_t i) const {
+    const auto [c, k] = columns(i);
+    return c->a[k];
+  }
+  [[nodiscard]] euler::Vec3 b(std::size_t i) const {
+    const auto [c, k] = columns(i);
+    return c->b[k];
+  }
+  [[nodiscard]] Mat36 g(std::size_t i) const {
+    const auto [c, k] = columns(i);
+    return c->g[k];
+  }
+  /// Samples held in memory (those of parts not read from a file).
+  [[nodiscard]] std::size_t samples_in_memory() const;
 
   /// Writes the columns to `path` whole or not at all (a binary file: a header naming the
   /// format, the options and `tag`, then the columns in native doubles), so that a service
   /// refitting a curve over many segments reads their samples instead of recomputing them.
   void write(const std::string& path, long tag) const;
-  /// Reads a file of write(); throws naming the file and what is wrong (not such a file,
-  /// cut short, other options). `tag` receives the tag written with it.
+  /// The samples of a file of write(), left in the file (open while any columns share them)
+  /// and read a page at a time as they are used. The header, the file's length and the order
+  /// of the times are checked here; throws naming the file and what is wrong (not such a
+  /// file, cut short, other options, times decreasing). `tag` receives the tag written with it.
   static EulerColumns read(const std::string& path, long& tag);
   /// The tag of a file of write(), from its header alone; throws as read() does.
   static long read_tag(const std::string& path);
 
+  struct Columns {
+    std::vector<double> t;
+    std::vector<euler::Vec3> a, b;
+    std::vector<Mat36> g;
+  };
+  struct Part;
+
  private:
+  /// The columns holding sample i (the part's, or a page read from its file) and the sample's index in them.
+  [[nodiscard]] std::pair<const Columns*, std::size_t> columns(std::size_t i) const;
+  /// The last part when no other columns share it and it is in memory, else a new one.
+  Columns& writable();
+
   bool external_ = false;
   double q1_ = 0.27;
-  std::vector<double> t_;
-  std::vector<euler::Vec3> a_, b_;
-  std::vector<Eigen::Matrix<double, 3, 6>> g_;
+  std::vector<std::shared_ptr<Part>> parts_;
+  std::vector<std::size_t> ends_;  ///< one past the last sample of each part
 };
 
 struct EulerSplineOptions {
