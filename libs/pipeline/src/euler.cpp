@@ -88,7 +88,10 @@ void Euler::work(const bus::Message*) {
     computed_any |= attempt("euler_segment", start, [&] { run_segment(a, b, dates, start, newest); });
   }
   if (computed_any) store_periodograms();
-  if (spline && !stop_requested()) refit_curve();
+  if (spline && !stop_requested()) {
+    give_back_heap();  // the day's pages, before the windows' (a curve fit takes seconds: refaulting them costs nothing)
+    refit_curve();
+  }
 }
 
 // As the scalar curves: every usable segment ends a window, and each window's curve is fitted in

@@ -44,7 +44,10 @@ void Scalar::work(const bus::Message*) {
       }
     });
   }
-  if (cfg_.calibration.model == "spline" && !stop_requested()) refit_curve();
+  if (cfg_.calibration.model == "spline" && !stop_requested()) {
+    give_back_heap();  // the day's pages, before the windows' (a curve fit takes seconds: refaulting them costs nothing)
+    refit_curve();
+  }
 }
 
 // Every complete day ends a window, and each window's curve is fitted, in date order, whether

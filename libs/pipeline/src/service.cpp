@@ -53,6 +53,12 @@ void bound_heap(std::size_t mmap_octets) {
   // blocks are freed.
   mallopt(M_MMAP_THRESHOLD, static_cast<int>(mmap_octets));
   mallopt(M_TRIM_THRESHOLD, 64 << 20);
+  // Two arenas, not glibc's 8 per core: each thread that allocates (the curve fits' and the
+  // geometry's workers) would otherwise keep its own arena of freed blocks that no other
+  // thread reuses. Measured on the 30-day spline pipeline: the Euler service's peak 64 → 56 MB
+  // and the scalar service's 59 → 57 MB, the time unchanged; one arena made the scalar
+  // service's blocks fragment (72 MB).
+  mallopt(M_ARENA_MAX, 2);
 }
 
 void install_signal_handlers() {
@@ -153,6 +159,12 @@ int Service::run() {
   return 0;
 }
 
+void Service::give_back_heap() {
+  malloc_trim(0);
+  trim_pending_ = false;
+  last_trim_ = std::chrono::steady_clock::now();
+}
+
 void Service::step(std::chrono::milliseconds wait) {
   const auto m = sub_.receive(wait);
   const auto now = std::chrono::steady_clock::now();
@@ -182,11 +194,7 @@ void Service::step(std::chrono::milliseconds wait) {
     // no unit), so an idle service holds little, and at most once a second while it is busy:
     // a busy service keeps its freed pages for the next unit, which needs about as much.
     const auto at = std::chrono::steady_clock::now();
-    if (trim_pending_ && (status_.units_done == units || at - last_trim_ > std::chrono::seconds(1))) {
-      malloc_trim(0);
-      trim_pending_ = false;
-      last_trim_ = at;
-    }
+    if (trim_pending_ && (status_.units_done == units || at - last_trim_ > std::chrono::seconds(1))) give_back_heap();
   }
   watch_peers(now);
   if (now - last_heartbeat_ > std::chrono::duration<double>(cfg_.endpoints.heartbeat_s)) {

@@ -78,6 +78,9 @@ class Service {
   bool attempt(const std::string& kind, const std::string& unit, const std::function<void()>& f);
   /// A unit of work done (a day ingested, calibrated, a segment, a product): shown on the dashboard.
   void unit_done(const std::string& kind, const std::string& unit);
+  /// Gives the heap's freed pages back to the system now, between units of different kinds
+  /// (the days' and the curves'), whose freed blocks do not fit each other's needs.
+  void give_back_heap();
 
   config::Config cfg_;
   std::string name_;
