@@ -33,20 +33,22 @@ class EulerSplineModel final : public SplineModel {
   [[nodiscard]] std::size_t size() const override { return s_.size(); }
   [[nodiscard]] double time(std::size_t i) const override { return s_.t(i); }
   [[nodiscard]] bool valid(std::size_t i) const override {
-    return s_.a(i).allFinite() && s_.b(i).allFinite() && (!s_.external() || s_.g(i).allFinite());
+    const auto [c, k] = s_.columns(i);
+    return c->a[k].allFinite() && c->b[k].allFinite() && (!s_.external() || c->g[k].allFinite());
   }
   void evaluate(std::size_t i, const double* x, double* r, double* J) const override {
+    const auto [c, k] = s_.columns(i);
     const std::array<double, 3> e{x[0], x[1], x[2]};
     const euler::Mat3 R = rotation::dcm_from_euler323(e);
-    euler::Vec3 ai = s_.a(i);
-    if (s_.external()) ai += s_.g(i) * Eigen::Map<const Eigen::Matrix<double, 6, 1>>(x + 3);
-    const euler::Vec3 res = s_.b(i) - R * ai;
+    euler::Vec3 ai = c->a[k];
+    if (s_.external()) ai += c->g[k] * Eigen::Map<const Eigen::Matrix<double, 6, 1>>(x + 3);
+    const euler::Vec3 res = c->b[k] - R * ai;
     for (int k = 0; k < 3; ++k) r[k] = res[k];
     if (!J) return;
     Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Jm(J, 3, p_);
     const auto D = rotation::dcm_euler323_partials(e);
     for (int k = 0; k < 3; ++k) Jm.col(k) = -(D[k] * ai);
-    if (s_.external()) Jm.rightCols(6) = -(R * s_.g(i));
+    if (s_.external()) Jm.rightCols(6) = -(R * c->g[k]);
   }
 
  private:
@@ -116,11 +118,7 @@ void load_rows(const EulerColumns::Part& p, std::size_t lo, std::size_t hi, Eule
 }  // namespace
 
 std::pair<const EulerColumns::Columns*, std::size_t> EulerColumns::columns(std::size_t i) const {
-  std::size_t kp = 0, k = i;
-  if (ends_.size() > 1) {
-    kp = static_cast<std::size_t>(std::upper_bound(ends_.begin(), ends_.end(), i) - ends_.begin());
-    k = kp == 0 ? i : i - ends_[kp - 1];
-  }
+  const auto [kp, k] = paged::locate(ends_, i);
   const Part& p = *parts_[kp];
   if (!p.in_file()) return {&p.c, k};
   const std::size_t row = tl_page.hold(p.id, k, p.n, [&](std::size_t lo, std::size_t hi, Columns& c) { load_rows(p, lo, hi, c); });
@@ -139,7 +137,7 @@ EulerColumns::Columns& EulerColumns::writable() {
 std::size_t EulerColumns::samples_in_memory() const {
   std::size_t n = 0;
   for (std::size_t k = 0; k < parts_.size(); ++k)
-    if (!parts_[k]->in_file()) n += ends_[k] - (k == 0 ? 0 : ends_[k - 1]);
+    if (!parts_[k]->in_file()) n += ends_[k] - paged::part_begin(ends_, k);
   return n;
 }
 
@@ -162,7 +160,7 @@ void EulerColumns::append(const EulerColumns& o) {
   if (size() > 0 && o.t(0) < t(size() - 1)) throw std::invalid_argument("Euler spline samples: times must not decrease");
   const std::size_t base = size();
   for (std::size_t k = 0; k < o.parts_.size(); ++k) {
-    if (o.ends_[k] == (k == 0 ? 0 : o.ends_[k - 1])) continue;
+    if (o.ends_[k] == paged::part_begin(o.ends_, k)) continue;
     parts_.push_back(o.parts_[k]);
     ends_.push_back(base + o.ends_[k]);
   }
@@ -183,7 +181,7 @@ void EulerColumns::write(const std::string& path, long tag) const {
     for (std::size_t i = 0; i < size();) {
       const auto [c, k] = columns(i);
       const auto& v = (*c).*member;
-      const std::size_t part_end = *std::upper_bound(ends_.begin(), ends_.end(), i);
+      const std::size_t part_end = ends_[paged::locate(ends_, i).first];
       const std::size_t run = std::min(v.size() - k, part_end - i);
       f.write(v.data() + k, run * sizeof(v[0]));
       i += run;

@@ -61,11 +61,7 @@ std::pair<const PairColumns::Columns*, std::size_t> page_of(const PairColumns::B
 }  // namespace
 
 std::pair<const PairColumns::Columns*, std::size_t> PairColumns::columns(std::size_t i) const {
-  std::size_t kb = 0, k = i;
-  if (ends_.size() > 1) {
-    kb = static_cast<std::size_t>(std::upper_bound(ends_.begin(), ends_.end(), i) - ends_.begin());
-    k = kb == 0 ? i : i - ends_[kb - 1];
-  }
+  const auto [kb, k] = paged::locate(ends_, i);
   const Block& b = *blocks_[kb];
   if (!b.spilled()) return {&b.c, k};
   return page_of(b, k);
@@ -106,7 +102,7 @@ void PairColumns::append(const PairColumns& o) {
   if (size() > 0 && o.t(0) < t(size() - 1)) throw std::invalid_argument("spline pairs: times must not decrease");
   const std::size_t base = size();
   for (std::size_t k = 0; k < o.blocks_.size(); ++k) {
-    const std::size_t n = o.ends_[k] - (k == 0 ? 0 : o.ends_[k - 1]);
+    const std::size_t n = o.ends_[k] - paged::part_begin(o.ends_, k);
     if (n == 0) continue;
     blocks_.push_back(o.blocks_[k]);
     ends_.push_back(base + o.ends_[k]);
@@ -115,7 +111,7 @@ void PairColumns::append(const PairColumns& o) {
 
 std::size_t PairColumns::lower_index(double x) const {
   for (std::size_t kb = 0; kb < blocks_.size(); ++kb) {
-    const std::size_t base = kb == 0 ? 0 : ends_[kb - 1], count = ends_[kb] - base;
+    const std::size_t base = paged::part_begin(ends_, kb), count = ends_[kb] - base;
     if (count == 0) continue;
     const Block& b = *blocks_[kb];
     if (!b.spilled()) {
@@ -164,7 +160,7 @@ void PairColumns::spill(const std::string& dir) {
 std::size_t PairColumns::pairs_in_memory() const {
   std::size_t n = 0;
   for (std::size_t kb = 0; kb < blocks_.size(); ++kb)
-    if (!blocks_[kb]->spilled()) n += ends_[kb] - (kb == 0 ? 0 : ends_[kb - 1]);
+    if (!blocks_[kb]->spilled()) n += ends_[kb] - paged::part_begin(ends_, kb);
   return n;
 }
 

@@ -51,6 +51,15 @@ class File {
   std::string name_;
 };
 
+/// Rows held in parts, `ends[k]` one past the last row of part k: the first row of part k,
+/// and the part holding row i with the row's index in it.
+inline std::size_t part_begin(const std::vector<std::size_t>& ends, std::size_t k) { return k == 0 ? 0 : ends[k - 1]; }
+inline std::pair<std::size_t, std::size_t> locate(const std::vector<std::size_t>& ends, std::size_t i) {
+  if (ends.size() <= 1) return {0, i};
+  const auto k = static_cast<std::size_t>(std::upper_bound(ends.begin(), ends.end(), i) - ends.begin());
+  return {k, i - part_begin(ends, k)};
+}
+
 /// A number no other call returns: the key of a source of pages.
 std::uint64_t new_source_id();
 

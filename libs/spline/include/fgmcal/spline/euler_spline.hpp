@@ -80,10 +80,12 @@ class EulerColumns {
     std::vector<Mat36> g;
   };
   struct Part;
+  /// The columns holding sample i (the part's, or a page read from its file) and the sample's
+  /// index in them: every field of a sample from one look-up. A page stays valid until this
+  /// thread reads another.
+  [[nodiscard]] std::pair<const Columns*, std::size_t> columns(std::size_t i) const;
 
  private:
-  /// The columns holding sample i (the part's, or a page read from its file) and the sample's index in them.
-  [[nodiscard]] std::pair<const Columns*, std::size_t> columns(std::size_t i) const;
   /// The last part when no other columns share it and it is in memory, else a new one.
   Columns& writable();
 
