@@ -63,6 +63,7 @@ PacketReader::PacketReader(ReaderOptions options, Sink sink, RejectSink on_rejec
     : opt_(options), sink_(std::move(sink)), on_reject_(std::move(on_reject)) {
   opt_.validate();
   window_ticks_ = static_cast<std::int64_t>(std::llround(opt_.reorder_window_s * 65536.0));
+  jump_ticks_ = static_cast<std::int64_t>(std::floor(opt_.max_time_jump_s * 65536.0));
   horizon_ticks_ = static_cast<std::int64_t>(std::llround(opt_.dedup_horizon_s * 65536.0));
 }
 
@@ -329,15 +330,24 @@ bool PacketReader::plausible(std::int64_t t) const {
   if (opt_.mission_end_tai > 0.0 && s >= opt_.mission_end_tai) return false;
   // |t − median| ≤ J without sorting: with the n recent tags sorted as v[0..n), the median
   // v[n/2] is ≥ t − J exactly when at most n/2 tags lie below t − J, and ≤ t + J exactly
-  // when at most n − n/2 − 1 lie above t + J.
+  // when at most n − n/2 − 1 lie above t + J. The tags are whole ticks below 2^48, held
+  // as doubles, exact (as are t ± ⌊J⌋); for an integer difference d, d > J exactly when d > ⌊J⌋.
   const std::size_t n = std::min(recent_n_, recent_.size());
-  const double jump = opt_.max_time_jump_s * 65536.0;
-  const double lo = static_cast<double>(t) - jump, hi = static_cast<double>(t) + jump;
+  const double lo = static_cast<double>(t - jump_ticks_), hi = static_cast<double>(t + jump_ticks_);
   std::size_t below = 0, above = 0;
-  for (std::size_t i = 0; i < n; ++i) {
-    const auto v = static_cast<double>(recent_[i]);
-    below += v < lo;
-    above += v > hi;
+  if (n == recent_.size()) {  // the steady state: a loop of fixed length, vectorised
+    double b = 0.0, a = 0.0;
+    for (const double v : recent_) {
+      b += v < lo ? 1.0 : 0.0;
+      a += v > hi ? 1.0 : 0.0;
+    }
+    below = static_cast<std::size_t>(b);
+    above = static_cast<std::size_t>(a);
+  } else {
+    for (std::size_t i = 0; i < n; ++i) {
+      below += recent_[i] < lo;
+      above += recent_[i] > hi;
+    }
   }
   return below <= n / 2 && above + n / 2 + 1 <= n;
 }
@@ -346,7 +356,7 @@ bool PacketReader::plausible(std::int64_t t) const {
 // kWarmup packets together, once there are that many), then admitted.
 void PacketReader::accept(const Packet& p, std::uint32_t content, std::uint64_t offset) {
   const std::int64_t t = ticks_of(p.time);
-  recent_[recent_n_++ % recent_.size()] = t;
+  recent_[recent_n_++ % recent_.size()] = static_cast<double>(t);
   if (!settled_) {
     warmup_.push_back({p, content, offset});
     if (warmup_.size() >= kWarmup) settle();
@@ -403,7 +413,16 @@ void PacketReader::admit(const Packet& p, std::uint32_t content, std::uint64_t o
       return;
     case Seen::Result::fresh: break;
   }
-  a.pending.push_back(Pending{t, p});
+  std::uint32_t slot;
+  if (a.free_slots.empty()) {
+    slot = static_cast<std::uint32_t>(a.slots.size());
+    a.slots.push_back(p);
+  } else {
+    slot = a.free_slots.back();
+    a.free_slots.pop_back();
+    a.slots[slot] = p;
+  }
+  a.pending.push_back(Pending{t, slot});
   std::push_heap(a.pending.begin(), a.pending.end(), [](const Pending& x, const Pending& y) { return later(x, y); });
   newest_ticks_ = std::max(newest_ticks_, t);
   release_older_than(newest_ticks_ - window_ticks_);
@@ -418,9 +437,9 @@ void PacketReader::emit(std::size_t idx) {
   PerApid& a = per_[idx];
   ApidStats& s = stats_.apids[idx];
   std::pop_heap(a.pending.begin(), a.pending.end(), [](const Pending& x, const Pending& y) { return later(x, y); });
-  const Pending e = std::move(a.pending.back());
+  const Pending e = a.pending.back();
   a.pending.pop_back();
-  const Packet& p = e.packet;
+  const Packet& p = a.slots[e.slot];
   if (a.last_released && e.ticks < *a.last_released) ++s.late;
   // Gaps: sequence count breaks and long time steps between consecutive CRC-valid packets.
   if (a.seq_started) {
@@ -444,11 +463,22 @@ void PacketReader::emit(std::size_t idx) {
   } else {
     ++s.valid;
     if (!(p.status() & kStatusValid)) ++s.status_invalid;
-    const time::TaiTime t = time::TaiTime::from_cuc(p.time);
-    if (!s.first || t < *s.first) s.first = t;
-    if (!s.last || t > *s.last) s.last = t;
+    a.first_ticks = std::min(a.first_ticks, e.ticks);
+    a.last_ticks = std::max(a.last_ticks, e.ticks);
     if (sink_) sink_(p);
   }
+  a.free_slots.push_back(e.slot);
+}
+
+const ReaderStats& PacketReader::stats() const {
+  auto at = [](std::int64_t ticks) { return time::TaiTime::from_seconds(ticks >> 16, (ticks & 0xFFFF) / 65536.0); };
+  for (std::size_t k = 0; k < per_.size(); ++k) {
+    const PerApid& a = per_[k];
+    if (a.first_ticks > a.last_ticks) continue;  // nothing delivered
+    stats_.apids[k].first = at(a.first_ticks);
+    stats_.apids[k].last = at(a.last_ticks);
+  }
+  return stats_;
 }
 
 void PacketReader::release_older_than(std::int64_t ticks) {
@@ -537,10 +567,17 @@ void PacketReader::feed_files(const std::vector<std::string>& files, const std::
     return;
   }
   // Two threads: the framing one fills batches (a few in flight, recycled), this one applies them in order.
+  // A batch is a whole chunk: handing over costs a thread wake-up, so fewer and larger is faster.
+  // The batches are made with room for a chunk's packets, so they never regrow.
   constexpr std::size_t kInFlight = 3;
+  constexpr std::size_t kChunkPackets = kChunk / 26 + 2;  // the shortest packet (CDSM) is 26 octets
   std::mutex m;
   std::condition_variable cv;
-  std::deque<Batch> full, spare;
+  std::deque<Batch> full, spare(kInFlight + 2);
+  for (Batch& b : spare) {
+    b.packets.reserve(kChunkPackets);
+    b.events.reserve(kChunkPackets + 64);
+  }
   bool done = false, stop = false;
   auto take_spare = [&] {
     std::lock_guard l(m);

@@ -128,7 +128,7 @@ class PacketReader {
   void feed_files(const std::vector<std::string>& files, const std::function<void()>& after_chunk = {},
                   bool pipelined = false);
 
-  [[nodiscard]] const ReaderStats& stats() const { return stats_; }
+  [[nodiscard]] const ReaderStats& stats() const;
 
  private:
   // Framing: octets to packets, rejects and skipped octets, a function of each source's
@@ -159,15 +159,16 @@ class PacketReader {
 
   ReaderOptions opt_;
   std::int64_t window_ticks_ = 0, horizon_ticks_ = 0;  // reorder_window_s, dedup_horizon_s in 2^-16 s
+  std::int64_t jump_ticks_ = 0;                          // ⌊max_time_jump_s in 2^-16 s⌋
   Sink sink_;
   RejectSink on_reject_;
-  ReaderStats stats_;
+  mutable ReaderStats stats_;  // its first and last times are set from per_ when asked for
   Frame frame_;
   std::string source_;  // the source named in reject events (that of the packets being judged)
 
   struct Pending {
     std::int64_t ticks;  // CUC time in 2^-16 s
-    Packet packet;
+    std::uint32_t slot;  // where the packet waits, in PerApid::slots
   };
   /// Time tags and payload hashes of the packets taken (pending or released):
   /// ascending tags in fixed blocks (a block pruned at the front is reused at the
@@ -188,7 +189,10 @@ class PacketReader {
     std::map<std::int64_t, std::uint32_t> late_;
   };
   struct PerApid {
-    std::vector<Pending> pending;  // a min-heap on ticks
+    std::vector<Pending> pending;  // a min-heap on ticks: a sift moves 16 octets, never a packet
+    std::vector<Packet> slots;     // the pending packets, each in a slot it keeps until released
+    std::vector<std::uint32_t> free_slots;
+    std::int64_t first_ticks = INT64_MAX, last_ticks = INT64_MIN;  // of the delivered packets
     std::optional<std::int64_t> last_released;
     std::uint16_t last_seq = 0;
     bool seq_started = false;
@@ -198,7 +202,7 @@ class PacketReader {
   std::int64_t newest_ticks_ = INT64_MIN;
   std::int64_t pruned_at_ = INT64_MIN;
   // The stream's recent time: the last CRC-valid tags; the first packets wait until there are a few.
-  std::array<std::int64_t, 15> recent_{};
+  std::array<double, 15> recent_{};  // whole ticks (exact: below 2^48)
   std::size_t recent_n_ = 0;
   struct Held {
     Packet packet;
