@@ -405,6 +405,37 @@ TEST(Reader, DuplicatesAcrossTheWholeHorizonAndNoneBeyondIt) {
   }
 }
 
+// The duplicate index keeps a tag as an offset of 32 bits from its block's first tag: tags
+// more than 2^32 ticks (65 536 s) apart go to separate blocks. Tags 0, 30 000, 60 000 and then
+// 70 000 s (4.6e9 ticks after the first) and 70 001 s; then copies of the last three, another
+// payload at 30 000 s and a new tag at 50 000 s, between the blocks, with its copy.
+TEST(Reader, DuplicatesAreFoundAcrossTagsFarApartInTime) {
+  constexpr std::uint32_t t0 = 2'100'000'000;
+  std::vector<Packet> ps;
+  std::uint16_t seq = 0;
+  for (const std::uint32_t dt : {0u, 30000u, 60000u, 70000u, 70001u}) ps.push_back(make(Apid::fgm, seq++, t0 + dt));
+  ps.push_back(ps[2]);
+  ps.push_back(ps[3]);
+  ps.push_back(ps[4]);
+  Packet other = ps[1];
+  std::get<FgmPayload>(other.payload).f_raw_nT[0] += 1.0;
+  ps.push_back(other);
+  ps.push_back(make(Apid::fgm, seq++, t0 + 50000));
+  ps.push_back(ps.back());
+  Collected c;
+  c.run(stream(ps));
+  const auto& s = c.reader.stats().of(Apid::fgm);
+  EXPECT_EQ(s.duplicates, 4u);
+  EXPECT_EQ(s.conflicts, 1u);
+  EXPECT_EQ(s.late, 1u);  // the tag at 50 000 s, released after 60 000 s (70 000 s waits in the window)
+  ASSERT_EQ(c.packets.size(), 6u);
+  std::vector<std::uint32_t> got;
+  for (const auto& p : c.packets) got.push_back(p.time.coarse - t0);
+  EXPECT_EQ(got, (std::vector<std::uint32_t>{0, 30000, 60000, 50000, 70000, 70001}));
+  EXPECT_EQ(s.first->whole_seconds(), t0);
+  EXPECT_EQ(s.last->whole_seconds(), t0 + 70001);
+}
+
 // The reader scans fed octets in place and joins only what it held back with the next chunk:
 // a damaged stream gives the same packets, counts and rejected offsets whatever the chunking
 // (one whole chunk is the reference: nothing is ever held back there but the end).

@@ -69,28 +69,38 @@ PacketReader::PacketReader(ReaderOptions options, Sink sink, RejectSink on_rejec
 
 PacketReader::Seen::Result PacketReader::Seen::insert(std::int64_t ticks, std::uint32_t content) {
   auto verdict = [&](std::uint32_t c) { return c == content ? Result::duplicate : Result::conflict; };
-  const bool empty = blocks_.empty() || (blocks_.size() == 1 && start_ == blocks_.front().size());
-  if (empty || ticks > blocks_.back().back().first) {
+  const bool empty = blocks_.empty() || (blocks_.size() == 1 && start_ == blocks_.front().entries.size());
+  if (empty || ticks > blocks_.back().last()) {
     const auto l = late_.find(ticks);
     if (l != late_.end()) return verdict(l->second);
-    if (blocks_.empty() || blocks_.back().size() == kBlockEntries) {
+    if (empty && !blocks_.empty()) {  // every tag of the only block pruned: it starts again here
+      blocks_.back().entries.clear();
+      blocks_.back().base = ticks;
+      start_ = 0;
+    } else if (blocks_.empty() || blocks_.back().entries.size() == kBlockEntries ||
+               ticks - blocks_.back().base > std::int64_t{UINT32_MAX}) {
+      // A new block when the last is full, or when this tag lies beyond the reach of its offsets.
       if (spare_.empty()) {
-        blocks_.emplace_back().reserve(kBlockEntries);
+        blocks_.emplace_back().entries.reserve(kBlockEntries);
       } else {
         blocks_.push_back(std::move(spare_.back()));
         spare_.pop_back();
       }
+      blocks_.back().entries.clear();
+      blocks_.back().base = ticks;
     }
-    blocks_.back().emplace_back(ticks, content);
+    Block& last = blocks_.back();
+    last.entries.push_back({static_cast<std::uint32_t>(ticks - last.base), content});
     return Result::fresh;
   }
   // The first block whose last tag is ≥ ticks holds it if anything does.
   const auto blk = std::lower_bound(blocks_.begin(), blocks_.end(), ticks,
-                                    [](const std::vector<Entry>& v, std::int64_t t) { return v.back().first < t; });
-  if (blk != blocks_.end()) {
-    const auto from = blk->begin() + static_cast<std::ptrdiff_t>(blk == blocks_.begin() ? start_ : 0);
-    const auto it = std::lower_bound(from, blk->end(), ticks, [](const Entry& e, std::int64_t t) { return e.first < t; });
-    if (it != blk->end() && it->first == ticks) return verdict(it->second);
+                                    [](const Block& v, std::int64_t t) { return v.last() < t; });
+  if (blk != blocks_.end() && ticks >= blk->base) {
+    const auto from = blk->entries.begin() + static_cast<std::ptrdiff_t>(blk == blocks_.begin() ? start_ : 0);
+    const auto off = static_cast<std::uint32_t>(ticks - blk->base);
+    const auto it = std::lower_bound(from, blk->entries.end(), off, [](const Entry& e, std::uint32_t o) { return e.offset < o; });
+    if (it != blk->entries.end() && it->offset == off) return verdict(it->content);
   }
   const auto [l, fresh] = late_.emplace(ticks, content);
   return fresh ? Result::fresh : verdict(l->second);
@@ -98,16 +108,16 @@ PacketReader::Seen::Result PacketReader::Seen::insert(std::int64_t ticks, std::u
 
 void PacketReader::Seen::prune_before(std::int64_t ticks) {
   while (!blocks_.empty()) {
-    std::vector<Entry>& f = blocks_.front();
-    while (start_ < f.size() && f[start_].first < ticks) ++start_;
-    if (start_ < f.size() || blocks_.size() == 1) break;
-    f.clear();  // every entry pruned: the block goes to the spares
+    Block& f = blocks_.front();
+    while (start_ < f.entries.size() && f.tag(start_) < ticks) ++start_;
+    if (start_ < f.entries.size() || blocks_.size() == 1) break;
+    f.entries.clear();  // every entry pruned: the block goes to the spares
     spare_.push_back(std::move(f));
     blocks_.pop_front();
     start_ = 0;
   }
-  if (blocks_.size() == 1 && start_ == blocks_.front().size()) {
-    blocks_.front().clear();
+  if (blocks_.size() == 1 && start_ == blocks_.front().entries.size()) {
+    blocks_.front().entries.clear();
     start_ = 0;
   }
   late_.erase(late_.begin(), late_.lower_bound(ticks));

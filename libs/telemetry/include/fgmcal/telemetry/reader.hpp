@@ -172,7 +172,7 @@ class PacketReader {
   };
   /// Time tags and payload hashes of the packets taken (pending or released):
   /// ascending tags in fixed blocks (a block pruned at the front is reused at the
-  /// back, so a stream in steady state allocates and faults in nothing), the few
+  /// back, so a stream in steady state allocates and faults in nothing; 8 octets a tag), the few
   /// that arrive out of order in a map.
   class Seen {
    public:
@@ -181,11 +181,20 @@ class PacketReader {
     void prune_before(std::int64_t ticks);
 
    private:
-    using Entry = std::pair<std::int64_t, std::uint32_t>;
-    static constexpr std::size_t kBlockEntries = 4096;  // 64 KiB
-    std::deque<std::vector<Entry>> blocks_;  // each holds ≤ kBlockEntries ascending tags
-    std::vector<std::vector<Entry>> spare_;  // emptied blocks, capacity kept
-    std::size_t start_ = 0;                  // entries of the first block before start_ are pruned
+    struct Entry {
+      std::uint32_t offset;  // ticks after the block's base
+      std::uint32_t content;
+    };
+    struct Block {
+      std::int64_t base = 0;  // the first tag's ticks
+      std::vector<Entry> entries;
+      [[nodiscard]] std::int64_t tag(std::size_t i) const { return base + entries[i].offset; }
+      [[nodiscard]] std::int64_t last() const { return base + entries.back().offset; }
+    };
+    static constexpr std::size_t kBlockEntries = 8192;  // 64 KiB
+    std::deque<Block> blocks_;  // each holds ≤ kBlockEntries ascending tags
+    std::vector<Block> spare_;  // emptied blocks, capacity kept
+    std::size_t start_ = 0;     // entries of the first block before start_ are pruned
     std::map<std::int64_t, std::uint32_t> late_;
   };
   struct PerApid {
