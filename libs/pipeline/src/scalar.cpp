@@ -22,6 +22,7 @@ Scalar::Scalar(const config::Config& c, zmq::context_t* shared)
 }
 
 void Scalar::work(const bus::Message*) {
+  const bool spline = cfg_.calibration.model == "spline";
   std::map<std::string, long> done;  // date → the ingest revision its result was computed from
   for (const auto& s : store_.scalar_revisions()) done[s.key] = s.source_revision;
   for (const auto& d : store_.ingest_days()) {
@@ -31,9 +32,18 @@ void Scalar::work(const bus::Message*) {
     const auto it = done.find(d.date);
     if (it != done.end() && it->second >= d.revision) continue;
     attempt("scalar_day", d.date, [&] {
-      const auto data = dataset::load_archive({cfg_.archive_file(d.date)}, dataset::keeping(dataset::kScalarSeries));
-      const double day = time::TaiTime::parse_iso_utc(d.date).mjd2000_utc();
-      const calib::DayResult r = calib::calibrate_day(data, pre_, o_, day);
+      // calib::calibrate_day, with the pairs kept for the curve.
+      calib::DayResult r;
+      r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(d.date).mjd2000_utc());
+      const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
+      r.date = dataset::utc_date(t0);
+      std::vector<calib::ScalarPair> pairs;
+      {  // the day's telemetry is freed once paired
+        const auto data = dataset::load_archive({cfg_.archive_file(d.date)}, dataset::keeping(dataset::kScalarSeries));
+        pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, r.pairing);
+      }
+      r.fit = calib::calibrate_scalar(pairs, o_.scalar);
+      if (spline) curve_days_.insert_or_assign(d.date, curve_day(d.date, d.revision, pairs, r.pairing));
       store_.put_scalar({d.date, calib::day_json(r, o_.scalar), kSoftware, cfg_.hash(), time::now_utc(), d.revision});
       pub_.publish(bus::ScalarDone{d.date, r.fit.usable});
       unit_done("scalar_day", d.date);
@@ -43,18 +53,45 @@ void Scalar::work(const bus::Message*) {
         spdlog::info("event=scalar_done date={} usable=false reason=\"{}\"", d.date, r.fit.reason);
       }
     });
+    // The windows ending by this day, while its pairs are at hand (the days come in date order).
+    if (spline && !stop_requested()) {
+      give_back_heap();  // the day's pages, before the window's
+      refit_curve(d.date);
+    }
   }
-  if (cfg_.calibration.model == "spline" && !stop_requested()) {
-    give_back_heap();  // the day's pages, before the windows' (a curve fit takes seconds: refaulting them costs nothing)
-    refit_curve();
+  if (spline && !stop_requested()) refit_curve({});  // and any other stale window
+}
+
+Scalar::CurveDay Scalar::curve_day(const std::string& date, long revision, const std::vector<calib::ScalarPair>& pairs,
+                                   const calib::PairingStats& pairing) const {
+  CurveDay day{revision, spline::PairColumns(o_.scalar), {}};
+  calib::DayResult& r = day.stub;
+  r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(date).mjd2000_utc());
+  r.date = date;
+  r.pairing = pairing;
+  day.pairs.reserve(pairs.size());
+  for (const auto& p : pairs) {
+    day.pairs.append(p);
+    r.fit.mean_t_sensor_degC += p.t_sensor_degC / static_cast<double>(pairs.size());
+    r.fit.mean_t_electronics_degC += p.t_electronics_degC / static_cast<double>(pairs.size());
   }
+  // The window's days wait in files beside the archive, read back a page at a time by the
+  // fit: the service holds pages, not a window of pairs. Should that fail (a full disk),
+  // the day stays in memory and the curve is the same.
+  try {
+    day.pairs.spill(cfg_.paths.archive);
+  } catch (const std::exception& e) {
+    spdlog::warn("event=scalar_curve_pairs_in_memory date={} reason=\"{}\"", date, e.what());
+  }
+  return day;
 }
 
 // Every complete day ends a window, and each window's curve is fitted, in date order, whether
 // the days completed one by one or many at once (a replay, a restart): the curves, and so the
 // products, depend on the data only, not on when it arrived. A window is fitted again when
-// the data of one of its days change. The days' pairs are loaded once while the windows slide.
-void Scalar::refit_curve() {
+// the data of one of its days change. The days' pairs are made once while the windows slide
+// (curve_days_), by the daily fit or, for a day calibrated before a restart, from the archive.
+void Scalar::refit_curve(const std::optional<std::string>& last_end) {
   std::vector<store::IngestDay> complete;
   for (auto& d : store_.ingest_days())
     if (d.complete) complete.push_back(std::move(d));
@@ -64,14 +101,10 @@ void Scalar::refit_curve() {
     long& r = fitted[{c.window_from, c.window_to}];
     r = std::max(r, c.source_revision);
   }
-  struct Day {
-    long revision = 0;
-    spline::PairColumns pairs;
-    calib::DayResult stub;  // the day's date, pairing and mean temperatures
-  };
-  std::map<std::string, Day> loaded;
+  std::map<std::string, CurveDay>& loaded = curve_days_;
   for (const auto& end : complete) {
     if (stop_requested()) return;
+    if (last_end && end.date > *last_end) break;
     const double last_day = std::floor(time::TaiTime::parse_iso_utc(end.date).mjd2000_utc());
     // The trailing window of complete days, from its first day with data (the mission's start, a long gap).
     const std::string earliest =
@@ -93,32 +126,16 @@ void Scalar::refit_curve() {
       std::vector<calib::DayResult> stubs;
       for (const store::IngestDay* d : window) {
         auto it = loaded.find(d->date);
-        if (it == loaded.end() || it->second.revision != d->revision) {
-          Day day{d->revision, spline::PairColumns(o_.scalar), {}};
-          calib::DayResult& r = day.stub;
-          r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(d->date).mjd2000_utc());
-          r.date = d->date;
-          const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
+        if (it == loaded.end() || it->second.revision != d->revision) {  // a day calibrated before a restart
+          const double day = std::floor(time::TaiTime::parse_iso_utc(d->date).mjd2000_utc());
+          const double t0 = dataset::day_start_tai(day), t1 = dataset::day_start_tai(day + 1.0);
+          calib::PairingStats pairing;
           std::vector<calib::ScalarPair> pairs;
           {  // the day's telemetry is freed before its columns are made
             const auto data = dataset::load_archive({cfg_.archive_file(d->date)}, dataset::keeping(dataset::kScalarSeries));
-            pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, r.pairing);
+            pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, pairing);
           }
-          day.pairs.reserve(pairs.size());
-          for (const auto& p : pairs) {
-            day.pairs.append(p);
-            r.fit.mean_t_sensor_degC += p.t_sensor_degC / static_cast<double>(pairs.size());
-            r.fit.mean_t_electronics_degC += p.t_electronics_degC / static_cast<double>(pairs.size());
-          }
-          // The window's days wait in files beside the archive, read back a page at a time by the
-          // fit: the service holds pages, not a window of pairs. Should that fail (a full disk),
-          // the day stays in memory and the curve is the same.
-          try {
-            day.pairs.spill(cfg_.paths.archive);
-          } catch (const std::exception& e) {
-            spdlog::warn("event=scalar_curve_pairs_in_memory date={} reason=\"{}\"", d->date, e.what());
-          }
-          it = loaded.insert_or_assign(d->date, std::move(day)).first;
+          it = loaded.insert_or_assign(d->date, curve_day(d->date, d->revision, pairs, pairing)).first;
         }
         cols.append(it->second.pairs);
         stubs.push_back(it->second.stub);

@@ -8,9 +8,15 @@
 // curves depend on the data, not on when or how fast the days completed.
 #pragma once
 
+#include <map>
+#include <optional>
+#include <string>
+#include <vector>
+
 #include "fgmcal/auxdata/preflight.hpp"
 #include "fgmcal/calib/daily.hpp"
 #include "fgmcal/pipeline/service.hpp"
+#include "fgmcal/spline/scalar_spline.hpp"
 
 namespace fgmcal::pipeline {
 
@@ -20,9 +26,23 @@ class Scalar final : public Service {
 
  private:
   void work(const bus::Message* m) override;
-  void refit_curve();
+  /// Fits the stale windows in date order, those ending by `last_end` when given.
+  void refit_curve(const std::optional<std::string>& last_end);
+  // A day's pairs for the curve, in a file beside the archive (in memory should that fail),
+  // with what its day record needs: the date, pairing counts and mean temperatures.
+  struct CurveDay {
+    long revision = 0;  ///< of the ingest day the pairs were made from
+    spline::PairColumns pairs;
+    calib::DayResult stub;
+  };
+  CurveDay curve_day(const std::string& date, long revision, const std::vector<calib::ScalarPair>& pairs,
+                     const calib::PairingStats& pairing) const;
   auxdata::Preflight pre_;
   calib::DailyOptions o_;
+  // The days of the last window fitted and those calibrated since, kept across work() calls
+  // (with model spline): the daily fit pairs a day once for both fits, and a window is fitted
+  // without loading its days from the archive again.
+  std::map<std::string, CurveDay> curve_days_;
 };
 
 }  // namespace fgmcal::pipeline
