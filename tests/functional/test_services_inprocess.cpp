@@ -185,9 +185,23 @@ TEST(ServicesInProcess, ALongUnitRecordsBusyWithAFreshHeartbeat) {
   fs::create_directories(work);
   config::Config c = test::local_config(work, work, test::Sockets::inproc);
   c.web.status_interval_s = 0.2;
+  c.endpoints.heartbeat_s = 0.1;
   zmq::context_t ctx;
   SlowUnit svc(c, ctx);
   store::Store db(c.paths.database, store::Store::Mode::read_only);
+  // What a service downstream hears on the bus: the heartbeats sent during the round.
+  bus::Subscriber peer(ctx, {"inproc://slow"}, {bus::topic::heartbeat});
+  std::size_t busy_beats = 0;
+  auto listen = [&](std::chrono::milliseconds span) {
+    const auto until = std::chrono::steady_clock::now() + span;
+    while (std::chrono::steady_clock::now() < until) {
+      const auto m = peer.receive(10ms);
+      if (m && m->as<bus::Heartbeat>().state == "busy") {
+        EXPECT_EQ(m->as<bus::Heartbeat>().service, "slow");
+        ++busy_beats;
+      }
+    }
+  };
   auto status = [&] {
     for (const auto& s : db.service_status())
       if (s.service == "slow") return s;
@@ -199,11 +213,18 @@ TEST(ServicesInProcess, ALongUnitRecordsBusyWithAFreshHeartbeat) {
   std::thread round([&] { svc.step(1ms); });
   // The keeper records once the round has lasted an interval, then every interval: within
   // 1.5 s of the round's start "busy", and the heartbeat moves on while it lasts.
-  std::this_thread::sleep_for(1500ms);
+  listen(1500ms);
   const auto a = status();
-  std::this_thread::sleep_for(700ms);
+  const std::size_t beats_a = busy_beats;
+  listen(700ms);
   const auto b = status();
+  const std::size_t beats_b = busy_beats;
   round.join();
+  // A heartbeat every 0.1 s from 0.1 s into the round (the keeper looks every 25 ms): at least
+  // ten by 1.5 s (the subscription may miss the first few) and five more in the next 0.7 s;
+  // without the keeper's, none.
+  EXPECT_GE(beats_a, 10u);
+  EXPECT_GE(beats_b - beats_a, 5u);
   EXPECT_EQ(a.state, "busy");
   EXPECT_EQ(b.state, "busy");
   EXPECT_LT(a.heartbeat_utc, b.heartbeat_utc);  // ISO 8601 UTC: ordered as text
@@ -213,10 +234,13 @@ TEST(ServicesInProcess, ALongUnitRecordsBusyWithAFreshHeartbeat) {
   EXPECT_EQ(c2.state, "running");
   EXPECT_EQ(c2.units_done, 1);
   EXPECT_EQ(c2.last_unit, "one");
-  // And it stays so: no late "busy" from the keeper.
-  std::this_thread::sleep_for(500ms);
+  // And it stays so: no late "busy" from the keeper, in the store or on the bus.
+  listen(100ms);  // those sent before the round ended (the keeper sends under the lock that ends it)
+  const std::size_t beats_end = busy_beats;
+  listen(500ms);
   svc.step(1ms);
   EXPECT_EQ(status().state, "running");
+  EXPECT_EQ(busy_beats, beats_end);
   fs::remove_all(work);
 }
 

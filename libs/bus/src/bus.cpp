@@ -78,8 +78,9 @@ void Publisher::send(const std::string& t, const std::vector<std::uint8_t>& payl
   }
   Message m;
   m.topic = t;
-  m.header = {producer_, ++sequence_, sample_time, time::now_utc()};
   m.payload = payload;
+  std::lock_guard lock(mutex_);
+  m.header = {producer_, ++sequence_, sample_time, time::now_utc()};
   auto frames = encode(m);
   zmq::send_multipart(socket_, frames);
 }

@@ -94,7 +94,9 @@ Service::Service(const config::Config& c, std::string name, const std::string& p
   status_.interval_s = cfg_.web.status_interval_s;
   record_status();
   keeper_ = std::thread([this, service = name_, db = cfg_.paths.database, interval_s = cfg_.web.status_interval_s,
-                         per_minute = cfg_.logging.max_repeats_per_minute] { keep_status(service, db, interval_s, per_minute); });
+                         heartbeat_s = cfg_.endpoints.heartbeat_s, per_minute = cfg_.logging.max_repeats_per_minute] {
+    keep_status(service, db, interval_s, heartbeat_s, per_minute);
+  });
 }
 
 Service::~Service() {
@@ -106,17 +108,30 @@ Service::~Service() {
   if (keeper_.joinable()) keeper_.join();
 }
 
-// Everything it reads of the service is given (copies) or under keeper_mutex_.
-void Service::keep_status(const std::string& service, const std::string& db, double interval_s, double per_minute) {
-  const auto interval =
-      std::chrono::duration_cast<std::chrono::steady_clock::duration>(std::chrono::duration<double>(interval_s));
+// Everything it reads of the service is given (copies) or under keeper_mutex_; pub_ is
+// safe to use from any thread (bus::Publisher).
+void Service::keep_status(const std::string& service, const std::string& db, double interval_s, double heartbeat_s,
+                          double per_minute) {
+  using Clock = std::chrono::steady_clock;
+  const auto interval = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(interval_s));
+  const auto heartbeat = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(heartbeat_s));
   std::optional<store::Store> store;  // opened when first needed: most rounds are short
   RateLimited log(per_minute);        // its own: the service's is the main thread's
   std::unique_lock lock(keeper_mutex_);
-  auto last = std::chrono::steady_clock::now();
-  while (!keeper_cv_.wait_for(lock, interval / 4, [this] { return keeper_stop_; })) {
-    const auto now = std::chrono::steady_clock::now();
-    if (!busy_ || now - busy_since_ < interval || now - last < interval) continue;
+  auto last = Clock::now(), last_heartbeat = last;
+  while (!keeper_cv_.wait_for(lock, std::min(interval, heartbeat) / 4, [this] { return keeper_stop_; })) {
+    const auto now = Clock::now();
+    if (!busy_) continue;
+    // The bus heartbeat, which the main loop sends between rounds only.
+    if (now - busy_since_ >= heartbeat && now - last_heartbeat >= heartbeat) {
+      try {
+        pub_.publish(bus::Heartbeat{service, "busy"});
+      } catch (const std::exception& e) {
+        log.warn("heartbeat_not_sent", "service={} error={}", service, e.what());
+      }
+      last_heartbeat = now;
+    }
+    if (now - busy_since_ < interval || now - last < interval) continue;
     // Under the lock: the round cannot end and record "running" between this check and the write.
     try {
       if (!store) store.emplace(db, store::Store::Mode::read_write, kBusyTimeoutMs);

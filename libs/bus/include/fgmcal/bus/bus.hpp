@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <string>
@@ -67,6 +68,8 @@ struct Message {
 std::vector<zmq::message_t> encode(const Message& m);
 std::optional<Message> decode(std::vector<zmq::message_t>& frames, std::string* why = nullptr);
 
+/// Any thread may publish: a lock serialises every use of the socket (libzmq lets a socket
+/// pass from thread to thread across a full memory barrier, which the lock provides).
 class Publisher {
  public:
   /// Binds a PUB socket (tcp://127.0.0.1:port, ipc://path or inproc://name;
@@ -74,7 +77,10 @@ class Publisher {
   /// not loopback is a CURVE server with `curve`'s key pair (required then).
   Publisher(zmq::context_t& ctx, const std::string& endpoint, std::string producer, const Curve* curve = nullptr);
   /// The bound endpoint (with the port chosen for a wildcard).
-  [[nodiscard]] std::string endpoint() const { return socket_.get(zmq::sockopt::last_endpoint); }
+  [[nodiscard]] std::string endpoint() const {
+    std::lock_guard lock(mutex_);
+    return socket_.get(zmq::sockopt::last_endpoint);
+  }
   void send(const std::string& topic, const std::vector<std::uint8_t>& payload, double sample_time = 0.0);
   void send_json(const std::string& topic, const nlohmann::json& payload, double sample_time = 0.0);
   /// A notification: the payload struct's topic and fields.
@@ -82,12 +88,16 @@ class Publisher {
   void publish(const T& payload, double sample_time = 0.0) {
     send_json(T::topic, to_json(payload), sample_time);
   }
-  [[nodiscard]] std::uint64_t sent() const { return sequence_; }
+  [[nodiscard]] std::uint64_t sent() const {
+    std::lock_guard lock(mutex_);
+    return sequence_;
+  }
   /// Concatenated CCSDS packets of any length, as tm.packets messages of at most
   /// kMaxPayloadOctets each, cut at packet boundaries.
   void send_packets(const std::vector<std::uint8_t>& packets, double sample_time);
 
  private:
+  mutable std::mutex mutex_;  // guards socket_ and sequence_
   zmq::socket_t socket_;
   std::string producer_;
   std::uint64_t sequence_ = 0;

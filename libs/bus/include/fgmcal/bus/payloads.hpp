@@ -112,7 +112,7 @@ struct Heartbeat {
   template <class S, class V>
   static void fields(S& s, V&& v) {
     v("service", s.service, "ingest, scalar, euler or products");
-    v("state", s.state, "up");
+    v("state", s.state, "up; busy while a round of work lasts longer than heartbeat_s");
   }
 };
 

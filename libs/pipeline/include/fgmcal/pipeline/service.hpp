@@ -124,8 +124,11 @@ class Service {
   // The keeper: while a round's work lasts longer than web.status_interval_s (a curve refit,
   // a 50 Hz day), a thread with its own database connection records the state "busy" with a
   // fresh heartbeat every interval, so the service does not read as silent. The round's end
-  // records "running" again (under the same lock: a stale "busy" never follows it).
-  void keep_status(const std::string& service, const std::string& db, double interval_s, double per_minute);
+  // records "running" again (under the same lock: a stale "busy" never follows it). Through a
+  // round longer than endpoints.heartbeat_s it also publishes the bus heartbeat (state "busy"),
+  // so the services downstream still hear it.
+  void keep_status(const std::string& service, const std::string& db, double interval_s, double heartbeat_s,
+                   double per_minute);
   std::mutex keeper_mutex_;
   std::condition_variable keeper_cv_;
   bool keeper_stop_ = false;
