@@ -25,9 +25,11 @@ void Scalar::work(const bus::Message*) {
   const bool spline = cfg_.calibration.model == "spline";
   std::map<std::string, long> done;  // date → the ingest revision its result was computed from
   for (const auto& s : store_.scalar_revisions()) done[s.key] = s.source_revision;
+  std::string newest;  // the last complete day of this round's list
   for (const auto& d : store_.ingest_days()) {
     if (stop_requested()) return;
     if (!d.complete) continue;
+    newest = d.date;
     // Fresh when computed from the day's current revision (data arriving meanwhile raise it).
     const auto it = done.find(d.date);
     if (it != done.end() && it->second >= d.revision) continue;
@@ -59,7 +61,9 @@ void Scalar::work(const bus::Message*) {
       refit_curve(d.date);
     }
   }
-  if (spline && !stop_requested()) refit_curve({});  // and any other stale window
+  // And any other stale window (a day's data changed). Days completed since this round's list
+  // was read are left to the next round, which calibrates them first.
+  if (spline && !newest.empty() && !stop_requested()) refit_curve(newest);
 }
 
 Scalar::CurveDay Scalar::curve_day(const std::string& date, long revision, const std::vector<calib::ScalarPair>& pairs,
@@ -91,7 +95,7 @@ Scalar::CurveDay Scalar::curve_day(const std::string& date, long revision, const
 // products, depend on the data only, not on when it arrived. A window is fitted again when
 // the data of one of its days change. The days' pairs are made once while the windows slide
 // (curve_days_), by the daily fit or, for a day calibrated before a restart, from the archive.
-void Scalar::refit_curve(const std::optional<std::string>& last_end) {
+void Scalar::refit_curve(const std::string& last_end) {
   std::vector<store::IngestDay> complete;
   for (auto& d : store_.ingest_days())
     if (d.complete) complete.push_back(std::move(d));
@@ -104,7 +108,7 @@ void Scalar::refit_curve(const std::optional<std::string>& last_end) {
   std::map<std::string, CurveDay>& loaded = curve_days_;
   for (const auto& end : complete) {
     if (stop_requested()) return;
-    if (last_end && end.date > *last_end) break;
+    if (end.date > last_end) break;
     const double last_day = std::floor(time::TaiTime::parse_iso_utc(end.date).mjd2000_utc());
     // The trailing window of complete days, from its first day with data (the mission's start, a long gap).
     const std::string earliest =

@@ -183,7 +183,7 @@ void Service::give_back_heap() {
 void Service::step(std::chrono::milliseconds wait) {
   const auto m = sub_.receive(wait);
   const auto now = std::chrono::steady_clock::now();
-  if (m) heard_[m->header.producer] = now;
+  if (m) heard_[m->header.producer] = {now, worked_};
   if (!m || m->topic != bus::topic::heartbeat) {
     const auto units = status_.units_done;
     {
@@ -199,6 +199,7 @@ void Service::step(std::chrono::milliseconds wait) {
     {
       std::lock_guard lock(keeper_mutex_);
       busy_ = false;
+      worked_ += std::chrono::steady_clock::now() - busy_since_;
       // The keeper said "busy": "running" again now, before the lock lets it write anything else.
       if (busy_recorded_) {
         busy_recorded_ = false;
@@ -211,7 +212,7 @@ void Service::step(std::chrono::milliseconds wait) {
     const auto at = std::chrono::steady_clock::now();
     if (trim_pending_ && (status_.units_done == units || at - last_trim_ > std::chrono::seconds(1))) give_back_heap();
   }
-  watch_peers(now);
+  watch_peers(std::chrono::steady_clock::now());
   if (now - last_heartbeat_ > std::chrono::duration<double>(cfg_.endpoints.heartbeat_s)) {
     pub_.publish(bus::Heartbeat{name_, "up"});
     last_heartbeat_ = now;
@@ -264,14 +265,17 @@ bool Service::attempt(const std::string& kind, const std::string& unit, const st
   return true;
 }
 
-// A peer not heard for five heartbeat periods is reported (rate-limited).
+// A peer not heard for five heartbeat periods of this service's listening is reported
+// (rate-limited): the time this service spent working since is not counted.
 void Service::watch_peers(std::chrono::steady_clock::time_point now) {
   const auto silent = std::chrono::duration<double>(5.0 * cfg_.endpoints.heartbeat_s);
-  if (peers_ == 0 || now - started_ <= silent) return;
+  if (peers_ == 0 || now - started_ - worked_ <= silent) return;
   if (heard_.empty()) log_.warn("peer_silent", "service={} no upstream heartbeat yet", name_);
-  for (const auto& [peer, t] : heard_) {
-    if (now - t > silent)
-      log_.warn("peer_silent", "service={} peer={} silent_s={:.0f}", name_, peer, std::chrono::duration<double>(now - t).count());
+  for (const auto& [peer, h] : heard_) {
+    const auto listened = (now - h.at) - (worked_ - h.worked);
+    if (listened > silent)
+      log_.warn("peer_silent", "service={} peer={} silent_s={:.0f}", name_, peer,
+                std::chrono::duration<double>(listened).count());
   }
 }
 

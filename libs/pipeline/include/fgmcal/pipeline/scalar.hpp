@@ -9,7 +9,6 @@
 #pragma once
 
 #include <map>
-#include <optional>
 #include <string>
 #include <vector>
 
@@ -26,8 +25,8 @@ class Scalar final : public Service {
 
  private:
   void work(const bus::Message* m) override;
-  /// Fits the stale windows in date order, those ending by `last_end` when given.
-  void refit_curve(const std::optional<std::string>& last_end);
+  /// Fits the stale windows ending by `last_end`, in date order.
+  void refit_curve(const std::string& last_end);
   // A day's pairs for the curve, in a file beside the archive (in memory should that fail),
   // with what its day record needs: the date, pairing counts and mean temperatures.
   struct CurveDay {

@@ -111,7 +111,15 @@ class Service {
   std::chrono::steady_clock::time_point last_status_{};
   bus::Subscriber sub_;
   std::size_t peers_;
-  std::map<std::string, std::chrono::steady_clock::time_point> heard_;
+  // When each peer was last heard, and how long this service had worked by then: a peer's
+  // silence is counted in the time this service listened, since while it works its peers'
+  // heartbeats wait in the queue unread.
+  struct Heard {
+    std::chrono::steady_clock::time_point at;
+    std::chrono::steady_clock::duration worked;
+  };
+  std::map<std::string, Heard> heard_;
+  std::chrono::steady_clock::duration worked_{};  ///< total time inside work()
   std::chrono::steady_clock::time_point started_ = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point last_heartbeat_ = started_ - std::chrono::hours(1);
   struct Backoff {
