@@ -8,10 +8,15 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <memory>
+#include <sstream>
 #include <filesystem>
 #include <thread>
 #include <string>
 #include <vector>
+
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
 #include "../support/process.hpp"
 #include "../support/services.hpp"
@@ -241,6 +246,72 @@ TEST(ServicesInProcess, ALongUnitRecordsBusyWithAFreshHeartbeat) {
   svc.step(1ms);
   EXPECT_EQ(status().state, "running");
   EXPECT_EQ(busy_beats, beats_end);
+  fs::remove_all(work);
+}
+
+// A peer's silence is counted in the time its listener listened: while a service works, the
+// heartbeats of its peers wait in its queue unread, so a long round of its own is no silence
+// of theirs. Two peers, a and b, publish heartbeats; the listener works 3 s on a message of
+// b, and then reads another message of b before any of a's: a was not heard for 3 s, all of
+// it spent working, so nothing is reported. Then a stops while b goes on: a is reported.
+namespace {
+class Listener : public pipeline::Service {
+ public:
+  Listener(const config::Config& c, zmq::context_t& ctx)
+      : Service(c, "listener", "inproc://listener", {"inproc://a", "inproc://b"}, {bus::topic::day_complete}, &ctx) {}
+  std::chrono::milliseconds unit{0};
+  int messages = 0;  ///< of b, worked on
+
+ protected:
+  void work(const bus::Message* m) override {
+    if (!m) return;
+    std::this_thread::sleep_for(unit);
+    ++messages;
+  }
+};
+}  // namespace
+
+TEST(ServicesInProcess, APeerIsSilentOnlyForTheTimeItsListenerListened) {
+  const fs::path work = fs::temp_directory_path() / ("fgmcal-test-silent-" + std::to_string(::getpid()));
+  fs::remove_all(work);
+  fs::create_directories(work);
+  config::Config c = test::local_config(work, work, test::Sockets::inproc);
+  c.endpoints.heartbeat_s = 0.2;  // silent after 1 s of listening (the loop below beats every 50 ms)
+  zmq::context_t ctx;
+  bus::Publisher a(ctx, "inproc://a", "a"), b(ctx, "inproc://b", "b");
+  Listener svc(c, ctx);
+  // The service's warnings, as the services log them (spdlog's default logger).
+  std::ostringstream logged;
+  const auto before = spdlog::default_logger();
+  spdlog::set_default_logger(
+      std::make_shared<spdlog::logger>("capture", std::make_shared<spdlog::sinks::ostream_sink_mt>(logged)));
+  auto beat = [&](bool with_a, std::chrono::milliseconds span) {
+    const auto until = std::chrono::steady_clock::now() + span;
+    while (std::chrono::steady_clock::now() < until) {
+      if (with_a) a.publish(bus::Heartbeat{"a", "up"});
+      b.publish(bus::Heartbeat{"b", "up"});
+      for (int k = 0; k < 5; ++k) svc.step(10ms);
+    }
+  };
+  auto silent = [&](const std::string& peer) { return logged.str().find("peer=" + peer + " ") != std::string::npos; };
+  beat(true, 1500ms);
+  EXPECT_FALSE(silent("a") || silent("b")) << logged.str();
+  auto work_on = [&](const std::string& date) {  // until the message is read (heartbeats may be queued before it)
+    b.publish(bus::DayComplete{date});
+    const int done = svc.messages;
+    for (int k = 0; k < 100 && svc.messages == done; ++k) svc.step(20ms);
+    ASSERT_EQ(svc.messages, done + 1);
+  };
+  svc.unit = 3000ms;
+  work_on("2023-11-20");  // the long round
+  svc.unit = 0ms;
+  work_on("2023-11-21");  // b's message, before a's next heartbeat
+  beat(true, 500ms);
+  EXPECT_FALSE(silent("a")) << logged.str();
+  beat(false, 2000ms);
+  EXPECT_TRUE(silent("a")) << logged.str();
+  EXPECT_FALSE(silent("b")) << logged.str();
+  spdlog::set_default_logger(before);
   fs::remove_all(work);
 }
 
