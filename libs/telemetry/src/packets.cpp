@@ -234,51 +234,49 @@ DecodeResult decode(std::span<const std::uint8_t> data, Packet& out) {
   out.sequence_count = w1 & 0x3FFF;
   out.time = {get32(b + 6), get16(b + 10)};
   const std::uint8_t* q = b + kHeaderOctets;
+  // Each payload is written in place (no temporary copied in: the copy stalls on its own stores).
   switch (*apid) {
     case Apid::fgm: {
-      FgmPayload v;
+      auto& v = out.payload.emplace<FgmPayload>();
       for (int i = 0; i < 3; ++i) v.f_raw_nT[i] = getf64(q + 8 * i);
       v.t_sensor_degC = getf32(q + 24);
       v.t_electronics_degC = getf32(q + 28);
       v.status = get16(q + 32);
-      out.payload = v;
       break;
     }
     case Apid::cdsm: {
-      out.payload = CdsmPayload{getf64(q), get16(q + 8)};
+      auto& v = out.payload.emplace<CdsmPayload>();
+      v.f_nT = getf64(q);
+      v.status = get16(q + 8);
       break;
     }
     case Apid::asc: {
-      AscPayload v;
+      auto& v = out.payload.emplace<AscPayload>();
       for (int i = 0; i < 4; ++i) v.q_crf_to_asc[i] = getf64(q + 8 * i);
       v.status = get16(q + 32);
-      out.payload = v;
       break;
     }
     case Apid::gps: {
-      GpsPayload v;
+      auto& v = out.payload.emplace<GpsPayload>();
       for (int i = 0; i < 3; ++i) {
         v.r_itrf_m[i] = getf64(q + 8 * i);
         v.v_itrf_m_s[i] = getf64(q + 24 + 8 * i);
       }
       v.status = get16(q + 48);
-      out.payload = v;
       break;
     }
     case Apid::vfm: {
-      VfmPayload v;
+      auto& v = out.payload.emplace<VfmPayload>();
       for (int i = 0; i < 3; ++i) v.b_vfm_nT[i] = getf64(q + 8 * i);
       v.status = get16(q + 24);
-      out.payload = v;
       break;
     }
     case Apid::hk: {
-      HkPayload v;
+      auto& v = out.payload.emplace<HkPayload>();
       v.solar_array_current_A = getf32(q);
       v.battery_current_A = getf32(q + 4);
       for (int i = 0; i < 3; ++i) v.mtq_dipole_Am2[i] = getf32(q + 8 + 4 * i);
       v.status = get16(q + 20);
-      out.payload = v;
       break;
     }
   }
