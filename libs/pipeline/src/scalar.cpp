@@ -37,13 +37,8 @@ void Scalar::work(const bus::Message*) {
       // calib::calibrate_day, with the pairs kept for the curve.
       calib::DayResult r;
       r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(d.date).mjd2000_utc());
-      const double t0 = dataset::day_start_tai(r.day_mjd2000), t1 = dataset::day_start_tai(r.day_mjd2000 + 1.0);
-      r.date = dataset::utc_date(t0);
-      std::vector<calib::ScalarPair> pairs;
-      {  // the day's telemetry is freed once paired
-        const auto data = dataset::load_archive({cfg_.archive_file(d.date)}, dataset::keeping(dataset::kScalarSeries));
-        pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, r.pairing);
-      }
+      r.date = dataset::utc_date(dataset::day_start_tai(r.day_mjd2000));
+      const std::vector<calib::ScalarPair> pairs = pair_day(d.date, r.pairing);
       r.fit = calib::calibrate_scalar(pairs, o_.scalar);
       if (spline) curve_days_.insert_or_assign(d.date, curve_day(d.date, d.revision, pairs, r.pairing));
       store_.put_scalar({d.date, calib::day_json(r, o_.scalar), kSoftware, cfg_.hash(), time::now_utc(), d.revision});
@@ -64,6 +59,14 @@ void Scalar::work(const bus::Message*) {
   // And any other stale window (a day's data changed). Days completed since this round's list
   // was read are left to the next round, which calibrates them first.
   if (spline && !newest.empty() && !stop_requested()) refit_curve(newest);
+}
+
+std::vector<calib::ScalarPair> Scalar::pair_day(const std::string& date, calib::PairingStats& stats) const {
+  const double day = std::floor(time::TaiTime::parse_iso_utc(date).mjd2000_utc());
+  // The day's telemetry is freed once paired.
+  const auto data = dataset::load_archive({cfg_.archive_file(date)}, dataset::keeping(dataset::kScalarSeries));
+  return calib::pair_scalar(data, pre_, dataset::day_start_tai(day), dataset::day_start_tai(day + 1.0), o_.scalar.hk_coupling,
+                            o_.pairing, stats);
 }
 
 Scalar::CurveDay Scalar::curve_day(const std::string& date, long revision, const std::vector<calib::ScalarPair>& pairs,
@@ -105,7 +108,6 @@ void Scalar::refit_curve(const std::string& last_end) {
     long& r = fitted[{c.window_from, c.window_to}];
     r = std::max(r, c.source_revision);
   }
-  std::map<std::string, CurveDay>& loaded = curve_days_;
   for (const auto& end : complete) {
     if (stop_requested()) return;
     if (end.date > last_end) break;
@@ -125,21 +127,15 @@ void Scalar::refit_curve(const std::string& last_end) {
     if (auto it = fitted.find({from, to}); it != fitted.end() && it->second >= source) continue;  // fresh
     const double first_day = std::floor(time::TaiTime::parse_iso_utc(from).mjd2000_utc());
     attempt("scalar_curve", from + "/" + to, [&] {
-      for (auto it = loaded.begin(); it != loaded.end();) it = it->first < from ? loaded.erase(it) : std::next(it);
+      for (auto it = curve_days_.begin(); it != curve_days_.end();) it = it->first < from ? curve_days_.erase(it) : std::next(it);
       spline::PairColumns cols(o_.scalar);
       std::vector<calib::DayResult> stubs;
       for (const store::IngestDay* d : window) {
-        auto it = loaded.find(d->date);
-        if (it == loaded.end() || it->second.revision != d->revision) {  // a day calibrated before a restart
-          const double day = std::floor(time::TaiTime::parse_iso_utc(d->date).mjd2000_utc());
-          const double t0 = dataset::day_start_tai(day), t1 = dataset::day_start_tai(day + 1.0);
+        auto it = curve_days_.find(d->date);
+        if (it == curve_days_.end() || it->second.revision != d->revision) {  // a day calibrated before a restart
           calib::PairingStats pairing;
-          std::vector<calib::ScalarPair> pairs;
-          {  // the day's telemetry is freed before its columns are made
-            const auto data = dataset::load_archive({cfg_.archive_file(d->date)}, dataset::keeping(dataset::kScalarSeries));
-            pairs = calib::pair_scalar(data, pre_, t0, t1, o_.scalar.hk_coupling, o_.pairing, pairing);
-          }
-          it = loaded.insert_or_assign(d->date, curve_day(d->date, d->revision, pairs, pairing)).first;
+          const std::vector<calib::ScalarPair> pairs = pair_day(d->date, pairing);
+          it = curve_days_.insert_or_assign(d->date, curve_day(d->date, d->revision, pairs, pairing)).first;
         }
         cols.append(it->second.pairs);
         stubs.push_back(it->second.stub);

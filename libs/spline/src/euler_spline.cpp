@@ -33,22 +33,22 @@ class EulerSplineModel final : public SplineModel {
   [[nodiscard]] std::size_t size() const override { return s_.size(); }
   [[nodiscard]] double time(std::size_t i) const override { return s_.t(i); }
   [[nodiscard]] bool valid(std::size_t i) const override {
-    const auto [c, k] = s_.columns(i);
-    return c->a[k].allFinite() && c->b[k].allFinite() && (!s_.external() || c->g[k].allFinite());
+    const auto [c, row] = s_.columns(i);
+    return c->a[row].allFinite() && c->b[row].allFinite() && (!s_.external() || c->g[row].allFinite());
   }
   void evaluate(std::size_t i, const double* x, double* r, double* J) const override {
-    const auto [c, k] = s_.columns(i);
+    const auto [c, row] = s_.columns(i);
     const std::array<double, 3> e{x[0], x[1], x[2]};
     const euler::Mat3 R = rotation::dcm_from_euler323(e);
-    euler::Vec3 ai = c->a[k];
-    if (s_.external()) ai += c->g[k] * Eigen::Map<const Eigen::Matrix<double, 6, 1>>(x + 3);
-    const euler::Vec3 res = c->b[k] - R * ai;
+    euler::Vec3 ai = c->a[row];
+    if (s_.external()) ai += c->g[row] * Eigen::Map<const Eigen::Matrix<double, 6, 1>>(x + 3);
+    const euler::Vec3 res = c->b[row] - R * ai;
     for (int k = 0; k < 3; ++k) r[k] = res[k];
     if (!J) return;
     Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> Jm(J, 3, p_);
     const auto D = rotation::dcm_euler323_partials(e);
     for (int k = 0; k < 3; ++k) Jm.col(k) = -(D[k] * ai);
-    if (s_.external()) Jm.rightCols(6) = -(R * c->g[k]);
+    if (s_.external()) Jm.rightCols(6) = -(R * c->g[row]);
   }
 
  private:

@@ -20,6 +20,7 @@ namespace {
 constexpr std::size_t kMaxPacket = 14 + 50 + 2;  // the longest packet (GPS)
 
 std::int64_t ticks_of(const time::Cuc& c) { return (static_cast<std::int64_t>(c.coarse) << 16) | c.fine; }
+time::TaiTime tai_of(std::int64_t ticks) { return time::TaiTime::from_seconds(ticks >> 16, (ticks & 0xFFFF) / 65536.0); }
 
 // True when a packet of a known APID with its exact length starts at p (header fields only).
 bool plausible_header(const std::uint8_t* p, std::size_t avail) {
@@ -345,19 +346,9 @@ bool PacketReader::plausible(std::int64_t t) const {
   const std::size_t n = std::min(recent_n_, recent_.size());
   const double lo = static_cast<double>(t - jump_ticks_), hi = static_cast<double>(t + jump_ticks_);
   std::size_t below = 0, above = 0;
-  if (n == recent_.size()) {  // the steady state: a loop of fixed length, vectorised
-    double b = 0.0, a = 0.0;
-    for (const double v : recent_) {
-      b += v < lo ? 1.0 : 0.0;
-      a += v > hi ? 1.0 : 0.0;
-    }
-    below = static_cast<std::size_t>(b);
-    above = static_cast<std::size_t>(a);
-  } else {
-    for (std::size_t i = 0; i < n; ++i) {
-      below += recent_[i] < lo;
-      above += recent_[i] > hi;
-    }
+  for (std::size_t i = 0; i < n; ++i) {
+    below += recent_[i] < lo;
+    above += recent_[i] > hi;
   }
   return below <= n / 2 && above + n / 2 + 1 <= n;
 }
@@ -460,8 +451,7 @@ void PacketReader::emit(std::size_t idx) {
       ++s.gaps;
       s.missing_packets += missing;
       if (stats_.gaps.size() < opt_.max_gap_records) {
-        stats_.gaps.push_back({p.apid, time::TaiTime::from_seconds(*a.last_released >> 16, (*a.last_released & 0xFFFF) / 65536.0),
-                               time::TaiTime::from_cuc(p.time), missing});
+        stats_.gaps.push_back({p.apid, tai_of(*a.last_released), time::TaiTime::from_cuc(p.time), missing});
       }
     }
   }
@@ -481,12 +471,11 @@ void PacketReader::emit(std::size_t idx) {
 }
 
 const ReaderStats& PacketReader::stats() const {
-  auto at = [](std::int64_t ticks) { return time::TaiTime::from_seconds(ticks >> 16, (ticks & 0xFFFF) / 65536.0); };
   for (std::size_t k = 0; k < per_.size(); ++k) {
     const PerApid& a = per_[k];
     if (a.first_ticks > a.last_ticks) continue;  // nothing delivered
-    stats_.apids[k].first = at(a.first_ticks);
-    stats_.apids[k].last = at(a.last_ticks);
+    stats_.apids[k].first = tai_of(a.first_ticks);
+    stats_.apids[k].last = tai_of(a.last_ticks);
   }
   return stats_;
 }

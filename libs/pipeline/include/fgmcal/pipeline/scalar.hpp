@@ -34,6 +34,8 @@ class Scalar final : public Service {
     spline::PairColumns pairs;
     calib::DayResult stub;
   };
+  /// The day's FGM–CDSM pairs from its archive file (calib::pair_scalar over the UTC day).
+  std::vector<calib::ScalarPair> pair_day(const std::string& date, calib::PairingStats& stats) const;
   CurveDay curve_day(const std::string& date, long revision, const std::vector<calib::ScalarPair>& pairs,
                      const calib::PairingStats& pairing) const;
   auxdata::Preflight pre_;
