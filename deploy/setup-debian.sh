@@ -36,6 +36,9 @@ if [ "${#missing[@]}" -gt 0 ]; then
   echo "setup: installing ${missing[*]}"
   apt-get update -qq
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  # The downloaded .deb files are not needed once installed (about 1.5 GB on a fresh machine):
+  # the builds and the test suite need that room on a small disk.
+  apt-get clean
 else
   echo "setup: all Debian packages present"
 fi

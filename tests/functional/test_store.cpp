@@ -102,6 +102,32 @@ TEST(Store, RevisionsAndAnglesAgreeWithTheRecords) {
     EXPECT_EQ(erev[k].source_revision, segs[k].source_revision);
     EXPECT_EQ(erev[k].revision, segs[k].revision);
   }
+  // The index of the segments (what a curve's window reads, no record parsed) agrees with the records.
+  const auto index = s.euler_segment_index();
+  ASSERT_EQ(index.size(), segs.size());
+  for (std::size_t k = 0; k < index.size(); ++k) {
+    EXPECT_EQ(index[k].start_utc, segs[k].start_utc);
+    EXPECT_EQ(index[k].end_utc, segs[k].end_utc);
+    EXPECT_EQ(index[k].usable, segs[k].record.at("usable").get<bool>());
+    EXPECT_EQ(index[k].source_revision, segs[k].source_revision);
+    EXPECT_EQ(index[k].revision, segs[k].revision);
+  }
+  EXPECT_TRUE(index[0].usable);
+  EXPECT_FALSE(index[1].usable);
+  // The ingest days without their counts: the same days, revisions and completeness, nothing parsed.
+  s.put_ingest_day({"2023-11-20", {{"fgm", {{"valid", 86400}}}}, {{"crc", 2}}, true, "", 0});
+  s.put_ingest_day({"2023-11-21", {{"fgm", {{"valid", 100}}}}, nlohmann::json::object(), false, "", 0});
+  const auto full = s.ingest_days(), light = s.ingest_days("", "", false);
+  ASSERT_EQ(full.size(), 2u);
+  ASSERT_EQ(light.size(), full.size());
+  for (std::size_t k = 0; k < full.size(); ++k) {
+    EXPECT_EQ(light[k].date, full[k].date);
+    EXPECT_EQ(light[k].complete, full[k].complete);
+    EXPECT_EQ(light[k].revision, full[k].revision);
+    EXPECT_TRUE(light[k].counts.is_null());
+    EXPECT_FALSE(full[k].counts.is_null());
+  }
+  EXPECT_TRUE(full[0].complete);
   const auto angles = s.euler_angles();  // the usable segment only
   ASSERT_EQ(angles.size(), 1u);
   EXPECT_EQ(angles[0].start_utc, "2023-11-20T00:00:00Z");

@@ -1,8 +1,10 @@
 // Running the simulator into a temporary folder (tests only).
 #pragma once
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <string>
 
@@ -10,11 +12,27 @@
 
 namespace fgmcal::test {
 
+/// The simulations a test process made, removed when it exits (a whole suite run leaves no
+/// gigabytes behind in /tmp), unless FGMCAL_KEEP_TEST_DATA is set (to look at them).
+struct MadeFolders {
+  std::set<std::filesystem::path> paths;
+  ~MadeFolders() {
+    if (std::getenv("FGMCAL_KEEP_TEST_DATA") != nullptr) return;
+    std::error_code ec;
+    for (const auto& p : paths) std::filesystem::remove_all(p, ec);
+  }
+};
+inline MadeFolders& made_folders() {
+  static MadeFolders m;
+  return m;
+}
+
 inline std::filesystem::path run_sim(const std::string& name, int days, double rate, std::uint64_t seed,
                                      const nlohmann::json& scenario = nlohmann::json::object(),
                                      const std::string& start = "2023-11-20") {
   const std::filesystem::path dir = std::filesystem::temp_directory_path() / ("fgmcal-test-sim-" + name);
   std::filesystem::remove_all(dir);
+  made_folders().paths.insert(dir);
   sim::SimulationRequest r;
   r.start_date = start;
   r.days = days;

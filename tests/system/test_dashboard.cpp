@@ -59,6 +59,7 @@ std::pair<std::string, int> address_in(const fs::path& log, std::chrono::seconds
 // in use, and ctest runs the two tests of this file side by side.
 std::string chromium(const std::string& args, const std::string& url) {
   const std::string profile = (fs::temp_directory_path() / ("fgmcal-test-chromium-" + std::to_string(::getpid()))).string();
+  fgmcal::test::made_folders().paths.insert(profile);  // removed when the test exits
   return run_command("chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --no-first-run "
                      "--user-data-dir=" + profile +
                          " --virtual-time-budget=20000 " + args + " " + url + " 2>/dev/null",

@@ -99,7 +99,7 @@ void Euler::work(const bus::Message*) {
 // data only. The window ends with a usable segment: segments after it hold too few selected
 // samples (disturbed days) and would leave the curve's last knot interval without data.
 void Euler::refit_curve() {
-  const auto segs = store_.euler_segments();
+  const auto segs = store_.euler_segment_index();  // no record is parsed: a window reads its segments' sample files
   std::map<std::pair<std::string, std::string>, long> fitted;  // window → newest source revision fitted
   for (const auto& c : store_.curves(store::Curve::euler)) {
     long& r = fitted[{c.window_from, c.window_to}];
@@ -107,16 +107,16 @@ void Euler::refit_curve() {
   }
   for (const auto& last : segs) {
     if (stop_requested()) return;
-    if (!last.record.value("usable", false)) continue;
+    if (!last.usable) continue;
     fit_curve_window(segs, last, fitted);
   }
 }
 
-void Euler::fit_curve_window(const std::vector<store::EulerRecord>& segs, const store::EulerRecord& last,
+void Euler::fit_curve_window(const std::vector<store::SegmentIndex>& segs, const store::SegmentIndex& last,
                              std::map<std::pair<std::string, std::string>, long>& fitted) {
   const double last_end = time::TaiTime::parse_iso_utc(last.end_utc).mjd2000_utc();
   const double window_start = last_end - std::ceil(cfg_.calibration.window_days);
-  std::vector<const store::EulerRecord*> window;
+  std::vector<const store::SegmentIndex*> window;
   long source = 0;
   for (const auto& g : segs) {
     const double a = time::TaiTime::parse_iso_utc(g.start_utc).mjd2000_utc();
@@ -131,7 +131,7 @@ void Euler::fit_curve_window(const std::vector<store::EulerRecord>& segs, const 
   attempt("euler_curve", from + "/" + to, [&] {
     spline::EulerColumns all(o_.euler.external_dst, o_.euler.q1_induction);
     std::vector<std::array<double, 2>> bounds;
-    for (const store::EulerRecord* g : window) {
+    for (const store::SegmentIndex* g : window) {
       long tag = -1;
       const spline::EulerColumns c = spline::EulerColumns::read(cfg_.euler_samples_file(g->start_utc), tag);
       if (tag != g->source_revision)

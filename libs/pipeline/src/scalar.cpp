@@ -26,7 +26,7 @@ void Scalar::work(const bus::Message*) {
   std::map<std::string, long> done;  // date → the ingest revision its result was computed from
   for (const auto& s : store_.scalar_revisions()) done[s.key] = s.source_revision;
   std::string newest;  // the last complete day of this round's list
-  for (const auto& d : store_.ingest_days()) {
+  for (const auto& d : store_.ingest_days("", "", false)) {
     if (stop_requested()) return;
     if (!d.complete) continue;
     newest = d.date;
@@ -100,7 +100,7 @@ Scalar::CurveDay Scalar::curve_day(const std::string& date, long revision, const
 // (curve_days_), by the daily fit or, for a day calibrated before a restart, from the archive.
 void Scalar::refit_curve(const std::string& last_end) {
   std::vector<store::IngestDay> complete;
-  for (auto& d : store_.ingest_days())
+  for (auto& d : store_.ingest_days("", "", false))
     if (d.complete) complete.push_back(std::move(d));
   if (complete.empty()) return;
   std::map<std::pair<std::string, std::string>, long> fitted;  // window → newest source revision fitted

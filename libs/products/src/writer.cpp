@@ -37,8 +37,9 @@ long day_number(const std::string& date) {
 // The curve of a kind applied to day n (MJD2000): preferably the first usable curve whose window
 // also holds the next day (the day then lies inside the curve, not at its end, where the spline is
 // least constrained); until one exists, the first that holds the day. With `hold`, a day after
-// every window gets the latest curve ending before it (applied at its end value). Each read once
-// per plan.
+// every window gets the latest curve ending before it (applied at its end value). The days come in
+// date order and neighbouring days share their curves: the cache keeps the curves a due day holds
+// and the last few read, so that a plan over the whole history holds a few curves, not all.
 template <class T>
 using CurveCache = std::map<long, std::shared_ptr<const T>>;
 template <class T, class Read>
@@ -51,9 +52,15 @@ std::optional<std::pair<store::CurveRecord, std::shared_ptr<const T>>> curve_for
   if (!c || c->window_from > day) c = s.curve_covering(kind, day);
   if (!c && hold) c = s.curve_ending_by(kind, day);
   if (!c) return std::nullopt;
-  auto& curve = cache[c->revision];
-  if (!curve) curve = std::make_shared<const T>(read(c->curve));
-  return std::pair{std::move(*c), curve};
+  std::shared_ptr<const T> curve = cache[c->revision];
+  if (!curve) {
+    curve = cache[c->revision] = std::make_shared<const T>(read(c->curve));
+    constexpr std::size_t kKept = 8;
+    if (cache.size() > kKept)
+      for (auto it = cache.begin(); it != cache.end() && cache.size() > kKept;)
+        it = it->second.use_count() == 1 ? cache.erase(it) : std::next(it);  // `curve` holds this one
+  }
+  return std::pair{std::move(*c), std::move(curve)};
 }
 
 // What identifies a curve in the products: its window and coefficients (not the store's revision,

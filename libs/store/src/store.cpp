@@ -434,15 +434,17 @@ std::vector<ServiceStatus> Store::service_status() {
   return out;
 }
 
-std::vector<IngestDay> Store::ingest_days(const std::string& from, const std::string& to) {
-  SQLite::Statement q(db_, "SELECT date, counts_json, rejected_json, complete, updated_utc, revision FROM ingest_day WHERE 1=1" +
-                               range_sql("date", from, to) + " ORDER BY date");
+std::vector<IngestDay> Store::ingest_days(const std::string& from, const std::string& to, bool with_counts) {
+  SQLite::Statement q(db_, std::string("SELECT date, ") + (with_counts ? "counts_json, rejected_json" : "NULL, NULL") +
+                               ", complete, updated_utc, revision FROM ingest_day WHERE 1=1" + range_sql("date", from, to) +
+                               " ORDER BY date");
   bind_range(q, from, to);
   std::vector<IngestDay> out;
   while (q.executeStep()) {
-    out.push_back({q.getColumn(0).getString(), nlohmann::json::parse(q.getColumn(1).getString()),
-                   nlohmann::json::parse(q.getColumn(2).getString()), q.getColumn(3).getInt() != 0,
-                   q.getColumn(4).getString(), static_cast<long>(q.getColumn(5).getInt64())});
+    out.push_back({q.getColumn(0).getString(),
+                   with_counts ? nlohmann::json::parse(q.getColumn(1).getString()) : nlohmann::json(),
+                   with_counts ? nlohmann::json::parse(q.getColumn(2).getString()) : nlohmann::json(),
+                   q.getColumn(3).getInt() != 0, q.getColumn(4).getString(), static_cast<long>(q.getColumn(5).getInt64())});
   }
   return out;
 }
@@ -650,6 +652,15 @@ std::vector<UnitRevision> Store::scalar_revisions() {
 
 std::vector<UnitRevision> Store::euler_revisions() {
   return revisions_of(db_, "SELECT start_utc, source_revision, revision FROM euler_segment ORDER BY start_utc");
+}
+
+std::vector<SegmentIndex> Store::euler_segment_index() {
+  SQLite::Statement q(db_, "SELECT start_utc, end_utc, usable, source_revision, revision FROM euler_segment ORDER BY start_utc");
+  std::vector<SegmentIndex> out;
+  while (q.executeStep())
+    out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), q.getColumn(2).getInt() != 0,
+                   static_cast<long>(q.getColumn(3).getInt64()), static_cast<long>(q.getColumn(4).getInt64())});
+  return out;
 }
 
 std::vector<SegmentAngles> Store::euler_angles() {

@@ -32,7 +32,7 @@ class Euler final : public Service {
   void work(const bus::Message* m) override;
   void store_periodograms();
   void refit_curve();
-  void fit_curve_window(const std::vector<store::EulerRecord>& segments, const store::EulerRecord& last,
+  void fit_curve_window(const std::vector<store::SegmentIndex>& segments, const store::SegmentIndex& last,
                         std::map<std::pair<std::string, std::string>, long>& fitted);
   void run_segment(double a, double b, const std::vector<std::string>& dates, const std::string& start, long source_revision);
   auxdata::Preflight pre_;

@@ -58,6 +58,13 @@ struct UnitRevision {
   long revision = 0;         ///< its own revision
 };
 
+/// An Euler segment without its record: what a curve's window needs to know of it.
+struct SegmentIndex {
+  std::string start_utc, end_utc;
+  bool usable = false;
+  long source_revision = 0, revision = 0;
+};
+
 /// A usable Euler segment's angles (the columns beside its record).
 struct SegmentAngles {
   std::string start_utc, end_utc;
@@ -157,7 +164,8 @@ class Store {
 
   // Ingest.
   void put_ingest_day(const IngestDay& d);
-  std::vector<IngestDay> ingest_days(const std::string& from = "", const std::string& to = "");
+  /// The days in date order; without `with_counts`, counts and rejected are left null (nothing is parsed).
+  std::vector<IngestDay> ingest_days(const std::string& from = "", const std::string& to = "", bool with_counts = true);
   /// The days, the archive sizes and the cursors of one batch in one transaction
   /// (each day's revision raised): all of it is committed, or none.
   void commit_ingest(const std::string& service, const IngestBatch& b);
@@ -211,6 +219,8 @@ class Store {
   /// The Euler spline's segment records (the latest curve covering each segment), with that curve's revision.
   std::vector<EulerRecord> euler_spline_segments(const std::string& from = "", const std::string& to = "");
   std::vector<UnitRevision> euler_revisions();
+  /// Every segment in time order, from the columns beside the records (none is parsed).
+  std::vector<SegmentIndex> euler_segment_index();
   /// The angles of every usable segment, in time order.
   std::vector<SegmentAngles> euler_angles();
 
