@@ -240,6 +240,128 @@ TEST(ScalarSpline, TheJsonCarriesTheCurveAndItsSigma) {
   EXPECT_NE(g.fit.reason.find("too few"), std::string::npos) << g.fit.reason;
 }
 
+namespace {
+
+// The days' pairs linearized at their daily fits, in bins (what the scalar service keeps of a
+// day): the linearized part of each day's data with its fit's weights.
+std::vector<std::vector<spline::LinearizedBin>> day_bins(const spline::PairColumns& pairs,
+                                                         const std::vector<calib::DayResult>& daily, double bin_s) {
+  std::vector<std::vector<spline::LinearizedBin>> out;
+  for (const auto& d : daily) {
+    const double a = dataset::day_start_tai(d.day_mjd2000), b = dataset::day_start_tai(d.day_mjd2000 + 1.0);
+    std::vector<calib::ScalarPair> day;
+    for (std::size_t i = pairs.lower_index(a), hi = pairs.lower_index(b); i < hi; ++i) day.push_back(pairs.pair(i));
+    out.push_back(spline::linearize_pairs(day, d.fit.parameters, a, b, {}, bin_s));
+  }
+  return out;
+}
+
+std::vector<const spline::LinearizedBin*> flat_bins(const std::vector<std::vector<spline::LinearizedBin>>& days) {
+  std::vector<const spline::LinearizedBin*> out;
+  for (const auto& d : days)
+    for (const auto& b : d) out.push_back(&b);
+  return out;
+}
+
+}  // namespace
+
+// A 30-day window (knots 10 days apart, the pipeline's default) fitted from the days'
+// linearized bins against the robust fit of every pair: the curve and its σ at 12:00 UTC
+// of each day, over three seeds.
+TEST(ScalarSpline, FromTheDaysLinearizedBinsAsFromThePairs) {
+  const SmoothTruth truth;
+  constexpr int kDays = 30;
+  double worst_dev = 0.0, worst_sigma = 0.0, worst_bound = 0.0;
+  std::array<double, 9> ss_dev{}, ss_e{}, ss_l{};
+  for (std::uint32_t seed : {31u, 32u, 33u}) {
+    const spline::PairColumns pairs = make_pairs(truth, kDays, 10.0, seed);
+    const auto daily = daily_fits(pairs, kDays);
+    const spline::ScalarSplineResult exact = fit(pairs, kDays, 10.0);
+    ASSERT_TRUE(exact.fit.usable) << exact.fit.reason;
+    const auto bins = day_bins(pairs, daily, spline::kScalarBinSeconds);
+    spline::ScalarSplineOptions o;
+    o.knot_spacing_days = 10.0;
+    const spline::ScalarSplineResult lin = spline::calibrate_scalar_spline(
+        flat_bins(bins), dataset::day_start_tai(kDay0), dataset::day_start_tai(kDay0 + kDays), o);
+    ASSERT_TRUE(lin.fit.usable) << lin.fit.reason;
+    EXPECT_EQ(lin.fit.grid.spacing(), exact.fit.grid.spacing());
+    EXPECT_EQ(lin.fit.n_used + lin.fit.n_rejected_outliers, pairs.size());
+    worst_bound = std::max(worst_bound, lin.linearization_bound_nT);
+    for (int d = 0; d < kDays; ++d) {
+      const double t = dataset::day_start_tai(kDay0 + d + 0.5);
+      const auto pe = flat(exact.at(t).parameters), pl = flat(lin.at(t).parameters);
+      const auto se = flat(exact.at(t).sigma), sl = flat(lin.at(t).sigma);
+      const auto tr = flat(truth.at(static_cast<double>(d) + 0.5));
+      for (int k = 0; k < 9; ++k) {
+        worst_dev = std::max(worst_dev, std::abs(pl[k] - pe[k]) / se[k]);
+        worst_sigma = std::max(worst_sigma, std::abs(sl[k] / se[k] - 1.0));
+        ss_dev[k] += std::pow((pl[k] - pe[k]) / se[k], 2);
+        ss_e[k] += std::pow((pe[k] - tr[k]) / se[k], 2);
+        ss_l[k] += std::pow((pl[k] - tr[k]) / se[k], 2);
+      }
+    }
+    // The day records: the same counts as the fit of the pairs, the rms within 1 %.
+    const auto de = spline::spline_days(exact, pairs, daily);
+    std::vector<std::vector<const spline::LinearizedBin*>> per_day;
+    for (const auto& d : bins) {
+      per_day.emplace_back();
+      for (const auto& b : d) per_day.back().push_back(&b);
+    }
+    const auto dl = spline::spline_days(lin, per_day, daily);
+    ASSERT_EQ(dl.size(), de.size());
+    for (std::size_t d = 0; d < dl.size(); ++d) {
+      EXPECT_EQ(dl[d].fit.n_pairs, de[d].fit.n_pairs);
+      EXPECT_NEAR(dl[d].fit.rms_nT, de[d].fit.rms_nT, 0.01 * de[d].fit.rms_nT);
+    }
+  }
+  const char* names[9] = {"b1", "b2", "b3", "S1", "S2", "S3", "u1", "u2", "u3"};
+  for (int k = 0; k < 9; ++k) {
+    const double dev = std::sqrt(ss_dev[k] / 90), ee = std::sqrt(ss_e[k] / 90), el = std::sqrt(ss_l[k] / 90);
+    std::printf("%s: rms (bins - pairs)/sigma %.3f; rms error/sigma: pairs %.3f, bins %.3f\n", names[k], dev, ee, el);
+    // What the bins leave out is the re-weighting at the curve: the residuals move by the
+    // curve's departure from the daily fits (≈ 0.01 nT against σ ≈ 0.1 nT), which changes
+    // the weights of the few pairs near the threshold, and the scale is each day's MAD, not
+    // the window's. Measured: 0.03–0.06 σ rms over the 90 days. Allowed: 0.1 σ rms, and no
+    // further from the truth than the fit of the pairs by more than 5 % (the S rows are the
+    // cubic's misfit of the truth's 52-day term over 30 days, the same for both).
+    EXPECT_LT(dev, 0.1) << names[k];
+    EXPECT_LT(el, 1.05 * ee) << names[k];
+  }
+  std::printf("largest difference %.3g sigma, sigma within %.3g, bound %.3g nT\n", worst_dev, worst_sigma, worst_bound);
+  EXPECT_LT(worst_dev, 0.3);    // 0.19 measured
+  EXPECT_LT(worst_sigma, 0.05);  // 0.018 measured: the σ is that of the fit of the pairs
+  // The second-order term left out: far below anything measured (0.1 nT noise).
+  EXPECT_LT(worst_bound, 1e-4);
+}
+
+// The bins' algebra: the same data in bins of a day and of 6 h (knots on the boundaries of
+// both) give the same curve, to rounding, on grids whose knots fall at several offsets.
+TEST(ScalarSpline, TheBinsLengthDoesNotChangeTheCurve) {
+  const SmoothTruth truth;
+  const spline::PairColumns pairs = make_pairs(truth, 24, 20.0, 41);
+  const auto daily = daily_fits(pairs, 24);
+  const auto quarter = day_bins(pairs, daily, spline::kScalarBinSeconds), whole = day_bins(pairs, daily, 86400.0);
+  spline::ScalarSplineOptions o;
+  for (double k : {6.0, 8.0, 12.0}) {
+    o.knot_spacing_days = k;
+    const double a = dataset::day_start_tai(kDay0), b = dataset::day_start_tai(kDay0 + 24);
+    const auto q = spline::calibrate_scalar_spline(flat_bins(quarter), a, b, o);
+    const auto w = spline::calibrate_scalar_spline(flat_bins(whole), a, b, o);
+    ASSERT_TRUE(q.fit.usable) << q.fit.reason;
+    ASSERT_TRUE(w.fit.usable) << w.fit.reason;
+    ASSERT_EQ(q.fit.grid.spacing(), w.fit.grid.spacing());
+    for (int d = 0; d < 24; ++d) {
+      const double t = dataset::day_start_tai(kDay0 + d + 0.37);
+      const auto pq = flat(q.at(t).parameters), pw = flat(w.at(t).parameters), sq = flat(q.at(t).sigma);
+      for (int i = 0; i < 9; ++i) EXPECT_NEAR(pq[i], pw[i], 1e-6 * sq[i]) << "knots " << k << " day " << d << " param " << i;
+    }
+  }
+  // A grid whose knots fall inside the bins is refused with the reason.
+  const spline::SplineFit bad = spline::fit_linearized(flat_bins(whole), spline::UniformCubic(dataset::day_start_tai(kDay0), 7.5 * 86400.0, 3), {});
+  EXPECT_FALSE(bad.usable);
+  EXPECT_NE(bad.reason.find("crosses a knot"), std::string::npos) << bad.reason;
+}
+
 // The curve does not depend on the number of threads (the pipeline's `calibration.threads`):
 // the same coefficients, covariance and statistics, bit for bit, on one thread and on three.
 TEST(ScalarSpline, TheCurveIsTheSameOnAnyNumberOfThreads) {

@@ -154,6 +154,27 @@ ScalarParameters ScalarModel::unpack(const Eigen::VectorXd& x) const {
   return p;
 }
 
+Eigen::VectorXd ScalarModel::pack(const ScalarParameters& p) const {
+  Eigen::VectorXd x(n_);
+  for (int i = 0; i < 3; ++i) {
+    x[i] = p.offsets_nT[i];
+    x[3 + i] = p.sensitivities[i];
+    x[6 + i] = p.nonorthogonality_deg[i] * kDeg;
+  }
+  if (i_shift_ >= 0) x[i_shift_] = p.time_shift_s;
+  if (i_hk_ >= 0) {
+    for (int i = 0; i < 3; ++i)
+      for (int k = 0; k < 5; ++k) x[i_hk_ + 5 * i + k] = p.hk_coupling_nT[i][k];
+  }
+  if (i_temp_ >= 0) {
+    for (int i = 0; i < 3; ++i) {
+      x[i_temp_ + i] = p.scale_per_degC[i];
+      x[i_temp_ + 3 + i] = p.offset_nT_per_degC[i];
+    }
+  }
+  return x;
+}
+
 namespace {
 
 // Residuals of all active pairs, and (when `normal`) the Huber-weighted normal

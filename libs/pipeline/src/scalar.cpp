@@ -40,7 +40,7 @@ void Scalar::work(const bus::Message*) {
       r.date = dataset::utc_date(dataset::day_start_tai(r.day_mjd2000));
       const std::vector<calib::ScalarPair> pairs = pair_day(d.date, r.pairing);
       r.fit = calib::calibrate_scalar(pairs, o_.scalar);
-      if (spline) curve_days_.insert_or_assign(d.date, curve_day(d.date, d.revision, pairs, r.pairing));
+      if (spline) curve_days_.insert_or_assign(d.date, curve_day(d.date, d.revision, pairs, r.pairing, r.fit.parameters));
       store_.put_scalar({d.date, calib::day_json(r, o_.scalar), kSoftware, cfg_.hash(), time::now_utc(), d.revision});
       pub_.publish(bus::ScalarDone{d.date, r.fit.usable});
       unit_done("scalar_day", d.date);
@@ -50,11 +50,8 @@ void Scalar::work(const bus::Message*) {
         spdlog::info("event=scalar_done date={} usable=false reason=\"{}\"", d.date, r.fit.reason);
       }
     });
-    // The windows ending by this day, while its pairs are at hand (the days come in date order).
-    if (spline && !stop_requested()) {
-      give_back_heap();  // the day's pages, before the window's
-      refit_curve(d.date);
-    }
+    // The windows ending by this day (the days come in date order).
+    if (spline && !stop_requested()) refit_curve(d.date);
   }
   // And any other stale window (a day's data changed). Days completed since this round's list
   // was read are left to the next round, which calibrates them first.
@@ -70,26 +67,18 @@ std::vector<calib::ScalarPair> Scalar::pair_day(const std::string& date, calib::
 }
 
 Scalar::CurveDay Scalar::curve_day(const std::string& date, long revision, const std::vector<calib::ScalarPair>& pairs,
-                                   const calib::PairingStats& pairing) const {
-  CurveDay day{revision, spline::PairColumns(o_.scalar), {}};
+                                   const calib::PairingStats& pairing, const calib::ScalarParameters& daily_fit) const {
+  CurveDay day{revision, {}, {}};
   calib::DayResult& r = day.stub;
   r.day_mjd2000 = std::floor(time::TaiTime::parse_iso_utc(date).mjd2000_utc());
   r.date = date;
   r.pairing = pairing;
-  day.pairs.reserve(pairs.size());
   for (const auto& p : pairs) {
-    day.pairs.append(p);
     r.fit.mean_t_sensor_degC += p.t_sensor_degC / static_cast<double>(pairs.size());
     r.fit.mean_t_electronics_degC += p.t_electronics_degC / static_cast<double>(pairs.size());
   }
-  // The window's days wait in files beside the archive, read back a page at a time by the
-  // fit: the service holds pages, not a window of pairs. Should that fail (a full disk),
-  // the day stays in memory and the curve is the same.
-  try {
-    day.pairs.spill(cfg_.paths.archive);
-  } catch (const std::exception& e) {
-    spdlog::warn("event=scalar_curve_pairs_in_memory date={} reason=\"{}\"", date, e.what());
-  }
+  day.bins = spline::linearize_pairs(pairs, daily_fit, dataset::day_start_tai(r.day_mjd2000),
+                                     dataset::day_start_tai(r.day_mjd2000 + 1.0), o_.scalar);
   return day;
 }
 
@@ -97,7 +86,10 @@ Scalar::CurveDay Scalar::curve_day(const std::string& date, long revision, const
 // the days completed one by one or many at once (a replay, a restart): the curves, and so the
 // products, depend on the data only, not on when it arrived. A window is fitted again when
 // the data of one of its days change. The days' pairs are made once while the windows slide
-// (curve_days_), by the daily fit or, for a day calibrated before a restart, from the archive.
+// (curve_days_), by the daily fit or, for a day calibrated before a restart, from the archive and
+// fitted again (the same fit, so the same bins). A window's curve is fitted from its days'
+// bins: the pairs linearized at their daily fits with those fits' Huber weights
+// (spline::calibrate_scalar_spline on bins; docs/calibration.md gives what that changes).
 void Scalar::refit_curve(const std::string& last_end) {
   std::vector<store::IngestDay> complete;
   for (auto& d : store_.ingest_days("", "", false))
@@ -128,26 +120,31 @@ void Scalar::refit_curve(const std::string& last_end) {
     const double first_day = std::floor(time::TaiTime::parse_iso_utc(from).mjd2000_utc());
     attempt("scalar_curve", from + "/" + to, [&] {
       for (auto it = curve_days_.begin(); it != curve_days_.end();) it = it->first < from ? curve_days_.erase(it) : std::next(it);
-      spline::PairColumns cols(o_.scalar);
+      std::vector<const spline::LinearizedBin*> bins;
+      std::vector<std::vector<const spline::LinearizedBin*>> day_bins;
       std::vector<calib::DayResult> stubs;
       for (const store::IngestDay* d : window) {
         auto it = curve_days_.find(d->date);
         if (it == curve_days_.end() || it->second.revision != d->revision) {  // a day calibrated before a restart
           calib::PairingStats pairing;
           const std::vector<calib::ScalarPair> pairs = pair_day(d->date, pairing);
-          it = curve_days_.insert_or_assign(d->date, curve_day(d->date, d->revision, pairs, pairing)).first;
+          const calib::ScalarResult fit = calib::calibrate_scalar(pairs, o_.scalar);
+          it = curve_days_.insert_or_assign(d->date, curve_day(d->date, d->revision, pairs, pairing, fit.parameters)).first;
         }
-        cols.append(it->second.pairs);
+        day_bins.emplace_back();
+        for (const auto& b : it->second.bins) {
+          bins.push_back(&b);
+          day_bins.back().push_back(&b);
+        }
         stubs.push_back(it->second.stub);
         if (stop_requested()) throw std::runtime_error("stopped");
       }
       spline::ScalarSplineOptions so;
       so.scalar = o_.scalar;
       so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
-      so.threads = cfg_.calibration.threads;  // the same curve whatever the number
       const spline::ScalarSplineResult curve = spline::calibrate_scalar_spline(
-          cols, dataset::day_start_tai(first_day), dataset::day_start_tai(last_day + 1.0), so);
-      const auto days = spline::spline_days(curve, cols, stubs);
+          bins, dataset::day_start_tai(first_day), dataset::day_start_tai(last_day + 1.0), so);
+      const auto days = spline::spline_days(curve, day_bins, stubs);
       nlohmann::json j = spline::spline_json(curve, days, cfg_.calibration.knot_spacing_days);
       std::vector<std::pair<std::string, nlohmann::json>> records;
       if (curve.fit.usable)
@@ -158,9 +155,16 @@ void Scalar::refit_curve(const std::string& last_end) {
                                         records);
       fitted[{from, to}] = source;
       unit_done("scalar_curve", from + "/" + to);
+      // The linearization at the daily fits holds while the curve stays close to them; a day
+      // whose fit is far from the curve (a poorly determined part day) shows here.
+      if (curve.fit.usable && curve.linearization_bound_nT > 1e-3)
+        spdlog::warn("event=scalar_curve_linearization window={}/{} bound_nT={:.3g} (above 0.001 nT)", from, to,
+                     curve.linearization_bound_nT);
       if (curve.fit.usable) {
-        spdlog::info("event=scalar_curve window={}/{} revision={} usable=true pairs={} rms_nT={:.4f} seconds={:.1f}", from,
-                     to, rev, curve.fit.n_used, curve.fit.rms, curve.fit.solve_seconds);
+        spdlog::info(
+            "event=scalar_curve window={}/{} revision={} usable=true pairs={} rms_nT={:.4f} linearization_bound_nT={:.2g} "
+            "seconds={:.3f}",
+            from, to, rev, curve.fit.n_used, curve.fit.rms, curve.linearization_bound_nT, curve.fit.solve_seconds);
       } else {
         spdlog::info("event=scalar_curve window={}/{} revision={} usable=false reason=\"{}\"", from, to, rev,
                      curve.fit.reason);

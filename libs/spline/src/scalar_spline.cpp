@@ -203,6 +203,39 @@ class ScalarSplineModel final : public SplineModel {
   const calib::ScalarModel& m_;
 };
 
+// The scalar model over a span of pairs, for linearize (one x at a time: its trigonometry is
+// prepared once for it).
+class ScalarSpanModel final : public SplineModel {
+ public:
+  ScalarSpanModel(std::span<const calib::ScalarPair> pairs, const calib::ScalarModel& m) : pairs_(pairs), m_(m) {}
+  [[nodiscard]] int parameters() const override { return m_.size(); }
+  [[nodiscard]] int components() const override { return 1; }
+  [[nodiscard]] std::size_t size() const override { return pairs_.size(); }
+  [[nodiscard]] double time(std::size_t i) const override { return pairs_[i].t; }
+  [[nodiscard]] bool valid(std::size_t i) const override {
+    const calib::ScalarPair& p = pairs_[i];
+    bool ok = std::isfinite(p.t) && std::isfinite(p.b_cdsm_nT) && p.b_cdsm_nT > 0.0 && std::isfinite(p.db_cdsm_dt) &&
+              std::isfinite(p.dt_sensor_degC);
+    for (double f : p.f_nT) ok = ok && std::isfinite(f);
+    for (double h : p.hk) ok = ok && std::isfinite(h);
+    return ok;
+  }
+  void evaluate(std::size_t i, const double* x, double* r, double* J) const override {
+    const auto p = static_cast<std::size_t>(m_.size());
+    if (x_.size() != p || !std::equal(x_.begin(), x_.end(), x)) {
+      x_.assign(x, x + p);
+      q_ = m_.prepare(x_.data());
+    }
+    *r = m_.residual(q_, pairs_[i], J);
+  }
+
+ private:
+  std::span<const calib::ScalarPair> pairs_;
+  const calib::ScalarModel& m_;
+  mutable std::vector<double> x_;
+  mutable calib::ScalarModel::Prepared q_{};
+};
+
 }  // namespace
 
 namespace {
@@ -317,11 +350,103 @@ std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const Pai
   return out;
 }
 
+std::vector<LinearizedBin> linearize_pairs(std::span<const calib::ScalarPair> pairs, const calib::ScalarParameters& at,
+                                           double t_begin, double t_end, const calib::ScalarOptions& o, double bin_seconds) {
+  const calib::ScalarModel model(o);
+  Eigen::VectorXd x0 = model.pack(at);
+  if (!x0.allFinite()) x0 = model.initial();
+  LinearizeOptions lo;
+  lo.huber_k = o.huber_k;
+  lo.gross_sigma = o.gross_sigma;
+  lo.bin_seconds = bin_seconds;
+  const ScalarSpanModel sm(pairs, model);
+  std::vector<LinearizedBin> bins = linearize(sm, x0, t_begin, t_end, lo);
+  for (const calib::ScalarPair& p : pairs) {
+    if (!(p.t >= t_begin && p.t < t_end) || !(p.b_cdsm_nT > 0.0)) continue;
+    const auto k = std::min(bins.size() - 1, static_cast<std::size_t>((p.t - t_begin) / bin_seconds));
+    bins[k].magnitude_min = std::min(bins[k].magnitude_min, p.b_cdsm_nT);
+    bins[k].magnitude_max = std::max(bins[k].magnitude_max, p.b_cdsm_nT);
+  }
+  return bins;
+}
+
+double scalar_linearization_bound_nT(const LinearizedBin& b, const SplineFit& fit) {
+  if (b.used == 0 || !(b.magnitude_min > 0.0)) return 0.0;
+  const Eigen::VectorXd d = max_departure(b, fit);
+  const double db2 = d.head<3>().squaredNorm(), ds2 = d.segment<3>(3).squaredNorm(), du2 = d.segment<3>(6).squaredNorm();
+  return db2 / b.magnitude_min + 2.0 * b.magnitude_max * (ds2 + du2);
+}
+
+ScalarSplineResult calibrate_scalar_spline(const std::vector<const LinearizedBin*>& bins, double t_begin, double t_end,
+                                           const ScalarSplineOptions& o) {
+  ScalarSplineResult res;
+  res.options = o.scalar;
+  res.from_bins = true;
+  const calib::ScalarModel model(res.options);
+  res.names = model.names();
+  if (bins.empty()) {
+    res.fit.reason = "no data";
+    return res;
+  }
+  LinearizedFitOptions fo;
+  fo.min_items_per_interval = o.min_pairs_per_interval;
+  fo.min_items = o.scalar.min_pairs;
+  fo.max_condition = o.scalar.max_condition;
+  const UniformCubic grid = UniformCubic::over_bins(t_begin, t_end, o.knot_spacing_days * 86400.0, bins.front()->length);
+  res.fit = fit_linearized(bins, grid, fo);
+  if (res.fit.usable) {
+    double bound = 0.0;
+    for (const LinearizedBin* b : bins) bound = std::max(bound, scalar_linearization_bound_nT(*b, res.fit));
+    res.linearization_bound_nT = bound;
+  }
+  return res;
+}
+
+std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s,
+                                          const std::vector<std::vector<const LinearizedBin*>>& day_bins,
+                                          const std::vector<calib::DayResult>& daily) {
+  if (day_bins.size() != daily.size()) throw std::invalid_argument("spline_days: one list of bins per day");
+  std::vector<calib::DayResult> out;
+  for (std::size_t k = 0; k < daily.size(); ++k) {
+    const calib::DayResult& d = daily[k];
+    calib::DayResult r;
+    r.date = d.date;
+    r.day_mjd2000 = d.day_mjd2000;
+    r.pairing = d.pairing;
+    const double t0 = dataset::day_start_tai(d.day_mjd2000), t1 = dataset::day_start_tai(d.day_mjd2000 + 1.0);
+    r.fit = s.at(0.5 * (t0 + t1));
+    r.fit.mean_t_sensor_degC = d.fit.mean_t_sensor_degC;
+    r.fit.mean_t_electronics_degC = d.fit.mean_t_electronics_degC;
+    double ss = 0.0;
+    for (const LinearizedBin* b : day_bins[k]) {
+      r.fit.n_pairs += b->items;
+      r.fit.n_rejected_nonfinite += b->rejected_invalid;
+      r.fit.n_rejected_outliers += b->rejected_outliers;
+      r.fit.n_used += b->used;
+      r.fit.n_downweighted += b->downweighted;
+      if (s.fit.usable) ss += sum_squares_at(*b, s.fit);
+    }
+    r.fit.n_rejected = r.fit.n_rejected_nonfinite + r.fit.n_rejected_outliers;
+    r.fit.rms_nT = r.fit.n_used ? std::sqrt(ss / static_cast<double>(r.fit.n_used)) : 0.0;
+    r.fit.iterations = s.fit.solver_iterations;
+    if (r.fit.usable && r.fit.n_used == 0) {
+      r.fit.usable = false;
+      r.fit.reason = "no pairs on this day (the spline is interpolated here)";
+    }
+    out.push_back(std::move(r));
+  }
+  return out;
+}
+
 nlohmann::json spline_json(const ScalarSplineResult& s, const std::vector<calib::DayResult>& days,
                            double knot_spacing_days_requested) {
   nlohmann::json j = fit_json(s.fit, s.names, reported_units(static_cast<int>(s.names.size())));
   j["knot_spacing_days_requested"] = knot_spacing_days_requested;
   j["residual_unit"] = "nT";
+  if (s.from_bins) {
+    j["solver"] = "linear least squares of the days' data linearized at their daily fits, Huber weights of those fits";
+    j["linearization_bound_nT"] = s.linearization_bound_nT;
+  }
   j["options"] = {{"time_shift", s.options.time_shift}, {"hk_coupling", s.options.hk_coupling},
                   {"temperature_terms", s.options.temperature_terms}, {"huber_k", s.options.huber_k}};
   nlohmann::json dj = nlohmann::json::array();

@@ -102,6 +102,8 @@ class ScalarModel {
     return residual(prepare(x), p, jacobian_row);
   }
   [[nodiscard]] ScalarParameters unpack(const Eigen::VectorXd& x) const;
+  /// The inverse of unpack: the parameters in the layout of names() (angles in rad).
+  [[nodiscard]] Eigen::VectorXd pack(const ScalarParameters& p) const;
 
  private:
   ScalarOptions o_;

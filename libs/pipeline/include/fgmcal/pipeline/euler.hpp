@@ -27,6 +27,8 @@ namespace fgmcal::pipeline {
 class Euler final : public Service {
  public:
   explicit Euler(const config::Config& c, zmq::context_t* shared = nullptr);
+  /// A day's columns and geometry and the curve fit's pages from the kernel and back (see Scalar).
+  static constexpr std::size_t kHeapMmapOctets = std::size_t{1} << 20;
 
  private:
   void work(const bus::Message* m) override;

@@ -22,27 +22,31 @@ namespace fgmcal::pipeline {
 class Scalar final : public Service {
  public:
   explicit Scalar(const config::Config& c, zmq::context_t* shared = nullptr);
+  /// A day's columns and pairs from the kernel and back: a heap that kept them between the
+  /// days fragmented, and its peak grew with the history (see service.hpp).
+  static constexpr std::size_t kHeapMmapOctets = std::size_t{1} << 20;
 
  private:
   void work(const bus::Message* m) override;
   /// Fits the stale windows ending by `last_end`, in date order.
   void refit_curve(const std::string& last_end);
-  // A day's pairs for the curve, in a file beside the archive (in memory should that fail),
-  // with what its day record needs: the date, pairing counts and mean temperatures.
+  // What the curve needs of a day: its pairs linearized at its daily fit, in bins of 6 h
+  // (spline::linearize_pairs, about 70 kB a day whatever the rate), with what its day record
+  // needs: the date, pairing counts and mean temperatures.
   struct CurveDay {
     long revision = 0;  ///< of the ingest day the pairs were made from
-    spline::PairColumns pairs;
+    std::vector<spline::LinearizedBin> bins;
     calib::DayResult stub;
   };
   /// The day's FGM–CDSM pairs from its archive file (calib::pair_scalar over the UTC day).
   std::vector<calib::ScalarPair> pair_day(const std::string& date, calib::PairingStats& stats) const;
   CurveDay curve_day(const std::string& date, long revision, const std::vector<calib::ScalarPair>& pairs,
-                     const calib::PairingStats& pairing) const;
+                     const calib::PairingStats& pairing, const calib::ScalarParameters& daily_fit) const;
   auxdata::Preflight pre_;
   calib::DailyOptions o_;
   // The days of the last window fitted and those calibrated since, kept across work() calls
   // (with model spline): the daily fit pairs a day once for both fits, and a window is fitted
-  // without loading its days from the archive again.
+  // from its days' bins, without their pairs.
   std::map<std::string, CurveDay> curve_days_;
 };
 

@@ -39,6 +39,18 @@ class UniformCubic {
     return {t_begin, (t_end - t_begin) / m, m};
   }
 
+  /// As over(), with the spacing rounded up to a whole number of `bin_s`: every knot then lies
+  /// on a boundary of the bins of `bin_s` from t_begin (linearized.hpp), and the grid ends at
+  /// or after t_end, by less than one bin per interval. The same grid as over() wherever the
+  /// period divided by the intervals is a whole number of bins (30 days, knots 10 days apart).
+  static UniformCubic over_bins(double t_begin, double t_end, double spacing_s, double bin_s) {
+    if (!(t_end > t_begin)) throw std::invalid_argument("B-spline: empty period");
+    if (!(bin_s > 0.0)) throw std::invalid_argument("B-spline: bins of positive length");
+    const int m = std::max(1, static_cast<int>(std::lround((t_end - t_begin) / spacing_s)));
+    const double h = std::ceil((t_end - t_begin) / m / bin_s - 1e-9) * bin_s;
+    return {t_begin, h, m};
+  }
+
   [[nodiscard]] double t0() const { return t0_; }
   [[nodiscard]] double spacing() const { return h_; }
   [[nodiscard]] int intervals() const { return m_; }

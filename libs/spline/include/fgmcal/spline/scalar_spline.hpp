@@ -12,7 +12,9 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <memory>
+#include <span>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -22,6 +24,7 @@
 #include "fgmcal/core/paged.hpp"
 #include "fgmcal/spline/bspline.hpp"
 #include "fgmcal/spline/fit.hpp"
+#include "fgmcal/spline/linearized.hpp"
 
 namespace fgmcal::spline {
 
@@ -95,6 +98,10 @@ struct ScalarSplineOptions {
 
 struct ScalarSplineResult {
   SplineFit fit;                    ///< coefficients in the model's internal units (angles in rad); one residual a pair [nT]
+  /// A curve fitted from linearized bins: the bound on the second-order term left out
+  /// (scalar_linearization_bound_nT, the largest over the bins); NaN for a fit of the pairs.
+  double linearization_bound_nT = std::numeric_limits<double>::quiet_NaN();
+  bool from_bins = false;  ///< fitted from linearized bins, not from the pairs
   std::vector<std::string> names;   ///< the model's parameters (calib::ScalarModel::names)
   calib::ScalarOptions options;
 
@@ -113,6 +120,37 @@ PairColumns pair_columns(const dataset::Dataset& d, const auxdata::Preflight& pr
 
 ScalarSplineResult calibrate_scalar_spline(const PairColumns& pairs, double t_begin, double t_end,
                                            const ScalarSplineOptions& o);
+
+/// The bins of a day's curve data: 6 h (a whole number of them in a day, so that windows of
+/// whole days with knots on bin boundaries need no other split).
+inline constexpr double kScalarBinSeconds = 21600.0;
+
+/// The pairs of [t_begin, t_end) linearized at `at` (a fit of them: the day's daily fit; its
+/// parameters where finite, nominal ones elsewhere), in bins of `bin_seconds`, with the Huber
+/// threshold and gross-outlier limit of `o` and the MAD of the residuals at `at` as the scale.
+std::vector<LinearizedBin> linearize_pairs(std::span<const calib::ScalarPair> pairs, const calib::ScalarParameters& at,
+                                           double t_begin, double t_end, const calib::ScalarOptions& o,
+                                           double bin_seconds = kScalarBinSeconds);
+
+/// The curve over [t_begin, t_end) from linearized bins (fit_linearized) on the grid
+/// UniformCubic::over_bins(t_begin, t_end, knot spacing, the bins' length), with the same
+/// usability rules as the fit of the pairs. Bins must come from linearize_pairs with the
+/// options of o.scalar; their length is that of the first.
+ScalarSplineResult calibrate_scalar_spline(const std::vector<const LinearizedBin*>& bins, double t_begin, double t_end,
+                                           const ScalarSplineOptions& o);
+
+/// Bound on the second-order term a bin's linearization leaves out at the curve, in nT:
+/// |δb|²/B_min + 2·B_max·(|δS|² + |δu|²) with δ the largest departure of the curve from the
+/// linearization point over the bin (max_departure) and B the range of |B_CDSM| in it. For
+/// r = |P⁻¹S⁻¹(F − b)| − B the second derivatives are about 1/|B| in b and 2|B| in S and u
+/// (in rad), so this is at least twice the term; the optional terms are not in it.
+double scalar_linearization_bound_nT(const LinearizedBin& bin, const SplineFit& fit);
+
+/// The day records (as spline_days) of a curve fitted from bins: `day_bins[k]` are the
+/// bins of daily[k]'s day; pair counts and residual statistics from them.
+std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s,
+                                          const std::vector<std::vector<const LinearizedBin*>>& day_bins,
+                                          const std::vector<calib::DayResult>& daily);
 
 /// The spline evaluated at 12:00 UTC of each of the daily results' days, as day
 /// results (the same record as a daily fit: day_json works on them), with that

@@ -1,0 +1,304 @@
+// Spline fits from linearized bins (see linearized.hpp). Eigen only: no Ceres here.
+#include "fgmcal/spline/linearized.hpp"
+
+#include <Eigen/Dense>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+
+#include "fgmcal/dataset/dataset.hpp"
+#include "fgmcal/robust/huber.hpp"
+
+namespace fgmcal::spline {
+namespace {
+
+// The uniform cubic weights as polynomials in u: B_d(u) = Σ_e M[d][e] u^e (bspline.hpp).
+constexpr double kM[4][4] = {{1.0 / 6, -3.0 / 6, 3.0 / 6, -1.0 / 6},
+                             {4.0 / 6, 0.0, -6.0 / 6, 3.0 / 6},
+                             {1.0 / 6, 3.0 / 6, 3.0 / 6, -3.0 / 6},
+                             {0.0, 0.0, 0.0, 1.0 / 6}};
+
+constexpr double kBinomial[7][7] = {{1, 0, 0, 0, 0, 0, 0},  {1, 1, 0, 0, 0, 0, 0},   {1, 2, 1, 0, 0, 0, 0},
+                                    {1, 3, 3, 1, 0, 0, 0},  {1, 4, 6, 4, 1, 0, 0},   {1, 5, 10, 10, 5, 1, 0},
+                                    {1, 6, 15, 20, 15, 6, 1}};
+
+// Σ u^n F from Σ s^k F with u = o + κ s, for n < count.
+template <class T, std::size_t K>
+std::array<T, K> shifted(const std::array<T, K>& s, double o, double kappa) {
+  std::array<T, K> out;
+  for (std::size_t n = 0; n < K; ++n) {
+    out[n] = T::Zero(s[0].rows(), s[0].cols());
+    for (std::size_t k = 0; k <= n; ++k)
+      out[n] += (kBinomial[n][k] * std::pow(o, static_cast<double>(n - k)) * std::pow(kappa, static_cast<double>(k))) * s[k];
+  }
+  return out;
+}
+
+// The 4p × 4p block Σ B_d B_d' F of a bin from its shifted moments.
+Eigen::MatrixXd block_of(const std::array<Eigen::MatrixXd, 7>& t) {
+  const Eigen::Index p = t[0].rows();
+  Eigen::MatrixXd out = Eigen::MatrixXd::Zero(4 * p, 4 * p);
+  for (int d = 0; d < 4; ++d)
+    for (int dd = 0; dd < 4; ++dd)
+      for (int e = 0; e < 4; ++e)
+        for (int f = 0; f < 4; ++f) {
+          const double c = kM[d][e] * kM[dd][f];
+          if (c != 0.0) out.block(d * p, dd * p, p, p) += c * t[static_cast<std::size_t>(e + f)];
+        }
+  return out;
+}
+
+// The 4p vector Σ B_d J y of a bin from its shifted moments.
+Eigen::VectorXd vector_of(const std::array<Eigen::VectorXd, 4>& t) {
+  const Eigen::Index p = t[0].size();
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(4 * p);
+  for (int d = 0; d < 4; ++d)
+    for (int e = 0; e < 4; ++e) out.segment(d * p, p) += kM[d][e] * t[static_cast<std::size_t>(e)];
+  return out;
+}
+
+// Where a bin sits on the grid: its interval, o and κ; false when it crosses a knot.
+bool place(const LinearizedBin& b, const UniformCubic& grid, int& interval, double& o, double& kappa) {
+  interval = grid.interval(b.t0 + 0.5 * b.length);
+  const double h = grid.spacing(), lo = grid.knot(interval), hi = grid.knot(interval + 1);
+  const double tol = 1e-6 * h;
+  if (b.t0 < lo - tol || b.t0 + b.length > hi + tol) return false;
+  o = (b.t0 - lo) / h;
+  kappa = b.length / h;
+  return true;
+}
+
+// The curve's four coefficient blocks of an interval, stacked (4p).
+Eigen::VectorXd local(const SplineFit& fit, int interval) {
+  const Eigen::Index p = fit.coefficients.cols();
+  Eigen::VectorXd c(4 * p);
+  for (int d = 0; d < 4; ++d) c.segment(d * p, p) = fit.coefficients.row(interval + d).transpose();
+  return c;
+}
+
+}  // namespace
+
+std::vector<LinearizedBin> linearize(const SplineModel& model, const Eigen::VectorXd& x0, double t_begin, double t_end,
+                                     const LinearizeOptions& o) {
+  const int p = model.parameters(), m = model.components();
+  if (x0.size() != p) throw std::invalid_argument("linearize: x0 has " + std::to_string(x0.size()) + " values, the model " + std::to_string(p));
+  if (!(o.bin_seconds > 0.0) || !(t_end > t_begin)) throw std::invalid_argument("linearize: empty period or bin");
+  const std::size_t n = model.size();
+  // Residuals at x0 of the valid items of the period, for the scale.
+  std::vector<std::uint8_t> state(n, 1);  // 0 used, 1 invalid or outside, 2 gross outlier
+  std::vector<double> r(n * static_cast<std::size_t>(m), 0.0), all;
+  all.reserve(n * static_cast<std::size_t>(m));
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = model.time(i);
+    if (!(t >= t_begin && t < t_end) || !model.valid(i)) continue;
+    model.evaluate(i, x0.data(), r.data() + i * m, nullptr);
+    bool finite = true;
+    for (int c = 0; c < m; ++c) finite = finite && std::isfinite(r[i * m + c]);
+    if (!finite) continue;
+    state[i] = 0;
+    for (int c = 0; c < m; ++c) all.push_back(r[i * m + c]);
+  }
+  double med = 0.0, sigma = 1e-9;
+  if (!all.empty()) {
+    std::vector<double> scratch = all;
+    med = robust::median_inplace(scratch);
+    sigma = std::max(robust::mad_sigma(all, scratch), 1e-9);
+  }
+  all = {};
+  for (std::size_t i = 0; i < n; ++i) {
+    if (state[i] != 0) continue;
+    for (int c = 0; c < m; ++c)
+      if (std::abs(r[i * m + c] - med) > o.gross_sigma * sigma) state[i] = 2;
+  }
+
+  const auto nbins = static_cast<std::size_t>(std::ceil((t_end - t_begin) / o.bin_seconds - 1e-9));
+  std::vector<LinearizedBin> bins(std::max<std::size_t>(nbins, 1));
+  for (std::size_t k = 0; k < bins.size(); ++k) {
+    LinearizedBin& b = bins[k];
+    b.t0 = t_begin + static_cast<double>(k) * o.bin_seconds;
+    b.length = std::min(o.bin_seconds, t_end - b.t0);
+    b.x0 = x0;
+    b.sigma = sigma;
+    b.components = m;
+    for (int e = 0; e < 7; ++e) {
+      b.N[e].setZero(p, p);
+      b.A[e].setZero(p, p);
+      b.B[e].setZero(p, p);
+      b.U[e].setZero(p, p);
+    }
+    for (int e = 0; e < 4; ++e) {
+      b.n[e].setZero(p);
+      b.u[e].setZero(p);
+    }
+    b.magnitude_min = std::numeric_limits<double>::infinity();
+    b.magnitude_max = 0.0;
+  }
+  const double h = o.huber_k * sigma;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J(m, p);
+  Eigen::VectorXd rr(m), jr(p);
+  Eigen::MatrixXd F(p, p);
+  for (std::size_t i = 0; i < n; ++i) {
+    const double t = model.time(i);
+    if (!(t >= t_begin && t < t_end)) continue;
+    const auto k = std::min(bins.size() - 1, static_cast<std::size_t>((t - t_begin) / o.bin_seconds));
+    LinearizedBin& b = bins[k];
+    ++b.items;
+    if (state[i] == 1) {
+      ++b.rejected_invalid;
+      continue;
+    }
+    if (state[i] == 2) {
+      ++b.rejected_outliers;
+      continue;
+    }
+    ++b.used;
+    model.evaluate(i, x0.data(), rr.data(), J.data());
+    const double s = std::clamp((t - b.t0) / b.length, 0.0, 1.0);
+    double sp[7];
+    sp[0] = 1.0;
+    for (int e = 1; e < 7; ++e) sp[e] = sp[e - 1] * s;
+    for (int c = 0; c < m; ++c) {
+      const auto jrow = J.row(c).transpose();
+      const double y = rr[c] - jrow.dot(x0);
+      const bool inside = std::abs(rr[c]) <= h;
+      const double w = inside ? 1.0 : h / std::abs(rr[c]);
+      const double psi2 = inside ? rr[c] * rr[c] : h * h;
+      b.downweighted += !inside;
+      F.noalias() = jrow * jrow.transpose();
+      for (int e = 0; e < 7; ++e) {
+        b.U[e].noalias() += sp[e] * F;
+        b.N[e].noalias() += (w * sp[e]) * F;
+        if (inside) b.A[e].noalias() += sp[e] * F;
+        b.B[e].noalias() += (psi2 * sp[e]) * F;
+      }
+      jr = jrow * y;
+      for (int e = 0; e < 4; ++e) {
+        b.u[e].noalias() += sp[e] * jr;
+        b.n[e].noalias() += (w * sp[e]) * jr;
+      }
+      b.yy += y * y;
+      b.wyy += w * y * y;
+    }
+  }
+  return bins;
+}
+
+SplineFit fit_linearized(const std::vector<const LinearizedBin*>& bins, const UniformCubic& grid,
+                         const LinearizedFitOptions& o) {
+  const auto started = std::chrono::steady_clock::now();
+  SplineFit res;
+  res.grid = grid;
+  const int ncoef = grid.coefficients(), nint = grid.intervals();
+  auto unusable = [&](std::string why) {
+    res.usable = false;
+    res.reason = std::move(why);
+    res.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+    return res;
+  };
+  if (bins.empty()) return unusable("no data");
+  const auto p = static_cast<int>(bins.front()->x0.size());
+  const int q = p * ncoef;
+  res.coefficients = bins.front()->x0.transpose().replicate(ncoef, 1);
+  Eigen::MatrixXd N = Eigen::MatrixXd::Zero(q, q), Ap = N, B = N, U = N;
+  Eigen::VectorXd v = Eigen::VectorXd::Zero(q), vu = v;
+  double yy = 0.0, s2 = 0.0;
+  std::vector<std::size_t> per_interval(static_cast<std::size_t>(nint), 0);
+  std::size_t used = 0;
+  for (const LinearizedBin* b : bins) {
+    if (b->x0.size() != p) throw std::invalid_argument("fit_linearized: bins of different parameter counts");
+    res.n_items += b->items;
+    if (b->used == 0) {
+      res.n_rejected_invalid += b->rejected_invalid;
+      res.n_rejected_outliers += b->rejected_outliers;
+      continue;
+    }
+    if (!(b->t0 >= grid.t0() - 1e-6 && b->t0 + b->length <= grid.t_end() + 1e-6)) {
+      res.n_rejected_invalid += b->items;
+      continue;
+    }
+    int iv = 0;
+    double off = 0.0, kappa = 0.0;
+    if (!place(*b, grid, iv, off, kappa))
+      return unusable("a bin from " + dataset::utc_date(b->t0) + " crosses a knot: the grid's knots must lie on bin boundaries");
+    res.n_rejected_invalid += b->rejected_invalid;
+    res.n_rejected_outliers += b->rejected_outliers;
+    res.n_downweighted += b->downweighted;
+    per_interval[static_cast<std::size_t>(iv)] += b->used;
+    used += b->used;
+    s2 += static_cast<double>(b->used) * b->sigma * b->sigma;
+    const Eigen::Index at = static_cast<Eigen::Index>(iv) * p;
+    N.block(at, at, 4 * p, 4 * p) += block_of(shifted(b->N, off, kappa));
+    Ap.block(at, at, 4 * p, 4 * p) += block_of(shifted(b->A, off, kappa));
+    B.block(at, at, 4 * p, 4 * p) += block_of(shifted(b->B, off, kappa));
+    U.block(at, at, 4 * p, 4 * p) += block_of(shifted(b->U, off, kappa));
+    v.segment(at, 4 * p) += vector_of(shifted(b->n, off, kappa));
+    vu.segment(at, 4 * p) += vector_of(shifted(b->u, off, kappa));
+    yy += b->yy;
+  }
+  for (int i = 0; i < nint; ++i) {
+    const std::size_t c = per_interval[static_cast<std::size_t>(i)];
+    if (c < o.min_items_per_interval) {
+      return unusable("knot interval " + std::to_string(i) + " (from " + dataset::utc_date(grid.knot(i)) + ") holds " +
+                      std::to_string(c) + " items: too few to determine its coefficients (choose a larger knot spacing)");
+    }
+  }
+  res.n_used = used;
+  if (used < std::max(o.min_items, static_cast<std::size_t>(10 * q))) return unusable("too few items (" + std::to_string(used) + ")");
+
+  // min Σ w (y + aᵀc)²: N c = −v, on the Jacobi-scaled matrix (parameters of very different scales).
+  const Eigen::VectorXd d = N.diagonal().cwiseMax(0.0).cwiseSqrt().cwiseInverse().unaryExpr([](double x) {
+    return std::isfinite(x) ? x : 0.0;
+  });
+  const Eigen::MatrixXd Ns = d.asDiagonal() * N * d.asDiagonal();
+  {
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> es(Ns, Eigen::EigenvaluesOnly);
+    const double lmin = es.eigenvalues().minCoeff(), lmax = es.eigenvalues().maxCoeff();
+    res.condition = lmin > 0.0 ? lmax / lmin : std::numeric_limits<double>::infinity();
+  }
+  const Eigen::VectorXd c = d.asDiagonal() * Ns.ldlt().solve(-(d.asDiagonal() * v));
+  for (int k = 0; k < ncoef; ++k) res.coefficients.row(k) = c.segment(static_cast<Eigen::Index>(k) * p, p).transpose();
+
+  const double mres = [&] {
+    std::size_t comps = 0;
+    for (const LinearizedBin* b : bins) comps += b->used * static_cast<std::size_t>(b->components);
+    return static_cast<double>(comps);
+  }();
+  res.rms = std::sqrt(std::max(0.0, yy + 2.0 * c.dot(vu) + c.dot(U * c)) / std::max(mres, 1.0));
+  res.robust_sigma = std::sqrt(s2 / std::max(static_cast<double>(used), 1.0));
+  const Eigen::MatrixXd Ai = Ap.ldlt().solve(Eigen::MatrixXd::Identity(q, q));
+  res.covariance = (mres / (mres - q)) * Ai * B * Ai;
+  res.outer_iterations = 1;
+  res.solver_iterations = 1;
+  res.converged = true;
+  res.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  if (!res.coefficients.allFinite() || !res.covariance.allFinite()) return unusable("non-finite solution");
+  if (res.condition > o.max_condition) {
+    return unusable("ill-conditioned (condition " + std::to_string(res.condition) +
+                    "): the data do not determine every coefficient (a period much shorter than the knot spacing, "
+                    "or poor coverage of field directions)");
+  }
+  res.usable = true;
+  return res;
+}
+
+double sum_squares_at(const LinearizedBin& b, const SplineFit& fit) {
+  if (b.used == 0) return 0.0;
+  int iv = 0;
+  double off = 0.0, kappa = 0.0;
+  if (!place(b, fit.grid, iv, off, kappa) || fit.coefficients.rows() < iv + 4) return std::nan("");
+  const Eigen::VectorXd c = local(fit, iv);
+  const Eigen::MatrixXd Ub = block_of(shifted(b.U, off, kappa));
+  const Eigen::VectorXd ub = vector_of(shifted(b.u, off, kappa));
+  return std::max(0.0, b.yy + 2.0 * c.dot(ub) + c.dot(Ub * c));
+}
+
+Eigen::VectorXd max_departure(const LinearizedBin& b, const SplineFit& fit) {
+  Eigen::VectorXd out = Eigen::VectorXd::Zero(b.x0.size());
+  for (double f : {0.0, 0.5, 1.0}) out = out.cwiseMax((fit.at(b.t0 + f * b.length) - b.x0).cwiseAbs());
+  return out;
+}
+
+}  // namespace fgmcal::spline
