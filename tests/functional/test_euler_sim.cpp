@@ -246,8 +246,10 @@ TEST(EulerOnSimulation, LocalTimePrecessionShowsInTheSeries) {
 // along-track correlation of the residuals is the one held to it; it is never below the
 // formal one. Seeds 201–210, each with its own orbit plane.
 TEST(EulerOnSimulation, SigmaIsHonestOverTenSeeds) {
-  std::array<double, 3> z2{}, z2_spline{};
+  std::array<double, 3> z2{}, z2_spline{}, z2_bins{};
   int n = 0, n_spline = 0;
+  double worst_bins = 0.0, worst_bound = 0.0, ss_bins = 0.0;
+  int n_bins = 0;
   for (std::uint64_t seed = 201; seed <= 210; ++seed) {
     json sc;
     sc["swarm"] = {{"enabled", false}};
@@ -282,13 +284,32 @@ TEST(EulerOnSimulation, SigmaIsHonestOverTenSeeds) {
       // At the samples' mean time and at the middle of the pass (the truth is constant).
       double mean_t = 0.0;
       for (std::size_t i = 0; i < cols.size(); ++i) mean_t += cols.t(i) / static_cast<double>(cols.size());
+      // The same curve from the samples linearized at the segment's fit, as the Euler service
+      // fits its windows (bins of 6 h, the segment's τ).
+      euler::EulerResult at;
+      at.usable = true;
+      for (int k = 0; k < 3; ++k) at.euler_deg[k] = s["euler_deg"][k].get<double>();
+      const char* ext[6] = {"q10", "q11", "s11", "q10_dst", "q11_dst", "s11_dst"};
+      for (int k = 0; k < 6; ++k) at.external_nT[k] = s["external_nT"][ext[k]].get<double>();
+      const auto bins = spline::linearize_samples(cols, at, t0, t1, o.euler);
+      std::vector<const spline::LinearizedBin*> bp;
+      for (const auto& b : bins) bp.push_back(&b);
+      const spline::EulerSplineResult sb = spline::estimate_euler_spline(
+          bp, true, o.euler.q1_induction, s["correlation_time_samples"].get<double>(), t0, t1, so);
+      ASSERT_TRUE(sb.fit.usable) << sb.fit.reason;
+      worst_bound = std::max(worst_bound, sb.linearization_bound_nT);
       for (double tm : {mean_t, 0.5 * (t0 + t1)}) {
-        const euler::EulerResult r = sp.at(tm);
+        const euler::EulerResult r = sp.at(tm), rb = sb.at(tm);
         for (int k = 0; k < 3; ++k) {
-          const double err = (r.euler_deg[k] - t[k]) * 3600.0;
-          std::printf("  spline at %+.0f s: angle %d error %+.3f″, σ %.3f″ (τ %.2f)\n", tm - 0.5 * (t0 + t1), k, err,
-                      r.sigma_correlated_arcsec[k], r.correlation_time);
+          const double err = (r.euler_deg[k] - t[k]) * 3600.0, err_b = (rb.euler_deg[k] - t[k]) * 3600.0;
+          std::printf("  spline at %+.0f s: angle %d error %+.3f″, σ %.3f″ (τ %.2f); from bins %+.3f″, σ %.3f″\n",
+                      tm - 0.5 * (t0 + t1), k, err, r.sigma_correlated_arcsec[k], r.correlation_time, err_b,
+                      rb.sigma_correlated_arcsec[k]);
           z2_spline[k] += (err / r.sigma_correlated_arcsec[k]) * (err / r.sigma_correlated_arcsec[k]);
+          z2_bins[k] += (err_b / rb.sigma_correlated_arcsec[k]) * (err_b / rb.sigma_correlated_arcsec[k]);
+          worst_bins = std::max(worst_bins, std::abs(err_b - err) / r.sigma_arcsec[k]);
+          ss_bins += std::pow((err_b - err) / r.sigma_arcsec[k], 2);
+          ++n_bins;
         }
         ++n_spline;
       }
@@ -313,5 +334,20 @@ TEST(EulerOnSimulation, SigmaIsHonestOverTenSeeds) {
     std::printf("angle %d: spline, rms of error/σ over %d values %.2f\n", k, n_spline, rs);
     EXPECT_GT(rs, 0.5) << "angle " << k << ": spline σ too large";
     EXPECT_LT(rs, 2.0) << "angle " << k << ": spline σ too small";
+    const double rb = std::sqrt(z2_bins[k] / n_spline);
+    std::printf("angle %d: spline from bins, rms of error/σ over %d values %.2f\n", k, n_spline, rb);
+    EXPECT_GT(rb, 0.5) << "angle " << k << ": σ of the spline from bins too large";
+    EXPECT_LT(rb, 2.0) << "angle " << k << ": σ of the spline from bins too small";
   }
+  // The curve from bins against the fit of the samples: what the bins leave out is the
+  // re-weighting at the curve (the weights and scale are the segment's fit's, and here the
+  // curve is a cubic over the pass against the segment's constant). Measured on these seeds:
+  // 0.16 rms, 0.34 at most, in formal σ (the correlated σ users get is larger). Allowed: 0.2
+  // and 0.5; the σ of the curve from bins passes the same 0.5–2 test as the others.
+  const double rms_bins = std::sqrt(ss_bins / std::max(n_bins, 1));
+  std::printf("spline from bins against the fit of the samples: rms difference %.3f, largest %.3f formal σ; bound %.2g nT\n",
+              rms_bins, worst_bins, worst_bound);
+  EXPECT_LT(rms_bins, 0.2);
+  EXPECT_LT(worst_bins, 0.5);
+  EXPECT_LT(worst_bound, 1e-3);
 }

@@ -273,4 +273,8 @@ std::string Config::euler_samples_file(const std::string& start_utc) const {
   return paths.archive + "/euler-samples/" + key + ".bin";
 }
 
+std::string Config::euler_bins_file(const std::string& start_utc) const {
+  return euler_samples_file(start_utc) + "s";  // beside the samples: <start>.bins
+}
+
 }  // namespace fgmcal::config

@@ -47,6 +47,25 @@ long samples_tag(const std::string& path) {
     return -1;
   }
 }
+
+// The same for a segment's bins file.
+long bins_tag(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return -1;
+  try {
+    return spline::read_bins_tag(path);
+  } catch (const std::exception& e) {
+    spdlog::warn("event=euler_bins_unreadable file=\"{}\" reason=\"{}\"", path, e.what());
+    return -1;
+  }
+}
+
+// Bins of a segment: 6 h, or the segment divided into equal bins of at most 6 h, so that
+// every segment start (and so every knot of a window's grid) lies on a bin boundary.
+double bin_seconds(double segment_days) {
+  const double len = segment_days * 86400.0;
+  return len / std::ceil(len / spline::kEulerBinSeconds - 1e-9);
+}
 }  // namespace
 
 void Euler::work(const bus::Message*) {
@@ -83,23 +102,23 @@ void Euler::work(const bus::Message*) {
     const std::string start = time::TaiTime::from_mjd2000_utc(a).iso_utc(0);
     const auto it = done.find(start);
     // With the spline, also when the segment's samples are not kept (a restart after a change of model).
-    if (it != done.end() && it->second >= newest && (!spline || samples_tag(cfg_.euler_samples_file(start)) == it->second))
+    if (it != done.end() && it->second >= newest &&
+        (!spline || (samples_tag(cfg_.euler_samples_file(start)) == it->second &&
+                     bins_tag(cfg_.euler_bins_file(start)) == it->second)))
       continue;
     computed_any |= attempt("euler_segment", start, [&] { run_segment(a, b, dates, start, newest); });
   }
   if (computed_any) store_periodograms();
-  if (spline && !stop_requested()) {
-    give_back_heap();  // the day's pages, before the windows' (a curve fit takes seconds: refaulting them costs nothing)
-    refit_curve();
-  }
+  if (spline && !stop_requested()) refit_curve();
 }
 
 // As the scalar curves: every usable segment ends a window, and each window's curve is fitted in
 // time order (again when one of its segments is recomputed), so that the curves depend on the
-// data only. The window ends with a usable segment: segments after it hold too few selected
+// data only. A window is fitted from its segments' bins (their selected samples linearized at
+// the segments' fits, written when the segment was computed). The window ends with a usable segment: segments after it hold too few selected
 // samples (disturbed days) and would leave the curve's last knot interval without data.
 void Euler::refit_curve() {
-  const auto segs = store_.euler_segment_index();  // no record is parsed: a window reads its segments' sample files
+  const auto segs = store_.euler_segment_index();  // no record is parsed: a window reads its segments' bins files
   std::map<std::pair<std::string, std::string>, long> fitted;  // window → newest source revision fitted
   for (const auto& c : store_.curves(store::Curve::euler)) {
     long& r = fitted[{c.window_from, c.window_to}];
@@ -129,26 +148,34 @@ void Euler::fit_curve_window(const std::vector<store::SegmentIndex>& segs, const
   const std::string to = window.back()->end_utc.substr(0, 10);
   if (auto it = fitted.find({from, to}); it != fitted.end() && it->second >= source) return;  // fresh
   attempt("euler_curve", from + "/" + to, [&] {
-    spline::EulerColumns all(o_.euler.external_dst, o_.euler.q1_induction);
+    std::vector<spline::LinearizedBin> held;  // the window's bins, in segment order
     std::vector<std::array<double, 2>> bounds;
+    double tau_sum = 0.0, tau_weight = 0.0;
     for (const store::SegmentIndex* g : window) {
       long tag = -1;
-      const spline::EulerColumns c = spline::EulerColumns::read(cfg_.euler_samples_file(g->start_utc), tag);
+      double tau = 1.0;
+      std::vector<spline::LinearizedBin> b = spline::read_bins(cfg_.euler_bins_file(g->start_utc), tag, tau);
       if (tag != g->source_revision)
-        throw std::runtime_error("the samples of segment " + g->start_utc + " are of input revision " + std::to_string(tag) +
+        throw std::runtime_error("the bins of segment " + g->start_utc + " are of input revision " + std::to_string(tag) +
                                  ", the segment of " + std::to_string(g->source_revision));
-      all.append(c);
+      for (auto& x : b) {
+        tau_sum += tau * static_cast<double>(x.used);
+        tau_weight += static_cast<double>(x.used);
+        held.push_back(std::move(x));
+      }
       bounds.push_back({time::TaiTime::parse_iso_utc(g->start_utc).mjd2000_utc(),
                         time::TaiTime::parse_iso_utc(g->end_utc).mjd2000_utc()});
       if (stop_requested()) throw std::runtime_error("stopped");
     }
+    std::vector<const spline::LinearizedBin*> bins;
+    for (const auto& b : held) bins.push_back(&b);
     spline::EulerSplineOptions so;
     so.euler = o_.euler;
     so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
-    so.threads = cfg_.calibration.threads;  // the same curve whatever the number
     const double t0 = time::TaiTime::from_mjd2000_utc(bounds.front()[0]).seconds_since_1958();
     const double t1 = time::TaiTime::from_mjd2000_utc(bounds.back()[1]).seconds_since_1958();
-    const spline::EulerSplineResult curve = spline::estimate_euler_spline(all, t0, t1, so);
+    const spline::EulerSplineResult curve = spline::estimate_euler_spline(
+        bins, o_.euler.external_dst, o_.euler.q1_induction, tau_weight > 0.0 ? tau_sum / tau_weight : 1.0, t0, t1, so);
     nlohmann::json j = spline::euler_spline_json(curve, bounds, cfg_.calibration.knot_spacing_days);
     std::vector<std::pair<std::string, nlohmann::json>> records;
     if (curve.fit.usable)
@@ -162,9 +189,12 @@ void Euler::fit_curve_window(const std::vector<store::SegmentIndex>& segs, const
     if (curve.fit.usable) {
       const auto mid = curve.at(0.5 * (t0 + t1));
       spdlog::info("event=euler_curve window={}/{} revision={} usable=true samples={} rms_nT={:.4f} alpha_mid={:.7f} "
-                   "beta_mid={:.7f} gamma_mid={:.7f} seconds={:.1f}",
+                   "beta_mid={:.7f} gamma_mid={:.7f} linearization_bound_nT={:.2g} seconds={:.3f}",
                    from, to, rev, curve.fit.n_used, curve.fit.rms, mid.euler_deg[0], mid.euler_deg[1], mid.euler_deg[2],
-                   curve.fit.solve_seconds);
+                   curve.linearization_bound_nT, curve.fit.solve_seconds);
+      if (curve.linearization_bound_nT > 1e-3)
+        spdlog::warn("event=euler_curve_linearization window={}/{} bound_nT={:.3g} (above 0.001 nT)", from, to,
+                     curve.linearization_bound_nT);
     } else {
       spdlog::info("event=euler_curve window={}/{} revision={} usable=false reason=\"{}\"", from, to, rev, curve.fit.reason);
     }
@@ -219,6 +249,12 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
     const std::string f = cfg_.euler_samples_file(start);
     std::filesystem::create_directories(std::filesystem::path(f).parent_path());
     kept->write(f, source_revision);  // before the record: a record never names samples not yet written
+    // What the curve's windows use: the samples linearized at this segment's fit.
+    const double ta = time::TaiTime::from_mjd2000_utc(a).seconds_since_1958();
+    const double tb = time::TaiTime::from_mjd2000_utc(b).seconds_since_1958();
+    const double tau = seg.fit.usable && std::isfinite(seg.fit.correlation_time) ? seg.fit.correlation_time : 1.0;
+    spline::write_bins(cfg_.euler_bins_file(start), source_revision, tau,
+                       spline::linearize_samples(*kept, seg.fit, ta, tb, o_.euler, bin_seconds(o_.segment_days)));
   }
   for (const auto& p : seg.geometry.cache_problems) log_.warn("geometry_cache_unwritten", "{}", p);
   if (seg.geometry.cache_written > 0 && cfg_.euler.geometry_cache_days > 0) {

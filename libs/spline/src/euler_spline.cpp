@@ -273,6 +273,20 @@ euler::EulerResult EulerSplineResult::at(double t) const {
   return r;
 }
 
+namespace {
+// The closed-form rotation of the samples (Wahba), no external field: the fit's start.
+Eigen::VectorXd wahba_start(const EulerColumns& s, int p) {
+  Eigen::VectorXd x = Eigen::VectorXd::Zero(p);
+  if (s.size() == 0) return x;
+  euler::Mat3 profile = euler::Mat3::Zero();  // Σ b·aᵀ over up to 200 000 samples, in time order
+  const std::size_t step = std::max<std::size_t>(1, s.size() / 200000);
+  for (std::size_t i = 0; i < s.size(); i += step) profile += s.b(i) * s.a(i).transpose();
+  const auto e0 = rotation::euler323_from_dcm(euler::wahba(profile));
+  for (int k = 0; k < 3; ++k) x[k] = e0[k];
+  return x;
+}
+}  // namespace
+
 EulerSplineResult estimate_euler_spline(const EulerColumns& s, double t_begin, double t_end,
                                         const EulerSplineOptions& o) {
   EulerSplineResult res;
@@ -285,14 +299,7 @@ EulerSplineResult estimate_euler_spline(const EulerColumns& s, double t_begin, d
   fo.min_items_per_interval = o.min_samples_per_interval;
   fo.min_items = o.euler.min_samples;
   // Start: the closed-form rotation of the whole period (Wahba), no external field.
-  fo.initial = Eigen::VectorXd::Zero(model.parameters());
-  if (s.size() > 0) {
-    euler::Mat3 profile = euler::Mat3::Zero();  // Σ b·aᵀ over up to 200 000 samples, in time order
-    const std::size_t step = std::max<std::size_t>(1, s.size() / 200000);
-    for (std::size_t i = 0; i < s.size(); i += step) profile += s.b(i) * s.a(i).transpose();
-    const auto e0 = rotation::euler323_from_dcm(euler::wahba(profile));
-    for (int k = 0; k < 3; ++k) fo.initial[k] = e0[k];
-  }
+  fo.initial = wahba_start(s, model.parameters());
   res.fit = fit_spline(model, UniformCubic::over(t_begin, t_end, o.knot_spacing_days * 86400.0), fo);
   if (!res.fit.usable) return res;
   // τ of the residuals along the track, per chunk of consecutive samples and axis, weighted by length.
@@ -323,6 +330,63 @@ EulerSplineResult estimate_euler_spline(const EulerColumns& s, double t_begin, d
   return res;
 }
 
+
+std::vector<LinearizedBin> linearize_samples(const EulerColumns& s, const euler::EulerResult& at, double t_begin,
+                                             double t_end, const euler::EulerOptions& o, double bin_seconds) {
+  const EulerSplineModel model(s);
+  const int p = model.parameters();
+  Eigen::VectorXd x0(p);
+  bool have = at.usable;
+  for (int k = 0; k < 3; ++k) x0[k] = at.euler_deg[k] * frames::kDegToRad;
+  if (s.external())
+    for (int k = 0; k < 6; ++k) x0[3 + k] = at.external_nT[k];
+  if (!have || !x0.allFinite()) x0 = wahba_start(s, p);
+  LinearizeOptions lo;
+  lo.huber_k = o.huber_k;
+  lo.bin_seconds = bin_seconds;
+  std::vector<LinearizedBin> bins = linearize(model, x0, t_begin, t_end, lo);
+  for (std::size_t i = 0; i < s.size(); ++i) {
+    const double t = s.t(i);
+    if (!(t >= t_begin && t < t_end)) continue;
+    const auto k = std::min(bins.size() - 1, static_cast<std::size_t>((t - t_begin) / bin_seconds));
+    const double m = s.b(i).norm();
+    if (!std::isfinite(m)) continue;
+    bins[k].magnitude_min = std::min(bins[k].magnitude_min, m);
+    bins[k].magnitude_max = std::max(bins[k].magnitude_max, m);
+  }
+  return bins;
+}
+
+double euler_linearization_bound_nT(const LinearizedBin& b, const SplineFit& fit) {
+  if (b.used == 0) return 0.0;
+  const Eigen::VectorXd d = max_departure(b, fit);
+  const double de = d.head<3>().norm(), dp = d.size() > 3 ? d.tail(d.size() - 3).norm() : 0.0;
+  return b.magnitude_max * de * de + 2.0 * de * 2.0 * dp;
+}
+
+EulerSplineResult estimate_euler_spline(const std::vector<const LinearizedBin*>& bins, bool external, double q1,
+                                        double tau, double t_begin, double t_end, const EulerSplineOptions& o) {
+  EulerSplineResult res;
+  res.external = external;
+  res.q1_induction = q1;
+  res.from_bins = true;
+  res.correlation_time = std::max(1.0, tau);
+  if (bins.empty()) {
+    res.fit.reason = "no data";
+    return res;
+  }
+  LinearizedFitOptions fo;
+  fo.min_items_per_interval = o.min_samples_per_interval;
+  fo.min_items = o.euler.min_samples;
+  res.fit = fit_linearized(bins, UniformCubic::over_bins(t_begin, t_end, o.knot_spacing_days * 86400.0, bins.front()->length), fo);
+  if (res.fit.usable) {
+    double bound = 0.0;
+    for (const LinearizedBin* b : bins) bound = std::max(bound, euler_linearization_bound_nT(*b, res.fit));
+    res.linearization_bound_nT = bound;
+  }
+  return res;
+}
+
 EulerSplineResult read_euler_spline_json(const nlohmann::json& j) {
   EulerSplineResult s;
   try {
@@ -345,6 +409,10 @@ nlohmann::json euler_spline_json(const EulerSplineResult& s, const std::vector<s
   j["external"] = s.external ? "dst" : "none";
   j["q1_induction"] = s.q1_induction;
   j["sigma_note"] = "sigma_arcsec: formal (independent residuals); sigma_correlated_arcsec: times sqrt(tau)";
+  if (s.from_bins) {
+    j["solver"] = "linear least squares of the segments' samples linearized at their fits, Huber weights of those fits";
+    j["linearization_bound_nT"] = s.linearization_bound_nT;
+  }
   nlohmann::json segs = nlohmann::json::array();
   for (const auto& [a, b] : segments) {
     const double t = 0.5 * (time::TaiTime::from_mjd2000_utc(a).seconds_since_1958() +

@@ -9,6 +9,13 @@
 #include <stdexcept>
 #include <string>
 
+#include <sys/stat.h>
+
+#include <cerrno>
+#include <cstring>
+
+#include "fgmcal/core/files.hpp"
+#include "fgmcal/core/paged.hpp"
 #include "fgmcal/dataset/dataset.hpp"
 #include "fgmcal/robust/huber.hpp"
 
@@ -299,6 +306,122 @@ Eigen::VectorXd max_departure(const LinearizedBin& b, const SplineFit& fit) {
   Eigen::VectorXd out = Eigen::VectorXd::Zero(b.x0.size());
   for (double f : {0.0, 0.5, 1.0}) out = out.cwiseMax((fit.at(b.t0 + f * b.length) - b.x0).cwiseAbs());
   return out;
+}
+
+}  // namespace fgmcal::spline
+
+namespace fgmcal::spline {
+namespace {
+
+constexpr char kBinsMagic[8] = {'F', 'G', 'M', 'B', 'I', 'N', 'S', '1'};
+constexpr std::uint32_t kBinsFormat = 1;
+
+struct BinsHeader {
+  char magic[8];
+  std::uint32_t format, parameters, components, count;
+  std::int64_t tag;
+  double tau;
+};
+
+// Doubles of one bin in the file: 7 scalars, 5 counts, x0, 28 matrices, 8 vectors.
+std::size_t bin_doubles(std::size_t p) { return 12 + p + 28 * p * p + 8 * p; }
+
+BinsHeader bins_header(const paged::File& f, const std::string& path) {
+  BinsHeader h{};
+  struct stat st{};
+  if (::fstat(f.fd(), &st) != 0) throw std::runtime_error(path + ": cannot be read: " + std::strerror(errno));
+  const auto octets = static_cast<std::uint64_t>(st.st_size);
+  if (octets < sizeof h) throw std::runtime_error(path + ": not a file of linearized bins");
+  f.read_at(&h, sizeof h, 0);
+  if (std::memcmp(h.magic, kBinsMagic, sizeof h.magic) != 0) throw std::runtime_error(path + ": not a file of linearized bins");
+  if (h.format != kBinsFormat)
+    throw std::runtime_error(path + ": format " + std::to_string(h.format) + ", this program reads format " +
+                             std::to_string(kBinsFormat));
+  if (h.parameters == 0 || h.parameters > 64 || h.components == 0 || h.components > 16)
+    throw std::runtime_error(path + ": " + std::to_string(h.parameters) + " parameters and " + std::to_string(h.components) +
+                             " components: not a file of this program");
+  const std::uint64_t want = sizeof h + std::uint64_t{h.count} * bin_doubles(h.parameters) * sizeof(double);
+  if (octets != want)
+    throw std::runtime_error(path + ": " + std::to_string(octets) + " octets, the header's " + std::to_string(h.count) +
+                             " bins need " + std::to_string(want));
+  return h;
+}
+
+}  // namespace
+
+void write_bins(const std::string& path, long tag, double tau, const std::vector<LinearizedBin>& bins) {
+  const std::size_t p = bins.empty() ? 1 : static_cast<std::size_t>(bins.front().x0.size());
+  BinsHeader h{};
+  std::memcpy(h.magic, kBinsMagic, sizeof h.magic);
+  h.format = kBinsFormat;
+  h.parameters = static_cast<std::uint32_t>(p);
+  h.components = static_cast<std::uint32_t>(bins.empty() ? 1 : bins.front().components);
+  h.count = static_cast<std::uint32_t>(bins.size());
+  h.tag = tag;
+  h.tau = tau;
+  files::AtomicFile f(path);
+  f.write(&h, sizeof h);
+  std::vector<double> v;
+  for (const LinearizedBin& b : bins) {
+    if (static_cast<std::size_t>(b.x0.size()) != p || b.components != static_cast<int>(h.components))
+      throw std::invalid_argument(path + ": bins of different parameter or component counts");
+    v.clear();
+    for (double x : {b.t0, b.length, b.sigma, b.wyy, b.yy, b.magnitude_min, b.magnitude_max}) v.push_back(x);
+    for (std::size_t c : {b.items, b.used, b.rejected_invalid, b.rejected_outliers, b.downweighted})
+      v.push_back(static_cast<double>(c));  // counts below 2^53: exact
+    v.insert(v.end(), b.x0.data(), b.x0.data() + p);
+    for (const auto* set : {&b.N, &b.A, &b.B, &b.U})
+      for (const Eigen::MatrixXd& m : *set) v.insert(v.end(), m.data(), m.data() + p * p);
+    for (const auto* set : {&b.n, &b.u})
+      for (const Eigen::VectorXd& m : *set) v.insert(v.end(), m.data(), m.data() + p);
+    f.write(v.data(), v.size() * sizeof(double));
+  }
+  f.commit();
+}
+
+long read_bins_tag(const std::string& path) { return static_cast<long>(bins_header(paged::File::open(path), path).tag); }
+
+std::vector<LinearizedBin> read_bins(const std::string& path, long& tag, double& tau) {
+  const paged::File f = paged::File::open(path);
+  const BinsHeader h = bins_header(f, path);
+  const std::size_t p = h.parameters, per = bin_doubles(p);
+  std::vector<double> v(per * h.count);
+  if (!v.empty()) f.read_at(v.data(), v.size() * sizeof(double), sizeof h);
+  std::vector<LinearizedBin> bins(h.count);
+  for (std::size_t k = 0; k < bins.size(); ++k) {
+    const double* d = v.data() + k * per;
+    LinearizedBin& b = bins[k];
+    b.t0 = d[0];
+    b.length = d[1];
+    b.sigma = d[2];
+    b.wyy = d[3];
+    b.yy = d[4];
+    b.magnitude_min = d[5];
+    b.magnitude_max = d[6];
+    b.items = static_cast<std::size_t>(d[7]);
+    b.used = static_cast<std::size_t>(d[8]);
+    b.rejected_invalid = static_cast<std::size_t>(d[9]);
+    b.rejected_outliers = static_cast<std::size_t>(d[10]);
+    b.downweighted = static_cast<std::size_t>(d[11]);
+    b.components = static_cast<int>(h.components);
+    d += 12;
+    b.x0 = Eigen::Map<const Eigen::VectorXd>(d, static_cast<Eigen::Index>(p));
+    d += p;
+    for (auto* set : {&b.N, &b.A, &b.B, &b.U})
+      for (Eigen::MatrixXd& m : *set) {
+        m = Eigen::Map<const Eigen::MatrixXd>(d, static_cast<Eigen::Index>(p), static_cast<Eigen::Index>(p));
+        d += p * p;
+      }
+    for (auto* set : {&b.n, &b.u})
+      for (Eigen::VectorXd& m : *set) {
+        m = Eigen::Map<const Eigen::VectorXd>(d, static_cast<Eigen::Index>(p));
+        d += p;
+      }
+    if (!(b.length > 0.0)) throw std::runtime_error(path + ": bin " + std::to_string(k) + " has no length");
+  }
+  tag = static_cast<long>(h.tag);
+  tau = h.tau;
+  return bins;
 }
 
 }  // namespace fgmcal::spline

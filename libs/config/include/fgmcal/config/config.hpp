@@ -135,6 +135,9 @@ struct Config {
   /// The selected samples of the Euler segment starting at `start_utc`, kept beside the
   /// archive for the spline refits (calibration.model = spline).
   [[nodiscard]] std::string euler_samples_file(const std::string& start_utc) const;
+  /// The segment's samples linearized at its fit, in bins (spline::write_bins): what the
+  /// Euler curve's windows are fitted from.
+  [[nodiscard]] std::string euler_bins_file(const std::string& start_utc) const;
   /// A short hash of the configuration (stored with every result).
   [[nodiscard]] std::string hash() const;
 };

@@ -14,6 +14,7 @@
 #pragma once
 
 #include <array>
+#include <limits>
 #include <memory>
 #include <string>
 #include <nlohmann/json.hpp>
@@ -21,6 +22,7 @@
 
 #include "fgmcal/euler/euler.hpp"
 #include "fgmcal/spline/fit.hpp"
+#include "fgmcal/spline/linearized.hpp"
 
 namespace fgmcal::spline {
 
@@ -104,6 +106,9 @@ struct EulerSplineOptions {
 
 struct EulerSplineResult {
   SplineFit fit;           ///< parameters α, β, γ [rad], then q10 … s̃11 [nT] with the external terms
+  bool from_bins = false;  ///< fitted from linearized bins (the segments' samples at their fits)
+  /// With from_bins: the bound on the second-order term left out (euler_linearization_bound_nT).
+  double linearization_bound_nT = std::numeric_limits<double>::quiet_NaN();
   bool external = false;
   double q1_induction = 0.27;
   double correlation_time = 1.0;  ///< τ of the residuals [samples]
@@ -114,6 +119,29 @@ struct EulerSplineResult {
 
 EulerSplineResult estimate_euler_spline(const EulerColumns& samples, double t_begin, double t_end,
                                         const EulerSplineOptions& o);
+
+/// The bins of a segment's samples for the curve: 6 h, as the scalar ones.
+inline constexpr double kEulerBinSeconds = 21600.0;
+
+/// The samples of [t_begin, t_end) linearized at a segment's result `at` (its angles and,
+/// with the external terms, its q10 … s̃11; where it has none, the closed-form rotation of
+/// the samples and no external field), with the Huber k of `o` and the MAD of the residuals
+/// at `at` as the scale, in bins of `bin_seconds`.
+std::vector<LinearizedBin> linearize_samples(const EulerColumns& samples, const euler::EulerResult& at, double t_begin,
+                                             double t_end, const euler::EulerOptions& o,
+                                             double bin_seconds = kEulerBinSeconds);
+
+/// Bound on the second-order term a bin's linearization leaves out, in nT: with δε the
+/// curve's largest departure in the angles (rad) and δp in the external terms over the bin,
+/// |B|max·|δε|² + 2·|δε|·|G|·|δp|, |G| ≤ 2 (the degree-1 design at LEO: (r/a)(1 + 0.27) and
+/// the uniform part), from |R(ε+δ) − R(ε) − R'δ| ≤ |δ|²/2 · 2 per axis.
+double euler_linearization_bound_nT(const LinearizedBin& bin, const SplineFit& fit);
+
+/// The curve over [t_begin, t_end) from the segments' bins (fit_linearized on
+/// UniformCubic::over_bins), the correlated σ from τ (the segments' correlation times,
+/// weighted by their samples).
+EulerSplineResult estimate_euler_spline(const std::vector<const LinearizedBin*>& bins, bool external, double q1,
+                                        double tau, double t_begin, double t_end, const EulerSplineOptions& o);
 
 /// The `spline` object of estimate-euler's JSON: knots, coefficients (deg,
 /// nT), covariance blocks of coefficients at most three apart, the fit's

@@ -30,6 +30,7 @@
 #include <Eigen/Core>
 #include <array>
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "fgmcal/spline/bspline.hpp"
@@ -81,5 +82,14 @@ double sum_squares_at(const LinearizedBin& bin, const SplineFit& fit);
 /// The largest change of each parameter, |x(t) − x0|, over a bin (at its ends and middle:
 /// the curve is a cubic over a bin much shorter than the knot spacing).
 Eigen::VectorXd max_departure(const LinearizedBin& bin, const SplineFit& fit);
+
+/// Writes bins to `path` whole or not at all (a binary file: a header naming the format,
+/// the parameter and component counts, `tag` and `tau`, then each bin in native doubles).
+void write_bins(const std::string& path, long tag, double tau, const std::vector<LinearizedBin>& bins);
+/// The bins of a file of write_bins; throws naming the file and what is wrong (not such a
+/// file, another format, cut short). `tag` and `tau` receive what was written with them.
+std::vector<LinearizedBin> read_bins(const std::string& path, long& tag, double& tau);
+/// The tag of a file of write_bins, from its header alone; throws as read_bins does.
+long read_bins_tag(const std::string& path);
 
 }  // namespace fgmcal::spline
