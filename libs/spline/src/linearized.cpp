@@ -123,6 +123,35 @@ std::vector<LinearizedBin> linearize(const SplineModel& model, const Eigen::Vect
 
   const auto nbins = static_cast<std::size_t>(std::ceil((t_end - t_begin) / o.bin_seconds - 1e-9));
   std::vector<LinearizedBin> bins(std::max<std::size_t>(nbins, 1));
+  const double h = o.huber_k * sigma;
+  // Per bin, the lower triangles of four sums for e = 0 … 6 (items inside the threshold: Σ s^e F
+  // and Σ r0² s^e F; beyond it: Σ s^e F and Σ w s^e F, F = JJᵀ), from which N = in + out_w,
+  // A = in, B = in_r² + h²·out and U = in + out: two sums an item instead of four.
+  const auto tri = static_cast<std::size_t>(p * (p + 1) / 2);
+  enum { kIn = 0, kInR2 = 1, kOut = 2, kOutW = 3 };
+  std::vector<double> acc(4 * 7 * tri);
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J(m, p);
+  Eigen::VectorXd rr(m);
+  std::vector<double> F(tri);
+  auto finish = [&](LinearizedBin& b) {
+    auto full = [&](int set, int e) {
+      Eigen::MatrixXd M(p, p);
+      const double* a = acc.data() + (static_cast<std::size_t>(set) * 7 + static_cast<std::size_t>(e)) * tri;
+      std::size_t k = 0;
+      for (int i = 0; i < p; ++i)
+        for (int j = 0; j <= i; ++j, ++k) M(i, j) = M(j, i) = a[k];
+      return M;
+    };
+    for (int e = 0; e < 7; ++e) {
+      const Eigen::MatrixXd in = full(kIn, e), out = full(kOut, e);
+      b.A[e] = in;
+      b.U[e] = in + out;
+      b.N[e] = in + full(kOutW, e);
+      b.B[e] = full(kInR2, e) + (h * h) * out;
+    }
+    std::fill(acc.begin(), acc.end(), 0.0);
+  };
+  std::size_t k_open = 0;
   for (std::size_t k = 0; k < bins.size(); ++k) {
     LinearizedBin& b = bins[k];
     b.t0 = t_begin + static_cast<double>(k) * o.bin_seconds;
@@ -130,12 +159,6 @@ std::vector<LinearizedBin> linearize(const SplineModel& model, const Eigen::Vect
     b.x0 = x0;
     b.sigma = sigma;
     b.components = m;
-    for (int e = 0; e < 7; ++e) {
-      b.N[e].setZero(p, p);
-      b.A[e].setZero(p, p);
-      b.B[e].setZero(p, p);
-      b.U[e].setZero(p, p);
-    }
     for (int e = 0; e < 4; ++e) {
       b.n[e].setZero(p);
       b.u[e].setZero(p);
@@ -143,14 +166,12 @@ std::vector<LinearizedBin> linearize(const SplineModel& model, const Eigen::Vect
     b.magnitude_min = std::numeric_limits<double>::infinity();
     b.magnitude_max = 0.0;
   }
-  const double h = o.huber_k * sigma;
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> J(m, p);
-  Eigen::VectorXd rr(m), jr(p);
-  Eigen::MatrixXd F(p, p);
   for (std::size_t i = 0; i < n; ++i) {
     const double t = model.time(i);
     if (!(t >= t_begin && t < t_end)) continue;
     const auto k = std::min(bins.size() - 1, static_cast<std::size_t>((t - t_begin) / o.bin_seconds));
+    if (k < k_open) throw std::invalid_argument("linearize: items not in time order at item " + std::to_string(i));
+    while (k_open < k) finish(bins[k_open++]);  // items in time order: a bin is done when the next begins
     LinearizedBin& b = bins[k];
     ++b.items;
     if (state[i] == 1) {
@@ -168,28 +189,38 @@ std::vector<LinearizedBin> linearize(const SplineModel& model, const Eigen::Vect
     sp[0] = 1.0;
     for (int e = 1; e < 7; ++e) sp[e] = sp[e - 1] * s;
     for (int c = 0; c < m; ++c) {
-      const auto jrow = J.row(c).transpose();
-      const double y = rr[c] - jrow.dot(x0);
+      const double* jr = J.data() + static_cast<std::ptrdiff_t>(c) * p;
+      double jx = 0.0;
+      for (int j = 0; j < p; ++j) jx += jr[j] * x0[j];
+      const double y = rr[c] - jx;
       const bool inside = std::abs(rr[c]) <= h;
       const double w = inside ? 1.0 : h / std::abs(rr[c]);
-      const double psi2 = inside ? rr[c] * rr[c] : h * h;
       b.downweighted += !inside;
-      F.noalias() = jrow * jrow.transpose();
+      std::size_t q = 0;
+      for (int a = 0; a < p; ++a)
+        for (int j = 0; j <= a; ++j) F[q++] = jr[a] * jr[j];
+      const double second = inside ? rr[c] * rr[c] : w;  // the weight of the item's second sum
+      double* s0 = acc.data() + static_cast<std::size_t>(inside ? kIn : kOut) * 7 * tri;
+      double* s1 = acc.data() + static_cast<std::size_t>(inside ? kInR2 : kOutW) * 7 * tri;
       for (int e = 0; e < 7; ++e) {
-        b.U[e].noalias() += sp[e] * F;
-        b.N[e].noalias() += (w * sp[e]) * F;
-        if (inside) b.A[e].noalias() += sp[e] * F;
-        b.B[e].noalias() += (psi2 * sp[e]) * F;
+        const double c0 = sp[e], c1 = sp[e] * second;
+        double* a0 = s0 + static_cast<std::size_t>(e) * tri;
+        double* a1 = s1 + static_cast<std::size_t>(e) * tri;
+        for (std::size_t q2 = 0; q2 < tri; ++q2) {
+          a0[q2] += c0 * F[q2];
+          a1[q2] += c1 * F[q2];
+        }
       }
-      jr = jrow * y;
-      for (int e = 0; e < 4; ++e) {
-        b.u[e].noalias() += sp[e] * jr;
-        b.n[e].noalias() += (w * sp[e]) * jr;
-      }
+      for (int e = 0; e < 4; ++e)
+        for (int j = 0; j < p; ++j) {
+          b.u[e][j] += sp[e] * y * jr[j];
+          b.n[e][j] += w * sp[e] * y * jr[j];
+        }
       b.yy += y * y;
       b.wyy += w * y * y;
     }
   }
+  while (k_open < bins.size()) finish(bins[k_open++]);
   return bins;
 }
 
