@@ -126,9 +126,15 @@ void run_pipeline(const fs::path& dir, const std::string& model, std::map<std::s
     EXPECT_EQ(tj["n"].get<std::size_t>(), recs.size()) << t.out;
     for (const auto& g : db.euler_segments()) {
       long tag = -1;
-      const auto cols = spline::EulerColumns::read(c.euler_samples_file(g.start_utc), tag);
+      double tau = 0.0;
+      const auto bins = spline::read_bins(c.euler_bins_file(g.start_utc), tag, tau);
       EXPECT_EQ(tag, g.source_revision) << g.start_utc;
-      EXPECT_EQ(cols.size(), g.record.at("n_used").get<std::size_t>()) << g.start_utc;  // the selected samples
+      if (g.record.value("usable", false)) {
+        EXPECT_EQ(tau, g.record.at("correlation_time_samples").get<double>()) << g.start_utc;
+      }
+      std::size_t items = 0;
+      for (const auto& b : bins) items += b.items;
+      EXPECT_EQ(items, g.record.at("n_used").get<std::size_t>()) << g.start_utc;  // the selected samples
     }
   }
 }

@@ -95,7 +95,7 @@ Config Config::from_json(const json& j) {
   {
     Section s(sub(j, "calibration"), "calibration.");
     s("model", c.calibration.model)("knot_spacing_days", c.calibration.knot_spacing_days)(
-        "window_days", c.calibration.window_days)("threads", c.calibration.threads);
+        "window_days", c.calibration.window_days);
     s.done();
   }
   {
@@ -179,7 +179,6 @@ void Config::validate() const {
   if (calibration.model != "daily" && calibration.model != "spline") bad("calibration.model", "must be daily or spline");
   range("calibration.knot_spacing_days", calibration.knot_spacing_days, 1.0, 366.0);
   range("calibration.window_days", calibration.window_days, 1.0, 3660.0);
-  range("calibration.threads", calibration.threads, 0, 1024);
   if (products.format != "cdf" && products.format != "csv") bad("products.format", "must be cdf or csv");
   {
     const auto colon = web.listen.rfind(':');
@@ -223,7 +222,7 @@ json Config::to_json() const {
             {"geometry_cache_days", euler.geometry_cache_days}}},
           {"calibration",
            {{"model", calibration.model}, {"knot_spacing_days", calibration.knot_spacing_days},
-            {"window_days", calibration.window_days}, {"threads", calibration.threads}}},
+            {"window_days", calibration.window_days}}},
           {"products", {{"format", products.format}}},
           {"security",
            {{"key", security.key}, {"server_public_key", security.server_public_key},
@@ -266,15 +265,11 @@ std::string Config::geometry_file(const std::string& date) const {
   return paths.archive + "/geometry/MSS1A_GEO_" + date + ".bin";
 }
 
-std::string Config::euler_samples_file(const std::string& start_utc) const {
+std::string Config::euler_bins_file(const std::string& start_utc) const {
   std::string key;
   for (char ch : start_utc)
     if (ch != ':' && ch != '-') key += ch;
-  return paths.archive + "/euler-samples/" + key + ".bin";
-}
-
-std::string Config::euler_bins_file(const std::string& start_utc) const {
-  return euler_samples_file(start_utc) + "s";  // beside the samples: <start>.bins
+  return paths.archive + "/euler-bins/" + key + ".bins";
 }
 
 }  // namespace fgmcal::config

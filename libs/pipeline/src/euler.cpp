@@ -36,24 +36,12 @@ const char* geometry_of(const euler::GeometryStats& g) {
   return g.cache_read > 0 ? "read" : g.cache_written > 0 ? "written" : "memory";
 }
 
-// The input revision a segment's sample file was computed from (−1: none, or unreadable).
-long samples_tag(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) return -1;
-  try {
-    return spline::EulerColumns::read_tag(path);  // the header only: looked at for every segment on every pass
-  } catch (const std::exception& e) {
-    spdlog::warn("event=euler_samples_unreadable file=\"{}\" reason=\"{}\"", path, e.what());
-    return -1;
-  }
-}
-
-// The same for a segment's bins file.
+// The input revision a segment's bins file was computed from (−1: none, or unreadable).
 long bins_tag(const std::string& path) {
   std::error_code ec;
   if (!std::filesystem::exists(path, ec)) return -1;
   try {
-    return spline::read_bins_tag(path);
+    return spline::read_bins_tag(path);  // the header only: looked at for every segment on every pass
   } catch (const std::exception& e) {
     spdlog::warn("event=euler_bins_unreadable file=\"{}\" reason=\"{}\"", path, e.what());
     return -1;
@@ -101,10 +89,8 @@ void Euler::work(const bus::Message*) {
     if (!all) continue;
     const std::string start = time::TaiTime::from_mjd2000_utc(a).iso_utc(0);
     const auto it = done.find(start);
-    // With the spline, also when the segment's samples are not kept (a restart after a change of model).
-    if (it != done.end() && it->second >= newest &&
-        (!spline || (samples_tag(cfg_.euler_samples_file(start)) == it->second &&
-                     bins_tag(cfg_.euler_bins_file(start)) == it->second)))
+    // With the spline, also when the segment's bins are not kept (a restart after a change of model).
+    if (it != done.end() && it->second >= newest && (!spline || bins_tag(cfg_.euler_bins_file(start)) == it->second))
       continue;
     computed_any |= attempt("euler_segment", start, [&] { run_segment(a, b, dates, start, newest); });
   }
@@ -246,14 +232,14 @@ void Euler::run_segment(double a, double b, const std::vector<std::string>& date
   }
   const euler::SegmentResult seg = euler::run_segment(std::move(data), scalar, pre_, model_, idx, a, b, o, nullptr, nullptr, nullptr);
   if (kept) {
-    const std::string f = cfg_.euler_samples_file(start);
+    // What the curve's windows use: the samples linearized at this segment's fit, written
+    // before the record (a record never names bins not yet written).
+    const std::string f = cfg_.euler_bins_file(start);
     std::filesystem::create_directories(std::filesystem::path(f).parent_path());
-    kept->write(f, source_revision);  // before the record: a record never names samples not yet written
-    // What the curve's windows use: the samples linearized at this segment's fit.
     const double ta = time::TaiTime::from_mjd2000_utc(a).seconds_since_1958();
     const double tb = time::TaiTime::from_mjd2000_utc(b).seconds_since_1958();
     const double tau = seg.fit.usable && std::isfinite(seg.fit.correlation_time) ? seg.fit.correlation_time : 1.0;
-    spline::write_bins(cfg_.euler_bins_file(start), source_revision, tau,
+    spline::write_bins(f, source_revision, tau,
                        spline::linearize_samples(*kept, seg.fit, ta, tb, o_.euler, bin_seconds(o_.segment_days)));
   }
   for (const auto& p : seg.geometry.cache_problems) log_.warn("geometry_cache_unwritten", "{}", p);

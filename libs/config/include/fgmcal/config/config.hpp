@@ -78,9 +78,6 @@ struct Calibration {
   std::string model = "spline";
   double knot_spacing_days = 10.0;
   double window_days = 30.0;
-  /// Threads of a curve fit (0: every core). The curve does not depend on it; a window's
-  /// scalar curve is the longest unit of the pipeline in spline mode.
-  int threads = 0;
 };
 
 /// The daily products (ICD §7).
@@ -132,11 +129,9 @@ struct Config {
   [[nodiscard]] std::string archive_file(const std::string& date) const;
   /// The day cache of a UTC day's geometry (Euler::geometry_cache).
   [[nodiscard]] std::string geometry_file(const std::string& date) const;
-  /// The selected samples of the Euler segment starting at `start_utc`, kept beside the
-  /// archive for the spline refits (calibration.model = spline).
-  [[nodiscard]] std::string euler_samples_file(const std::string& start_utc) const;
-  /// The segment's samples linearized at its fit, in bins (spline::write_bins): what the
-  /// Euler curve's windows are fitted from.
+  /// The selected samples of the Euler segment starting at `start_utc` linearized at its fit,
+  /// in bins (spline::write_bins), kept beside the archive: what the Euler curve's windows
+  /// are fitted from (calibration.model = spline).
   [[nodiscard]] std::string euler_bins_file(const std::string& start_utc) const;
   /// A short hash of the configuration (stored with every result).
   [[nodiscard]] std::string hash() const;

@@ -4,11 +4,11 @@
 // the periodogram of each angle's series so far.
 //
 // With calibration.model = spline it also keeps each segment's selected samples
-// (spline::EulerColumns, in Config::euler_samples_file, tagged with the input
-// revision they were computed from) and fits the angles (and the external terms)
-// as B-splines over the trailing window of calibration.window_days ending with
-// each usable segment, in time order, from the samples of the
-// window's segments; it stores the curve with its revision and the curve at the
+// linearized at its fit (spline::linearize_samples, in Config::euler_bins_file,
+// tagged with the input revision they were computed from) and fits the angles (and
+// the external terms) as B-splines over the trailing window of calibration.window_days
+// ending with each usable segment, in time order, from the bins of the window's
+// segments; it stores the curve with its revision and the curve at the
 // middle of each of the window's segments (store::put_curve, Curve::euler).
 #pragma once
 
