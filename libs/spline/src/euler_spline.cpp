@@ -345,15 +345,7 @@ std::vector<LinearizedBin> linearize_samples(const EulerColumns& s, const euler:
   lo.huber_k = o.huber_k;
   lo.bin_seconds = bin_seconds;
   std::vector<LinearizedBin> bins = linearize(model, x0, t_begin, t_end, lo);
-  for (std::size_t i = 0; i < s.size(); ++i) {
-    const double t = s.t(i);
-    if (!(t >= t_begin && t < t_end)) continue;
-    const auto k = std::min(bins.size() - 1, static_cast<std::size_t>((t - t_begin) / bin_seconds));
-    const double m = s.b(i).norm();
-    if (!std::isfinite(m)) continue;
-    bins[k].magnitude_min = std::min(bins[k].magnitude_min, m);
-    bins[k].magnitude_max = std::max(bins[k].magnitude_max, m);
-  }
+  for (std::size_t i = 0; i < s.size(); ++i) note_magnitude(bins, s.t(i), s.b(i).norm());
   return bins;
 }
 

@@ -15,6 +15,7 @@
 #include "fgmcal/dataset/dataset.hpp"
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/robust/huber.hpp"
+#include "reasons.hpp"
 
 namespace fgmcal::spline {
 namespace {
@@ -193,13 +194,8 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
       ++per_interval[static_cast<std::size_t>(grid.interval(t))];
     }
   }
-  for (int i = 0; i < nint; ++i) {
-    const std::size_t c = per_interval[static_cast<std::size_t>(i)];
-    if (c < o.min_items_per_interval) {
-      return unusable("knot interval " + std::to_string(i) + " (from " + dataset::utc_date(grid.knot(i)) + ") holds " +
-                      std::to_string(c) + " items: too few to determine its coefficients (choose a larger knot spacing)");
-    }
-  }
+  if (std::string why = detail::sparse_interval(grid, per_interval, o.min_items_per_interval); !why.empty())
+    return unusable(std::move(why));
 
   // Chunks: consecutive items of one interval, at most chunk_items each.
   std::vector<std::pair<std::size_t, std::size_t>> chunks;
@@ -392,11 +388,7 @@ SplineFit fit_spline(const SplineModel& model, const UniformCubic& grid, const S
 
   if (!res.coefficients.allFinite() || !res.covariance.allFinite()) return unusable("non-finite solution");
   if (!res.converged) return unusable("did not converge in " + std::to_string(o.max_outer) + " robust-scale iterations");
-  if (res.condition > o.max_condition) {
-    return unusable("ill-conditioned (condition " + std::to_string(res.condition) +
-                    "): the data do not determine every coefficient (a period much shorter than the knot spacing, "
-                    "or poor coverage of field directions)");
-  }
+  if (res.condition > o.max_condition) return unusable(detail::ill_conditioned(res.condition));
   res.usable = true;
   return res;
 }

@@ -18,6 +18,7 @@
 #include "fgmcal/core/paged.hpp"
 #include "fgmcal/dataset/dataset.hpp"
 #include "fgmcal/robust/huber.hpp"
+#include "reasons.hpp"
 
 namespace fgmcal::spline {
 namespace {
@@ -224,6 +225,15 @@ std::vector<LinearizedBin> linearize(const SplineModel& model, const Eigen::Vect
   return bins;
 }
 
+void note_magnitude(std::vector<LinearizedBin>& bins, double t, double m) {
+  if (bins.empty() || !std::isfinite(m)) return;
+  const double t0 = bins.front().t0, len = bins.front().length;
+  if (!(t >= t0 && t < bins.back().t0 + bins.back().length)) return;
+  LinearizedBin& b = bins[std::min(bins.size() - 1, static_cast<std::size_t>((t - t0) / len))];
+  b.magnitude_min = std::min(b.magnitude_min, m);
+  b.magnitude_max = std::max(b.magnitude_max, m);
+}
+
 SplineFit fit_linearized(const std::vector<const LinearizedBin*>& bins, const UniformCubic& grid,
                          const LinearizedFitOptions& o) {
   const auto started = std::chrono::steady_clock::now();
@@ -244,7 +254,7 @@ SplineFit fit_linearized(const std::vector<const LinearizedBin*>& bins, const Un
   Eigen::VectorXd v = Eigen::VectorXd::Zero(q), vu = v;
   double yy = 0.0, s2 = 0.0;
   std::vector<std::size_t> per_interval(static_cast<std::size_t>(nint), 0);
-  std::size_t used = 0;
+  std::size_t used = 0, comps = 0;  // items and residual components used
   for (const LinearizedBin* b : bins) {
     if (b->x0.size() != p) throw std::invalid_argument("fit_linearized: bins of different parameter counts");
     res.n_items += b->items;
@@ -266,6 +276,7 @@ SplineFit fit_linearized(const std::vector<const LinearizedBin*>& bins, const Un
     res.n_downweighted += b->downweighted;
     per_interval[static_cast<std::size_t>(iv)] += b->used;
     used += b->used;
+    comps += b->used * static_cast<std::size_t>(b->components);
     s2 += static_cast<double>(b->used) * b->sigma * b->sigma;
     const Eigen::Index at = static_cast<Eigen::Index>(iv) * p;
     N.block(at, at, 4 * p, 4 * p) += block_of(shifted(b->N, off, kappa));
@@ -276,13 +287,8 @@ SplineFit fit_linearized(const std::vector<const LinearizedBin*>& bins, const Un
     vu.segment(at, 4 * p) += vector_of(shifted(b->u, off, kappa));
     yy += b->yy;
   }
-  for (int i = 0; i < nint; ++i) {
-    const std::size_t c = per_interval[static_cast<std::size_t>(i)];
-    if (c < o.min_items_per_interval) {
-      return unusable("knot interval " + std::to_string(i) + " (from " + dataset::utc_date(grid.knot(i)) + ") holds " +
-                      std::to_string(c) + " items: too few to determine its coefficients (choose a larger knot spacing)");
-    }
-  }
+  if (std::string why = detail::sparse_interval(grid, per_interval, o.min_items_per_interval); !why.empty())
+    return unusable(std::move(why));
   res.n_used = used;
   if (used < std::max(o.min_items, static_cast<std::size_t>(10 * q))) return unusable("too few items (" + std::to_string(used) + ")");
 
@@ -299,11 +305,7 @@ SplineFit fit_linearized(const std::vector<const LinearizedBin*>& bins, const Un
   const Eigen::VectorXd c = d.asDiagonal() * Ns.ldlt().solve(-(d.asDiagonal() * v));
   for (int k = 0; k < ncoef; ++k) res.coefficients.row(k) = c.segment(static_cast<Eigen::Index>(k) * p, p).transpose();
 
-  const double mres = [&] {
-    std::size_t comps = 0;
-    for (const LinearizedBin* b : bins) comps += b->used * static_cast<std::size_t>(b->components);
-    return static_cast<double>(comps);
-  }();
+  const auto mres = static_cast<double>(comps);
   res.rms = std::sqrt(std::max(0.0, yy + 2.0 * c.dot(vu) + c.dot(U * c)) / std::max(mres, 1.0));
   res.robust_sigma = std::sqrt(s2 / std::max(static_cast<double>(used), 1.0));
   const Eigen::MatrixXd Ai = Ap.ldlt().solve(Eigen::MatrixXd::Identity(q, q));
@@ -313,11 +315,7 @@ SplineFit fit_linearized(const std::vector<const LinearizedBin*>& bins, const Un
   res.converged = true;
   res.solve_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
   if (!res.coefficients.allFinite() || !res.covariance.allFinite()) return unusable("non-finite solution");
-  if (res.condition > o.max_condition) {
-    return unusable("ill-conditioned (condition " + std::to_string(res.condition) +
-                    "): the data do not determine every coefficient (a period much shorter than the knot spacing, "
-                    "or poor coverage of field directions)");
-  }
+  if (res.condition > o.max_condition) return unusable(detail::ill_conditioned(res.condition));
   res.usable = true;
   return res;
 }

@@ -310,18 +310,38 @@ ScalarSplineResult calibrate_scalar_spline(const PairColumns& pairs, double t_be
   return res;
 }
 
+namespace {
+// A day record of the curve: the daily record's date, pairing and temperatures, the curve at 12:00 UTC.
+calib::DayResult day_at_noon(const ScalarSplineResult& s, const calib::DayResult& d) {
+  calib::DayResult r;
+  r.date = d.date;
+  r.day_mjd2000 = d.day_mjd2000;
+  r.pairing = d.pairing;
+  r.fit = s.at(0.5 * (dataset::day_start_tai(d.day_mjd2000) + dataset::day_start_tai(d.day_mjd2000 + 1.0)));
+  r.fit.mean_t_sensor_degC = d.fit.mean_t_sensor_degC;
+  r.fit.mean_t_electronics_degC = d.fit.mean_t_electronics_degC;
+  return r;
+}
+
+// Its statistics from the counts and `ss`, the sum of the squared residuals of its used pairs.
+calib::DayResult finish_day(calib::DayResult r, double ss, const ScalarSplineResult& s) {
+  r.fit.n_rejected = r.fit.n_rejected_nonfinite + r.fit.n_rejected_outliers;
+  r.fit.rms_nT = r.fit.n_used ? std::sqrt(ss / static_cast<double>(r.fit.n_used)) : 0.0;
+  r.fit.iterations = s.fit.solver_iterations;
+  if (r.fit.usable && r.fit.n_used == 0) {
+    r.fit.usable = false;
+    r.fit.reason = "no pairs on this day (the spline is interpolated here)";
+  }
+  return r;
+}
+}  // namespace
+
 std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const PairColumns& pairs,
                                           const std::vector<calib::DayResult>& daily) {
   std::vector<calib::DayResult> out;
   for (const calib::DayResult& d : daily) {
-    calib::DayResult r;
-    r.date = d.date;
-    r.day_mjd2000 = d.day_mjd2000;
-    r.pairing = d.pairing;
+    calib::DayResult r = day_at_noon(s, d);
     const double t0 = dataset::day_start_tai(d.day_mjd2000), t1 = dataset::day_start_tai(d.day_mjd2000 + 1.0);
-    r.fit = s.at(0.5 * (t0 + t1));
-    r.fit.mean_t_sensor_degC = d.fit.mean_t_sensor_degC;
-    r.fit.mean_t_electronics_degC = d.fit.mean_t_electronics_degC;
     const std::size_t lo = pairs.lower_index(t0), hi = pairs.lower_index(t1);
     double ss = 0.0;
     const double hc = s.options.huber_k * s.fit.robust_sigma;
@@ -338,14 +358,7 @@ std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s, const Pai
         r.fit.n_downweighted += std::abs(v) > hc;
       }
     }
-    r.fit.n_rejected = r.fit.n_rejected_nonfinite + r.fit.n_rejected_outliers;
-    r.fit.rms_nT = r.fit.n_used ? std::sqrt(ss / static_cast<double>(r.fit.n_used)) : 0.0;
-    r.fit.iterations = s.fit.solver_iterations;
-    if (r.fit.usable && r.fit.n_used == 0) {
-      r.fit.usable = false;
-      r.fit.reason = "no pairs on this day (the spline is interpolated here)";
-    }
-    out.push_back(std::move(r));
+    out.push_back(finish_day(std::move(r), ss, s));
   }
   return out;
 }
@@ -361,12 +374,8 @@ std::vector<LinearizedBin> linearize_pairs(std::span<const calib::ScalarPair> pa
   lo.bin_seconds = bin_seconds;
   const ScalarSpanModel sm(pairs, model);
   std::vector<LinearizedBin> bins = linearize(sm, x0, t_begin, t_end, lo);
-  for (const calib::ScalarPair& p : pairs) {
-    if (!(p.t >= t_begin && p.t < t_end) || !(p.b_cdsm_nT > 0.0)) continue;
-    const auto k = std::min(bins.size() - 1, static_cast<std::size_t>((p.t - t_begin) / bin_seconds));
-    bins[k].magnitude_min = std::min(bins[k].magnitude_min, p.b_cdsm_nT);
-    bins[k].magnitude_max = std::max(bins[k].magnitude_max, p.b_cdsm_nT);
-  }
+  for (const calib::ScalarPair& p : pairs)
+    if (p.b_cdsm_nT > 0.0) note_magnitude(bins, p.t, p.b_cdsm_nT);
   return bins;
 }
 
@@ -409,14 +418,7 @@ std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s,
   std::vector<calib::DayResult> out;
   for (std::size_t k = 0; k < daily.size(); ++k) {
     const calib::DayResult& d = daily[k];
-    calib::DayResult r;
-    r.date = d.date;
-    r.day_mjd2000 = d.day_mjd2000;
-    r.pairing = d.pairing;
-    const double t0 = dataset::day_start_tai(d.day_mjd2000), t1 = dataset::day_start_tai(d.day_mjd2000 + 1.0);
-    r.fit = s.at(0.5 * (t0 + t1));
-    r.fit.mean_t_sensor_degC = d.fit.mean_t_sensor_degC;
-    r.fit.mean_t_electronics_degC = d.fit.mean_t_electronics_degC;
+    calib::DayResult r = day_at_noon(s, d);
     double ss = 0.0;
     for (const LinearizedBin* b : day_bins[k]) {
       r.fit.n_pairs += b->items;
@@ -426,14 +428,7 @@ std::vector<calib::DayResult> spline_days(const ScalarSplineResult& s,
       r.fit.n_downweighted += b->downweighted;
       if (s.fit.usable) ss += sum_squares_at(*b, s.fit);
     }
-    r.fit.n_rejected = r.fit.n_rejected_nonfinite + r.fit.n_rejected_outliers;
-    r.fit.rms_nT = r.fit.n_used ? std::sqrt(ss / static_cast<double>(r.fit.n_used)) : 0.0;
-    r.fit.iterations = s.fit.solver_iterations;
-    if (r.fit.usable && r.fit.n_used == 0) {
-      r.fit.usable = false;
-      r.fit.reason = "no pairs on this day (the spline is interpolated here)";
-    }
-    out.push_back(std::move(r));
+    out.push_back(finish_day(std::move(r), ss, s));
   }
   return out;
 }

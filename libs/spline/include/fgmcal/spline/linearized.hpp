@@ -64,6 +64,10 @@ struct LinearizeOptions {
 std::vector<LinearizedBin> linearize(const SplineModel& model, const Eigen::VectorXd& x0, double t_begin, double t_end,
                                      const LinearizeOptions& o);
 
+/// Widens the magnitude range of the bin of `bins` (of linearize) holding time t by m;
+/// times outside the bins and non-finite m are ignored.
+void note_magnitude(std::vector<LinearizedBin>& bins, double t, double m);
+
 struct LinearizedFitOptions {
   std::size_t min_items_per_interval = 1;
   std::size_t min_items = 1;
