@@ -38,6 +38,7 @@ TEST(BusPayloads, EveryTopicRoundTrips) {
   round_trip(IndicesUpdated{"/data/indices/kp.txt", "kp", 248, 2});
   round_trip(ScalarDone{"2023-11-20", true});
   round_trip(EulerDone{"2023-11-20T00:00:00Z", "2023-11-21T00:00:00Z", false});
+  round_trip(CurveDone{"euler", "2023-11-20", "2023-12-20", 513, true});
   round_trip(ProductDone{"2023-11-20", "/products/MSS1A_FGM_CAL_2023-11-20.csv", 12});
   round_trip(Heartbeat{"scalar", "up"});
   // The values survive, not only the shape.
@@ -83,7 +84,7 @@ TEST(BusPayloads, ArchitectureDocListsEveryTopicFromTheStructs) {
   EXPECT_NE(doc.find(table), std::string::npos) << "docs/architecture.md must hold the topic table; it is now:\n" << table;
   // Every topic constant is in the table.
   for (const char* t : {topic::packets, topic::raw, topic::day_complete, topic::late_data, topic::indices, topic::scalar_done,
-                        topic::euler_done, topic::product_done, topic::heartbeat}) {
+                        topic::euler_done, topic::curve_done, topic::product_done, topic::heartbeat}) {
     EXPECT_NE(table.find(std::string("| `") + t + "` |"), std::string::npos) << t;
   }
 }

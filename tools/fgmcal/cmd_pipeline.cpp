@@ -78,18 +78,18 @@ pid_t spawn(const std::string& exe, const std::string& cfg, const std::string& l
 // nothing usable exists yet to apply. With calibration.model = spline, also the scalar curve over
 // the window that ends with the last complete day and the Euler curve over the window that ends
 // with the newest usable segment (usable or not: they were fitted).
+// Read from the columns beside the records (none is parsed): it is asked twice a second.
 bool all_done(store::Store& s, std::size_t expected_days, bool spline, std::string& state) {
-  const auto ingest = s.ingest_days();
-  const auto scalar = s.scalar_days();
-  const auto euler = s.euler_segments();
-  const auto products = s.products();
-  const bool any_fit = std::any_of(scalar.begin(), scalar.end(), [](const auto& r) { return calib::read_day_record(r.record).usable; });
-  const bool any_segment =
-      std::any_of(euler.begin(), euler.end(), [](const auto& e) { return euler::read_segment_record(e.record).usable; });
+  const auto ingest = s.ingest_days("", "", false);
+  const auto scalar = s.scalar_revisions();
+  const auto euler = s.euler_segment_index();
+  const auto products = s.products("", "", false);
+  const bool any_fit = std::any_of(scalar.begin(), scalar.end(), [](const auto& r) { return r.usable; });
+  const bool any_segment = std::any_of(euler.begin(), euler.end(), [](const auto& e) { return e.usable; });
   std::size_t done = 0;
   for (const auto& d : ingest) {
     if (!d.complete) continue;
-    const auto sc = std::find_if(scalar.begin(), scalar.end(), [&](const auto& r) { return r.date == d.date; });
+    const auto sc = std::find_if(scalar.begin(), scalar.end(), [&](const auto& r) { return r.key == d.date; });
     if (sc == scalar.end()) continue;
     const auto seg = std::find_if(euler.begin(), euler.end(), [&](const auto& e) {
       return e.start_utc.substr(0, 10) <= d.date && d.date < e.end_utc.substr(0, 10);
@@ -170,11 +170,17 @@ void run_pipeline(const PipelineArgs& a) {
   } catch (const std::exception& e) {
     std::printf("dashboard: %s\n", e.what());
   }
-  // Replay as fast as the pipeline takes it: each file appears whole (written under a dot name, renamed).
+  // Replay as fast as the pipeline takes it: each file appears whole (under a dot name, then
+  // renamed). The recorded file is linked into the spool (ingest only reads spool files), or
+  // copied where it cannot be linked (another file system): the replay adds no copy of the
+  // mission's telemetry to the pipeline's own work.
   for (const auto& f : inputs) {
     const fs::path dst = fs::path(c.paths.spool) / fs::path(f).filename();
     const fs::path tmp = fs::path(c.paths.spool) / ("." + fs::path(f).filename().string());
-    fs::copy_file(f, tmp, fs::copy_options::overwrite_existing);
+    std::error_code ec;
+    fs::remove(tmp, ec);
+    fs::create_hard_link(f, tmp, ec);
+    if (ec) fs::copy_file(f, tmp, fs::copy_options::overwrite_existing);
     fs::rename(tmp, dst);
   }
   std::string state, early;

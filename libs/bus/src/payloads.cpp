@@ -32,6 +32,7 @@ std::vector<TopicDoc> describe_topics() {
           describe<IndicesUpdated>(),
           describe<ScalarDone>(),
           describe<EulerDone>(),
+          describe<CurveDone>(),
           describe<ProductDone>(),
           describe<Heartbeat>()};
 }

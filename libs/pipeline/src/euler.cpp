@@ -172,6 +172,7 @@ void Euler::fit_curve_window(const std::vector<store::SegmentIndex>& segs, const
                                       records);
     fitted[{from, to}] = source;
     unit_done("euler_curve", from + "/" + to);
+    pub_.publish(bus::CurveDone{"euler", from, to, rev, curve.fit.usable});
     if (curve.fit.usable) {
       const auto mid = curve.at(0.5 * (t0 + t1));
       spdlog::info("event=euler_curve window={}/{} revision={} usable=true samples={} rms_nT={:.4f} alpha_mid={:.7f} "

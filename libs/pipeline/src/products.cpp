@@ -5,7 +5,7 @@ namespace fgmcal::pipeline {
 
 Products::Products(const config::Config& c, zmq::context_t* shared)
     : Service(c, "products", c.endpoints.products, {c.endpoints.euler, c.endpoints.scalar},
-              {bus::topic::euler_done, bus::topic::scalar_done}, shared),
+              {bus::topic::euler_done, bus::topic::scalar_done, bus::topic::curve_done}, shared),
       writer_(c) {}
 
 void Products::work(const bus::Message* m) {

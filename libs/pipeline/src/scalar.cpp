@@ -155,6 +155,7 @@ void Scalar::refit_curve(const std::string& last_end) {
                                         records);
       fitted[{from, to}] = source;
       unit_done("scalar_curve", from + "/" + to);
+      pub_.publish(bus::CurveDone{"scalar", from, to, rev, curve.fit.usable});
       // The linearization at the daily fits holds while the curve stays close to them; a day
       // whose fit is far from the curve (a poorly determined part day) shows here.
       if (curve.fit.usable && curve.linearization_bound_nT > 1e-3)

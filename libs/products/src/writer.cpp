@@ -1,9 +1,9 @@
 // Which days need a product, and writing one (see writer.hpp).
 #include "fgmcal/products/writer.hpp"
 
-#include "fgmcal/euler/day_geometry.hpp"
-
-
+#include <algorithm>
+#include <array>
+#include <climits>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +15,7 @@
 #include "fgmcal/core/sha256.hpp"
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/dataset/dataset.hpp"
+#include "fgmcal/euler/day_geometry.hpp"
 #include "fgmcal/euler/run.hpp"
 #include "fgmcal/geomag/io.hpp"
 #include "fgmcal/products/files.hpp"
@@ -32,35 +33,6 @@ double tai_of(const std::string& iso) {
 
 long day_number(const std::string& date) {
   return static_cast<long>(std::floor(time::TaiTime::parse_iso_utc(date).mjd2000_utc() + 1e-9));
-}
-
-// The curve of a kind applied to day n (MJD2000): preferably the first usable curve whose window
-// also holds the next day (the day then lies inside the curve, not at its end, where the spline is
-// least constrained); until one exists, the first that holds the day. With `hold`, a day after
-// every window gets the latest curve ending before it (applied at its end value). The days come in
-// date order and neighbouring days share their curves: the cache keeps the curves a due day holds
-// and the last few read, so that a plan over the whole history holds a few curves, not all.
-template <class T>
-using CurveCache = std::map<long, std::shared_ptr<const T>>;
-template <class T, class Read>
-std::optional<std::pair<store::CurveRecord, std::shared_ptr<const T>>> curve_for(store::Store& s, store::Curve kind, long n,
-                                                                                 CurveCache<T>& cache, Read read,
-                                                                                 bool hold = false) {
-  auto date_of = [](long k) { return time::TaiTime::from_mjd2000_utc(static_cast<double>(k)).iso_utc(0).substr(0, 10); };
-  const std::string day = date_of(n);
-  auto c = s.curve_covering(kind, date_of(n + 1));
-  if (!c || c->window_from > day) c = s.curve_covering(kind, day);
-  if (!c && hold) c = s.curve_ending_by(kind, day);
-  if (!c) return std::nullopt;
-  std::shared_ptr<const T> curve = cache[c->revision];
-  if (!curve) {
-    curve = cache[c->revision] = std::make_shared<const T>(read(c->curve));
-    constexpr std::size_t kKept = 8;
-    if (cache.size() > kKept)
-      for (auto it = cache.begin(); it != cache.end() && cache.size() > kKept;)
-        it = it->second.use_count() == 1 ? cache.erase(it) : std::next(it);  // `curve` holds this one
-  }
-  return std::pair{std::move(*c), std::move(curve)};
 }
 
 // What identifies a curve in the products: its window and coefficients (not the store's revision,
@@ -92,10 +64,170 @@ std::string folder_signature(const std::string& dir) {
 
 }  // namespace
 
+// What a plan knows of the history between plans (plans come on every result, and each looks at
+// every day): the records by revision, the curves' windows and identities, and per day the
+// inputs' identity with the fingerprint and version it gave. A plan then reads from the store only
+// what changed, and builds a day's inputs (records parsed, curves read, JSON hashed) only when the
+// identity of its inputs changed or its product is due.
+struct Writer::Memo {
+  std::string database;  ///< the store the memo is of
+  /// An Euler segment: the record and residuals as text (a tenth of their parsed size), parsed
+  /// again only for the days that apply them. The text is the dump of the parsed record, so
+  /// parsing it gives the same JSON (and the same fingerprints).
+  struct Seg {
+    store::EulerRecord rec;  ///< without record and residuals (see the texts)
+    std::string record, residuals;
+    euler::SegmentSummary sum;
+    double t0 = 0.0, t1 = 0.0;
+    store::EulerRecord full() const {
+      store::EulerRecord r = rec;
+      r.record = json::parse(record);
+      r.residuals = json::parse(residuals);
+      return r;
+    }
+  };
+  std::map<std::string, Seg> segs;  ///< by start
+  struct Day {
+    long revision = 0, number = 0;  ///< the store's revision; the day (MJD2000)
+    std::string text;               ///< the record as text
+    calib::DayRecord rec;
+  };
+  std::map<std::string, Day> days;  ///< scalar days by date
+  /// The usable curves of a kind (no JSON) by (window_to, revision descending): the order of the
+  /// store's curve_covering and curve_ending_by, which these replace.
+  std::array<std::vector<store::CurveRecord>, 2> curves;
+  std::array<std::map<long, std::string>, 2> curve_ids;  ///< revision → curve_sha256
+  /// Parsed curves by revision: those of the due days and the last few read.
+  std::map<long, std::shared_ptr<const spline::ScalarSplineResult>> scalar_curves;
+  std::map<long, std::shared_ptr<const spline::EulerSplineResult>> euler_curves;
+  struct Inputs {
+    std::string identity, fingerprint;
+    long version = 0;
+  };
+  std::map<std::string, Inputs> inputs;  ///< by date
+
+  static std::size_t at(store::Curve k) { return k == store::Curve::scalar ? 0 : 1; }
+
+  void refresh(store::Store& s) {
+    if (database != s.path()) {
+      *this = Memo{};
+      database = s.path();
+    }
+    std::map<std::string, Seg> next_segs;
+    for (const auto& r : s.euler_revisions()) {
+      auto it = segs.find(r.key);
+      if (it != segs.end() && it->second.rec.revision == r.revision) {
+        next_segs.emplace(r.key, std::move(it->second));
+        continue;
+      }
+      auto e = s.euler_segment(r.key);
+      if (!e) continue;  // removed since the list was read
+      Seg g{{}, e->record.dump(), e->residuals.dump(), euler::read_segment_record(e->record), tai_of(e->start_utc),
+            tai_of(e->end_utc)};
+      e->record = nullptr;
+      e->residuals = nullptr;
+      g.rec = std::move(*e);
+      next_segs.emplace(r.key, std::move(g));
+    }
+    segs.swap(next_segs);
+    std::map<std::string, Day> next_days;
+    for (const auto& r : s.scalar_revisions()) {
+      auto it = days.find(r.key);
+      if (it != days.end() && it->second.revision == r.revision) {
+        next_days.emplace(r.key, std::move(it->second));
+        continue;
+      }
+      auto d = s.scalar(r.key);
+      if (!d) continue;
+      next_days.emplace(r.key, Day{d->revision, day_number(d->date), d->record.dump(), calib::read_day_record(d->record)});
+    }
+    days.swap(next_days);
+    for (const auto kind : {store::Curve::scalar, store::Curve::euler}) {
+      auto& v = curves[at(kind)];
+      v.clear();
+      for (auto& c : s.curves(kind, false))
+        if (c.usable) v.push_back(std::move(c));
+      std::sort(v.begin(), v.end(), [](const auto& a, const auto& b) {
+        return a.window_to != b.window_to ? a.window_to < b.window_to : a.revision > b.revision;
+      });
+    }
+  }
+
+  /// The usable curve of the first window that holds the date, in its latest revision.
+  const store::CurveRecord* covering(store::Curve kind, const std::string& date) const {
+    const auto& v = curves[at(kind)];
+    auto it = std::upper_bound(v.begin(), v.end(), date, [](const std::string& d, const auto& c) { return d < c.window_to; });
+    for (; it != v.end(); ++it)
+      if (it->window_from <= date) return &*it;
+    return nullptr;
+  }
+  /// The latest usable curve whose window ends on or before the date.
+  const store::CurveRecord* ending_by(store::Curve kind, const std::string& date) const {
+    const auto& v = curves[at(kind)];
+    auto it = std::upper_bound(v.begin(), v.end(), date, [](const std::string& d, const auto& c) { return d < c.window_to; });
+    if (it == v.begin()) return nullptr;
+    const std::string& end = std::prev(it)->window_to;
+    while (it != v.begin() && std::prev(it)->window_to == end) --it;  // its latest revision
+    return &*it;
+  }
+  /// The curve of a kind applied to day n (MJD2000): preferably the first usable curve whose
+  /// window also holds the next day (the day then lies inside the curve, not at its end, where the
+  /// spline is least constrained); until one exists, the first that holds the day. With `hold`, a
+  /// day after every window gets the latest curve ending before it (applied at its end value).
+  const store::CurveRecord* curve_for(store::Curve kind, long n, bool hold = false) const {
+    auto date_of = [](long k) { return time::TaiTime::from_mjd2000_utc(static_cast<double>(k)).iso_utc(0).substr(0, 10); };
+    const std::string day = date_of(n);
+    const store::CurveRecord* c = covering(kind, date_of(n + 1));
+    if (!c || c->window_from > day) c = covering(kind, day);
+    if (!c && hold) c = ending_by(kind, day);
+    return c;
+  }
+
+  /// A curve's identity (curve_sha256), read once per revision; the parsed curve is kept.
+  const std::string& curve_id(store::Store& s, store::Curve kind, long revision) {
+    auto& ids = curve_ids[at(kind)];
+    if (auto it = ids.find(revision); it != ids.end()) return it->second;
+    const auto c = s.curve(kind, revision);
+    if (!c) throw std::runtime_error("curve revision " + std::to_string(revision) + " is no longer in the store");
+    keep(kind, revision, *c);
+    return ids[revision] = curve_sha256(*c);
+  }
+  void keep(store::Curve kind, long revision, const store::CurveRecord& c) {
+    // The days come in date order and neighbouring days share their curves: a few are kept.
+    constexpr std::size_t kKept = 8;
+    const auto trim = [&](auto& cache) {
+      for (auto it = cache.begin(); it != cache.end() && cache.size() > kKept;)
+        it = it->second.use_count() == 1 && it->first != revision ? cache.erase(it) : std::next(it);
+    };
+    if (kind == store::Curve::scalar) {
+      scalar_curves[revision] = std::make_shared<const spline::ScalarSplineResult>(spline::read_spline_json(c.curve));
+      trim(scalar_curves);
+    } else {
+      euler_curves[revision] = std::make_shared<const spline::EulerSplineResult>(spline::read_euler_spline_json(c.curve));
+      trim(euler_curves);
+    }
+  }
+  auto& cache_of(const spline::ScalarSplineResult*) { return scalar_curves; }
+  auto& cache_of(const spline::EulerSplineResult*) { return euler_curves; }
+  template <class T>
+  std::shared_ptr<const T> parsed(store::Store& s, store::Curve kind, long revision) {
+    auto& cache = cache_of(static_cast<const T*>(nullptr));
+    if (auto it = cache.find(revision); it != cache.end()) return it->second;
+    const auto c = s.curve(kind, revision);
+    if (!c) throw std::runtime_error("curve revision " + std::to_string(revision) + " is no longer in the store");
+    keep(kind, revision, *c);
+    return cache.at(revision);
+  }
+};
+
+Writer::~Writer() = default;
+Writer::Writer(Writer&&) noexcept = default;
+
 Writer::Writer(const config::Config& c)
     : cfg_(c),
       pre_(auxdata::Preflight::read(c.paths.preflight)),
-      model_files_(geomag::resolve_models(c.euler.models, c.paths.models)) {
+      model_files_(geomag::resolve_models(c.euler.models, c.paths.models)),
+      memo_(std::make_unique<Memo>()) {
   model_ = geomag::FieldModel::load(model_files_);
   model_id_ = euler::model_files_id(model_files_);
   // Absolute, so that a product is recognised as up to date however its folder was named.
@@ -142,107 +274,58 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     idx_.add_folder(cfg_.paths.indices);
     index_signature_ = sig;
   }
-  // The history is read one record at a time and kept compact: a record's JSON as text
-  // (a tenth of its parsed size), parsed again only for the days that apply it. Over 200 days
-  // the parsed records alone would be ~40 MB. The text is the dump of the parsed record, so
-  // parsing it gives the same JSON (and the same fingerprints).
-  struct Seg {
-    store::EulerRecord rec;  ///< without record and residuals (see the texts)
-    std::string record, residuals;
-    euler::SegmentSummary sum;
-    double t0, t1;
-    store::EulerRecord full() const {
-      store::EulerRecord r = rec;
-      r.record = json::parse(record);
-      r.residuals = json::parse(residuals);
-      return r;
-    }
-  };
-  std::vector<Seg> segs;
-  s.euler_segments("", "", [&](store::EulerRecord& e) {
-    Seg g{{}, e.record.dump(), e.residuals.dump(), euler::read_segment_record(e.record), tai_of(e.start_utc), tai_of(e.end_utc)};
-    e.record = nullptr;
-    e.residuals = nullptr;
-    g.rec = std::move(e);
-    segs.push_back(std::move(g));
-  });
-  // Every scalar day read once: the usable ones by day number (their record as text), and those
-  // of [from, to).
-  std::map<long, std::pair<std::string, calib::DayRecord>> usable;
-  std::vector<std::pair<std::string, calib::DayRecord>> in_range;  // date, record
-  s.scalar_days("", "", [&](store::ScalarRecord& d) {
-    calib::DayRecord r = calib::read_day_record(d.record);
-    if (r.usable) usable.emplace(day_number(d.date), std::pair{d.record.dump(), r});
-    if ((from.empty() || d.date >= from) && (to.empty() || d.date < to)) in_range.emplace_back(d.date, std::move(r));
-  });
+  Memo& m = *memo_;
+  m.refresh(s);
+  using store::Curve;
+  using Seg = Memo::Seg;
+  std::map<long, const Memo::Day*> usable;  // the usable scalar days by day number
+  for (const auto& [date, day] : m.days)
+    if (day.rec.usable) usable.emplace(day.number, &day);
   std::map<std::string, store::ProductRecord> have;
-  for (auto& p : s.products(from, to)) have[p.date] = p;
-  CurveCache<spline::ScalarSplineResult> curves;  // read once per plan, by revision
-  CurveCache<spline::EulerSplineResult> euler_curves;
-  const auto read_scalar = [](const json& j) { return spline::read_spline_json(j); };
-  const auto read_euler = [](const json& j) { return spline::read_euler_spline_json(j); };
+  for (auto& p : s.products(from, to, false)) have[p.date] = std::move(p);
   const json shared_files = input_files();  // the same for every day of this plan
+  // What every day's inputs share: the files above and the indices they were read from.
+  const std::string shared_id = sha256::of(shared_files.dump() + "|" + sig);
+  const bool spline = cfg_.calibration.model == "spline";
+  const auto rev = [](const store::CurveRecord* c) { return c ? std::to_string(c->revision) : std::string("-"); };
 
   std::vector<DueDay> due;
-  for (const auto& [date, own] : in_range) {
+  for (const auto& [date, own] : m.days) {
+    if (!from.empty() && date < from) continue;
+    if (!to.empty() && date >= to) break;
     std::error_code ec;
     const std::string archive = cfg_.archive_file(date);
-    if (!fs::exists(archive, ec)) continue;
-    const double t0 = time::TaiTime::parse_iso_utc(date).seconds_since_1958(), t1 = t0 + 86400.0;
-    DueDay d;
-    d.date = date;
+    const auto octets = fs::file_size(archive, ec);
+    if (ec) continue;  // no archive for the day
+    const double t0 = tai_of(date), t1 = t0 + 86400.0;
+    const long n = own.number;
     // The scalar calibration applied: the day's own, or the nearest usable day's.
-    const long n = day_number(date);
-    const std::pair<std::string, calib::DayRecord>* applied = nullptr;
-    if (own.usable) {
-      applied = &usable.at(n);
+    const Memo::Day* applied = nullptr;
+    std::string scalar_reason;
+    if (own.rec.usable) {
+      applied = &own;
     } else {
       long best = LONG_MAX;
       for (const auto& [k, v] : usable)
         if (std::labs(k - n) < best) {  // ties: the earlier day (map order)
           best = std::labs(k - n);
-          applied = &v;
+          applied = v;
         }
-      d.scalar_reason = own.reason.empty() ? "not usable" : own.reason;
+      scalar_reason = own.rec.reason.empty() ? "not usable" : own.rec.reason;
     }
     if (!applied) continue;  // no usable scalar calibration anywhere yet
-    d.scalar = AppliedScalar{};
-    d.scalar.date = applied->second.date;
-    d.scalar.own_day = own.usable;
-    d.scalar.parameters = applied->second.parameters;
-    d.scalar.sigma = applied->second.sigma;
-    d.scalar_record = json::parse(applied->first);
     // calibration.model = spline: the curve of the day (curve_for), and the previous day's when it
     // is another one (blended over the first hours of the day: continuous at midnight).
-    if (cfg_.calibration.model == "spline") {
-      if (auto c = curve_for(s, store::Curve::scalar, n, curves, read_scalar)) {
-        const calib::ScalarResult noon = c->second->at(0.5 * (t0 + t1));
-        d.scalar.date = d.date;
-        d.scalar.own_day = true;
-        d.scalar.parameters = noon.parameters;
-        d.scalar.sigma = noon.sigma;
-        d.scalar.curve = c->second;
-        d.scalar.curve_revision = c->first.revision;
-        d.scalar.curve_id = curve_sha256(c->first);
-        d.scalar.curve_window = c->first.window_from + "/" + c->first.window_to;
-        d.scalar_reason.clear();
-        // The inputs name the curves by content: a refit to the same curve makes no new version.
-        d.scalar_record = {{"model", "spline"}, {"curve_sha256", d.scalar.curve_id}, {"window", d.scalar.curve_window}};
-        if (auto b = curve_for(s, store::Curve::scalar, n - 1, curves, read_scalar); b && b->first.revision != c->first.revision) {
-          d.scalar.curve_before = b->second;
-          d.scalar.curve_before_revision = b->first.revision;
-          d.scalar_record["curve_before_sha256"] = curve_sha256(b->first);
-          d.scalar_record["blend_s"] = d.scalar.blend_s;
-        }
-      }
-    }
+    const store::CurveRecord* sc = spline ? m.curve_for(Curve::scalar, n) : nullptr;
+    const store::CurveRecord* sb = sc ? m.curve_for(Curve::scalar, n - 1) : nullptr;
+    if (sb && sb->revision == sc->revision) sb = nullptr;
     // Euler: wait until a segment overlapping the day has been made; apply the usable ones
     // overlapping it, and the nearest usable before and after it for the samples not covered.
     bool made = false;
     const Seg* before = nullptr;
     const Seg* after = nullptr;
     std::vector<const Seg*> use;
-    for (const auto& g : segs) {
+    for (const auto& [start, g] : m.segs) {
       if (g.t0 < t1 && g.t1 > t0) {
         made = true;
         if (g.sum.usable) use.push_back(&g);
@@ -265,38 +348,84 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
       if (after) use.push_back(after);
     }
     if (use.empty()) continue;  // no usable segment anywhere yet
+    // The Euler curve of the day, chosen and blended as the scalar curve (a day after every window
+    // holds on to the latest curve's end value: the newest days may have no usable segment).
+    const store::CurveRecord* ec_now = spline ? m.curve_for(Curve::euler, n, true) : nullptr;
+    const store::CurveRecord* ec_before = ec_now ? m.curve_for(Curve::euler, n - 1, true) : nullptr;
+    if (ec_before && ec_before->revision == ec_now->revision) ec_before = nullptr;
+
+    // The identity of the day's inputs: every revision and file its inputs below are made from.
+    // Unchanged, with its product on disk in the version it gave, the day is up to date.
+    std::string identity = shared_id + "|" + std::to_string(octets) + "|";
+    identity += sc ? "curve " + rev(sc) + " " + rev(sb) : applied->rec.date + " " + std::to_string(applied->revision);
+    for (const Seg* g : use) identity += "|" + g->rec.start_utc + " " + std::to_string(g->rec.revision);
+    identity += "|curve " + rev(ec_now) + " " + rev(ec_before);
+    const auto have_it = have.find(date);
+    const auto up_to_date = [&](long version) {
+      return have_it != have.end() && have_it->second.calibration_version == version &&
+             have_it->second.path == path(date, version) && fs::exists(have_it->second.path, ec);
+    };
+    if (const auto k = m.inputs.find(date);
+        k != m.inputs.end() && k->second.identity == identity && k->second.version > 0 && up_to_date(k->second.version))
+      continue;
+
+    DueDay d;
+    d.date = date;
+    d.scalar_reason = scalar_reason;
+    d.scalar = AppliedScalar{};
+    d.scalar.date = applied->rec.date;
+    d.scalar.own_day = own.rec.usable;
+    d.scalar.parameters = applied->rec.parameters;
+    d.scalar.sigma = applied->rec.sigma;
+    d.scalar_record = json::parse(applied->text);
+    if (sc) {
+      d.scalar.curve = m.parsed<spline::ScalarSplineResult>(s, Curve::scalar, sc->revision);
+      const calib::ScalarResult noon = d.scalar.curve->at(0.5 * (t0 + t1));
+      d.scalar.date = d.date;
+      d.scalar.own_day = true;
+      d.scalar.parameters = noon.parameters;
+      d.scalar.sigma = noon.sigma;
+      d.scalar.curve_revision = sc->revision;
+      d.scalar.curve_id = m.curve_id(s, Curve::scalar, sc->revision);
+      d.scalar.curve_window = sc->window_from + "/" + sc->window_to;
+      d.scalar_reason.clear();
+      // The inputs name the curves by content: a refit to the same curve makes no new version.
+      d.scalar_record = {{"model", "spline"}, {"curve_sha256", d.scalar.curve_id}, {"window", d.scalar.curve_window}};
+      if (sb) {
+        d.scalar.curve_before = m.parsed<spline::ScalarSplineResult>(s, Curve::scalar, sb->revision);
+        d.scalar.curve_before_revision = sb->revision;
+        d.scalar_record["curve_before_sha256"] = m.curve_id(s, Curve::scalar, sb->revision);
+        d.scalar_record["blend_s"] = d.scalar.blend_s;
+      }
+    }
     json seg_records = json::array();
     for (const Seg* g : use) {
       d.segments.push_back({g->t0, g->t1, g->rec.start_utc, g->rec.end_utc, g->sum.euler_deg, g->sum.sigma_arcsec});
       d.segment_records.push_back(g->full());
       seg_records.push_back(d.segment_records.back().record);
     }
-    // calibration.model = spline: the Euler curve of the day, chosen and blended as the scalar curve
-    // (a day after every window holds on to the latest curve's end value: the newest days may have
-    // no usable segment); the segments applied then report the curve at their middle, with its
+    // With an Euler curve, the segments applied report the curve at their middle, with its
     // correlated σ.
     json euler_curve = nullptr;
-    if (cfg_.calibration.model == "spline") {
-      if (auto c = curve_for(s, store::Curve::euler, n, euler_curves, read_euler, true)) {
-        auto& ec = d.euler_curve;
-        ec.curve = c->second;
-        ec.curve_revision = c->first.revision;
-        ec.curve_id = curve_sha256(c->first);
-        ec.curve_window = c->first.window_from + "/" + c->first.window_to;
-        euler_curve = {{"model", "spline"}, {"curve_sha256", ec.curve_id}, {"window", ec.curve_window}};
-        if (auto b = curve_for(s, store::Curve::euler, n - 1, euler_curves, read_euler, true); b && b->first.revision != ec.curve_revision) {
-          ec.curve_before = b->second;
-          ec.curve_before_revision = b->first.revision;
-          euler_curve["curve_before_sha256"] = curve_sha256(b->first);
-          euler_curve["blend_s"] = ec.blend_s;
-        }
-        for (auto& g : d.segments) {
-          const auto& grid = ec.curve->fit.grid;
-          const euler::EulerResult r =
-              ec.curve->at(std::clamp(0.5 * (std::max(g.t0, t0) + std::min(g.t1, t1)), grid.t0(), grid.t_end()));
-          g.euler_deg = r.euler_deg;
-          g.sigma_arcsec = r.sigma_correlated_arcsec;
-        }
+    if (ec_now) {
+      auto& e = d.euler_curve;
+      e.curve = m.parsed<spline::EulerSplineResult>(s, Curve::euler, ec_now->revision);
+      e.curve_revision = ec_now->revision;
+      e.curve_id = m.curve_id(s, Curve::euler, ec_now->revision);
+      e.curve_window = ec_now->window_from + "/" + ec_now->window_to;
+      euler_curve = {{"model", "spline"}, {"curve_sha256", e.curve_id}, {"window", e.curve_window}};
+      if (ec_before) {
+        e.curve_before = m.parsed<spline::EulerSplineResult>(s, Curve::euler, ec_before->revision);
+        e.curve_before_revision = ec_before->revision;
+        euler_curve["curve_before_sha256"] = m.curve_id(s, Curve::euler, ec_before->revision);
+        euler_curve["blend_s"] = e.blend_s;
+      }
+      for (auto& g : d.segments) {
+        const auto& grid = e.curve->fit.grid;
+        const euler::EulerResult r =
+            e.curve->at(std::clamp(0.5 * (std::max(g.t0, t0) + std::min(g.t1, t1)), grid.t0(), grid.t_end()));
+        g.euler_deg = r.euler_deg;
+        g.sigma_arcsec = r.sigma_correlated_arcsec;
       }
     }
     d.inputs = {{"layout", kProductLayout},
@@ -309,16 +438,14 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
                 {"model_nmax", cfg_.euler.model_nmax},
                 {"files", json::array({{{"kind", "telemetry"},
                                          {"name", fs::path(archive).filename().string()},
-                                         {"octets", static_cast<std::int64_t>(fs::file_size(archive, ec))}}})}};
+                                         {"octets", static_cast<std::int64_t>(octets)}}})}};
     for (const auto& f : shared_files) d.inputs["files"].push_back(f);
     d.fingerprint = sha256::of(d.inputs.dump());
     d.calibration_version = dry ? s.find_product_version(d.date, d.fingerprint).value_or(0)
                                 : s.product_version(d.date, d.fingerprint, d.inputs);
+    m.inputs[date] = {identity, d.fingerprint, d.calibration_version};
     // Up to date: this version, in this folder and format, on disk.
-    const auto it = have.find(d.date);
-    if (it != have.end() && it->second.calibration_version == d.calibration_version &&
-        it->second.path == path(d.date, d.calibration_version) && fs::exists(it->second.path, ec))
-      continue;
+    if (up_to_date(d.calibration_version)) continue;
     due.push_back(std::move(d));
   }
   return due;

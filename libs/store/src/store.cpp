@@ -535,6 +535,20 @@ std::string euler_curve_window_end(const std::vector<EulerRecord>& segments) {
   return "";
 }
 
+std::string euler_curve_window_end(const std::vector<SegmentIndex>& segments) {
+  for (auto it = segments.rbegin(); it != segments.rend(); ++it)
+    if (it->usable) return it->end_utc.substr(0, 10);
+  return "";
+}
+
+std::optional<CurveRecord> Store::curve(Curve kind, long revision) {
+  SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns + ", curve_json FROM " + curve_table(kind) +
+                               " WHERE revision = ?");
+  q.bind(1, static_cast<std::int64_t>(revision));
+  if (!q.executeStep()) return std::nullopt;
+  return curve_row(q, true);
+}
+
 std::optional<CurveRecord> Store::curve_ending_by(Curve kind, const std::string& date) {
   SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns + ", curve_json FROM " + curve_table(kind) +
                                " WHERE usable = 1 AND window_to <= ? ORDER BY window_to DESC, revision DESC LIMIT 1");
@@ -557,6 +571,17 @@ EulerRecord euler_row(SQLite::Statement& q) {
   r.source_revision = static_cast<long>(q.getColumn(6).getInt64());
   r.revision = static_cast<long>(q.getColumn(7).getInt64());
   return r;
+}
+
+// The segment's residual statistics (the prepared statement of residual_stats, reset after use).
+void read_residuals(SQLite::Statement& rs, EulerRecord& r) {
+  rs.bind(1, r.start_utc);
+  while (rs.executeStep()) {
+    r.residuals[rs.getColumn(0).getString()][rs.getColumn(1).getString()] = {
+        {"n", rs.getColumn(2).getInt64()}, {"mean", rs.getColumn(3).getDouble()}, {"std", rs.getColumn(4).getDouble()},
+        {"rms", rs.getColumn(5).getDouble()}};
+  }
+  rs.reset();
 }
 }  // namespace
 
@@ -641,17 +666,17 @@ std::vector<UnitRevision> revisions_of(SQLite::Database& db, const std::string& 
   std::vector<UnitRevision> out;
   while (q.executeStep())
     out.push_back({q.getColumn(0).getString(), static_cast<long>(q.getColumn(1).getInt64()),
-                   static_cast<long>(q.getColumn(2).getInt64())});
+                   static_cast<long>(q.getColumn(2).getInt64()), q.getColumn(3).getInt() != 0});
   return out;
 }
 }  // namespace
 
 std::vector<UnitRevision> Store::scalar_revisions() {
-  return revisions_of(db_, "SELECT date, source_revision, revision FROM scalar_day ORDER BY date");
+  return revisions_of(db_, "SELECT date, source_revision, revision, usable FROM scalar_day ORDER BY date");
 }
 
 std::vector<UnitRevision> Store::euler_revisions() {
-  return revisions_of(db_, "SELECT start_utc, source_revision, revision FROM euler_segment ORDER BY start_utc");
+  return revisions_of(db_, "SELECT start_utc, source_revision, revision, usable FROM euler_segment ORDER BY start_utc");
 }
 
 std::vector<SegmentIndex> Store::euler_segment_index() {
@@ -684,17 +709,23 @@ void Store::euler_segments(const std::string& from, const std::string& to, const
                            "source_revision, revision FROM euler_segment WHERE 1=1" +
                                range_sql("start_utc", from, to) + " ORDER BY start_utc");
   bind_range(q, from, to);
+  SQLite::Statement rs(db_, "SELECT kind, component, n, mean, std, rms FROM residual_stats WHERE segment_start_utc = ?");
   while (q.executeStep()) {
     EulerRecord r = euler_row(q);
-    SQLite::Statement rs(db_, "SELECT kind, component, n, mean, std, rms FROM residual_stats WHERE segment_start_utc = ?");
-    rs.bind(1, r.start_utc);
-    while (rs.executeStep()) {
-      r.residuals[rs.getColumn(0).getString()][rs.getColumn(1).getString()] = {
-          {"n", rs.getColumn(2).getInt64()}, {"mean", rs.getColumn(3).getDouble()}, {"std", rs.getColumn(4).getDouble()},
-          {"rms", rs.getColumn(5).getDouble()}};
-    }
+    read_residuals(rs, r);
     each(r);
   }
+}
+
+std::optional<EulerRecord> Store::euler_segment(const std::string& start_utc) {
+  SQLite::Statement q(db_, "SELECT start_utc, end_utc, record_json, software_version, config_hash, computed_utc, "
+                           "source_revision, revision FROM euler_segment WHERE start_utc = ?");
+  q.bind(1, start_utc);
+  if (!q.executeStep()) return std::nullopt;
+  EulerRecord r = euler_row(q);
+  SQLite::Statement rs(db_, "SELECT kind, component, n, mean, std, rms FROM residual_stats WHERE segment_start_utc = ?");
+  read_residuals(rs, r);
+  return r;
 }
 
 std::optional<long> Store::find_product_version(const std::string& date, const std::string& fingerprint) {
@@ -723,16 +754,16 @@ void Store::put_product(const ProductRecord& p) {
          p.date, p.path, i64(p.calibration_version), i64(p.rows), stamp(p.written_utc), p.sha256, text(p.files));
 }
 
-std::vector<ProductRecord> Store::products(const std::string& from, const std::string& to) {
-  SQLite::Statement q(db_,
-                      "SELECT date, path, calibration_version, rows, written_utc, sha256, files_json FROM product WHERE 1=1" +
-                          range_sql("date", from, to) + " ORDER BY date");
+std::vector<ProductRecord> Store::products(const std::string& from, const std::string& to, bool with_files) {
+  SQLite::Statement q(db_, std::string("SELECT date, path, calibration_version, rows, written_utc, sha256") +
+                               (with_files ? ", files_json" : "") + " FROM product WHERE 1=1" + range_sql("date", from, to) +
+                               " ORDER BY date");
   bind_range(q, from, to);
   std::vector<ProductRecord> out;
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), static_cast<long>(q.getColumn(2).getInt64()),
                    static_cast<long>(q.getColumn(3).getInt64()), q.getColumn(4).getString(), q.getColumn(5).getString(),
-                   nlohmann::json::parse(q.getColumn(6).getString())});
+                   with_files ? nlohmann::json::parse(q.getColumn(6).getString()) : nlohmann::json::array()});
   }
   return out;
 }

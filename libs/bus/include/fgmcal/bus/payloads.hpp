@@ -24,6 +24,7 @@ inline constexpr const char* late_data = "day.late";
 inline constexpr const char* indices = "indices.updated";
 inline constexpr const char* scalar_done = "scalar.done";
 inline constexpr const char* euler_done = "euler.done";
+inline constexpr const char* curve_done = "curve.done";
 inline constexpr const char* product_done = "product.done";
 inline constexpr const char* heartbeat = "hb";
 }  // namespace topic
@@ -89,6 +90,22 @@ struct EulerDone {
     v("start_utc", s.start_utc, "segment start, ISO-8601 UTC");
     v("end_utc", s.end_utc, "segment end (exclusive), ISO-8601 UTC");
     v("usable", s.usable, "the estimate is usable");
+  }
+};
+
+struct CurveDone {
+  static constexpr const char* topic = topic::curve_done;
+  static constexpr const char* about = "scalar, euler (calibration.model = spline): a window's curve is stored";
+  std::string kind, window_from, window_to;
+  std::int64_t revision = 0;
+  bool usable = false;
+  template <class S, class V>
+  static void fields(S& s, V&& v) {
+    v("kind", s.kind, "scalar or euler");
+    v("window_from", s.window_from, "the window's first UTC day, YYYY-MM-DD");
+    v("window_to", s.window_to, "the day after the window's last, YYYY-MM-DD");
+    v("revision", s.revision, "the curve's revision in the store");
+    v("usable", s.usable, "the fit is usable (else the curve's record says why not)");
   }
 };
 

@@ -15,6 +15,7 @@
 #pragma once
 
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -48,9 +49,13 @@ class Writer {
  public:
   /// Reads the pre-flight file, the reference model and the indices of the configuration.
   explicit Writer(const config::Config& c);
+  ~Writer();
+  Writer(Writer&&) noexcept;
   /// Days in [from, to) (UTC dates; empty: no bound) whose product is missing or out of date.
   /// With `dry`, nothing is written to the store (a new set of inputs is due with version 0):
-  /// for watchers asking whether every product is up to date.
+  /// for watchers asking whether every product is up to date. Between plans the writer keeps
+  /// what it read of the history (by revision) and each day's inputs by the identity of what
+  /// they are made from, so a plan reads and hashes only what changed.
   std::vector<DueDay> plan(store::Store& s, const std::string& from = "", const std::string& to = "", bool dry = false);
   /// Writes the product of one day and records it in the store; returns the record. With a
   /// cancel flag, throws Cancelled (nothing written) when it is raised during the work.
@@ -75,6 +80,8 @@ class Writer {
   std::map<std::string, std::pair<std::string, std::string>> hash_cache_;  // path → (size:mtime, sha256)
   std::map<std::string, std::size_t> last_counts_;
   std::string last_geometry_;
+  struct Memo;  ///< what plans know of the history between them (writer.cpp)
+  std::unique_ptr<Memo> memo_;
 };
 
 }  // namespace fgmcal::products

@@ -56,6 +56,7 @@ struct UnitRevision {
   std::string key;           ///< the date of a scalar day, the start of an Euler segment
   long source_revision = 0;  ///< the input revision it was computed from
   long revision = 0;         ///< its own revision
+  bool usable = false;       ///< the record's `usable` (its column)
 };
 
 /// An Euler segment without its record: what a curve's window needs to know of it.
@@ -143,6 +144,8 @@ struct InversionRecord {
 /// The end date (exclusive) of the Euler curve's trailing window, given the segments in time
 /// order: that of the newest usable segment ("" when none is usable).
 std::string euler_curve_window_end(const std::vector<EulerRecord>& segments);
+/// The same from the segments' index (Store::euler_segment_index: nothing parsed).
+std::string euler_curve_window_end(const std::vector<SegmentIndex>& segments);
 
 class StoreError : public std::runtime_error {
  public:
@@ -200,6 +203,8 @@ class Store {
   void euler_segments(const std::string& from, const std::string& to, const std::function<void(EulerRecord&)>& each);
   /// Revisions of every scalar day and Euler segment, in key order, without parsing records.
   std::vector<UnitRevision> scalar_revisions();
+  /// One Euler segment by its start (what a reader that keeps the others needs when it changed).
+  std::optional<EulerRecord> euler_segment(const std::string& start_utc);
   /// Stores a curve and, in the same transaction, the curve's unit records, which replace
   /// those of earlier curves: for the scalar curve (date, record at 12:00 UTC), for the Euler
   /// curve (segment start, record at the segment's middle with its `end_utc`); returns the
@@ -211,6 +216,8 @@ class Store {
   /// date completed, or soon after), in its latest revision: a day's product keeps the
   /// curve it was first made with unless that window's data change.
   std::optional<CurveRecord> curve_covering(Curve kind, const std::string& date);
+  /// One curve by its revision, with its JSON.
+  std::optional<CurveRecord> curve(Curve kind, long revision);
   /// The latest usable curve whose window ends on or before the date (what a day after every
   /// window holds on to).
   std::optional<CurveRecord> curve_ending_by(Curve kind, const std::string& date);
@@ -233,7 +240,7 @@ class Store {
   std::optional<long> find_product_version(const std::string& date, const std::string& fingerprint);
 
   void put_product(const ProductRecord& p);
-  std::vector<ProductRecord> products(const std::string& from = "", const std::string& to = "");
+  std::vector<ProductRecord> products(const std::string& from = "", const std::string& to = "", bool with_files = true);
 
   // The periodogram of each Euler angle's series so far.
   void put_periodogram(const PeriodogramRecord& p);
