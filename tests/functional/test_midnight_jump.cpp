@@ -137,6 +137,40 @@ void run_pipeline(const fs::path& dir, const std::string& model, std::map<std::s
       EXPECT_EQ(items, g.record.at("n_used").get<std::size_t>()) << g.start_utc;  // the selected samples
     }
   }
+  // The writer that planned all along keeps what it read of the history between plans; a fresh
+  // one reads it all. They agree, also when the history changes under them.
+  const auto same_plans = [&](const std::string& what) {
+    products::Writer fresh(c);
+    const auto a = writer.plan(db, "", "", true), b = fresh.plan(db, "", "", true);
+    EXPECT_EQ(a.size(), b.size()) << model << ", " << what;
+    for (std::size_t i = 0; i < std::min(a.size(), b.size()); ++i) {
+      EXPECT_EQ(a[i].date, b[i].date) << what;
+      EXPECT_EQ(a[i].fingerprint, b[i].fingerprint) << what << " " << a[i].date;
+      EXPECT_EQ(a[i].inputs, b[i].inputs) << what << " " << a[i].date;
+    }
+    return a.size();
+  };
+  EXPECT_EQ(same_plans("settled"), 0u);
+  const store::EulerRecord seg = db.euler_segments().front();
+  db.put_euler(seg);  // a new revision of the same record: the same inputs
+  EXPECT_EQ(same_plans("a segment stored again"), 0u);
+  store::EulerRecord moved = seg;
+  moved.record["euler_deg"][0] = moved.record["euler_deg"][0].get<double>() + 1e-4;
+  db.put_euler(moved);
+  EXPECT_GE(same_plans("a segment's angles changed"), 1u);
+  db.put_euler(seg);  // back: the inputs of the products on disk
+  EXPECT_EQ(same_plans("the segment restored"), 0u);
+  if (model == "spline") {
+    // A curve refitted to the same coefficients names the same inputs.
+    auto last = db.curves(store::Curve::scalar, true).back();
+    db.put_curve(store::Curve::scalar, last, {});
+    EXPECT_EQ(same_plans("a curve stored again"), 0u);
+  }
+  const auto p = db.products().back();
+  fs::rename(p.path, p.path + ".away");  // a product gone from disk is due again
+  EXPECT_EQ(same_plans("a product gone"), 1u);
+  fs::rename(p.path + ".away", p.path);
+  EXPECT_EQ(same_plans("the product back"), 0u);
 }
 
 }  // namespace
