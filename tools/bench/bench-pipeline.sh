@@ -19,6 +19,7 @@ trap 'rm -rf "$work"' EXIT
 "$build/bin/fgmcal" simulate --start 2023-11-20 --days "$days" --rate "$rate" --quiet --out "$work/sim" --scenario <(echo '{"swarm": {"enabled": false}}') >/dev/null
 python3 -c 'import json, sys; c = json.load(open(sys.argv[1])); c["calibration"]["model"] = sys.argv[2]; json.dump(c, open(sys.argv[3], "w"))' \
   "$here/config/mss1a.json" "$model" "$work/config.json"
+sync  # the simulation's files on disk before the clock starts: its write-back is not the pipeline's work
 start=$(date +%s.%N)
 "$build/bin/fgmcal" pipeline --telemetry "$work/sim/telemetry" --indices "$work/sim/indices" \
   --preflight "$work/sim/preflight.json" --workdir "$work/run" --config "$work/config.json" --timeout 3600 | grep -E '^(pipeline|peak)'

@@ -100,7 +100,7 @@ Config Config::from_json(const json& j) {
   }
   {
     Section s(sub(j, "products"), "products.");
-    s("format", c.products.format);
+    s("format", c.products.format)("settle_s", c.products.settle_s);
     s.done();
   }
   {
@@ -180,6 +180,7 @@ void Config::validate() const {
   range("calibration.knot_spacing_days", calibration.knot_spacing_days, 1.0, 366.0);
   range("calibration.window_days", calibration.window_days, 1.0, 3660.0);
   if (products.format != "cdf" && products.format != "csv") bad("products.format", "must be cdf or csv");
+  range("products.settle_s", products.settle_s, 0.0, 3600.0);
   {
     const auto colon = web.listen.rfind(':');
     int port = 0;
@@ -223,7 +224,7 @@ json Config::to_json() const {
           {"calibration",
            {{"model", calibration.model}, {"knot_spacing_days", calibration.knot_spacing_days},
             {"window_days", calibration.window_days}}},
-          {"products", {{"format", products.format}}},
+          {"products", {{"format", products.format}, {"settle_s", products.settle_s}}},
           {"security",
            {{"key", security.key}, {"server_public_key", security.server_public_key},
             {"authorized_keys", security.authorized_keys}}},

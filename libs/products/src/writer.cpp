@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <climits>
 #include <cmath>
 #include <cstdio>
@@ -105,6 +106,13 @@ struct Writer::Memo {
     long version = 0;
   };
   std::map<std::string, Inputs> inputs;  ///< by date
+  /// Days due whose inputs have not yet settled (Writer::set_settle): the identity of their
+  /// inputs, since when it has been that, and since when the day has been due.
+  struct Waiting {
+    std::string identity;
+    std::chrono::steady_clock::time_point since, first_due;
+  };
+  std::map<std::string, Waiting> waiting;  ///< by date
 
   static std::size_t at(store::Curve k) { return k == store::Curve::scalar ? 0 : 1; }
 
@@ -266,7 +274,8 @@ json Writer::input_files() {
   return files;
 }
 
-std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const std::string& to, bool dry) {
+std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const std::string& to, bool dry,
+                                 std::size_t limit) {
   // Indices may have been updated since the last plan.
   const std::string sig = folder_signature(cfg_.paths.indices);
   if (index_signature_ != sig || sig.empty()) {
@@ -276,6 +285,8 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
   }
   Memo& m = *memo_;
   m.refresh(s);
+  const auto now = std::chrono::steady_clock::now();
+  if (!dry) next_settled_.reset();
   using store::Curve;
   using Seg = Memo::Seg;
   std::map<long, const Memo::Day*> usable;  // the usable scalar days by day number
@@ -291,6 +302,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
 
   std::vector<DueDay> due;
   for (const auto& [date, own] : m.days) {
+    if (due.size() >= limit) break;
     if (!from.empty() && date < from) continue;
     if (!to.empty() && date >= to) break;
     std::error_code ec;
@@ -441,11 +453,34 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
                                          {"octets", static_cast<std::int64_t>(octets)}}})}};
     for (const auto& f : shared_files) d.inputs["files"].push_back(f);
     d.fingerprint = sha256::of(d.inputs.dump());
-    d.calibration_version = dry ? s.find_product_version(d.date, d.fingerprint).value_or(0)
-                                : s.product_version(d.date, d.fingerprint, d.inputs);
-    m.inputs[date] = {identity, d.fingerprint, d.calibration_version};
+    const std::optional<long> known = s.find_product_version(d.date, d.fingerprint);
     // Up to date: this version, in this folder and format, on disk.
-    if (up_to_date(d.calibration_version)) continue;
+    if (known && up_to_date(*known)) {
+      m.inputs[date] = {identity, d.fingerprint, *known};
+      m.waiting.erase(date);
+      continue;
+    }
+    if (!dry && settle_s_ > 0.0) {
+      // Due: written once its inputs have been the same for settle_s (the next day's results,
+      // a few seconds away in a replay or a catch-up, would otherwise make it again at once),
+      // and at the latest 10 × settle_s after it fell due.
+      const auto settle = std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+          std::chrono::duration<double>(settle_s_));
+      auto [w, first] = m.waiting.try_emplace(date);
+      if (first) w->second.first_due = now;
+      if (first || w->second.identity != identity) {
+        w->second.identity = identity;
+        w->second.since = now;
+      }
+      const auto ready = std::min(w->second.since + settle, w->second.first_due + 10 * settle);
+      if (now < ready) {
+        next_settled_ = next_settled_ ? std::min(*next_settled_, ready) : ready;
+        continue;
+      }
+    }
+    d.calibration_version = known ? *known : dry ? 0 : s.product_version(d.date, d.fingerprint, d.inputs);
+    m.inputs[date] = {identity, d.fingerprint, d.calibration_version};
+    if (!dry) m.waiting.erase(date);
     due.push_back(std::move(d));
   }
   return due;

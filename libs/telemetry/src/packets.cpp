@@ -37,18 +37,25 @@ constexpr std::array<std::array<std::uint16_t, 256>, 8> make_slices() {
 constexpr auto kSlices = make_slices();
 
 // Big-endian writers and readers.
-void put16(std::vector<std::uint8_t>& o, std::uint16_t v) {
-  o.push_back(static_cast<std::uint8_t>(v >> 8));
-  o.push_back(static_cast<std::uint8_t>(v));
+// Big-endian stores at a cursor into a packet sized beforehand (one resize a packet, no
+// growth checks per octet); each returns the cursor past what it wrote.
+std::uint8_t* put16(std::uint8_t* o, std::uint16_t v) {
+  o[0] = static_cast<std::uint8_t>(v >> 8);
+  o[1] = static_cast<std::uint8_t>(v);
+  return o + 2;
 }
-void put32(std::vector<std::uint8_t>& o, std::uint32_t v) {
-  for (int s = 24; s >= 0; s -= 8) o.push_back(static_cast<std::uint8_t>(v >> s));
+std::uint8_t* put32(std::uint8_t* o, std::uint32_t v) {
+  v = __builtin_bswap32(v);
+  std::memcpy(o, &v, 4);
+  return o + 4;
 }
-void put64(std::vector<std::uint8_t>& o, std::uint64_t v) {
-  for (int s = 56; s >= 0; s -= 8) o.push_back(static_cast<std::uint8_t>(v >> s));
+std::uint8_t* put64(std::uint8_t* o, std::uint64_t v) {
+  v = __builtin_bswap64(v);
+  std::memcpy(o, &v, 8);
+  return o + 8;
 }
-void putf64(std::vector<std::uint8_t>& o, double v) { put64(o, std::bit_cast<std::uint64_t>(v)); }
-void putf32(std::vector<std::uint8_t>& o, float v) { put32(o, std::bit_cast<std::uint32_t>(v)); }
+std::uint8_t* putf64(std::uint8_t* o, double v) { return put64(o, std::bit_cast<std::uint64_t>(v)); }
+std::uint8_t* putf32(std::uint8_t* o, float v) { return put32(o, std::bit_cast<std::uint32_t>(v)); }
 
 std::uint16_t get16(const std::uint8_t* p) { return static_cast<std::uint16_t>((p[0] << 8) | p[1]); }
 std::uint32_t get32(const std::uint8_t* p) {
@@ -158,39 +165,42 @@ void encode(const Packet& p, std::vector<std::uint8_t>& out) {
   if (apid != p.apid) throw std::invalid_argument("packet APID does not match its payload");
   const std::size_t start = out.size();
   const std::size_t total = packet_octets(apid);
+  out.resize(start + total);
+  std::uint8_t* o = out.data() + start;
   // version 0 (3 bits), type 0, secondary header flag 1, APID (11 bits)
-  put16(out, static_cast<std::uint16_t>(0x0800 | (static_cast<std::uint16_t>(apid) & 0x7FF)));
-  put16(out, static_cast<std::uint16_t>(0xC000 | (p.sequence_count & 0x3FFF)));
-  put16(out, static_cast<std::uint16_t>(total - kPrimaryHeaderOctets - 1));
-  put32(out, p.time.coarse);
-  put16(out, p.time.fine);
-  out.push_back(kPayloadFormatVersion);
-  out.push_back(0);
+  o = put16(o, static_cast<std::uint16_t>(0x0800 | (static_cast<std::uint16_t>(apid) & 0x7FF)));
+  o = put16(o, static_cast<std::uint16_t>(0xC000 | (p.sequence_count & 0x3FFF)));
+  o = put16(o, static_cast<std::uint16_t>(total - kPrimaryHeaderOctets - 1));
+  o = put32(o, p.time.coarse);
+  o = put16(o, p.time.fine);
+  *o++ = kPayloadFormatVersion;
+  *o++ = 0;
   std::visit(
       [&](const auto& v) {
         using T = std::decay_t<decltype(v)>;
         if constexpr (std::is_same_v<T, FgmPayload>) {
-          for (double x : v.f_raw_nT) putf64(out, x);
-          putf32(out, v.t_sensor_degC);
-          putf32(out, v.t_electronics_degC);
+          for (double x : v.f_raw_nT) o = putf64(o, x);
+          o = putf32(o, v.t_sensor_degC);
+          o = putf32(o, v.t_electronics_degC);
         } else if constexpr (std::is_same_v<T, CdsmPayload>) {
-          putf64(out, v.f_nT);
+          o = putf64(o, v.f_nT);
         } else if constexpr (std::is_same_v<T, AscPayload>) {
-          for (double x : v.q_crf_to_asc) putf64(out, x);
+          for (double x : v.q_crf_to_asc) o = putf64(o, x);
         } else if constexpr (std::is_same_v<T, GpsPayload>) {
-          for (double x : v.r_itrf_m) putf64(out, x);
-          for (double x : v.v_itrf_m_s) putf64(out, x);
+          for (double x : v.r_itrf_m) o = putf64(o, x);
+          for (double x : v.v_itrf_m_s) o = putf64(o, x);
         } else if constexpr (std::is_same_v<T, VfmPayload>) {
-          for (double x : v.b_vfm_nT) putf64(out, x);
+          for (double x : v.b_vfm_nT) o = putf64(o, x);
         } else {
-          putf32(out, v.solar_array_current_A);
-          putf32(out, v.battery_current_A);
-          for (float x : v.mtq_dipole_Am2) putf32(out, x);
+          o = putf32(o, v.solar_array_current_A);
+          o = putf32(o, v.battery_current_A);
+          for (float x : v.mtq_dipole_Am2) o = putf32(o, x);
         }
-        put16(out, v.status);
+        o = put16(o, v.status);
       },
       p.payload);
-  put16(out, crc16_ccitt_false(std::span(out.data() + start, total - kCrcOctets)));
+  if (o != out.data() + start + total - kCrcOctets) throw std::logic_error("packet encoding does not fill its ICD §3 length");
+  put16(o, crc16_ccitt_false(std::span(out.data() + start, total - kCrcOctets)));
 }
 
 std::vector<std::uint8_t> encode(const Packet& p) {

@@ -83,6 +83,10 @@ struct Calibration {
 /// The daily products (ICD §7).
 struct Products {
   std::string format = "cdf";  ///< cdf (ICD §7) or csv (the same columns as text)
+  /// The products service writes a due day once its inputs have been the same for this long
+  /// (at the latest 10 × this after it fell due), so that a day whose next day's results are
+  /// seconds away (a replay, a catch-up) is written once, not once per result. [s], 0: at once.
+  double settle_s = 1.0;
 };
 
 /// CURVE authentication of the endpoints that are not on this host (ZeroMQ CURVE;

@@ -14,8 +14,11 @@
 // with their SHA-256 in one transaction, then removes the superseded ones.
 #pragma once
 
+#include <chrono>
+#include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -56,7 +59,16 @@ class Writer {
   /// for watchers asking whether every product is up to date. Between plans the writer keeps
   /// what it read of the history (by revision) and each day's inputs by the identity of what
   /// they are made from, so a plan reads and hashes only what changed.
-  std::vector<DueDay> plan(store::Store& s, const std::string& from = "", const std::string& to = "", bool dry = false);
+  /// At most `limit` days are returned (the earliest): a due day holds its records parsed, so a
+  /// service that writes as it plans holds a few, not a backlog of them.
+  std::vector<DueDay> plan(store::Store& s, const std::string& from = "", const std::string& to = "", bool dry = false,
+                           std::size_t limit = SIZE_MAX);
+  /// Plans from now on return a due day only once its inputs have been the same for `seconds`
+  /// (at the latest 10 × `seconds` after it fell due); 0 (the default): at once. Dry plans do not
+  /// wait. The products service sets products.settle_s.
+  void set_settle(double seconds) { settle_s_ = seconds; }
+  /// After a plan that held days back to settle: when the first of them is ready.
+  [[nodiscard]] std::optional<std::chrono::steady_clock::time_point> next_settled() const { return next_settled_; }
   /// Writes the product of one day and records it in the store; returns the record. With a
   /// cancel flag, throws Cancelled (nothing written) when it is raised during the work.
   store::ProductRecord write(store::Store& s, const DueDay& d, const std::atomic<bool>* cancel = nullptr);
@@ -80,6 +92,8 @@ class Writer {
   std::map<std::string, std::pair<std::string, std::string>> hash_cache_;  // path → (size:mtime, sha256)
   std::map<std::string, std::size_t> last_counts_;
   std::string last_geometry_;
+  double settle_s_ = 0.0;
+  std::optional<std::chrono::steady_clock::time_point> next_settled_;
   struct Memo;  ///< what plans know of the history between them (writer.cpp)
   std::unique_ptr<Memo> memo_;
 };
