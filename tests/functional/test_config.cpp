@@ -47,6 +47,8 @@ TEST(Config, ValuesOutOfRangeOrOfTheWrongKindAreRefused) {
   EXPECT_NE(error_of({{"ingest", {{"poll_ms", 5000}}}}).find("'ingest.poll_ms' must be in [1, 1000]"), std::string::npos);
   EXPECT_NE(error_of({{"euler", {{"geometry_cache_days", -1}}}}).find("'euler.geometry_cache_days' must be in [0, 100000]"),
             std::string::npos);
+  EXPECT_NE(error_of({{"products", {{"settle_s", -1.0}}}}).find("'products.settle_s' must be in [0, 3600]"),
+            std::string::npos);
   // The curves are one linear solve each (no thread count since): an old key is named as unknown.
   EXPECT_NE(error_of({{"calibration", {{"threads", 0}}}}).find("key 'calibration.threads'"), std::string::npos);
   EXPECT_NE(error_of({{"ingest", {{"mission_start", "2023-13-01"}}}}).find("'ingest.mission_start'"), std::string::npos);

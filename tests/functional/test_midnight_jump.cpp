@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <thread>
 
 #include "../support/process.hpp"
 #include "../support/services.hpp"
@@ -169,6 +170,22 @@ void run_pipeline(const fs::path& dir, const std::string& model, std::map<std::s
   const auto p = db.products().back();
   fs::rename(p.path, p.path + ".away");  // a product gone from disk is due again
   EXPECT_EQ(same_plans("a product gone"), 1u);
+  {
+    // A writer that lets inputs settle holds the due day back until they have been the same for
+    // its settle time (the day's inputs are those of its recorded version: no new version).
+    products::Writer settling(c);
+    settling.set_settle(0.3);
+    const auto t0 = std::chrono::steady_clock::now();
+    EXPECT_TRUE(settling.plan(db).empty());
+    ASSERT_TRUE(settling.next_settled());
+    EXPECT_GE(*settling.next_settled() - t0, 290ms);
+    std::this_thread::sleep_until(*settling.next_settled() + 10ms);
+    const auto due = settling.plan(db);
+    ASSERT_EQ(due.size(), 1u);
+    EXPECT_EQ(due[0].date, p.date);
+    EXPECT_EQ(due[0].calibration_version, p.calibration_version);
+    EXPECT_FALSE(settling.next_settled());
+  }
   fs::rename(p.path + ".away", p.path);
   EXPECT_EQ(same_plans("the product back"), 0u);
 }
