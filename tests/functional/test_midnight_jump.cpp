@@ -186,6 +186,20 @@ void run_pipeline(const fs::path& dir, const std::string& model, std::map<std::s
     EXPECT_EQ(due[0].calibration_version, p.calibration_version);
     EXPECT_FALSE(settling.next_settled());
   }
+  {
+    // Pages of a plan (the products service's, a few days at a time): each starts after the last
+    // day of the one before, so a day that keeps failing does not hold back the days after it.
+    const auto q = db.products().front();
+    fs::rename(q.path, q.path + ".away");
+    const auto first = writer.plan(db, "", "", true, 1);
+    ASSERT_EQ(first.size(), 1u);
+    EXPECT_EQ(first[0].date, q.date);
+    const auto second = writer.plan(db, first[0].date + "~", "", true, 1);
+    ASSERT_EQ(second.size(), 1u);
+    EXPECT_EQ(second[0].date, p.date);
+    EXPECT_TRUE(writer.plan(db, second[0].date + "~", "", true, 1).empty());
+    fs::rename(q.path + ".away", q.path);
+  }
   fs::rename(p.path + ".away", p.path);
   EXPECT_EQ(same_plans("the product back"), 0u);
 }
