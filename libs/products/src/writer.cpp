@@ -72,6 +72,7 @@ std::string folder_signature(const std::string& dir) {
 // identity of its inputs changed or its product is due.
 struct Writer::Memo {
   std::string database;  ///< the store the memo is of
+  long counter = 0;      ///< the store's revision counter at the last refresh (it only grows)
   /// An Euler segment: the record and residuals as text (a tenth of their parsed size), parsed
   /// again only for the days that apply them. The text is the dump of the parsed record, so
   /// parsing it gives the same JSON (and the same fingerprints).
@@ -117,10 +118,13 @@ struct Writer::Memo {
   static std::size_t at(store::Curve k) { return k == store::Curve::scalar ? 0 : 1; }
 
   void refresh(store::Store& s) {
-    if (database != s.path()) {
+    // Another store, or one made anew at the same path (its counter went back): start over.
+    const long now_counter = s.revision();
+    if (database != s.path() || now_counter < counter) {
       *this = Memo{};
       database = s.path();
     }
+    counter = now_counter;
     std::map<std::string, Seg> next_segs;
     for (const auto& r : s.euler_revisions()) {
       auto it = segs.find(r.key);
