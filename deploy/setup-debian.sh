@@ -21,6 +21,8 @@ packages=(
   gnuplot-nox fonts-dejavu-core   # the report's figures (cairo terminals)
   libcpp-httplib-dev libjs-dygraphs   # the dashboard (fgmcal-web) and its charts
   chromium   # the dashboard's browser test and the main job's screenshot (headless)
+  iproute2   # ip netns: the other hosts of the authenticated-bus test (test_curve_netns)
+  bsdutils   # script: the terminal of the progress-bar test (essential in Debian; named for minimal images)
 )
 
 missing=()

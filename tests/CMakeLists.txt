@@ -1,5 +1,10 @@
 # Test tiers (ctest -L): unit (no files, no sockets), functional (files,
 # one process or service), system (the whole pipeline).
+# Cost (ctest -L long / -LE long): `long` marks the many-seed statistics, the
+# month-long simulations and the long system tests (each ≥ 5 s in Release on the
+# 2-core machine, 30 s and more under the sanitizers). The Release pass runs every
+# test; the sanitizer pass of tools/run-tests.sh runs `-LE long`. Long tests carry a
+# COST, so that `ctest -j` starts them first on a fresh build with no timing history.
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
@@ -13,18 +18,31 @@ function(fgmcal_test_executable name)
     FGMCAL_BIN_DIR="${CMAKE_RUNTIME_OUTPUT_DIRECTORY}")
 endfunction()
 
-# Each test of the executable is its own ctest entry.
-function(fgmcal_test name label)
-  fgmcal_test_executable(${name} ${ARGN})
-  gtest_discover_tests(${name} PROPERTIES LABELS ${label} DISCOVERY_TIMEOUT 60)
+# Each test of the executable is its own ctest entry:
+#   fgmcal_test(NAME TIER SOURCES… [LONG Suite.Test …])
+# the tests named after LONG are labelled `long` as well as TIER (see the end of this file).
+function(fgmcal_test name tier)
+  cmake_parse_arguments(PARSE_ARGV 2 arg "" "" "LONG")
+  fgmcal_test_executable(${name} ${arg_UNPARSED_ARGUMENTS})
+  gtest_discover_tests(${name} PROPERTIES LABELS ${tier} DISCOVERY_TIMEOUT 60)
+  foreach(t ${arg_LONG})
+    set_property(GLOBAL APPEND PROPERTY FGMCAL_LONG_TESTS "${tier}|${t}")
+  endforeach()
 endfunction()
 
 # A suite whose tests share one expensive set-up (a simulated mission and a run
 # on it, in SetUpTestSuite): one ctest entry, so the set-up runs once.
-function(fgmcal_test_suite name label)
-  fgmcal_test_executable(${name} ${ARGN})
+#   fgmcal_test_suite(NAME TIER SOURCES… [LONG])
+function(fgmcal_test_suite name tier)
+  cmake_parse_arguments(PARSE_ARGV 2 arg "LONG" "" "")
+  fgmcal_test_executable(${name} ${arg_UNPARSED_ARGUMENTS})
   add_test(NAME ${name} COMMAND ${name})
-  set_tests_properties(${name} PROPERTIES LABELS ${label})
+  if(arg_LONG)
+    set_tests_properties(${name} PROPERTIES LABELS "${tier};long" COST 1000)
+    set_property(GLOBAL APPEND PROPERTY FGMCAL_LONG_SUITES ${name})
+  else()
+    set_tests_properties(${name} PROPERTIES LABELS ${tier})
+  endif()
 endfunction()
 
 set(FGMCAL_TEST_LIBS fgmcal::core fgmcal::geomag)
@@ -47,13 +65,16 @@ add_dependencies(test_cli_field fgmcal)
 set(FGMCAL_TEST_LIBS fgmcal::calib fgmcal::dataset fgmcal::sim)
 fgmcal_test(test_calib_unit unit unit/test_scalar.cpp)
 target_link_libraries(test_calib_unit PRIVATE fgmcal::robust)
-fgmcal_test(test_scalar_sim functional functional/test_scalar_sim.cpp)
+fgmcal_test(test_scalar_sim functional functional/test_scalar_sim.cpp
+  LONG ScalarOnSimulation.ReportedSigmaMatchesTheScatterOverTwentySeeds ScalarOnSimulation.LongSeriesTrendAndTemperatureCorrelation)
 fgmcal_test(test_archive_load functional functional/test_archive_load.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::spline fgmcal::calib fgmcal::dataset)
-fgmcal_test(test_spline_unit unit unit/test_scalar_spline.cpp unit/test_euler_columns.cpp)
+fgmcal_test(test_spline_unit unit unit/test_scalar_spline.cpp unit/test_euler_columns.cpp
+  LONG ScalarSpline.CloserToASmoothTruthThanDailyFitsWithHonestSigma)
 set(FGMCAL_TEST_LIBS fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim)
 fgmcal_test(test_euler_unit unit unit/test_euler_unit.cpp)
-fgmcal_test(test_euler_sim functional functional/test_euler_sim.cpp)
+fgmcal_test(test_euler_sim functional functional/test_euler_sim.cpp
+  LONG EulerOnSimulation.LocalTimePrecessionShowsInTheSeries EulerOnSimulation.SigmaIsHonestOverTenSeeds)
 target_link_libraries(test_euler_sim PRIVATE fgmcal::spline)
 fgmcal_test(test_cli_scalar_euler functional functional/test_cli_scalar_euler.cpp)
 add_dependencies(test_cli_scalar_euler fgmcal)
@@ -86,9 +107,9 @@ set(FGMCAL_TEST_LIBS fgmcal::sim)
 fgmcal_test(test_pipeline system system/test_pipeline.cpp)
 add_dependencies(test_pipeline fgmcal)
 set(FGMCAL_TEST_LIBS fgmcal::sim fgmcal::config fgmcal::store)
-fgmcal_test(test_restart system system/test_restart.cpp)
+fgmcal_test(test_restart system system/test_restart.cpp LONG Restart.KillEveryServiceInTurnNothingLostOrRepeated)
 add_dependencies(test_restart fgmcal)
-fgmcal_test(test_dashboard system system/test_dashboard.cpp)
+fgmcal_test(test_dashboard system system/test_dashboard.cpp LONG Dashboard.BesideARunningPipelineShowsWhatTheHistoryHolds)
 target_link_libraries(test_dashboard PRIVATE PkgConfig::HTTPLIB SQLiteCpp fgmcal::products)
 # httplib.h: see libs/web/CMakeLists.txt (a false -Wmaybe-uninitialized in libstdc++'s <regex> under the sanitizers).
 target_compile_options(test_dashboard PRIVATE $<$<CXX_COMPILER_ID:GNU>:-Wno-maybe-uninitialized>)
@@ -96,7 +117,7 @@ add_dependencies(test_dashboard fgmcal)
 set(FGMCAL_TEST_LIBS fgmcal::sim fgmcal::telemetry)
 fgmcal_test(test_bad_input system system/test_bad_input.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::sim fgmcal::config fgmcal::store)
-fgmcal_test(test_fault_injection system system/test_fault_injection.cpp)
+fgmcal_test(test_fault_injection system system/test_fault_injection.cpp LONG FaultInjection.KillsLocksAndAFullDiskChangeNothing)
 target_link_libraries(test_fault_injection PRIVATE fgmcal::core fgmcal::products)
 add_dependencies(test_fault_injection fgmcal)
 add_executable(test-zmq-peer support/zmq_peer.cpp)
@@ -108,10 +129,10 @@ add_dependencies(test_bad_input fgmcal)
 set(FGMCAL_TEST_LIBS fgmcal::invert fgmcal::core)
 fgmcal_test(test_invert_unit unit unit/test_invert_solver.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::sim fgmcal::geomag)
-fgmcal_test_suite(test_invert_sim functional functional/test_invert_sim.cpp)
+fgmcal_test_suite(test_invert_sim functional functional/test_invert_sim.cpp LONG)
 add_dependencies(test_invert_sim fgmcal)
 set(FGMCAL_TEST_LIBS fgmcal::sim)
-fgmcal_test(test_invert_presets system system/test_invert_presets.cpp)
+fgmcal_test(test_invert_presets system system/test_invert_presets.cpp LONG InvertPresets.FourPaperModelsGiveConsistentAngles)
 add_dependencies(test_invert_presets fgmcal)
 
 # The fuzz harnesses replay their regressions (inputs that once failed) and the
@@ -130,3 +151,28 @@ foreach(h packet_reader shc cof kp dst omni2 preflight vires_csv config bus)
   add_test(NAME fuzz_replay_${h} COMMAND fuzz-${h}-replay ${CMAKE_SOURCE_DIR}/tests/fuzz/regressions/${h} ${_seeds_${h}})
   set_tests_properties(fuzz_replay_${h} PROPERTIES LABELS unit)
 endforeach()
+
+# The `long` label. Discovered tests get their properties when ctest reads the
+# discovery files (gtest_discover_tests cannot pass a list of labels), so a file
+# read after those sets LABELS "TIER;long" and a COST on each long test (the suites
+# have theirs from fgmcal_test_suite); the test
+# `LongLabels.EveryNamedTestExists` fails when a name here matches no test.
+get_property(_long GLOBAL PROPERTY FGMCAL_LONG_TESTS)
+set(_long_file "${CMAKE_CURRENT_BINARY_DIR}/long_tests.cmake")
+set(_text "# Generated by tests/CMakeLists.txt: the tests labelled long.\n")
+foreach(entry ${_long})
+  string(REPLACE "|" ";" parts "${entry}")
+  list(GET parts 0 tier)
+  list(GET parts 1 test)
+  string(APPEND _text "set_tests_properties([==[${test}]==] PROPERTIES LABELS \"${tier};long\" COST 1000)\n")
+endforeach()
+file(WRITE "${_long_file}" "${_text}")
+set_property(DIRECTORY APPEND PROPERTY TEST_INCLUDE_FILES "${_long_file}")
+get_property(_long_suites GLOBAL PROPERTY FGMCAL_LONG_SUITES)
+list(LENGTH _long _long_tests)
+list(LENGTH _long_suites _long_suites)
+math(EXPR _long_count "${_long_tests} + ${_long_suites}")
+add_test(NAME LongLabels.EveryNamedTestExists
+  COMMAND sh -c "n=$(${CMAKE_CTEST_COMMAND} --test-dir '${CMAKE_BINARY_DIR}' -N -L long | sed -n 's/^Total Tests: //p'); \
+echo \"tests labelled long: $n of the ${_long_count} named in tests/CMakeLists.txt\"; [ \"$n\" = ${_long_count} ]")
+set_tests_properties(LongLabels.EveryNamedTestExists PROPERTIES LABELS unit)

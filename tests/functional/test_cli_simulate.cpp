@@ -10,6 +10,7 @@
 #include <sstream>
 #include <nlohmann/json.hpp>
 
+#include "../support/capability.hpp"
 #include "../support/process.hpp"
 
 namespace fs = std::filesystem;
@@ -82,11 +83,15 @@ TEST(CliSimulate, TwoDaysPassTheIcdCheckerAndInspectMatchesTruth) {
   EXPECT_EQ(insp.at("bytes").get<std::uint64_t>(), chk.at("bytes").get<std::uint64_t>());
 }
 
-// Progress: one log line a day on stderr when it is not a terminal, a bar redrawn in place on a
-// terminal (util-linux `script` gives the command one), nothing with --quiet; stdout stays the output.
-TEST(CliSimulate, ProgressIsABarOnATerminalLogLinesOtherwiseAndQuietSilencesBoth) {
-  const std::string out = (std::filesystem::temp_directory_path() / "fgmcal-test-progress").string();
-  const std::string cmd = std::string(FGMCAL_BIN_DIR) + "/fgmcal simulate --start 2023-11-20 --days 3 --rate 0.05 --out " + out;
+// Progress: one log line a day on stderr when it is not a terminal, nothing with --quiet;
+// stdout stays the output. (On a terminal, a bar: the next test.)
+std::string progress_command(const std::string& out) {
+  return std::string(FGMCAL_BIN_DIR) + "/fgmcal simulate --start 2023-11-20 --days 3 --rate 0.05 --out " + out;
+}
+
+TEST(CliSimulate, ProgressIsLogLinesOffATerminalAndQuietSilencesIt) {
+  const std::string out = (std::filesystem::temp_directory_path() / "fgmcal-test-progress-log").string();
+  const std::string cmd = progress_command(out);
   const auto logged = fgmcal::test::run_command("(" + cmd + " 2>&1 >/dev/null)", false);
   ASSERT_EQ(logged.status, 0) << logged.out;
   std::size_t lines = 0;
@@ -96,7 +101,21 @@ TEST(CliSimulate, ProgressIsABarOnATerminalLogLinesOtherwiseAndQuietSilencesBoth
   const auto quiet = fgmcal::test::run_command("(" + cmd + " --quiet 2>&1 >/dev/null)", false);
   EXPECT_EQ(quiet.status, 0);
   EXPECT_EQ(quiet.out, "");
-  const auto tty = fgmcal::test::run_command("script -qec '" + cmd + " >/dev/null' /dev/null", false);
+  std::filesystem::remove_all(out);
+}
+
+// On a terminal the progress is a bar redrawn in place, with the time left, and no log
+// lines. util-linux `script` (bsdutils, essential in Debian) gives the command a
+// pseudo-terminal; where none can be made (a chroot or container without /dev/pts) the
+// bar cannot be seen and the test says so.
+TEST(CliSimulate, ProgressIsABarOnATerminal) {
+  if (const std::string why = fgmcal::test::pty_unavailable(); !why.empty()) {
+    GTEST_SKIP() << why << ": the progress bar a person sees on a terminal cannot be checked without one";
+  }
+  ASSERT_EQ(fgmcal::test::run_command("command -v script", false).status, 0)
+      << "util-linux `script` is missing (Debian's bsdutils): it gives the command its terminal";
+  const std::string out = (std::filesystem::temp_directory_path() / "fgmcal-test-progress-bar").string();
+  const auto tty = fgmcal::test::run_command("script -qec '" + progress_command(out) + " >/dev/null' /dev/null", false);
   EXPECT_EQ(tty.status, 0) << tty.out;
   EXPECT_NE(tty.out.find("\rsimulate [##############################] 3/3 days"), std::string::npos) << tty.out;
   EXPECT_NE(tty.out.find(" left "), std::string::npos) << "the bar shows the time left";

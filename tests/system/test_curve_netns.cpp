@@ -14,6 +14,7 @@
 #include <future>
 #include <thread>
 
+#include "../support/capability.hpp"
 #include "../support/process.hpp"
 #include "../support/services.hpp"
 #include "../support/sim.hpp"
@@ -31,6 +32,7 @@ const char* kNs[] = {"fgmcal-gs", "fgmcal-mon", "fgmcal-x"};  // ground station,
 // Three namespaces, each joined to this one by a veth pair: 10.213.k.1 here, 10.213.k.2 there.
 struct Namespaces {
   bool ok = true;
+  std::string failed;  ///< the first command that failed, with its output
   Namespaces() {
     down();
     for (int k = 0; k < 3; ++k) {
@@ -42,7 +44,12 @@ struct Namespaces {
             "ip netns exec " + ns + " ip addr add " + net + "2/30 dev " + there,
             "ip netns exec " + ns + " ip link set " + there + " up", "ip netns exec " + ns + " ip link set lo up",
             "ip netns exec " + ns + " ip route add default via " + net + "1"}) {
-        ok = ok && run_command(c).status == 0;
+        if (!ok) break;
+        const auto r = run_command(c);
+        if (r.status != 0) {
+          ok = false;
+          failed = c + ": " + r.out;
+        }
       }
     }
   }
@@ -59,12 +66,18 @@ std::string in_ns(int k, const std::string& cmd) { return std::string("ip netns 
 }  // namespace
 
 TEST(CurveAcrossNamespaces, OnlyAdmittedKeysPushTelemetryOrHearTopics) {
-  ASSERT_EQ(::geteuid(), 0u) << "network namespaces need root (CI runs as root)";
+  // The other hosts are network namespaces: a machine that may not make them cannot show
+  // the bus's authentication across hosts (skipped, saying why); one that may, must.
+  if (const std::string why = fgmcal::test::netns_unavailable(); !why.empty()) {
+    GTEST_SKIP() << why << ": the peers on other hosts are network namespaces";
+  }
+  ASSERT_EQ(run_command("command -v ip", false).status, 0)
+      << "`ip` is missing (Debian's iproute2, installed by deploy/setup-debian.sh): it makes the namespaces";
   nlohmann::json sc;
   sc["swarm"] = {{"enabled", false}};
   const fs::path dir = fgmcal::test::run_sim("curve", 2, 0.2, 51, sc);
   const Namespaces nets;
-  ASSERT_TRUE(nets.ok) << "cannot create network namespaces (ip netns)";
+  ASSERT_TRUE(nets.ok) << "this process may create network namespaces, but `ip netns`/`ip link` failed: " << nets.failed;
 
   // Keys: the pipeline's, the two admitted peers', and one nobody admitted.
   const fs::path keys = dir / "keys";

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # A fuzzing campaign over every harness: SECONDS each (default 30), under
 # AddressSanitizer and UndefinedBehaviorSanitizer, seeded from the test data.
-# Usage: bash tools/fuzz/run.sh [SECONDS] [HARNESS …]   (FUZZ_BUILD=…, MAIN_BUILD=… to choose the build folders)
+# Usage: bash tools/fuzz/run.sh [SECONDS] [HARNESS …]   (FUZZ_BUILD=…, MAIN_BUILD=… to choose the build folders;
+#   FUZZ_JOBS=N harnesses at a time, default one per core)
 # Builds with clang into build-fuzz/; the corpus grows in build-fuzz/corpus/<harness>/.
 # A crash is kept in tests/fuzz/regressions/<harness>/ (commit it: the test suite
 # replays that folder) and the run fails. Prints executions per harness.
@@ -52,20 +53,36 @@ frames = [b"day.complete", b"fgmcal-bus/1",
 open(sys.argv[1], "wb").write(b"".join(bytes([len(f)]) + f for f in frames))
 PY
 
-status=0
-printf '%-14s %10s %12s %s\n' harness seconds executions result
-for h in "${harnesses[@]}"; do
-  corpus="$fuzz_build/corpus/$h"
-  crashes="tests/fuzz/regressions/$h"
+# Harnesses run FUZZ_JOBS at a time (default: one per core), each for SECONDS of its own.
+jobs="${FUZZ_JOBS:-$(nproc)}"
+fuzz_one() {  # fuzz_one HARNESS: runs it, writes "<executions> <rc>" to its .result file
+  local h="$1" corpus="$fuzz_build/corpus/$1" crashes="tests/fuzz/regressions/$1" log="$fuzz_build/fuzz-$1.log" rc execs
   mkdir -p "$corpus" "$crashes"
-  log="$fuzz_build/fuzz-$h.log"
   set +e
   "$fuzz_build/bin/fuzz-$h" -max_total_time="$seconds" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
     -print_final_stats=1 -artifact_prefix="$crashes/" "$corpus" "$seeds/$h" >"$log" 2>&1
   rc=$?
   set -e
   execs=$(grep -Eo 'stat::number_of_executed_units: *[0-9]+' "$log" | grep -Eo '[0-9]+$' || echo 0)
-  if [ "$rc" -eq 0 ]; then result=ok; else result="FOUND (see $log; input kept in $crashes/)"; status=1; fi
+  echo "$execs $rc" >"$fuzz_build/fuzz-$h.result"
+}
+running=0
+for h in "${harnesses[@]}"; do
+  rm -f "$fuzz_build/fuzz-$h.result"
+  fuzz_one "$h" &
+  running=$((running + 1))
+  if [ "$running" -ge "$jobs" ]; then
+    wait -n || true
+    running=$((running - 1))
+  fi
+done
+wait
+
+status=0
+printf '%-14s %10s %12s %s\n' harness seconds executions result
+for h in "${harnesses[@]}"; do
+  read -r execs rc <"$fuzz_build/fuzz-$h.result" || { execs=0; rc=1; }
+  if [ "$rc" -eq 0 ]; then result=ok; else result="FOUND (see $fuzz_build/fuzz-$h.log; input kept in tests/fuzz/regressions/$h/)"; status=1; fi
   printf '%-14s %10s %12s %s\n' "$h" "$seconds" "$execs" "$result"
 done
 exit "$status"
