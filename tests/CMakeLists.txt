@@ -47,7 +47,7 @@ endfunction()
 
 set(FGMCAL_TEST_LIBS fgmcal::core fgmcal::geomag)
 fgmcal_test(test_core_unit unit
-  unit/test_time.cpp unit/test_rotation.cpp unit/test_frames.cpp)
+  unit/test_time.cpp unit/test_rotation.cpp unit/test_frames.cpp unit/test_endpoint.cpp)
 fgmcal_test(test_core_files functional functional/test_eop.cpp)
 fgmcal_test(test_geomag_unit unit
   unit/test_synthesis.cpp unit/test_time_dependence.cpp unit/test_design.cpp)

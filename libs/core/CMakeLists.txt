@@ -10,7 +10,9 @@ add_library(fgmcal_core
   src/sha256.cpp
   src/memory.cpp
   src/paged.cpp
+  src/endpoint.cpp
+  src/json.cpp
 )
 add_library(fgmcal::core ALIAS fgmcal_core)
 target_include_directories(fgmcal_core PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)
-target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen PRIVATE PkgConfig::ERFA OpenSSL::Crypto fgmcal::warnings)
+target_link_libraries(fgmcal_core PUBLIC Eigen3::Eigen nlohmann_json::nlohmann_json PRIVATE PkgConfig::ERFA OpenSSL::Crypto fgmcal::warnings)

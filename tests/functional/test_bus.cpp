@@ -2,10 +2,14 @@
 // inproc and an ephemeral loopback TCP port (waits bounded by time-outs).
 #include <gtest/gtest.h>
 
+#include <unistd.h>
+
+#include <filesystem>
 #include <thread>
 #include <zmq_addon.hpp>
 
 #include "fgmcal/bus/bus.hpp"
+#include "fgmcal/bus/curve.hpp"
 
 using namespace fgmcal::bus;
 using namespace std::chrono_literals;
@@ -102,4 +106,26 @@ TEST(Bus, LoopbackTcpCarriesPacketPayloads) {
     ++n;
   }
   EXPECT_EQ(sub.stats().sequence_gaps, 0u);
+}
+
+// A key pair is never replaced by mistake: the second write of a name is refused, naming
+// the file, and leaves the first pair as it was; overwrite (keygen --force) replaces it.
+TEST(Bus, AKeyPairIsNotOverwrittenUnlessAsked) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / ("fgmcal-test-keys-" + std::to_string(::getpid()));
+  fs::remove_all(dir);
+  const auto first = fgmcal::bus::generate_key_pair();
+  const auto [pub, sec] = fgmcal::bus::write_key_pair(dir.string(), "gs", first);
+  try {
+    fgmcal::bus::write_key_pair(dir.string(), "gs", fgmcal::bus::generate_key_pair());
+    ADD_FAILURE() << "a second key pair of the same name was written";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find(pub + ": exists"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(fgmcal::bus::read_key_pair(sec).secret_z85, first.secret_z85);
+  const auto second = fgmcal::bus::generate_key_pair();
+  fgmcal::bus::write_key_pair(dir.string(), "gs", second, true);
+  EXPECT_EQ(fgmcal::bus::read_key_pair(sec).secret_z85, second.secret_z85);
+  EXPECT_EQ(fgmcal::bus::read_public_key(pub), second.public_z85);
+  fs::remove_all(dir);
 }

@@ -1,5 +1,9 @@
 // The pipeline configuration: the shipped file, defaults, strict keys, values.
 #include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
 
 #include "fgmcal/config/config.hpp"
 
@@ -57,6 +61,42 @@ TEST(Config, ValuesOutOfRangeOrOfTheWrongKindAreRefused) {
   EXPECT_NE(error_of({{"endpoints", {{"input", "tcp://0.0.0.0:5600"}}}}).find("'endpoints.input'"), std::string::npos);
   EXPECT_NE(error_of({{"endpoints", {{"ingest", "tcp://192.0.2.7:5601"}}}}).find("not on this host"), std::string::npos);
   EXPECT_EQ(error_of({{"endpoints", {{"ingest", "tcp://127.0.0.1:5601"}}}}), "");
+  // ZeroMQ's tcp://SOURCE;DESTINATION form: a loopback source does not make 0.0.0.0 local
+  // (the attack that bound every interface without keys).
+  const std::string both = error_of({{"endpoints", {{"input", "tcp://127.0.0.1:5699;0.0.0.0:5600"}}}});
+  EXPECT_NE(both.find("'endpoints.input'"), std::string::npos) << both;
+  EXPECT_NE(both.find("not on this host"), std::string::npos) << both;
+  EXPECT_NE(error_of({{"endpoints", {{"ingest", "tcp://0.0.0.0:5699;127.0.0.1:5601"}}}}).find("not on this host"),
+            std::string::npos);
+  EXPECT_EQ(error_of({{"endpoints", {{"ingest", "tcp://127.0.0.2;127.0.0.1:5601"}}}}), "");
+  // A host name passes for local and then fails at bind ("No such device"): refused here, naming the key.
+  const std::string name = error_of({{"endpoints", {{"input", "tcp://localhost:5600"}}}});
+  EXPECT_NE(name.find("'endpoints.input'"), std::string::npos) << name;
+  EXPECT_NE(name.find("names the host 'localhost'"), std::string::npos) << name;
+  EXPECT_EQ(error_of({{"endpoints", {{"ingest", "tcp://[::1]:5601"}}}}), "");
+  EXPECT_NE(error_of({{"endpoints", {{"ingest", "tcp://127.0.0.1"}}}}).find("no ':PORT'"), std::string::npos);
+  EXPECT_NE(error_of({{"endpoints", {{"ingest", "tcp://*:5601"}}}}).find("not on this host"), std::string::npos);
+}
+
+// A key given twice: nlohmann keeps the last, a person reading the file sees the first.
+// Refused, naming the file and the key's path.
+TEST(Config, ADuplicateKeyIsAnErrorNamingIt) {
+  namespace fs = std::filesystem;
+  const fs::path f = fs::temp_directory_path() / ("fgmcal-test-dup-" + std::to_string(::getpid()) + ".json");
+  std::ofstream(f) << R"({"ingest": {"poll_ms": 50, "day_grace_s": 10, "poll_ms": 5}})";
+  try {
+    Config::read(f.string());
+    ADD_FAILURE() << "a duplicate key was accepted";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(f.string() + ": the key 'ingest.poll_ms' is given twice"), std::string::npos)
+        << e.what();
+  }
+  std::ofstream(f) << R"({"ingest": {"poll_ms": 50}, "ingest": {"day_grace_s": 10}})";
+  EXPECT_THROW(Config::read(f.string()), ConfigError);
+  // The same key in two objects is no duplicate.
+  std::ofstream(f) << R"({"ingest": {"poll_ms": 50}, "endpoints": {"heartbeat_s": 2}})";
+  EXPECT_NO_THROW(Config::read(f.string()));
+  fs::remove(f);
 }
 
 TEST(Config, RelativePathsResolveAgainstAFolder) {

@@ -1,5 +1,6 @@
 // The pre-flight file of ICD §6: strict reading and the temperature correction.
 #include "fgmcal/auxdata/preflight.hpp"
+#include "fgmcal/core/json.hpp"
 
 #include <cmath>
 #include <fstream>
@@ -78,9 +79,11 @@ Preflight Preflight::read(const std::string& path) {
   if (!in) throw PreflightError(path + ": cannot open pre-flight file");
   json j;
   try {
-    j = json::parse(in);
+    j = fgmcal::json_strict::parse(in);
   } catch (const json::parse_error& e) {
     throw PreflightError(path + ": not valid JSON: " + e.what());
+  } catch (const fgmcal::json_strict::DuplicateKey& e) {
+    throw PreflightError(path + ": " + e.what());
   }
   return from_json(j, path);
 }

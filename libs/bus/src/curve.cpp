@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <zmq_addon.hpp>
 
+#include "fgmcal/core/endpoint.hpp"
+
 namespace fgmcal::bus {
 namespace {
 
@@ -38,10 +40,17 @@ KeyPair generate_key_pair() {
   return {pub, sec};
 }
 
-std::pair<std::string, std::string> write_key_pair(const std::string& dir, const std::string& name, const KeyPair& k) {
+std::pair<std::string, std::string> write_key_pair(const std::string& dir, const std::string& name, const KeyPair& k,
+                                                   bool overwrite) {
   namespace fs = std::filesystem;
   fs::create_directories(dir);
   const std::string pub = (fs::path(dir) / (name + ".key")).string(), sec = pub + "_secret";
+  for (const auto& f : {pub, sec}) {
+    if (!overwrite && fs::exists(fs::symlink_status(f))) {
+      throw std::runtime_error(f + ": exists; a key pair is not overwritten (--force replaces it, and every peer that "
+                                   "admitted the old public key must then be given the new one)");
+    }
+  }
   {
     std::ofstream out(pub);
     out << "# fgmcal CURVE public key of '" << name << "' (ZeroMQ Z85): give it to the peers that admit it\n"
@@ -65,12 +74,7 @@ KeyPair read_key_pair(const std::string& f) { return {field(f, "public-key"), fi
 
 std::string read_public_key(const std::string& f) { return field(f, "public-key"); }
 
-bool is_local_endpoint(const std::string& e) {
-  if (e.rfind("tcp://", 0) != 0) return true;
-  const auto colon = e.rfind(':');
-  const std::string host = e.substr(6, colon == std::string::npos || colon < 6 ? std::string::npos : colon - 6);
-  return host == "localhost" || host == "[::1]" || host.rfind("127.", 0) == 0;
-}
+bool is_local_endpoint(const std::string& e) { return endpoint::is_local(e); }
 
 void make_curve_server(zmq::socket_t& s, const KeyPair& server) {
   s.set(zmq::sockopt::curve_server, 1);

@@ -2,6 +2,9 @@
 // relative paths and the configuration hash (see config.hpp).
 #include "fgmcal/config/config.hpp"
 
+#include "fgmcal/core/endpoint.hpp"
+#include "fgmcal/core/json.hpp"
+
 #include <charconv>
 
 #include <cstdint>
@@ -17,17 +20,6 @@ namespace {
 using nlohmann::json;
 
 const json& sub(const json& j, const char* key) { return Section::sub(j, key); }
-
-bool endpoint_ok(const std::string& e) {
-  return e.rfind("tcp://", 0) == 0 || e.rfind("ipc://", 0) == 0 || e.rfind("inproc://", 0) == 0;
-}
-
-// Loopback tcp, ipc and inproc: the endpoints that stay on this host.
-bool endpoint_local(const std::string& e) {
-  if (e.rfind("tcp://", 0) != 0) return true;
-  const std::string host = e.substr(6, e.rfind(':') == std::string::npos || e.rfind(':') < 6 ? std::string::npos : e.rfind(':') - 6);
-  return host == "127.0.0.1" || host == "localhost" || host == "[::1]" || host.rfind("127.", 0) == 0;
-}
 
 bool date_ok(const std::string& d) {
   if (d.size() != 10 || d[4] != '-' || d[7] != '-') return false;
@@ -126,9 +118,11 @@ Config Config::read(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw ConfigError(path + ": cannot open configuration file");
   try {
-    return from_json(json::parse(in));
+    return from_json(fgmcal::json_strict::parse(in));
   } catch (const json::parse_error& e) {
     throw ConfigError(path + ": not valid JSON: " + e.what());
+  } catch (const fgmcal::json_strict::DuplicateKey& e) {
+    throw ConfigError(path + ": " + e.what());
   } catch (const ConfigError& e) {
     throw ConfigError(path + ": " + e.what());
   }
@@ -145,12 +139,26 @@ void Config::validate() const {
   for (const auto& [k, v] : {std::pair{"endpoints.ingest", endpoints.ingest}, std::pair{"endpoints.scalar", endpoints.scalar},
                              std::pair{"endpoints.euler", endpoints.euler}, std::pair{"endpoints.products", endpoints.products},
                              std::pair{"endpoints.input", endpoints.input}}) {
-    if (!endpoint_ok(v)) bad(k, "must be a tcp://, ipc:// or inproc:// endpoint, not '" + v + "'");
-    if (!endpoint_local(v) && (security.key.empty() || security.authorized_keys.empty())) {
-      bad(k, "'" + v + "' is not on this host: it needs CURVE keys (security.key and security.authorized_keys; "
+    endpoint::Parsed parsed;
+    try {
+      parsed = endpoint::parse(v);
+    } catch (const std::invalid_argument& e) {
+      bad(k, std::string("must be a tcp://, ipc:// or inproc:// endpoint: ") + e.what());
+    }
+    // Every endpoint here is bound by one service, and libzmq binds '*', a numeric address or
+    // an interface name: a host name would pass for local and then fail at bind.
+    for (const auto& a : parsed.addresses) {
+      if (!a.numeric && !a.interface && a.host != "*") {
+        bad(k, "'" + v + "' names the host '" + a.host + "': the service that binds it needs an address ('*', a numeric "
+               "address or an interface name); on this host write tcp://127.0.0.1:PORT");
+      }
+    }
+    const bool local = endpoint::is_local(v);
+    if (!local && (security.key.empty() || security.authorized_keys.empty())) {
+      bad(k, "'" + v + "' is not on this host (an address it binds or connects to is not loopback): it needs CURVE keys (security.key and security.authorized_keys; "
                        "fgmcal keygen DIR writes them)");
     }
-    if (!endpoint_local(v) && k != std::string("endpoints.input") && k != std::string("endpoints.products") &&
+    if (!local && k != std::string("endpoints.input") && k != std::string("endpoints.products") &&
         security.server_public_key.empty()) {
       bad(k, "'" + v + "' is connected to by the other services: it needs security.server_public_key");
     }

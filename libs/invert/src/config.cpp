@@ -5,6 +5,7 @@
 
 #include "fgmcal/config/section.hpp"
 #include "fgmcal/core/time.hpp"
+#include "fgmcal/core/json.hpp"
 
 namespace fgmcal::invert {
 
@@ -106,9 +107,11 @@ InversionConfig InversionConfig::read(const std::string& path) {
   if (!in) throw ConfigError(path + ": cannot open the configuration");
   json j;
   try {
-    j = json::parse(in);
+    j = fgmcal::json_strict::parse(in);
   } catch (const json::parse_error& e) {
     throw ConfigError(path + ": not valid JSON: " + e.what());
+  } catch (const fgmcal::json_strict::DuplicateKey& e) {
+    throw ConfigError(path + ": " + e.what());
   }
   try {
     return from_json(j);

@@ -7,6 +7,7 @@
 #include <set>
 
 #include "fgmcal/config/section.hpp"
+#include "fgmcal/core/json.hpp"
 
 namespace fgmcal::sim {
 namespace {
@@ -170,9 +171,11 @@ Scenario Scenario::read(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw ScenarioError(path + ": cannot open scenario file");
   try {
-    return from_json(json::parse(in));
+    return from_json(fgmcal::json_strict::parse(in));
   } catch (const json::parse_error& e) {
     throw ScenarioError(path + ": not valid JSON: " + e.what());
+  } catch (const fgmcal::json_strict::DuplicateKey& e) {
+    throw ScenarioError(path + ": " + e.what());
   } catch (const ScenarioError& e) {
     throw ScenarioError(path + ": " + e.what());
   }

@@ -25,8 +25,11 @@ struct KeyPair {
 };
 
 KeyPair generate_key_pair();
-/// Writes DIR/NAME.key and DIR/NAME.key_secret (0600); returns their paths.
-std::pair<std::string, std::string> write_key_pair(const std::string& dir, const std::string& name, const KeyPair& k);
+/// Writes DIR/NAME.key and DIR/NAME.key_secret (0600); returns their paths. Either file
+/// existing already is an error (std::runtime_error naming it) unless `overwrite`: a pair
+/// replaced by mistake locks out every peer that admitted the old public key.
+std::pair<std::string, std::string> write_key_pair(const std::string& dir, const std::string& name, const KeyPair& k,
+                                                   bool overwrite = false);
 /// Reads a key pair from a NAME.key_secret file; throws naming the file and what is wrong.
 KeyPair read_key_pair(const std::string& secret_file);
 /// Reads the public key of a NAME.key (or NAME.key_secret) file.
@@ -39,7 +42,8 @@ struct Curve {
   std::string server_public;
 };
 
-/// Loopback tcp (127.x, localhost, [::1]), ipc:// and inproc://: no authentication needed.
+/// ipc://, inproc:// and tcp:// whose every address (source and destination) is loopback:
+/// no authentication needed (fgmcal::endpoint::is_local, the one rule).
 bool is_local_endpoint(const std::string& endpoint);
 
 /// Makes `s` a CURVE server (before bind): ZAP domain "fgmcal".
