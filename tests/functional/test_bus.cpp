@@ -129,3 +129,14 @@ TEST(Bus, AKeyPairIsNotOverwrittenUnlessAsked) {
   EXPECT_EQ(fgmcal::bus::read_public_key(pub), second.public_z85);
   fs::remove_all(dir);
 }
+
+// The bypass an attack found: a loopback source before ';' made tcp://127.0.0.1:5699;0.0.0.0:5600
+// pass for local, and libzmq bound every interface without keys. The bus refuses it (and a
+// name) without CURVE keys, before any socket is bound.
+TEST(Bus, AnEndpointNotProvablyLocalIsRefusedWithoutKeys) {
+  zmq::context_t ctx;
+  for (const char* e : {"tcp://127.0.0.1:5699;0.0.0.0:5600", "tcp://0.0.0.0:5600", "tcp://*:5600", "tcp://lo:5600"}) {
+    EXPECT_THROW(fgmcal::bus::Publisher(ctx, e, "test"), std::invalid_argument) << e;
+  }
+  EXPECT_NO_THROW(fgmcal::bus::Publisher(ctx, "tcp://127.0.0.2:5697;127.0.0.1:5698", "test"));
+}

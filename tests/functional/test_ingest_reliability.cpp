@@ -170,6 +170,45 @@ TEST_F(IngestReliability, AnImplausibleTimeTagCreatesNoDayAndMovesNothing) {
   EXPECT_LT(max_time, time::TaiTime::parse_iso_utc("2023-11-22").seconds_since_1958());
 }
 
+// The attack that moved the time cursor for good: a file of its own, 60 packets dated 17 years
+// ahead (inside mission_end, consistent among themselves, so no jump within the batch). Nothing
+// is measured later than the wall clock: every one is rejected as `time` (ingest.max_future_s),
+// no day is made for it and no cursor moves.
+TEST_F(IngestReliability, AFileDatedYearsAheadOfTheWallClockIsRejectedWhole) {
+  const auto bytes = read_all(day_file(0));
+  std::vector<std::uint8_t> future;
+  std::size_t pos = 0;
+  for (int k = 0; k < 60; ++k) {
+    telemetry::Packet p;
+    const auto r = telemetry::decode(std::span(bytes.data() + pos, bytes.size() - pos), p);
+    ASSERT_EQ(r.status, telemetry::DecodeStatus::ok);
+    pos += r.octets;
+    p.time.coarse += 17u * 365u * 86400u;
+    telemetry::encode(p, future);
+  }
+  ASSERT_LT(time::TaiTime::parse_iso_utc("2040-11-01").seconds_since_1958(),
+            time::TaiTime::parse_iso_utc(c_.ingest.mission_end).seconds_since_1958())
+      << "the packets are inside the mission window: only the wall clock refuses them";
+  write_all(fs::path(c_.paths.spool) / "a-future.bin", future);
+  write_all(fs::path(c_.paths.spool) / "pass.bin", bytes);
+  pipeline::Ingest ingest(c_, &ctx_);
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  ASSERT_TRUE(run_until({&ingest}, [&] {
+    const auto d = db.ingest_days();
+    return !d.empty() && d.back().complete;
+  }));
+  const auto days = db.ingest_days();
+  ASSERT_EQ(days.size(), 1u) << days.back().date;
+  EXPECT_EQ(days[0].date, "2023-11-20");
+  for (const auto& e : fs::directory_iterator(c_.paths.archive)) EXPECT_EQ(e.path().filename().string(), "MSS1A_2023-11-20.bin");
+  const double max_time = std::stod(db.cursor("ingest", "max_time").value());
+  EXPECT_LT(max_time, time::TaiTime::parse_iso_utc("2023-11-22").seconds_since_1958());
+  std::uint64_t rejected = 0;
+  for (const auto& d : days)
+    if (d.rejected.contains("time")) rejected += d.rejected["time"].get<std::uint64_t>();
+  EXPECT_EQ(rejected, 60u) << "the future packets are counted where the history can show them";
+}
+
 TEST_F(IngestReliability, ADayThatFailsHoldsBackNoOtherDayAndIsDoneWhenTheCauseIsGone) {
   pipeline::Ingest ingest(c_, &ctx_);
   pipeline::Scalar scalar(c_, &ctx_);

@@ -1,5 +1,6 @@
 // Model files: readers' errors, validity windows, SHC variants, writing back.
 #include <gtest/gtest.h>
+#include <sys/resource.h>
 
 #include <cmath>
 #include <filesystem>
@@ -58,6 +59,26 @@ TEST(ModelFiles, HeaderAskingForMoreThanTheFileHoldsIsRefused) {
   EXPECT_NE(error_of(order).find("order.shc:1: spline order must be in 1..20"), std::string::npos) << error_of(order);
   const auto epochs = temp_file("epochs.shc", "1 1 2000000000 2 1\n2000 2005\n");
   EXPECT_NE(error_of(epochs).find("more than the file's"), std::string::npos) << error_of(epochs);
+}
+
+// The amplification an attack found: a 1 MB file (comments as padding) whose header asks for
+// degree 1000 alone at 240 epochs passes the rows check (2001 rows fit) while the model would
+// hold degrees 1-1000 at every epoch (3.9 GB). Refused before allocating: the reader's peak
+// memory grows by far less than the model would take (200 MB: the file's lines and slack).
+TEST(ModelFiles, AHeaderOfHighDegreesFewRowsIsRefusedBeforeAllocating) {
+  std::string epochs;
+  for (int k = 0; k < 240; ++k) epochs += std::to_string(2000 + k) + " ";
+  const auto amplified = temp_file("amplified.shc", "# " + std::string(1000000, 'x') + "\n1000 1000 240 1 1\n" + epochs + "\n");
+  rusage before{};
+  ::getrusage(RUSAGE_SELF, &before);
+  const std::string why = error_of(amplified);
+  rusage after{};
+  ::getrusage(RUSAGE_SELF, &after);
+  EXPECT_NE(why.find("amplified.shc:2: the header's degrees 1-1000 at 240 epochs (order 1) would take"), std::string::npos)
+      << why;
+  EXPECT_LT(after.ru_maxrss - before.ru_maxrss, 200 * 1024) << "kB of peak memory grown while refusing it";
+  // A real model is well inside the bound (CHAOS-7's core field: degrees 1-20, many epochs, order 6).
+  EXPECT_EQ(error_of(std::string(FGMCAL_SOURCE_DIR) + "/config/models/CHAOS-7.18_core.shc"), "");
 }
 
 TEST(ModelFiles, ValidityWindow) {

@@ -59,7 +59,9 @@ fuzz_one() {  # fuzz_one HARNESS: runs it, writes "<executions> <rc>" to its .re
   local h="$1" corpus="$fuzz_build/corpus/$1" crashes="tests/fuzz/regressions/$1" log="$fuzz_build/fuzz-$1.log" rc execs
   mkdir -p "$corpus" "$crashes"
   set +e
-  "$fuzz_build/bin/fuzz-$h" -max_total_time="$seconds" -max_len=65536 -rss_limit_mb=2048 -timeout=10 \
+  # An input is at most 64 KiB; the readers' memory is bounded by 16x their input and 16 MiB, so
+  # one allocation beyond 64 MiB is a finding (an input that asks for far more than it holds).
+  "$fuzz_build/bin/fuzz-$h" -max_total_time="$seconds" -max_len=65536 -rss_limit_mb=2048 -malloc_limit_mb=64 -timeout=10 \
     -print_final_stats=1 -artifact_prefix="$crashes/" "$corpus" "$seeds/$h" >"$log" 2>&1
   rc=$?
   set -e

@@ -68,7 +68,8 @@ Config Config::from_json(const json& j) {
     s("reorder_window_s", c.ingest.reorder_window_s)("day_grace_s", c.ingest.day_grace_s)("idle_complete_s",
                                                                                          c.ingest.idle_complete_s)(
         "poll_ms", c.ingest.poll_ms)("mission_start", c.ingest.mission_start)("mission_end", c.ingest.mission_end)(
-        "max_time_jump_s", c.ingest.max_time_jump_s)("dedup_horizon_s", c.ingest.dedup_horizon_s);
+        "max_time_jump_s", c.ingest.max_time_jump_s)("max_future_s", c.ingest.max_future_s)("dedup_horizon_s",
+                                                                                             c.ingest.dedup_horizon_s);
     s.done();
   }
   {
@@ -169,6 +170,7 @@ void Config::validate() const {
   range("ingest.idle_complete_s", ingest.idle_complete_s, 0.0, 7 * 86400.0);
   range("ingest.poll_ms", ingest.poll_ms, 1, 1000);  // the stop flag is looked at every poll: SIGTERM within 1 s
   range("ingest.max_time_jump_s", ingest.max_time_jump_s, 60.0, 366 * 86400.0);
+  range("ingest.max_future_s", ingest.max_future_s, 0.0, 366 * 86400.0);
   range("ingest.dedup_horizon_s", ingest.dedup_horizon_s, 0.0, 30 * 86400.0);
   for (const auto& [k, v] : {std::pair{"ingest.mission_start", ingest.mission_start}, std::pair{"ingest.mission_end", ingest.mission_end}}) {
     if (!date_ok(v)) bad(k, "must be a date YYYY-MM-DD, not '" + v + "'");
@@ -221,7 +223,8 @@ json Config::to_json() const {
            {{"reorder_window_s", ingest.reorder_window_s}, {"day_grace_s", ingest.day_grace_s},
             {"idle_complete_s", ingest.idle_complete_s}, {"poll_ms", ingest.poll_ms},
             {"mission_start", ingest.mission_start}, {"mission_end", ingest.mission_end},
-            {"max_time_jump_s", ingest.max_time_jump_s}, {"dedup_horizon_s", ingest.dedup_horizon_s}}},
+            {"max_time_jump_s", ingest.max_time_jump_s}, {"max_future_s", ingest.max_future_s},
+            {"dedup_horizon_s", ingest.dedup_horizon_s}}},
           {"scalar",
            {{"time_shift", scalar.time_shift}, {"hk_coupling", scalar.hk_coupling},
             {"temperature_terms", scalar.temperature_terms}, {"huber_k", scalar.huber_k}, {"min_pairs", scalar.min_pairs}}},

@@ -74,6 +74,17 @@ ShModel read_shc(const std::string& path, const ShcReadOptions& options) {
                             std::to_string(ntimes) + " epochs, more than the file's " +
                             std::to_string(static_cast<long long>(octets)) + " octets can hold");
     }
+    // The model holds every degree from 1 (zeros below N_min) at every epoch, and its
+    // piecewise polynomial `order` terms per interval: that memory, not the rows, must stay
+    // within a small multiple of the file (16x, and 16 MiB for the smallest files) — a
+    // header of high degrees and few rows would otherwise ask for gigabytes.
+    const double held = 8.0 * static_cast<double>(coefficient_count(nmax)) * ntimes * (ntimes > 1 ? order + 1 : 1);
+    if (held > 16.0 * octets + 16.0 * 1024 * 1024) {
+      lines.fail(hline, "the header's degrees 1-" + std::to_string(nmax) + " at " + std::to_string(ntimes) +
+                            " epochs (order " + std::to_string(order) + ") would take " +
+                            std::to_string(static_cast<long long>(held / 1048576.0)) + " MiB, beyond 16 times the file's " +
+                            std::to_string(static_cast<long long>(octets)) + " octets");
+    }
   }
   std::optional<double> t_start, t_end;
   if (h.size() == 7) {

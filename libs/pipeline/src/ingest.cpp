@@ -148,6 +148,9 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
       for (const auto& [why, n] : d.rejected.items()) day.rejected[why] = n.get<std::uint64_t>();
   }
   if (auto m = store_.cursor(name_, "max_time")) max_time_ = std::stod(*m);
+  if (auto p = store_.cursor(name_, "pending_rejected")) {
+    for (const auto& [why, n] : nlohmann::json::parse(*p).items()) pending_rejected_[why] = n.get<std::uint64_t>();
+  }
   for (const auto& f : store_.index_files()) index_seen_[f.path] = f.modified;  // read again only when changed
   repair_archives();
 }
@@ -348,6 +351,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   std::string batch_last_date = last_date_;
   std::vector<std::uint8_t> encoded;
   dates::DateOf date_of;
+  reader_options_.latest_tai = dates::tai(time::now_utc()) + cfg_.ingest.max_future_s;  // nothing comes from the future
   telemetry::PacketReader reader(reader_options_, [&](const telemetry::Packet& p) {
     const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
     const std::string& date = date_of(t);
@@ -404,8 +408,14 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   // What the reader itself dropped: its duplicates and conflicts by APID on the batch's last
   // day; a rejected stretch has no trustworthy time tag and is counted there too.
   const auto& st = reader.stats();
-  if (!batch_last_date.empty()) {
+  auto pending = pending_rejected_;
+  if (batch_last_date.empty()) {  // no day yet: counted on the next batch's
+    for (const auto& [why, n] : st.rejected.by_reason())
+      if (n > 0) pending[why] += n;
+  } else {
     Day& d = delta[batch_last_date];
+    for (const auto& [why, n] : pending) d.rejected[why] += n;
+    pending.clear();
     for (telemetry::Apid a : telemetry::kAllApids) {
       d.duplicates[telemetry::apid_index(a)] += st.of(a).duplicates;
       d.conflicts[telemetry::apid_index(a)] += st.of(a).conflicts;
@@ -441,6 +451,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
       batch.archive_octets.emplace_back(date, before + bytes.size());
     }
     batch.cursors = {{key, std::to_string(offset + consumed)}, {"max_time", std::to_string(batch_max_time)}};
+    if (pending != pending_rejected_) batch.cursors.emplace_back("pending_rejected", nlohmann::json(pending).dump());
     store_.commit_ingest(name_, batch);
     if (!batch.days.empty()) unit_done("ingest_batch", batch.days.back().date);
   } catch (...) {
@@ -465,6 +476,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   for (const auto& [date, octets] : batch.archive_octets) committed_[date] = octets;
   max_time_ = batch_max_time;
   last_date_ = batch_last_date;
+  pending_rejected_ = std::move(pending);
   for (const auto& [date, bytes] : out) pub_.send_packets(bytes, dates::tai(date));
   if (consumed == 0) return Read::held;
   return consumed < buf.size() ? (at_end ? Read::held : Read::all) : Read::all;

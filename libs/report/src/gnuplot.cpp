@@ -12,6 +12,8 @@
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
+#include <string_view>
+#include <vector>
 
 extern char** environ;
 
@@ -50,8 +52,20 @@ int run(const std::vector<std::string>& args, const fs::path& log, const fs::pat
   // The figures' paths are absolute; gnuplot works in the temporary folder, so that
   // nothing it writes by itself lands elsewhere.
   posix_spawn_file_actions_addchdir_np(&fa, cwd.c_str());
+  // The scripts are UTF-8 (°, σ, …): gnuplot converts them by the locale's character set, so it
+  // runs in C.UTF-8 (in every glibc Debian ships, also a minimal one without the locales package),
+  // whatever the caller's locale; a plain C locale makes it warn and drop the characters.
+  std::vector<std::string> env_strings;
+  for (char** e = environ; e != nullptr && *e != nullptr; ++e) {
+    const std::string_view v(*e);
+    if (!v.starts_with("LC_ALL=") && !v.starts_with("LC_CTYPE=") && !v.starts_with("LANG=")) env_strings.emplace_back(v);
+  }
+  env_strings.emplace_back("LC_ALL=C.UTF-8");
+  std::vector<char*> envp;
+  for (auto& s : env_strings) envp.push_back(s.data());
+  envp.push_back(nullptr);
   pid_t pid = 0;
-  const int rc = posix_spawnp(&pid, a[0].c_str(), &fa, nullptr, argv.data(), environ);
+  const int rc = posix_spawnp(&pid, a[0].c_str(), &fa, nullptr, argv.data(), envp.data());
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) return -1;
   int st = 0;

@@ -42,6 +42,7 @@ struct Ingest {
   /// The mission window (UTC dates, end exclusive): packets dated outside are rejected as `time`.
   std::string mission_start = "2023-05-21", mission_end = "2043-01-01";
   double max_time_jump_s = 86400.0;  ///< packets this far from the stream's recent time are rejected as `time`
+  double max_future_s = 3600.0;      ///< packets dated later than the wall clock plus this are rejected as `time`
   double dedup_horizon_s = 86400.0;  ///< how far back the reader recognises duplicates by itself
 };
 

@@ -90,6 +90,9 @@ class Ingest final : public Service {
   std::set<std::string> complete_now_;
   std::string last_date_;  // day of the last accepted packet
   double max_time_ = 0.0;
+  /// Rejects of batches that had no day to be counted on (every packet refused, before any day
+  /// of this run): kept as the cursor "pending_rejected" and added to the next batch's day.
+  std::map<std::string, std::uint64_t> pending_rejected_;
   std::chrono::steady_clock::time_point last_data_ = std::chrono::steady_clock::now();
   zmq::socket_t input_;
   std::map<std::string, std::string> index_seen_;  // path → size@mtime read last
