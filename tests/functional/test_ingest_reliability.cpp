@@ -209,6 +209,35 @@ TEST_F(IngestReliability, AFileDatedYearsAheadOfTheWallClockIsRejectedWhole) {
   EXPECT_EQ(rejected, 60u) << "the future packets are counted where the history can show them";
 }
 
+// Idle completion (replays) must not complete a day whose spool file is failing: the attack
+// left a day complete at 61,680 of its 86,377 packets. Half a day is read; the day's archive
+// then cannot be appended to (a folder in its place) while the rest arrives; however long the
+// spool is idle the day stays incomplete, and once the cause is gone it completes whole.
+TEST_F(IngestReliability, IdleCompletionWaitsForAFailingSpoolFile) {
+  const auto bytes = read_all(day_file(0));
+  const fs::path spooled = fs::path(c_.paths.spool) / "pass.bin";
+  write_all(spooled, {bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(bytes.size() / 2)});
+  pipeline::Ingest ingest(c_, &ctx_);
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  ingest.step(5ms);
+  ASSERT_EQ(db.ingest_days().size(), 1u);
+  ASSERT_FALSE(db.ingest_days()[0].complete) << "half a day read at once, before the spool could be idle";
+  const fs::path hidden = work_ / "hidden.bin";
+  fs::rename(archive("2023-11-20"), hidden);
+  fs::create_directory(archive("2023-11-20"));
+  write_all(spooled, bytes);
+  const auto until = std::chrono::steady_clock::now() + std::chrono::duration<double>(6 * c_.ingest.idle_complete_s + 2);
+  run_until({&ingest}, [&] { return std::chrono::steady_clock::now() > until; });
+  ASSERT_FALSE(db.failures().empty());
+  EXPECT_EQ(db.failures()[0].kind, "spool");
+  EXPECT_FALSE(db.ingest_days()[0].complete) << "a day whose input is failing was completed as idle";
+  fs::remove(archive("2023-11-20"));
+  fs::rename(hidden, archive("2023-11-20"));
+  ASSERT_TRUE(run_until({&ingest}, [&] { return db.ingest_days()[0].complete; }, 60s));
+  EXPECT_TRUE(db.failures().empty());
+  EXPECT_EQ(inspect(archive("2023-11-20")).valid(telemetry::Apid::fgm), inspect(day_file(0)).valid(telemetry::Apid::fgm));
+}
+
 TEST_F(IngestReliability, ADayThatFailsHoldsBackNoOtherDayAndIsDoneWhenTheCauseIsGone) {
   pipeline::Ingest ingest(c_, &ctx_);
   pipeline::Scalar scalar(c_, &ctx_);

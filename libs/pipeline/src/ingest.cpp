@@ -256,9 +256,9 @@ void Ingest::work(const bus::Message*) {
   // Each file to its end before the next (days then complete in order, without
   // spurious late data); a file whose tail is held back stops the round. A file
   // that fails (unreadable, a batch that cannot be committed) backs off alone.
-  bool held = false;
+  bool held = false, failing = false;
   for (const auto& f : files) {
-    attempt("spool", fs::path(f).filename().string(), [&] {
+    failing |= !attempt("spool", fs::path(f).filename().string(), [&] {
       while (!stop_requested()) {
         const Read r = read_new_bytes(f);
         if (r == Read::none) break;
@@ -274,8 +274,9 @@ void Ingest::work(const bus::Message*) {
   }
   const auto now = std::chrono::steady_clock::now();
   if (any) last_data_ = now;
-  // An idle spool (replays) completes what has arrived.
-  const bool idle = cfg_.ingest.idle_complete_s > 0 &&
+  // An idle spool (replays) completes what has arrived, unless a file is failing (or backing
+  // off): its day is partial, and its data are idle only because they cannot be taken.
+  const bool idle = cfg_.ingest.idle_complete_s > 0 && !failing &&
                     now - last_data_ > std::chrono::duration<double>(cfg_.ingest.idle_complete_s);
   publish_days(idle);
 }
