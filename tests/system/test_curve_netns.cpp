@@ -141,4 +141,8 @@ TEST(CurveAcrossNamespaces, OnlyAdmittedKeysPushTelemetryOrHearTopics) {
   std::ifstream log(control / "run" / "ingest.log");
   const std::string text((std::istreambuf_iterator<char>(log)), {});
   EXPECT_NE(text.find("event=curve_refused"), std::string::npos);
+  // The peer without keys never reaches the ZAP handler: its failed handshakes are counted and logged too.
+  EXPECT_NE(text.find("event=curve_unauthenticated service=ingest endpoint=tcp://10.213.1.1:5700 reason=\"mechanism mismatch"),
+            std::string::npos)
+      << text.substr(0, 4000);
 }

@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <stdexcept>
 #include <map>
+#include <spdlog/spdlog.h>
 #include <zmq_addon.hpp>
 
 #include "fgmcal/core/time.hpp"
@@ -65,7 +66,12 @@ void require_curve(const std::string& endpoint, const Curve* curve) {
 Publisher::Publisher(zmq::context_t& ctx, const std::string& endpoint, std::string producer, const Curve* curve)
     : socket_(ctx, zmq::socket_type::pub), producer_(std::move(producer)) {
   require_curve(endpoint, curve);
-  if (!is_local_endpoint(endpoint)) make_curve_server(socket_, curve->own);
+  if (!is_local_endpoint(endpoint)) {
+    make_curve_server(socket_, curve->own);
+    watch_ = std::make_unique<HandshakeWatch>(ctx, socket_, [p = producer_](const std::string& what) {
+      spdlog::warn("event=curve_unauthenticated service={} {}", p, what);
+    });
+  }
   socket_.set(zmq::sockopt::sndhwm, kQueueMessages);  // beyond it PUB drops: consumers catch up from the store
   socket_.set(zmq::sockopt::linger, 1000);
   socket_.bind(endpoint);

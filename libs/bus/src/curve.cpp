@@ -4,6 +4,7 @@
 #include <sys/stat.h>
 
 #include <algorithm>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <stdexcept>
@@ -142,6 +143,65 @@ void Authenticator::serve() {
       std::array<zmq::const_buffer, 6> reply{zmq::str_buffer("1.0"), zmq::buffer(id),   zmq::buffer(code),
                                              zmq::buffer(text),       zmq::buffer(user), zmq::const_buffer()};
       zmq::send_multipart(socket_, reply);
+    } catch (const zmq::error_t& e) {
+      if (e.num() == ETERM) return;
+    }
+  }
+}
+
+namespace {
+std::string handshake_failure(std::uint16_t event, std::uint32_t value) {
+  if (event == ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) {
+    if (value == ZMQ_PROTOCOL_ERROR_ZMTP_MECHANISM_MISMATCH) return "mechanism mismatch (a peer without CURVE keys)";
+    return "protocol error " + std::to_string(value);
+  }
+  return "handshake failed (no detail, errno " + std::to_string(value) + ")";
+}
+}  // namespace
+
+HandshakeWatch::HandshakeWatch(zmq::context_t& ctx, zmq::socket_t& watched, std::function<void(const std::string&)> log)
+    : watched_(watched), pair_(ctx, zmq::socket_type::pair), log_(std::move(log)) {
+  static std::atomic<int> counter{0};
+  const std::string name = "inproc://fgmcal-handshake-watch-" + std::to_string(counter++);
+  if (zmq_socket_monitor(watched_.handle(), name.c_str(),
+                         ZMQ_EVENT_HANDSHAKE_FAILED_NO_DETAIL | ZMQ_EVENT_HANDSHAKE_FAILED_PROTOCOL) != 0) {
+    throw std::runtime_error("cannot monitor a CURVE socket: " + std::string(zmq_strerror(zmq_errno())));
+  }
+  pair_.set(zmq::sockopt::linger, 0);
+  pair_.connect(name);
+  thread_ = std::thread([this] { serve(); });
+}
+
+HandshakeWatch::~HandshakeWatch() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
+  zmq_socket_monitor(watched_.handle(), nullptr, 0);
+}
+
+void HandshakeWatch::serve() {
+  while (!stop_) {
+    zmq::pollitem_t item{pair_.handle(), 0, ZMQ_POLLIN, 0};
+    try {
+      if (zmq::poll(&item, 1, std::chrono::milliseconds(100)) == 0) continue;
+      std::vector<zmq::message_t> ev;
+      if (!zmq::recv_multipart(pair_, std::back_inserter(ev), zmq::recv_flags::dontwait) || ev.size() < 2 ||
+          ev[0].size() < 6) {
+        continue;
+      }
+      std::uint16_t event = 0;
+      std::uint32_t value = 0;
+      std::memcpy(&event, ev[0].data(), 2);
+      std::memcpy(&value, static_cast<const char*>(ev[0].data()) + 2, 4);
+      ++failed_;
+      const auto now = std::chrono::steady_clock::now();
+      if (now - window_ > std::chrono::minutes(1)) {
+        window_ = now;
+        logged_ = 0;
+      }
+      if (log_ && logged_++ < 10) {
+        log_("endpoint=" + ev[1].to_string() + " reason=\"" + handshake_failure(event, value) +
+             "\" failed_total=" + std::to_string(failed_.load()));
+      }
     } catch (const zmq::error_t& e) {
       if (e.num() == ETERM) return;
     }

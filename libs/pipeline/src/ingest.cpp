@@ -125,6 +125,9 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
   if (!bus::is_local_endpoint(c.endpoints.input)) {
     if (!curve_) throw std::invalid_argument("endpoints.input " + c.endpoints.input + " is not on this host: it needs security.key");
     bus::make_curve_server(input_, curve_->own);  // the ground-station feed: admitted keys only
+    input_watch_ = std::make_unique<bus::HandshakeWatch>(ctx_, input_, [](const std::string& what) {
+      spdlog::warn("event=curve_unauthenticated service=ingest {}", what);
+    });
   }
   input_.bind(c.endpoints.input);
   reader_options_.reorder_window_s = c.ingest.reorder_window_s;

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
@@ -99,6 +100,7 @@ class Publisher {
  private:
   mutable std::mutex mutex_;  // guards socket_ and sequence_
   zmq::socket_t socket_;
+  std::unique_ptr<HandshakeWatch> watch_;  // a CURVE server's failed handshakes (destroyed before socket_)
   std::string producer_;
   std::uint64_t sequence_ = 0;
 };

@@ -74,4 +74,28 @@ class Authenticator {
   std::thread thread_;
 };
 
+/// The handshakes that fail on a CURVE server socket before the ZAP handler sees them: a
+/// peer without keys (the NULL mechanism against CURVE) or speaking another protocol. A
+/// socket monitor read on a thread of its own; each failure counted, logged at most 10 times
+/// a minute with the total. Destroy it before the socket it watches.
+class HandshakeWatch {
+ public:
+  HandshakeWatch(zmq::context_t& ctx, zmq::socket_t& watched, std::function<void(const std::string&)> log);
+  ~HandshakeWatch();
+  HandshakeWatch(const HandshakeWatch&) = delete;
+  HandshakeWatch& operator=(const HandshakeWatch&) = delete;
+  [[nodiscard]] std::uint64_t failed() const { return failed_; }
+
+ private:
+  void serve();
+  zmq::socket_t& watched_;
+  zmq::socket_t pair_;
+  std::function<void(const std::string&)> log_;
+  std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> failed_{0};
+  std::chrono::steady_clock::time_point window_{};
+  int logged_ = 0;
+  std::thread thread_;
+};
+
 }  // namespace fgmcal::bus

@@ -95,6 +95,7 @@ class Ingest final : public Service {
   std::map<std::string, std::uint64_t> pending_rejected_;
   std::chrono::steady_clock::time_point last_data_ = std::chrono::steady_clock::now();
   zmq::socket_t input_;
+  std::unique_ptr<bus::HandshakeWatch> input_watch_;  // failed handshakes on a CURVE input (destroyed first)
   std::map<std::string, std::string> index_seen_;  // path → size@mtime read last
   telemetry::ReaderOptions reader_options_;
 };
