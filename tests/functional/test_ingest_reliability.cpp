@@ -73,6 +73,27 @@ class IngestReliability : public ::testing::Test {
   }
   fs::path day_file(int k) const { return sim_ / "telemetry" / (k == 0 ? "MSS1A_TM_20231120.bin" : "MSS1A_TM_20231121.bin"); }
   fs::path archive(const std::string& date) const { return fs::path(c_.paths.archive) / ("MSS1A_" + date + ".bin"); }
+  // Ingests the spool until its newest day is complete; returns the days, having checked that
+  // the implausible packets in it made none: one day (2023-11-20), its archive alone, and the
+  // time cursor within it. The total of the rejects as `time` is in `time_rejects`.
+  std::vector<store::IngestDay> ingest_expecting_only_the_real_day(std::uint64_t& time_rejects) {
+    pipeline::Ingest ingest(c_, &ctx_);
+    store::Store db(c_.paths.database, store::Store::Mode::read_only);
+    EXPECT_TRUE(run_until({&ingest}, [&] {
+      const auto d = db.ingest_days();
+      return !d.empty() && d.back().complete;
+    }));
+    const auto days = db.ingest_days();
+    EXPECT_EQ(days.size(), 1u);
+    EXPECT_EQ(days.empty() ? "" : days[0].date, "2023-11-20");
+    for (const auto& e : fs::directory_iterator(c_.paths.archive)) EXPECT_EQ(e.path().filename().string(), "MSS1A_2023-11-20.bin");
+    const double max_time = std::stod(db.cursor("ingest", "max_time").value_or("0"));
+    EXPECT_LT(max_time, time::TaiTime::parse_iso_utc("2023-11-22").seconds_since_1958());
+    time_rejects = 0;
+    for (const auto& d : days)
+      if (d.rejected.contains("time")) time_rejects += d.rejected["time"].get<std::uint64_t>();
+    return days;
+  }
   static fs::path sim_;
   fs::path work_;
   config::Config c_;
@@ -155,19 +176,9 @@ TEST_F(IngestReliability, AnImplausibleTimeTagCreatesNoDayAndMovesNothing) {
   telemetry::encode(p, bad);
   bytes.insert(bytes.begin() + static_cast<std::ptrdiff_t>(pos), bad.begin(), bad.end());
   write_all(fs::path(c_.paths.spool) / "pass.bin", bytes);
-  pipeline::Ingest ingest(c_, &ctx_);
-  store::Store db(c_.paths.database, store::Store::Mode::read_only);
-  ASSERT_TRUE(run_until({&ingest}, [&] {
-    const auto d = db.ingest_days();
-    return !d.empty() && d.back().complete;
-  }));
-  const auto days = db.ingest_days();
-  ASSERT_EQ(days.size(), 1u);
-  EXPECT_EQ(days[0].date, "2023-11-20");
-  EXPECT_EQ(days[0].rejected["time"].get<int>(), 1);
-  for (const auto& e : fs::directory_iterator(c_.paths.archive)) EXPECT_EQ(e.path().filename().string(), "MSS1A_2023-11-20.bin");
-  const double max_time = std::stod(db.cursor("ingest", "max_time").value());
-  EXPECT_LT(max_time, time::TaiTime::parse_iso_utc("2023-11-22").seconds_since_1958());
+  std::uint64_t rejected = 0;
+  ingest_expecting_only_the_real_day(rejected);
+  EXPECT_EQ(rejected, 1u);
 }
 
 // The attack that moved the time cursor for good: a file of its own, 60 packets dated 17 years
@@ -191,21 +202,8 @@ TEST_F(IngestReliability, AFileDatedYearsAheadOfTheWallClockIsRejectedWhole) {
       << "the packets are inside the mission window: only the wall clock refuses them";
   write_all(fs::path(c_.paths.spool) / "a-future.bin", future);
   write_all(fs::path(c_.paths.spool) / "pass.bin", bytes);
-  pipeline::Ingest ingest(c_, &ctx_);
-  store::Store db(c_.paths.database, store::Store::Mode::read_only);
-  ASSERT_TRUE(run_until({&ingest}, [&] {
-    const auto d = db.ingest_days();
-    return !d.empty() && d.back().complete;
-  }));
-  const auto days = db.ingest_days();
-  ASSERT_EQ(days.size(), 1u) << days.back().date;
-  EXPECT_EQ(days[0].date, "2023-11-20");
-  for (const auto& e : fs::directory_iterator(c_.paths.archive)) EXPECT_EQ(e.path().filename().string(), "MSS1A_2023-11-20.bin");
-  const double max_time = std::stod(db.cursor("ingest", "max_time").value());
-  EXPECT_LT(max_time, time::TaiTime::parse_iso_utc("2023-11-22").seconds_since_1958());
   std::uint64_t rejected = 0;
-  for (const auto& d : days)
-    if (d.rejected.contains("time")) rejected += d.rejected["time"].get<std::uint64_t>();
+  ingest_expecting_only_the_real_day(rejected);
   EXPECT_EQ(rejected, 60u) << "the future packets are counted where the history can show them";
 }
 

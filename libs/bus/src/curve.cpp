@@ -15,6 +15,17 @@
 namespace fgmcal::bus {
 namespace {
 
+// The refusal logs' rate limit: true for the first 10 calls of each minute (window and count
+// kept by the caller's thread).
+bool ten_a_minute(std::chrono::steady_clock::time_point& window, int& logged) {
+  const auto now = std::chrono::steady_clock::now();
+  if (now - window > std::chrono::minutes(1)) {
+    window = now;
+    logged = 0;
+  }
+  return logged++ < 10;
+}
+
 constexpr const char* kZapEndpoint = "inproc://zeromq.zap.01";
 
 std::string field(const std::string& file, const std::string& name) {
@@ -130,12 +141,7 @@ void Authenticator::serve() {
       } else {
         // Every refusal is counted; logged at most 10 times a minute, with the count since the last line.
         ++refused_;
-        const auto now = std::chrono::steady_clock::now();
-        if (now - window_ > std::chrono::minutes(1)) {
-          window_ = now;
-          logged_ = 0;
-        }
-        if (log_ && logged_++ < 10) {
+        if (log_ && ten_a_minute(window_, logged_)) {
           log_("address=" + address + " key=" + who + " refused_total=" + std::to_string(refused_.load()));
         }
       }
@@ -193,12 +199,7 @@ void HandshakeWatch::serve() {
       std::memcpy(&event, ev[0].data(), 2);
       std::memcpy(&value, static_cast<const char*>(ev[0].data()) + 2, 4);
       ++failed_;
-      const auto now = std::chrono::steady_clock::now();
-      if (now - window_ > std::chrono::minutes(1)) {
-        window_ = now;
-        logged_ = 0;
-      }
-      if (log_ && logged_++ < 10) {
+      if (log_ && ten_a_minute(window_, logged_)) {
         log_("endpoint=" + ev[1].to_string() + " reason=\"" + handshake_failure(event, value) +
              "\" failed_total=" + std::to_string(failed_.load()));
       }
