@@ -35,13 +35,15 @@ TEST(BadInput, ServicesKeepRunningAndGoodDataIsProcessed) {
   auto d2 = read(dir / "telemetry" / "MSS1A_TM_20231121.bin");
   d2.resize(d2.size() - 20);
   write(in / "b_20231121.bin", d2);
-  // A stream jumping five years ahead: 50 valid packets of day 2 re-tagged.
+  // A stream jumping two years ahead (after an outage, say): 50 valid packets of day 2 re-tagged.
+  // Two years on is still before the wall clock; a tag beyond it is rejected whatever the
+  // stream (ingest.max_future_s: test_ingest_reliability).
   std::vector<std::uint8_t> jump;
   int n = 0;
   fgmcal::telemetry::PacketReader r({}, [&](const fgmcal::telemetry::Packet& p) {
     if (n++ >= 50) return;
     auto q = p;
-    q.time.coarse += 5u * 365u * 86400u;
+    q.time.coarse += 2u * 365u * 86400u;
     fgmcal::telemetry::encode(q, jump);
   });
   fgmcal::telemetry::read_paths({(in / "b_20231121.bin").string()}, r);
