@@ -236,6 +236,44 @@ TEST_F(IngestReliability, IdleCompletionWaitsForAFailingSpoolFile) {
   EXPECT_EQ(inspect(archive("2023-11-20")).valid(telemetry::Apid::fgm), inspect(day_file(0)).valid(telemetry::Apid::fgm));
 }
 
+// A file's identity is its content, not its name: the attack re-delivered a file under its name
+// with a gap filled in its middle, and ingest read on from the old offset (the gap's packets
+// never ingested, the rest counted as duplicates). The first delivery lacks a fifth of the day;
+// the second, under the same name, is the whole day: the archive ends with every packet once,
+// and the history's count of valid FGM packets is the file's.
+TEST_F(IngestReliability, AFileDeliveredAgainWithAGapFilledIsReadForWhatIsNew) {
+  const auto bytes = read_all(day_file(0));
+  std::size_t pos = 0, cut_from = 0, cut_to = 0;
+  while (pos < bytes.size() && cut_to == 0) {
+    telemetry::Packet p;
+    const auto r = telemetry::decode(std::span(bytes.data() + pos, bytes.size() - pos), p);
+    ASSERT_EQ(r.status, telemetry::DecodeStatus::ok);
+    if (cut_from == 0 && pos >= bytes.size() * 2 / 5) cut_from = pos;
+    if (pos >= bytes.size() * 3 / 5) cut_to = pos;
+    pos += r.octets;
+  }
+  ASSERT_GT(cut_to, cut_from);
+  std::vector<std::uint8_t> gapped(bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(cut_from));
+  gapped.insert(gapped.end(), bytes.begin() + static_cast<std::ptrdiff_t>(cut_to), bytes.end());
+  const fs::path spooled = fs::path(c_.paths.spool) / "pass.bin";
+  write_all(spooled, gapped);
+  pipeline::Ingest ingest(c_, &ctx_);
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  ASSERT_TRUE(run_until({&ingest}, [&] {
+    const auto d = db.ingest_days();
+    return !d.empty() && d.back().complete;
+  }));
+  const auto fgm = telemetry::Apid::fgm;
+  const std::uint64_t whole = inspect(day_file(0)).valid(fgm);
+  ASSERT_LT(inspect(archive("2023-11-20")).valid(fgm), whole * 9 / 10);
+  write_all(spooled, bytes);  // delivered again: the same name, the gap filled
+  auto valid_in_history = [&] { return db.ingest_days()[0].counts["FGM"]["valid"].get<std::uint64_t>(); };
+  ASSERT_TRUE(run_until({&ingest}, [&] { return valid_in_history() == whole; }, 60s)) << valid_in_history() << " of " << whole;
+  const Counts archived = inspect(archive("2023-11-20"));
+  EXPECT_EQ(archived.valid(fgm), whole);
+  EXPECT_EQ(archived.stats.of(fgm).duplicates, 0u) << "no packet is archived twice";
+}
+
 TEST_F(IngestReliability, ADayThatFailsHoldsBackNoOtherDayAndIsDoneWhenTheCauseIsGone) {
   pipeline::Ingest ingest(c_, &ctx_);
   pipeline::Scalar scalar(c_, &ctx_);

@@ -10,6 +10,7 @@
 #include "dates.hpp"
 #include "fgmcal/auxdata/indices.hpp"
 #include "fgmcal/core/files.hpp"
+#include "fgmcal/core/sha256.hpp"
 #include "fgmcal/telemetry/reader.hpp"
 
 namespace fgmcal::pipeline {
@@ -23,6 +24,34 @@ constexpr std::size_t kIndexDays = 3;  // archive indexes kept in memory (the da
 // appends) near 8 MiB in all, while one transaction and fsync still serve many packets.
 constexpr std::uint64_t kBatchOctets = 2u << 20;
 constexpr std::size_t kLateMax = 4096;  // out-of-order index entries kept aside before they are merged in
+
+// A spool file's identity at a read offset: SHA-256 of its first 64 KiB, of the 64 KiB before
+// the offset, and of the offset. A file delivered again under its name with other content (a
+// gap filled in the middle shifts all that follows) has another identity at the old offset; a
+// file cut below the offset has none. Two 64 KiB reads, whatever the file's size.
+std::string prefix_identity(const std::string& path, std::uint64_t offset) {
+  constexpr std::uint64_t kSpan = 64 * 1024;
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open the spool file");
+  sha256::Hasher h;
+  std::vector<char> b;
+  auto take = [&](std::uint64_t from, std::uint64_t n) {
+    b.resize(n);
+    in.clear();
+    in.seekg(static_cast<std::streamoff>(from));
+    in.read(b.data(), static_cast<std::streamsize>(n));
+    h.update(b.data(), static_cast<std::size_t>(in.gcount()));
+  };
+  take(0, std::min(offset, kSpan));
+  if (offset > kSpan) {
+    const std::uint64_t from = std::max(kSpan, offset - kSpan);
+    take(from, offset - from);
+  }
+  const std::string o = std::to_string(offset);
+  h.update("@", 1);
+  h.update(o.data(), o.size());
+  return h.hex();
+}
 }  // namespace
 
 // ---- the archive index of a day -------------------------------------------------------
@@ -311,12 +340,30 @@ void Ingest::publish_days(bool idle) {
 }
 
 Ingest::Read Ingest::read_new_bytes(const std::string& path) {
-  const std::string key = "offset:" + fs::path(path).filename().string();
+  const std::string name = fs::path(path).filename().string(), key = "offset:" + name, ident_key = "ident:" + name;
   std::uint64_t offset = 0;
   if (auto v = store_.cursor(name_, key)) offset = std::stoull(*v);
   std::error_code ec;
   const auto size = fs::file_size(path, ec);
-  if (ec || size <= offset) return Read::none;
+  if (ec) return Read::none;
+  // A file's identity is its content, not its name: one delivered again under the same name
+  // (a gap filled, a longer or a shorter copy) is read again from its start, the duplicate
+  // index judging each packet. Checked when its size or modification time changed.
+  if (offset > 0) {
+    const auto mtime = fs::last_write_time(path, ec);
+    const auto known = identified_.find(path);
+    if (known == identified_.end() || known->second != std::pair{size, mtime}) {
+      const auto stored = store_.cursor(name_, ident_key);
+      if (size < offset || (stored && *stored != prefix_identity(path, offset))) {
+        log_.warn("spool_file_changed", "file={} offset={} size={}: not the file read so far; read again from its start",
+                  path, offset, size);
+        offset = 0;
+      } else {
+        identified_[path] = {size, mtime};
+      }
+    }
+  }
+  if (size <= offset) return Read::none;
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open the spool file");
   in.seekg(static_cast<std::streamoff>(offset));
@@ -454,7 +501,9 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
       files::append_durable(f, bytes.data(), bytes.size());
       batch.archive_octets.emplace_back(date, before + bytes.size());
     }
-    batch.cursors = {{key, std::to_string(offset + consumed)}, {"max_time", std::to_string(batch_max_time)}};
+    batch.cursors = {{key, std::to_string(offset + consumed)},
+                     {ident_key, prefix_identity(path, offset + consumed)},
+                     {"max_time", std::to_string(batch_max_time)}};
     if (pending != pending_rejected_) batch.cursors.emplace_back("pending_rejected", nlohmann::json(pending).dump());
     store_.commit_ingest(name_, batch);
     if (!batch.days.empty()) unit_done("ingest_batch", batch.days.back().date);

@@ -22,6 +22,7 @@
 #include <array>
 #include <chrono>
 #include <cstdint>
+#include <filesystem>
 #include <list>
 #include <map>
 #include <set>
@@ -87,6 +88,9 @@ class Ingest final : public Service {
   std::map<std::string, DayIndex> index_;           // the days whose archive index is loaded
   std::list<std::string> index_lru_;                // most recently used first
   std::map<std::string, std::pair<std::uintmax_t, std::chrono::steady_clock::time_point>> sizes_;  // size, since when
+  /// Per spool file, the (size, modification time) at which its identity was last found to
+  /// match its stored read offset: checked again only when either changes.
+  std::map<std::string, std::pair<std::uintmax_t, std::filesystem::file_time_type>> identified_;
   std::set<std::string> complete_now_;
   std::string last_date_;  // day of the last accepted packet
   double max_time_ = 0.0;
