@@ -41,3 +41,30 @@ TEST(DeployUnits, EveryServiceIsSandboxedAndBounded) {
     ASSERT_TRUE(k.count("StartLimitIntervalSec")) << svc;
   }
 }
+
+// The documented drop-in for a remote CURVE feed admits one more address to the ingest service
+// alone, within its [Service] section, and leaves the unit's deny-by-default in place.
+TEST(DeployUnits, TheRemoteFeedDropInAddsOneAddressToIngestOnly) {
+  const std::string path = std::string(FGMCAL_SOURCE_DIR) + "/deploy/systemd/fgmcal-ingest.service.d/remote-feed.conf.example";
+  std::ifstream in(path);
+  ASSERT_TRUE(in) << path;
+  std::string line, section;
+  std::map<std::string, std::string> k;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#') continue;
+    if (line[0] == '[') {
+      section = line;
+      continue;
+    }
+    const auto eq = line.find('=');
+    ASSERT_NE(eq, std::string::npos) << line;
+    EXPECT_EQ(section, "[Service]") << line;
+    k[line.substr(0, eq)] = line.substr(eq + 1);
+  }
+  ASSERT_TRUE(k.count("IPAddressAllow"));
+  EXPECT_NE(k.at("IPAddressAllow"), "") << "an empty assignment would reset the unit's list";
+  EXPECT_NE(k.at("IPAddressAllow"), "any");
+  EXPECT_FALSE(k.count("IPAddressDeny")) << "the unit's IPAddressDeny=any stays";
+  const auto unit = keys_of(std::string(FGMCAL_SOURCE_DIR) + "/deploy/systemd/fgmcal-ingest.service");
+  EXPECT_EQ(unit.at("IPAddressDeny"), "any");
+}
