@@ -154,7 +154,7 @@ void Config::validate() const {
                "address or an interface name); on this host write tcp://127.0.0.1:PORT");
       }
     }
-    const bool local = endpoint::is_local(v);
+    const bool local = endpoint::is_local(parsed);
     if (!local && (security.key.empty() || security.authorized_keys.empty())) {
       bad(k, "'" + v + "' is not on this host (an address it binds or connects to is not loopback): it needs CURVE keys (security.key and security.authorized_keys; "
                        "fgmcal keygen DIR writes them)");

@@ -7,6 +7,7 @@
 #include <netinet/in.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <cstring>
 #include <stdexcept>
 
@@ -114,12 +115,13 @@ Parsed parse(const std::string& e) {
   return p;
 }
 
+bool is_local(const Parsed& p) noexcept {
+  return std::all_of(p.addresses.begin(), p.addresses.end(), [](const Address& a) { return a.loopback; });
+}
+
 bool is_local(const std::string& e) noexcept {
   try {
-    const Parsed p = parse(e);
-    for (const auto& a : p.addresses)
-      if (!a.loopback) return false;
-    return true;
+    return is_local(parse(e));
   } catch (...) {
     return false;
   }

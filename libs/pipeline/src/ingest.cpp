@@ -163,7 +163,7 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
   reader_options_.dedup_horizon_s = c.ingest.dedup_horizon_s;
   reader_options_.max_time_jump_s = c.ingest.max_time_jump_s;
   reader_options_.mission_start_tai = dates::tai(c.ingest.mission_start);
-  reader_options_.mission_end_tai = dates::tai(c.ingest.mission_end);
+  reader_options_.mission_end_tai = mission_end_tai_ = dates::tai(c.ingest.mission_end);
   reader_options_.validate();
   for (const auto& d : store_.ingest_days()) {
     Day& day = days_[d.date];
@@ -402,7 +402,8 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   std::string batch_last_date = last_date_;
   std::vector<std::uint8_t> encoded;
   dates::DateOf date_of;
-  reader_options_.latest_tai = dates::tai(time::now_utc()) + cfg_.ingest.max_future_s;  // nothing comes from the future
+  // Nothing is measured in the future: the batch's mission window ends at the wall clock plus a margin.
+  reader_options_.mission_end_tai = std::min(mission_end_tai_, dates::tai(time::now_utc()) + cfg_.ingest.max_future_s);
   telemetry::PacketReader reader(reader_options_, [&](const telemetry::Packet& p) {
     const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
     const std::string& date = date_of(t);

@@ -55,7 +55,6 @@ void ReaderOptions::validate() const {
   in(max_time_jump_s, 1.0, kMaxSeconds, "max_time_jump_s");
   in(mission_start_tai, 0.0, 4.3e9, "mission_start_tai");
   in(mission_end_tai, 0.0, 4.3e9, "mission_end_tai");
-  in(latest_tai, 0.0, 4.3e9, "latest_tai");
   if (mission_end_tai > 0.0 && mission_end_tai <= mission_start_tai) {
     throw std::invalid_argument("mission_end_tai must be after mission_start_tai");
   }
@@ -340,7 +339,6 @@ bool PacketReader::plausible(std::int64_t t) const {
   const double s = static_cast<double>(t) / 65536.0;
   if (opt_.mission_start_tai > 0.0 && s < opt_.mission_start_tai) return false;
   if (opt_.mission_end_tai > 0.0 && s >= opt_.mission_end_tai) return false;
-  if (opt_.latest_tai > 0.0 && s >= opt_.latest_tai) return false;
   // |t − median| ≤ J without sorting: with the n recent tags sorted as v[0..n), the median
   // v[n/2] is ≥ t − J exactly when at most n/2 tags lie below t − J, and ≤ t + J exactly
   // when at most n − n/2 − 1 lie above t + J. The tags are whole ticks below 2^48, held

@@ -33,6 +33,9 @@ struct Parsed {
 /// `loopback` is true only if every address the name has is a loopback one.
 Parsed parse(const std::string& endpoint);
 
+/// True when every address of a parsed endpoint is loopback (ipc and inproc have none).
+bool is_local(const Parsed& parsed) noexcept;
+
 /// True when every address the endpoint binds or connects to is provably this
 /// host: ipc:// and inproc://, or tcp:// whose every address is loopback —
 /// 127.0.0.0/8, ::1, ::ffff:127.0.0.0/104, or a name that resolves only to those.

@@ -102,6 +102,7 @@ class Ingest final : public Service {
   std::unique_ptr<bus::HandshakeWatch> input_watch_;  // failed handshakes on a CURVE input (destroyed first)
   std::map<std::string, std::string> index_seen_;  // path → size@mtime read last
   telemetry::ReaderOptions reader_options_;
+  double mission_end_tai_ = 0.0;  // ingest.mission_end; each batch's reader ends at it or at the wall clock + max_future_s
 };
 
 }  // namespace fgmcal::pipeline

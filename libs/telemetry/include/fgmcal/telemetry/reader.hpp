@@ -13,8 +13,7 @@
 //    within `dedup_horizon_s` of the newest time seen (across sources and
 //    chunks); a second packet with the same APID and time tag but another
 //    payload is a `conflict`: counted, reported, not delivered.
-//  * Implausible time tags: outside the mission window, at or after `latest_tai`
-//    (the wall clock plus a margin), or further than
+//  * Implausible time tags: outside the mission window, or further than
 //    `max_time_jump_s` from the stream's recent time (the median of the
 //    last CRC-valid tags; the first few packets of a stream are judged
 //    together), are rejected as `time`; they move nothing. A suspect is
@@ -52,9 +51,6 @@ struct ReaderOptions {
   /// Mission window [TAI s since 1958]: tags outside are rejected as `time` (0: no bound).
   double mission_start_tai = 0.0, mission_end_tai = 0.0;
   double max_time_jump_s = 86400.0;  ///< a tag this far from the stream's recent time is rejected as `time`
-  /// Tags at or after this [TAI s since 1958] are rejected as `time` (0: no bound): a live
-  /// pipeline sets the wall clock plus a margin, since nothing is measured in the future.
-  double latest_tai = 0.0;
   /// Throws std::invalid_argument naming the first value out of range.
   void validate() const;
 };
