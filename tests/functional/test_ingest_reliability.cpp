@@ -16,6 +16,7 @@
 #include "../support/sim.hpp"
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/pipeline/ingest.hpp"
+#include "fgmcal/pipeline/rebuild.hpp"
 #include "fgmcal/pipeline/scalar.hpp"
 #include "fgmcal/telemetry/reader.hpp"
 
@@ -354,4 +355,124 @@ TEST_F(IngestReliability, AWholeFileIsReadInOneStepAndAGrowingOneKeepsItsCutTail
   for (telemetry::Apid id : telemetry::kAllApids) EXPECT_EQ(a.valid(id), truth.valid(id)) << telemetry::apid_name(id);
   const auto day = db.ingest_days().front();
   EXPECT_EQ(day.rejected.value("truncated", std::uint64_t{0}), 0u) << "no packet is cut in two";
+}
+
+// The attack flipped one octet of a day's archive: its index failed to load, stayed half-built,
+// and the retry trusted it (6,618 packets archived a second time). Half the day is ingested; the
+// service stops; one octet of the archive is damaged; a restarted ingest is given the whole day.
+// While the archive is damaged nothing is appended to it (the load fails each time, naming the
+// archive); once it is mended, the day is completed with every packet once.
+TEST_F(IngestReliability, AnArchiveIndexThatFailsToLoadIsNeverUsedHalfBuilt) {
+  const auto bytes = read_all(day_file(0));
+  const fs::path spool = c_.paths.spool;
+  write_all(spool / "a-half.bin", {bytes.begin(), bytes.begin() + static_cast<std::ptrdiff_t>(bytes.size() / 2)});
+  {
+    pipeline::Ingest ingest(c_, &ctx_);
+    store::Store db(c_.paths.database, store::Store::Mode::read_only);
+    ASSERT_TRUE(run_until({&ingest}, [&] { return db.cursor("ingest", "offset:a-half.bin").has_value(); }));
+  }
+  const auto archived = read_all(archive("2023-11-20"));
+  auto damaged = archived;
+  damaged[damaged.size() / 2] ^= 0x5a;  // inside a packet: its CRC fails
+  write_all(archive("2023-11-20"), damaged);
+  pipeline::Ingest ingest(c_, &ctx_);
+  write_all(spool / "b-whole.bin", bytes);
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  const auto until = std::chrono::steady_clock::now() + 4s;
+  run_until({&ingest}, [&] { return std::chrono::steady_clock::now() > until; });
+  ASSERT_FALSE(db.failures().empty()) << "a damaged archive is a failing unit";
+  EXPECT_NE(db.failures()[0].reason.find("MSS1A_2023-11-20.bin"), std::string::npos) << db.failures()[0].reason;
+  EXPECT_EQ(fs::file_size(archive("2023-11-20")), archived.size()) << "nothing appended beside a damaged index";
+  write_all(archive("2023-11-20"), archived);  // mended
+  ASSERT_TRUE(run_until({&ingest}, [&] { return !db.ingest_days().empty() && db.ingest_days()[0].complete; }, 60s));
+  const Counts a = inspect(archive("2023-11-20"));
+  const Counts truth = inspect(day_file(0));
+  for (telemetry::Apid id : telemetry::kAllApids) {
+    EXPECT_EQ(a.valid(id), truth.valid(id)) << telemetry::apid_name(id);
+    EXPECT_EQ(a.stats.of(id).duplicates, 0u) << telemetry::apid_name(id);
+    EXPECT_EQ(db.ingest_days()[0].counts[std::string(telemetry::apid_name(id))]["valid"].get<std::uint64_t>(), truth.valid(id));
+  }
+}
+
+// A kill between the archive append and the store commit of a new day's first batch left an
+// archive with no committed size, which start-up took as it was (the history then said FGM
+// 78,685 and 46,257 duplicates for 86,400 and 3). Day 1 is ingested; day 2's first octets are
+// appended to its archive with no commit; the restarted ingest removes them, and day 2 delivered
+// again is counted exactly as the file holds it.
+TEST_F(IngestReliability, ANewDaysFirstAppendThatWasNeverCommittedIsRemovedAtStart) {
+  {
+    pipeline::Ingest ingest(c_, &ctx_);
+    fs::copy_file(day_file(0), fs::path(c_.paths.spool) / "a.bin");
+    store::Store db(c_.paths.database, store::Store::Mode::read_only);
+    ASSERT_TRUE(run_until({&ingest}, [&] { return db.cursor("ingest", "offset:a.bin").value_or("0") == std::to_string(fs::file_size(day_file(0))); }));
+  }
+  const auto day2 = read_all(day_file(1));
+  write_all(archive("2023-11-21"), {day2.begin(), day2.begin() + 100000});  // appended, never committed
+  pipeline::Ingest restarted(c_, &ctx_);
+  EXPECT_FALSE(fs::exists(archive("2023-11-21"))) << "an archive no commit ever covered is removed";
+  fs::copy_file(day_file(1), fs::path(c_.paths.spool) / "b.bin");
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  ASSERT_TRUE(run_until({&restarted}, [&] { return db.ingest_days().size() == 2 && db.ingest_days()[1].complete; }));
+  const Counts truth = inspect(day_file(1));
+  const auto d = db.ingest_days()[1];
+  for (telemetry::Apid id : telemetry::kAllApids) {
+    const std::string n(telemetry::apid_name(id));
+    EXPECT_EQ(d.counts[n]["valid"].get<std::uint64_t>(), truth.valid(id)) << n;
+    EXPECT_EQ(d.counts[n]["duplicates"].get<std::uint64_t>(), 0u) << n;
+    EXPECT_EQ(inspect(archive("2023-11-21")).valid(id), truth.valid(id)) << n;
+  }
+}
+
+// A database lost while the archive survived made every packet a duplicate (valid 0), and a
+// zero-length database silently became a new one. Now a service refuses to start beside a
+// non-empty archive without its database, naming both and the rebuild; the rebuild gives the
+// history's valid counts and completion back from the archive, and the restarted ingest adds
+// nothing (the spool files are known to be archived).
+TEST_F(IngestReliability, ADatabaseLostBesideItsArchiveIsRefusedThenRebuiltFromTheArchive) {
+  fs::copy_file(day_file(0), fs::path(c_.paths.spool) / "a.bin");
+  fs::copy_file(day_file(1), fs::path(c_.paths.spool) / "b.bin");
+  std::vector<store::IngestDay> before;
+  {
+    pipeline::Ingest ingest(c_, &ctx_);
+    store::Store db(c_.paths.database, store::Store::Mode::read_only);
+    ASSERT_TRUE(run_until({&ingest}, [&] { return db.ingest_days().size() == 2 && db.ingest_days()[1].complete; }));
+    before = db.ingest_days();
+  }
+  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(c_.paths.database + suffix);
+  for (bool zero_length : {false, true}) {
+    if (zero_length) std::ofstream(c_.paths.database).flush();
+    try {
+      pipeline::Ingest refused(c_, &ctx_);
+      ADD_FAILURE() << "a service started without its database beside a non-empty archive";
+    } catch (const std::exception& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(c_.paths.database), std::string::npos) << m;
+      EXPECT_NE(m.find(zero_length ? "is empty" : "is missing"), std::string::npos) << m;
+      EXPECT_NE(m.find("fgmcal store rebuild"), std::string::npos) << m;
+    }
+  }
+  const auto r = pipeline::rebuild_ingest_history(c_, false);
+  EXPECT_EQ(r.days, 2u);
+  EXPECT_EQ(r.spool_files_read, 2u);
+  EXPECT_THROW(pipeline::rebuild_ingest_history(c_, false), std::runtime_error) << "a history is not replaced unasked";
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  auto rebuilt = db.ingest_days();
+  ASSERT_EQ(rebuilt.size(), 2u);
+  EXPECT_TRUE(rebuilt[0].complete) << "the archive holds data well into the next day";
+  for (std::size_t k = 0; k < 2; ++k)
+    for (telemetry::Apid id : telemetry::kAllApids) {
+      const std::string n(telemetry::apid_name(id));
+      EXPECT_EQ(rebuilt[k].counts[n]["valid"], before[k].counts[n]["valid"]) << rebuilt[k].date << " " << n;
+    }
+  const auto sizes = std::make_pair(fs::file_size(archive("2023-11-20")), fs::file_size(archive("2023-11-21")));
+  pipeline::Ingest restarted(c_, &ctx_);
+  ASSERT_TRUE(run_until({&restarted}, [&] { return db.ingest_days().size() == 2 && db.ingest_days()[1].complete; }));
+  const auto until = std::chrono::steady_clock::now() + 2s;
+  run_until({&restarted}, [&] { return std::chrono::steady_clock::now() > until; });
+  EXPECT_EQ(std::make_pair(fs::file_size(archive("2023-11-20")), fs::file_size(archive("2023-11-21"))), sizes);
+  for (const auto& d : db.ingest_days())
+    for (telemetry::Apid id : telemetry::kAllApids)
+      EXPECT_EQ(d.counts[std::string(telemetry::apid_name(id))]["duplicates"].get<std::uint64_t>(), 0u)
+          << d.date << ": the spool files are not read again as duplicates";
+  EXPECT_TRUE(db.failures().empty());
 }

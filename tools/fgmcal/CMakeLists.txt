@@ -14,9 +14,10 @@ add_executable(fgmcal
   cmd_keygen.cpp
   cmd_verdict.cpp
   cmd_report.cpp
+  cmd_store.cpp
   progress.cpp
   paths.cpp
 )
-target_link_libraries(fgmcal PRIVATE spdlog::spdlog fgmcal::report fgmcal::products fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::spline fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
+target_link_libraries(fgmcal PRIVATE spdlog::spdlog fgmcal::report fgmcal::pipeline fgmcal::products fgmcal::bus fgmcal::config fgmcal::store fgmcal::invert fgmcal::euler fgmcal::spline fgmcal::calib fgmcal::dataset fgmcal::sim fgmcal::telemetry fgmcal::auxdata fgmcal::geomag fgmcal::core CLI11::CLI11 fgmcal::warnings)
 install(TARGETS fgmcal RUNTIME DESTINATION bin)
 add_dependencies(fgmcal fgmcal-ingest fgmcal-scalar fgmcal-euler fgmcal-products fgmcal-web)

@@ -27,6 +27,7 @@ void register_products(CLI::App& app);
 void register_keygen(CLI::App& app);
 void register_verdict(CLI::App& app);
 void register_report(CLI::App& app);
+void register_store(CLI::App& app);  ///< store rebuild
 
 using geomag::model_dir;
 using geomag::resolve_model;

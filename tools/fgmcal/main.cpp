@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   fgmcal::cli::register_keygen(app);
   fgmcal::cli::register_verdict(app);
   fgmcal::cli::register_report(app);
+  fgmcal::cli::register_store(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

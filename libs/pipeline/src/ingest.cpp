@@ -8,9 +8,11 @@
 #include <zmq_addon.hpp>
 
 #include "dates.hpp"
+#include "spool.hpp"
 #include "fgmcal/auxdata/indices.hpp"
 #include "fgmcal/core/files.hpp"
 #include "fgmcal/core/sha256.hpp"
+#include "fgmcal/pipeline/rebuild.hpp"
 #include "fgmcal/telemetry/reader.hpp"
 
 namespace fgmcal::pipeline {
@@ -25,6 +27,9 @@ constexpr std::size_t kIndexDays = 3;  // archive indexes kept in memory (the da
 constexpr std::uint64_t kBatchOctets = 2u << 20;
 constexpr std::size_t kLateMax = 4096;  // out-of-order index entries kept aside before they are merged in
 
+}  // namespace
+
+namespace spool {
 // A spool file's identity at a read offset: SHA-256 of its first 64 KiB, of the 64 KiB before
 // the offset, and of the offset. A file delivered again under its name with other content (a
 // gap filled in the middle shifts all that follows) has another identity at the old offset; a
@@ -52,7 +57,33 @@ std::string prefix_identity(const std::string& path, std::uint64_t offset) {
   h.update(o.data(), o.size());
   return h.hex();
 }
-}  // namespace
+
+telemetry::ReaderOptions reader_options(const config::Config& c) {
+  telemetry::ReaderOptions o;
+  o.reorder_window_s = c.ingest.reorder_window_s;
+  o.dedup_horizon_s = c.ingest.dedup_horizon_s;
+  o.max_time_jump_s = c.ingest.max_time_jump_s;
+  o.mission_start_tai = dates::tai(c.ingest.mission_start);
+  o.mission_end_tai = dates::tai(c.ingest.mission_end);
+  o.validate();
+  return o;
+}
+
+nlohmann::json counts_json(const PerApid& valid, const PerApid& duplicates, const PerApid& conflicts) {
+  nlohmann::json j = nlohmann::json::object();
+  for (telemetry::Apid a : telemetry::kAllApids) {
+    const auto k = static_cast<std::size_t>(telemetry::apid_index(a));
+    j[std::string(telemetry::apid_name(a))] = {{"valid", valid[k]}, {"duplicates", duplicates[k]}, {"conflicts", conflicts[k]}};
+  }
+  return j;
+}
+
+nlohmann::json rejected_json(const std::map<std::string, std::uint64_t>& rejected) {
+  nlohmann::json j = nlohmann::json::object();
+  for (const auto& [why, n] : telemetry::RejectStats{}.by_reason()) j[why] = rejected.contains(why) ? rejected.at(why) : n;
+  return j;
+}
+}  // namespace spool
 
 // ---- the archive index of a day -------------------------------------------------------
 // One series per APID, sorted by time tag. A stream arrives mostly in time order per APID,
@@ -129,20 +160,8 @@ void DayIndex::compact() {
 }
 
 // ---- the service -------------------------------------------------------------------
-nlohmann::json Ingest::Day::counts() const {
-  nlohmann::json j = nlohmann::json::object();
-  for (telemetry::Apid a : telemetry::kAllApids) {
-    const int k = telemetry::apid_index(a);
-    j[std::string(telemetry::apid_name(a))] = {{"valid", valid[k]}, {"duplicates", duplicates[k]}, {"conflicts", conflicts[k]}};
-  }
-  return j;
-}
-
-nlohmann::json Ingest::Day::rejected_json() const {
-  nlohmann::json j = nlohmann::json::object();
-  for (const auto& [why, n] : telemetry::RejectStats{}.by_reason()) j[why] = rejected.contains(why) ? rejected.at(why) : n;
-  return j;
-}
+nlohmann::json Ingest::Day::counts() const { return spool::counts_json(valid, duplicates, conflicts); }
+nlohmann::json Ingest::Day::rejected_json() const { return spool::rejected_json(rejected); }
 
 Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
     : Service(c, "ingest", c.endpoints.ingest, {}, {}, shared), input_(ctx_, zmq::socket_type::pull) {
@@ -159,12 +178,8 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
     });
   }
   input_.bind(c.endpoints.input);
-  reader_options_.reorder_window_s = c.ingest.reorder_window_s;
-  reader_options_.dedup_horizon_s = c.ingest.dedup_horizon_s;
-  reader_options_.max_time_jump_s = c.ingest.max_time_jump_s;
-  reader_options_.mission_start_tai = dates::tai(c.ingest.mission_start);
-  reader_options_.mission_end_tai = mission_end_tai_ = dates::tai(c.ingest.mission_end);
-  reader_options_.validate();
+  reader_options_ = spool::reader_options(c);
+  mission_end_tai_ = reader_options_.mission_end_tai;
   for (const auto& d : store_.ingest_days()) {
     Day& day = days_[d.date];
     for (telemetry::Apid a : telemetry::kAllApids) {
@@ -188,30 +203,47 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
 }
 
 // An archive longer than its committed size holds an append whose transaction never
-// committed (a crash, a failure while undoing it): cut it back.
+// committed (a crash, a power loss, a failure while undoing it): cut it back. Once this
+// database tracks every archive's size (the cursor "archive_sizes", set at the first start),
+// an archive with no committed size at all is a new day's first append that never committed:
+// removed. Archives older than the tracking are taken as they are, once, and their sizes
+// committed.
 void Ingest::repair_archives() {
   for (const auto& [date, octets] : store_.archive_sizes()) committed_[date] = octets;
-  for (const auto& e : fs::directory_iterator(cfg_.paths.archive)) {
-    const std::string f = e.path().filename().string();
-    if (!e.is_regular_file() || f.size() != 20 || f.rfind("MSS1A_", 0) != 0) continue;
-    const std::string date = f.substr(6, 10);
-    const auto size = e.file_size();
+  const bool tracked = store_.cursor(name_, "archive_sizes").has_value();
+  store::IngestBatch adopted;
+  for (const auto& [date, path] : archive_days(cfg_.paths.archive)) {
+    const auto size = fs::file_size(path);
     const auto it = committed_.find(date);
-    if (it == committed_.end()) {
-      committed_[date] = size;  // an archive from before sizes were committed: taken as it is
+    if (it == committed_.end() && !tracked) {
+      adopted.archive_octets.emplace_back(date, size);
+    } else if (it == committed_.end()) {
+      files::truncate_durable(path, 0);
+      fs::remove(path);
+      if (size > 0)
+        spdlog::warn("event=archive_repaired date={} uncommitted_octets={} note=\"a new day's first append, never committed\"",
+                   date, size);
     } else if (size > it->second) {
-      files::truncate_durable(e.path().string(), it->second);
+      files::truncate_durable(path, it->second);
       spdlog::warn("event=archive_repaired date={} uncommitted_octets={}", date, size - it->second);
     }
+  }
+  if (!tracked) {
+    adopted.cursors.emplace_back("archive_sizes", "tracked");
+    store_.commit_ingest(name_, adopted);
+    for (const auto& [date, octets] : adopted.archive_octets) committed_[date] = octets;
   }
 }
 
 DayIndex& Ingest::index_of(const std::string& date) {
   auto it = index_.find(date);
   if (it == index_.end()) {
-    DayIndex& d = index_[date];
+    // Built aside and kept only once whole: an archive that fails to load (a damaged octet)
+    // leaves no half-built index for the next attempt to trust.
+    DayIndex loaded;
     const auto c = committed_.find(date);
-    d.load(cfg_.archive_file(date), c == committed_.end() ? 0 : c->second);
+    loaded.load(cfg_.archive_file(date), c == committed_.end() ? 0 : c->second);
+    DayIndex& d = index_[date] = std::move(loaded);
     while (index_.size() > kIndexDays && !index_lru_.empty()) {
       index_.erase(index_lru_.back());
       index_lru_.pop_back();
@@ -354,7 +386,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
     const auto known = identified_.find(path);
     if (known == identified_.end() || known->second != std::pair{size, mtime}) {
       const auto stored = store_.cursor(name_, ident_key);
-      if (size < offset || (stored && *stored != prefix_identity(path, offset))) {
+      if (size < offset || (stored && *stored != spool::prefix_identity(path, offset))) {
         log_.warn("spool_file_changed", "file={} offset={} size={}: not the file read so far; read again from its start",
                   path, offset, size);
         offset = 0;
@@ -503,7 +535,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
       batch.archive_octets.emplace_back(date, before + bytes.size());
     }
     batch.cursors = {{key, std::to_string(offset + consumed)},
-                     {ident_key, prefix_identity(path, offset + consumed)},
+                     {ident_key, spool::prefix_identity(path, offset + consumed)},
                      {"max_time", std::to_string(batch_max_time)}};
     if (pending != pending_rejected_) batch.cursors.emplace_back("pending_rejected", nlohmann::json(pending).dump());
     store_.commit_ingest(name_, batch);

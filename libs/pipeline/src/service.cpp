@@ -1,5 +1,6 @@
 // The service base: loop, heartbeats, peers, stop flag (see service.hpp).
 #include "fgmcal/pipeline/service.hpp"
+#include "fgmcal/pipeline/rebuild.hpp"
 
 #include <malloc.h>
 
@@ -66,9 +67,16 @@ void install_signal_handlers() {
   std::signal(SIGINT, on_signal);
 }
 
+// The history's database, refused when it is missing or empty beside a non-empty archive: a new
+// history would judge every archived packet a duplicate (fgmcal store rebuild makes it again).
+store::Store Service::open_store(const config::Config& c) {
+  require_database_beside_archive(c.paths.database, c.paths.archive);
+  return store::Store(c.paths.database, store::Store::Mode::read_write, kBusyTimeoutMs);
+}
+
 Service::Service(const config::Config& c, std::string name, const std::string& pub_endpoint, std::vector<std::string> subs,
                  std::vector<std::string> topics, zmq::context_t* shared)
-    : cfg_(c), name_(std::move(name)), store_(c.paths.database, store::Store::Mode::read_write, kBusyTimeoutMs),
+    : cfg_(c), name_(std::move(name)), store_(open_store(c)),
       log_(c.logging.max_repeats_per_minute),
       own_ctx_(shared ? nullptr : std::make_unique<zmq::context_t>()), ctx_(shared ? *shared : *own_ctx_),
       curve_(curve_of(c.security)), auth_(own_ctx_ && curve_ ? authenticator(ctx_, c.security, name_) : nullptr),

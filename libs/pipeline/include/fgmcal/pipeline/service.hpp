@@ -129,6 +129,7 @@ class Service {
   std::map<std::string, Backoff> backoff_;  // by kind/unit
   std::chrono::steady_clock::time_point store_busy_until_{};
   static constexpr int kBusyTimeoutMs = 500;  // a locked database is waited for this long per write, then retried
+  static store::Store open_store(const config::Config& c);
   // The keeper: while a round's work lasts longer than web.status_interval_s (a curve refit,
   // a 50 Hz day), a thread with its own database connection records the state "busy" with a
   // fresh heartbeat every interval, so the service does not read as silent. The round's end
