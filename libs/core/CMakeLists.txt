@@ -12,6 +12,7 @@ add_library(fgmcal_core
   src/paged.cpp
   src/endpoint.cpp
   src/json.cpp
+  src/fault.cpp
 )
 add_library(fgmcal::core ALIAS fgmcal_core)
 target_include_directories(fgmcal_core PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/include)

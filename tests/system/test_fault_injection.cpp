@@ -2,8 +2,12 @@
 // at moments drawn from a seeded generator, services are SIGKILLed (and
 // restarted, as systemd would), the database is write-locked for longer than
 // the services' busy timeout, and the work folder's file system (a small tmpfs)
-// is filled to ENOSPC and freed again. At the end the history, the archive and
-// the products equal those of an undisturbed run. Needs root (mount).
+// is filled to ENOSPC and freed again; and services are made to die at the
+// fault-injection points inside their commit windows (ingest between the archive
+// append and the store commit, the store with its write lock held, the products
+// service between writing a product and recording it). At the end the history
+// with its counts, the archive and the products equal those of an undisturbed
+// run. Needs root (mount).
 #include <gtest/gtest.h>
 
 #include <SQLiteCpp/Database.h>
@@ -13,6 +17,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <optional>
 #include <random>
 #include <thread>
@@ -113,6 +118,20 @@ TEST(FaultInjection, KillsLocksAndAFullDiskChangeNothing) {
   c.ingest.poll_ms = 50;
   const std::string cfg = (run_dir / "config.json").string();
   std::ofstream(cfg) << c.to_json().dump(2);
+  // The fault-injection points: a file named after a point, put in this folder, makes the next
+  // process to pass that point die there (see fgmcal/core/fault.hpp).
+  const fs::path faults = run_dir / "faults";
+  fs::create_directories(faults);
+  ::setenv("FGMCAL_FAULT_DIR", faults.c_str(), 1);
+  const char* points[] = {"ingest.appended", "store.commit_ingest", "store.put_scalar", "store.put_euler", "products.written"};
+  std::map<std::string, int> fired;
+  auto take_fired = [&] {  // a trigger gone is a process that died at its point
+    for (const char* p : points)
+      if (fs::exists(faults / (std::string(p) + ".armed")) && !fs::exists(faults / p)) {
+        fs::remove(faults / (std::string(p) + ".armed"));
+        ++fired[p];
+      }
+  };
   const std::string script = std::string(FGMCAL_SOURCE_DIR) + "/deploy/run-local.sh";
   auto start = [&] { return run_command(script + " start " + cfg + " " + std::string(FGMCAL_BIN_DIR)).status; };
   fs::create_directories(work / "spool");
@@ -145,6 +164,12 @@ TEST(FaultInjection, KillsLocksAndAFullDiskChangeNothing) {
   while (std::chrono::steady_clock::now() - t0 < 900s) {
     // Feed a day every ~1.5 s (as a whole file: a dot name, then the rename).
     if (fed < days.size() && std::chrono::steady_clock::now() - last_feed > 1500ms) {
+      // Two of the days are met by a death in ingest's commit window, whatever the draws.
+      for (const auto& [at, p] : {std::pair<std::size_t, const char*>{3, "ingest.appended"}, {6, "store.commit_ingest"}})
+        if (fed == at && !fs::exists(faults / p)) {
+          std::ofstream(faults / (std::string(p) + ".armed")).flush();
+          std::ofstream(faults / p).flush();
+        }
       std::string hidden = ".";  // (appended, not "." + name: GCC 12 warns falsely on that form)
       hidden += days[fed].filename().string();
       const fs::path tmp = work / "spool" / hidden;
@@ -157,7 +182,15 @@ TEST(FaultInjection, KillsLocksAndAFullDiskChangeNothing) {
     if (!chaos && done()) break;
     if (chaos) {
       const double x = u(rng);
-      if (x < 0.55) {  // a crash: SIGKILL, then a restart after a pause
+      take_fired();
+      if (x < 0.2) {  // a death inside a commit window: a point armed (an ingest point while days are fed)
+        const char* p = points[fed < days.size() && u(rng) < 0.6 ? static_cast<int>(u(rng) * 2) % 2
+                                                                 : static_cast<int>(u(rng) * 5) % 5];
+        if (!fs::exists(faults / p)) {
+          std::ofstream(faults / (std::string(p) + ".armed")).flush();
+          std::ofstream(faults / p).flush();
+        }
+      } else if (x < 0.55) {  // a crash: SIGKILL, then a restart after a pause
         const char* svc = services[static_cast<int>(u(rng) * 4) % 4];
         std::ifstream in(run_dir / "run" / (std::string(svc) + ".pid"));
         pid_t pid = 0;
@@ -190,11 +223,18 @@ TEST(FaultInjection, KillsLocksAndAFullDiskChangeNothing) {
   }
   const bool finished = done();
   run_command(script + " stop " + cfg);
-  std::printf("survived %d SIGKILLs, %d write-lock holds, %d ENOSPC episodes\n", kills, locks, full);
+  take_fired();
+  int window_deaths = 0;
+  for (const auto& [p, n] : fired) window_deaths += n;
+  std::printf("survived %d SIGKILLs, %d deaths at commit-window points (ingest.appended %d, store.commit_ingest %d), "
+              "%d write-lock holds, %d ENOSPC episodes\n",
+              kills, window_deaths, fired["ingest.appended"], fired["store.commit_ingest"], locks, full);
   ASSERT_TRUE(finished) << "not finished within the time-out";
   EXPECT_GE(kills, 20);
   EXPECT_GE(locks, 1);
   EXPECT_GE(full, 1);
+  EXPECT_GE(fired["ingest.appended"], 1) << "no death between an archive append and its commit";
+  EXPECT_GE(fired["store.commit_ingest"], 1) << "no death with the write lock held";
 
   // The same history as the undisturbed run.
   const std::string a = (ref / "fgmcal.db").string(), b = c.paths.database;

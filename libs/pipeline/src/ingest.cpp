@@ -10,6 +10,7 @@
 #include "dates.hpp"
 #include "spool.hpp"
 #include "fgmcal/auxdata/indices.hpp"
+#include "fgmcal/core/fault.hpp"
 #include "fgmcal/core/files.hpp"
 #include "fgmcal/core/sha256.hpp"
 #include "fgmcal/pipeline/rebuild.hpp"
@@ -538,6 +539,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
                      {ident_key, spool::prefix_identity(path, offset + consumed)},
                      {"max_time", std::to_string(batch_max_time)}};
     if (pending != pending_rejected_) batch.cursors.emplace_back("pending_rejected", nlohmann::json(pending).dump());
+    fault::point("ingest.appended");  // the archive appended, the store not yet committed
     store_.commit_ingest(name_, batch);
     if (!batch.days.empty()) unit_done("ingest_batch", batch.days.back().date);
   } catch (...) {

@@ -11,6 +11,7 @@
 #include <sstream>
 
 #include "fgmcal/calib/daily.hpp"
+#include "fgmcal/core/fault.hpp"
 #include "fgmcal/core/files.hpp"
 #include "fgmcal/core/frames.hpp"
 #include "fgmcal/core/sha256.hpp"
@@ -573,6 +574,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
     if (p.date == d.date)
       for (const auto& f : p.files.empty() ? json::array({{{"path", p.path}}}) : p.files) old.push_back(f.at("path"));
   store::ProductRecord rec{d.date, main, d.calibration_version, static_cast<long>(cols.n), meta.generation_date, main_sha, files};
+  fault::point("products.written");  // the files written, not yet recorded
   s.put_product(rec);
   // Only files of this products folder are superseded (a reprocessing into another folder
   // leaves the pipeline's files alone).
