@@ -12,7 +12,12 @@
 #include "fgmcal/products/writer.hpp"
 
 #include <algorithm>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
 #include <unistd.h>
+
+#include <atomic>
 #include <httplib.h>
 
 #include <chrono>
@@ -269,5 +274,146 @@ TEST(Dashboard, AMissingOrOlderDatabaseIsAClearPageNotACrash) {
   const std::string p = std::to_string(pid);
   EXPECT_EQ(run_command("kill " + p + "; for i in $(seq 50); do kill -0 " + p + " 2>/dev/null || exit 0; sleep 0.1; done; exit 1").status, 0)
       << "fgmcal-web did not stop within 5 s of SIGTERM";
+  fs::remove_all(dir);
+}
+
+namespace {
+
+// A raw TCP connection to the dashboard (what a hostile client does with it).
+int connect_to(int port) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
+// All a connection answers until it is closed (or `limit` passes).
+std::string answer_of(int fd, std::chrono::seconds limit = 10s) {
+  timeval tv{static_cast<time_t>(limit.count()), 0};
+  ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+  std::string out;
+  char buf[4096];
+  for (ssize_t n; (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) out.append(buf, static_cast<std::size_t>(n));
+  return out;
+}
+
+long peak_rss_kb(int pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  for (std::string line; std::getline(in, line);)
+    if (line.rfind("VmHWM:", 0) == 0) return std::stol(line.substr(6));
+  return -1;
+}
+
+}  // namespace
+
+// The attack: 4 clients trickling a byte every 1.5 s blocked every request while they lasted;
+// 200 idle sockets delayed a request 57.6 s; 4 requests of 2 M headers took 889 MB; from=%ff
+// answered 500 with the exception text in a header; one bad record made /api/status, /api/scalar
+// and /metrics 503. Here, beside 50 trickling and 50 idle connections, /metrics answers within
+// 1 s (a bound with a wide margin: it answers in milliseconds on an idle machine); the slow ones
+// are cut with 408 after the 2 s head deadline; a head of 2 M headers is refused with 431
+// without the process growing past 100 MB; %ff is a 400 with a JSON body; an unknown path is a
+// JSON 404; and one unreadable record is named while the others are served.
+TEST(Dashboard, SlowIdleAndHugeRequestsAndABadRecordLeaveItAnswering) {
+  const fs::path dir = fs::temp_directory_path() / "fgmcal-test-dashboard-attack";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  const fs::path db = dir / "fgmcal.db", log = dir / "web.log";
+  { fgmcal::store::Store s(db.string()); }
+  {
+    SQLite::Database raw(db.string(), SQLite::OPEN_READWRITE);
+    raw.exec("INSERT INTO scalar_day (date, usable, rms_nT, record_json, software_version, config_hash, computed_utc) VALUES "
+             "('2024-01-01', 1, 0.1, '{\"date\": \"2024-01-01\", \"usable\": tru', 'v', 'h', '2024-01-02T00:00:00Z'), "
+             "('2024-01-02', 1, 0.1, '{\"date\": \"2024-01-02\", \"usable\": true}', 'v', 'h', '2024-01-03T00:00:00Z')");
+  }
+  const std::string cmd = std::string(FGMCAL_BIN_DIR) + "/fgmcal-web --db " + db.string() + " --listen 127.0.0.1:0 > " +
+                          log.string() + " 2>&1 & echo $!";
+  const int pid = std::stoi(run_command(cmd, false).out);
+  const auto [host, port] = address_in(log);
+  ASSERT_GT(port, 0) << read_file(log);
+
+  std::vector<int> idle, slow;
+  for (int i = 0; i < 50; ++i) idle.push_back(connect_to(port));
+  for (int i = 0; i < 50; ++i) {
+    slow.push_back(connect_to(port));
+    ::send(slow.back(), "GET /metrics HTTP/1.1\r\n", 23, MSG_NOSIGNAL);
+  }
+  std::atomic<bool> trickling{true};
+  std::thread trickler([&] {
+    while (trickling)
+      for (int fd : slow) {
+        ::send(fd, "X", 1, MSG_NOSIGNAL | MSG_DONTWAIT);
+        std::this_thread::sleep_for(10ms);  // each connection a byte every 0.5 s
+      }
+  });
+  httplib::Client http(host, port);
+  for (int k = 0; k < 3; ++k) {
+    const auto t0 = std::chrono::steady_clock::now();
+    const auto m = http.Get("/metrics");
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_TRUE(m) << "no answer beside 50 slow and 50 idle connections";
+    EXPECT_EQ(m->status, 200);
+    EXPECT_LT(s, 1.0) << "/metrics took " << s << " s beside 50 slow and 50 idle connections";
+  }
+  const std::string cut = answer_of(slow.front(), 5s);
+  EXPECT_NE(cut.find(" 408 "), std::string::npos) << "a trickled head is cut at its deadline: " << cut;
+  trickling = false;
+  trickler.join();
+  for (int fd : idle) ::close(fd);
+  for (int fd : slow) ::close(fd);
+
+  // Two million headers in one request: refused once the head passes its bound.
+  const long rss_before = peak_rss_kb(pid);
+  for (int k = 0; k < 4; ++k) {
+    const int fd = connect_to(port);
+    std::string head = "GET /api/status HTTP/1.1\r\n";
+    std::string many;
+    for (int i = 0; i < 100000; ++i) many += "a:b\r\n";
+    ::send(fd, head.data(), head.size(), MSG_NOSIGNAL);
+    for (int i = 0; i < 20 && ::send(fd, many.data(), many.size(), MSG_NOSIGNAL) > 0; ++i) {
+    }
+    EXPECT_NE(answer_of(fd, 5s).find(" 431 "), std::string::npos);
+    ::close(fd);
+  }
+  const long rss_after = peak_rss_kb(pid);
+  EXPECT_LT(rss_after, 100 * 1024) << "peak " << rss_after << " kB (before the large heads " << rss_before << " kB)";
+
+  // Undecodable input: 400 with a JSON body; an unknown path: a JSON 404.
+  const auto bad = http.Get("/api/scalar?from=%ff");
+  ASSERT_TRUE(bad);
+  EXPECT_EQ(bad->status, 400);
+  EXPECT_TRUE(json::accept(bad->body)) << bad->body;
+  EXPECT_FALSE(bad->has_header("EXCEPTION_WHAT"));
+  const auto missing = http.Get("/no/such/thing");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  EXPECT_EQ(json::parse(missing->body)["path"], "/no/such/thing");
+
+  // One bad record: named, the others served, and /metrics scrapes.
+  const auto scalar = http.Get("/api/scalar");
+  ASSERT_TRUE(scalar);
+  ASSERT_EQ(scalar->status, 200) << scalar->body;
+  const json rows = json::parse(scalar->body);
+  ASSERT_EQ(rows.size(), 2u);
+  EXPECT_TRUE(rows[0].contains("unreadable"));
+  EXPECT_EQ(rows[1]["date"], "2024-01-02");
+  const auto st = http.Get("/api/status");
+  ASSERT_TRUE(st);
+  ASSERT_EQ(st->status, 200) << st->body;
+  const json unreadable = json::parse(st->body)["unreadable_records"];
+  ASSERT_EQ(unreadable.size(), 1u);
+  EXPECT_NE(unreadable[0].get<std::string>().find("scalar_day 2024-01-01"), std::string::npos) << unreadable;
+  const auto metrics = http.Get("/metrics");
+  ASSERT_TRUE(metrics);
+  EXPECT_EQ(metrics->status, 200);
+  EXPECT_NE(metrics->body.find("fgmcal_records_unreadable 1"), std::string::npos);
+  EXPECT_NE(metrics->body.find("fgmcal_http_refused_total{reason=\"head_too_large\"} 4"), std::string::npos) << metrics->body;
+  run_command("kill " + std::to_string(pid));
   fs::remove_all(dir);
 }

@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <ctime>
 
+#include "fgmcal/core/fault.hpp"
 #include "fgmcal/core/time.hpp"
 
 namespace fgmcal::store {
@@ -285,6 +286,23 @@ std::int64_t next_revision(SQLite::Database& db) {
   db.exec("UPDATE counter SET value = value + 1 WHERE name = 'revision'");
   return db.execAndGet("SELECT value FROM counter WHERE name = 'revision'").getInt64();
 }
+// A JSON column of a row. A text that does not parse is the database's damage: reading for a
+// service (read-write), it is an error naming the table and the row; reading for a view
+// (read-only: the dashboard, the history), the row is kept as {"unreadable": why} and named in
+// `unreadable`, so one bad record does not hide the others.
+nlohmann::json json_of(SQLite::Statement& q, int col, const char* table, std::vector<std::string>* unreadable) {
+  const std::string text = q.getColumn(col).getString();
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    const std::string why = std::string(table) + " " + q.getColumn(0).getString() + ": column " +
+                            q.getColumnName(col) + " is not valid JSON (" + e.what() + ")";
+    if (!unreadable) throw StoreError(why);
+    if (std::find(unreadable->begin(), unreadable->end(), why) == unreadable->end()) unreadable->push_back(why);
+    return {{"unreadable", why}};
+  }
+}
+
 int flag(bool b) { return b ? 1 : 0; }
 std::string stamp(const std::string& t) { return t.empty() ? time::now_utc() : t; }
 
@@ -357,6 +375,7 @@ void Store::commit_ingest(const std::string& service, const IngestBatch& b) {
   for (const auto& [key, value] : b.cursors) {
     exec_bound(db_, upsert_sql("cursor", {"service", "key", "value", "updated_utc"}, "service, key"), service, key, value, now);
   }
+  fault::point("store.commit_ingest");  // the write lock held, the transaction open
   tx.commit();
 }
 
@@ -442,8 +461,8 @@ std::vector<IngestDay> Store::ingest_days(const std::string& from, const std::st
   std::vector<IngestDay> out;
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(),
-                   with_counts ? nlohmann::json::parse(q.getColumn(1).getString()) : nlohmann::json(),
-                   with_counts ? nlohmann::json::parse(q.getColumn(2).getString()) : nlohmann::json(),
+                   with_counts ? json_of(q, 1, "ingest_day", tolerant()) : nlohmann::json(),
+                   with_counts ? json_of(q, 2, "ingest_day", tolerant()) : nlohmann::json(),
                    q.getColumn(3).getInt() != 0, q.getColumn(4).getString(), static_cast<long>(q.getColumn(5).getInt64())});
   }
   return out;
@@ -458,6 +477,7 @@ void Store::put_scalar(const ScalarRecord& r) {
                         "date"),
              r.date, flag(r.record.value("usable", false)), number_or_null(r.record, "rms_nT"), text(r.record),
              r.software_version, r.config_hash, stamp(r.computed_utc), i64(r.source_revision), next_revision(db_));
+  fault::point("store.put_scalar");
   tx.commit();
 }
 
@@ -496,7 +516,7 @@ namespace {
 // The columns of a curve row, in the order both curve queries select them.
 constexpr const char* kCurveColumns =
     "window_from, window_to, software_version, config_hash, computed_utc, source_revision, revision, usable";
-CurveRecord curve_row(SQLite::Statement& q, bool with_curve) {
+CurveRecord curve_row(SQLite::Statement& q, bool with_curve, std::vector<std::string>* unreadable) {
   CurveRecord c;
   c.window_from = q.getColumn(0).getString();
   c.window_to = q.getColumn(1).getString();
@@ -506,7 +526,7 @@ CurveRecord curve_row(SQLite::Statement& q, bool with_curve) {
   c.source_revision = static_cast<long>(q.getColumn(5).getInt64());
   c.revision = static_cast<long>(q.getColumn(6).getInt64());
   c.usable = q.getColumn(7).getInt() != 0;
-  if (with_curve) c.curve = nlohmann::json::parse(q.getColumn(8).getString());
+  if (with_curve) c.curve = json_of(q, 8, "curve", unreadable);
   return c;
 }
 }  // namespace
@@ -515,7 +535,7 @@ std::vector<CurveRecord> Store::curves(Curve kind, bool with_curve) {
   SQLite::Statement q(db_, std::string("SELECT ") + kCurveColumns + (with_curve ? ", curve_json" : "") + " FROM " +
                                curve_table(kind) + " ORDER BY revision");
   std::vector<CurveRecord> out;
-  while (q.executeStep()) out.push_back(curve_row(q, with_curve));
+  while (q.executeStep()) out.push_back(curve_row(q, with_curve, tolerant()));
   return out;
 }
 
@@ -526,7 +546,7 @@ std::optional<CurveRecord> Store::curve_covering(Curve kind, const std::string& 
   q.bind(1, date);
   q.bind(2, date);
   if (!q.executeStep()) return std::nullopt;
-  return curve_row(q, true);
+  return curve_row(q, true, tolerant());
 }
 
 std::string euler_curve_window_end(const std::vector<EulerRecord>& segments) {
@@ -546,7 +566,7 @@ std::optional<CurveRecord> Store::curve(Curve kind, long revision) {
                                " WHERE revision = ?");
   q.bind(1, static_cast<std::int64_t>(revision));
   if (!q.executeStep()) return std::nullopt;
-  return curve_row(q, true);
+  return curve_row(q, true, tolerant());
 }
 
 std::optional<CurveRecord> Store::curve_ending_by(Curve kind, const std::string& date) {
@@ -554,17 +574,17 @@ std::optional<CurveRecord> Store::curve_ending_by(Curve kind, const std::string&
                                " WHERE usable = 1 AND window_to <= ? ORDER BY window_to DESC, revision DESC LIMIT 1");
   q.bind(1, date);
   if (!q.executeStep()) return std::nullopt;
-  return curve_row(q, true);
+  return curve_row(q, true, tolerant());
 }
 
 namespace {
 // An Euler record from the columns start_utc, end_utc, record_json, software_version, config_hash,
 // computed_utc, source_revision, revision (the order both Euler queries select them in).
-EulerRecord euler_row(SQLite::Statement& q) {
+EulerRecord euler_row(SQLite::Statement& q, std::vector<std::string>* unreadable) {
   EulerRecord r;
   r.start_utc = q.getColumn(0).getString();
   r.end_utc = q.getColumn(1).getString();
-  r.record = nlohmann::json::parse(q.getColumn(2).getString());
+  r.record = json_of(q, 2, "euler_segment", unreadable);
   r.software_version = q.getColumn(3).getString();
   r.config_hash = q.getColumn(4).getString();
   r.computed_utc = q.getColumn(5).getString();
@@ -593,7 +613,7 @@ std::vector<EulerRecord> Store::euler_spline_segments(const std::string& from, c
   bind_range(q, from, to);
   std::vector<EulerRecord> out;
   while (q.executeStep()) {
-    out.push_back(euler_row(q));
+    out.push_back(euler_row(q, tolerant()));
   }
   return out;
 }
@@ -606,7 +626,7 @@ std::vector<ScalarRecord> Store::scalar_spline_days(const std::string& from, con
   bind_range(q, from, to);
   std::vector<ScalarRecord> out;
   while (q.executeStep()) {
-    out.push_back({q.getColumn(0).getString(), nlohmann::json::parse(q.getColumn(1).getString()),
+    out.push_back({q.getColumn(0).getString(), json_of(q, 1, "scalar_spline_day", tolerant()),
                    q.getColumn(2).getString(), q.getColumn(3).getString(), q.getColumn(4).getString(),
                    static_cast<long>(q.getColumn(5).getInt64()), static_cast<long>(q.getColumn(6).getInt64())});
   }
@@ -630,7 +650,7 @@ void Store::scalar_days(const std::string& from, const std::string& to, const st
                            "FROM scalar_day WHERE 1=1" + range_sql("date", from, to) + " ORDER BY date");
   bind_range(q, from, to);
   while (q.executeStep()) {
-    ScalarRecord r{q.getColumn(0).getString(), nlohmann::json::parse(q.getColumn(1).getString()),
+    ScalarRecord r{q.getColumn(0).getString(), json_of(q, 1, "scalar_day", tolerant()),
                    q.getColumn(2).getString(), q.getColumn(3).getString(), q.getColumn(4).getString(),
                    static_cast<long>(q.getColumn(5).getInt64()), static_cast<long>(q.getColumn(6).getInt64())};
     each(r);
@@ -657,6 +677,7 @@ void Store::put_euler(const EulerRecord& r) {
                  st.value("n", std::int64_t{0}), st.value("mean", 0.0), st.value("std", 0.0), st.value("rms", 0.0));
     }
   }
+  fault::point("store.put_euler");
   tx.commit();
 }
 
@@ -711,7 +732,7 @@ void Store::euler_segments(const std::string& from, const std::string& to, const
   bind_range(q, from, to);
   SQLite::Statement rs(db_, "SELECT kind, component, n, mean, std, rms FROM residual_stats WHERE segment_start_utc = ?");
   while (q.executeStep()) {
-    EulerRecord r = euler_row(q);
+    EulerRecord r = euler_row(q, tolerant());
     read_residuals(rs, r);
     each(r);
   }
@@ -722,7 +743,7 @@ std::optional<EulerRecord> Store::euler_segment(const std::string& start_utc) {
                            "source_revision, revision FROM euler_segment WHERE start_utc = ?");
   q.bind(1, start_utc);
   if (!q.executeStep()) return std::nullopt;
-  EulerRecord r = euler_row(q);
+  EulerRecord r = euler_row(q, tolerant());
   SQLite::Statement rs(db_, "SELECT kind, component, n, mean, std, rms FROM residual_stats WHERE segment_start_utc = ?");
   read_residuals(rs, r);
   return r;
@@ -763,7 +784,7 @@ std::vector<ProductRecord> Store::products(const std::string& from, const std::s
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), static_cast<long>(q.getColumn(2).getInt64()),
                    static_cast<long>(q.getColumn(3).getInt64()), q.getColumn(4).getString(), q.getColumn(5).getString(),
-                   with_files ? nlohmann::json::parse(q.getColumn(6).getString()) : nlohmann::json::array()});
+                   with_files ? json_of(q, 6, "product", tolerant()) : nlohmann::json::array()});
   }
   return out;
 }
@@ -798,7 +819,7 @@ std::vector<IndexFileRecord> Store::index_files() {
   std::vector<IndexFileRecord> out;
   while (q.executeStep()) {
     out.push_back({q.getColumn(0).getString(), q.getColumn(1).getString(), static_cast<long>(q.getColumn(2).getInt64()),
-                   nlohmann::json::parse(q.getColumn(3).getString()), q.getColumn(4).getString(), q.getColumn(5).getString(),
+                   json_of(q, 3, "index_file", tolerant()), q.getColumn(4).getString(), q.getColumn(5).getString(),
                    static_cast<long>(q.getColumn(6).getInt64())});
   }
   return out;
@@ -834,7 +855,7 @@ std::vector<InversionRecord> Store::inversions(const std::string& from, const st
     r.iterations = static_cast<long>(q.getColumn(10).getInt64());
     r.n_values = static_cast<long>(q.getColumn(11).getInt64());
     r.shc_file = q.getColumn(12).getString();
-    r.report = nlohmann::json::parse(q.getColumn(13).getString());
+    r.report = json_of(q, 13, "inversion", tolerant());
     r.software_version = q.getColumn(14).getString();
     r.computed_utc = q.getColumn(15).getString();
     out.push_back(std::move(r));

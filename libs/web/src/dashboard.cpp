@@ -2,6 +2,7 @@
 #include "fgmcal/web/dashboard.hpp"
 
 #include <httplib.h>
+#include <stdlib.h>
 #include <spdlog/spdlog.h>
 
 #include <chrono>
@@ -11,11 +12,13 @@
 #include <map>
 #include <regex>
 #include <set>
+#include <thread>
 
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/report/history.hpp"
 #include "fgmcal/telemetry/reader.hpp"
 #include "fgmcal/version.hpp"
+#include "edge.hpp"
 
 namespace fs = std::filesystem;
 using nlohmann::json;
@@ -35,6 +38,18 @@ double seconds_since(const std::string& iso_utc) {
   } catch (const std::exception&) {
     return NAN;
   }
+}
+
+// A JSON response body. Text from the request (an undecodable parameter such as %ff) may not be
+// UTF-8: replaced, never an exception.
+std::string body(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace) + "\n"; }
+
+// The edge's counters (see edge.hpp).
+std::string http_metrics(const Edge* s) {
+  std::string m = "# HELP fgmcal_http_refused_total Connections refused by the dashboard's guards, by reason.\n"
+                  "# TYPE fgmcal_http_refused_total counter\n";
+  for (const auto& [why, n] : s->refused()) m += "fgmcal_http_refused_total{reason=\"" + std::string(why) + "\"} " + std::to_string(n) + "\n";
+  return m;
 }
 
 // The database, opened read-only for one request; nullopt and the reason when it cannot be read.
@@ -110,6 +125,7 @@ json status_json(store::Store& s) {
   for (const auto& d : days) {
     if (d.complete) complete.insert(d.date);
     for (const auto& [apid, c] : d.counts.items()) {
+      if (!c.is_object()) continue;  // an unreadable record (named in unreadable_records)
       accepted[apid] += c.value("valid", std::uint64_t{0});
       duplicates += c.value("duplicates", std::uint64_t{0});
     }
@@ -131,6 +147,7 @@ json status_json(store::Store& s) {
   j["lag_days"] = {{"scalar", behind(scalar)}, {"euler", behind(euler)}, {"products", behind(products)}};
   j["results"] = {{"scalar_days", scalar.size()}, {"euler_segments", euler.size()}, {"products", products.size()}};
   j["failures"] = s.failures().size();
+  j["unreadable_records"] = s.unreadable();  // damaged rows, named: shown as such, the others served
   return j;
 }
 
@@ -151,6 +168,8 @@ std::string metrics_text(store::Store& s) {
   for (const auto& [why, n] : rejected) m << "fgmcal_packets_rejected_total{reason=\"" << prometheus_label(why) << "\"} " << n << '\n';
   head("fgmcal_packets_duplicate_total", "counter", "Telemetry packets dropped as duplicates.");
   m << "fgmcal_packets_duplicate_total " << st["ingest"]["duplicates"].get<std::uint64_t>() << '\n';
+  head("fgmcal_records_unreadable", "gauge", "Records of the database whose JSON does not parse (named in /api/status).");
+  m << "fgmcal_records_unreadable " << st["unreadable_records"].size() << '\n';
   head("fgmcal_days_complete", "gauge", "UTC days declared complete by ingest.");
   m << "fgmcal_days_complete " << st["ingest"]["days_complete"].get<std::size_t>() << '\n';
   head("fgmcal_units_failed", "gauge", "Units of work (days, segments, products, files) failing now, by kind.");
@@ -176,17 +195,38 @@ std::string metrics_text(store::Store& s) {
 
 Dashboard::Dashboard(Options o) : o_(std::move(o)), server_(std::make_unique<httplib::Server>()) {
   auto& sv = *server_;
+  // Every request reaches httplib whole, through the edge, one per connection.
+  sv.new_task_queue = [] { return new httplib::ThreadPool(8); };
+  sv.set_keep_alive_max_count(1);
+  sv.set_payload_max_length(64 * 1024);
   const std::string db = o_.database;
-  sv.new_task_queue = [] { return new httplib::ThreadPool(4); };
-  // An idle keep-alive connection holds a worker this long: it also bounds the time SIGTERM takes.
-  sv.set_keep_alive_timeout(2);
+  // An error that escaped a handler: 500 with a JSON body naming it, never the text in a header.
+  sv.set_exception_handler([](const httplib::Request& req, httplib::Response& res, std::exception_ptr ep) {
+    std::string why = "internal error";
+    try {
+      std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      why = e.what();
+    } catch (...) {
+    }
+    spdlog::warn("event=http_exception path={} error={}", req.path, why);
+    res.status = 500;
+    res.set_content(body(json({{"error", why}})), "application/json");
+  });
+  // Every other path: a JSON 404, as every endpoint answers JSON.
+  sv.set_error_handler([](const httplib::Request& req, httplib::Response& res) {
+    if (!res.body.empty()) return;
+    res.set_content(body(json({{"error", res.status == 404 ? "no such endpoint" : "request refused"}, {"status", res.status},
+                                {"path", req.path}})),
+                    "application/json");
+  });
   sv.set_logger([](const httplib::Request& req, const httplib::Response& res) {
     if (res.status >= 500) spdlog::warn("event=http_error path={} status={}", req.path, res.status);
   });
   auto unavailable = [](httplib::Response& res, const std::string& why) {
     res.status = 503;
     res.set_header("Retry-After", "5");
-    res.set_content(json({{"error", why}}).dump() + "\n", "application/json");
+    res.set_content(body(json({{"error", why}})), "application/json");
   };
   sv.Get("/", [](const httplib::Request&, httplib::Response& res) {
     res.set_header("Cache-Control", "no-store");
@@ -198,7 +238,7 @@ Dashboard::Dashboard(Options o) : o_(std::move(o)), server_(std::make_unique<htt
     try {
       json j = status_json(*o.store);
       j["database"] = db;
-      res.set_content(j.dump() + "\n", "application/json");
+      res.set_content(body(j), "application/json");
     } catch (const std::exception& e) {
       unavailable(res, e.what());
     }
@@ -211,21 +251,21 @@ Dashboard::Dashboard(Options o) : o_(std::move(o)), server_(std::make_unique<htt
       for (const auto& d : {from, to}) {
         if (!d.empty() && !std::regex_match(d, date)) {
           res.status = 400;
-          res.set_content(json({{"error", "from and to must be dates YYYY-MM-DD, not '" + d + "'"}}).dump() + "\n",
-                          "application/json");
+          res.set_content(body(json({{"error", "from and to must be dates YYYY-MM-DD, not '" + d + "'"}})), "application/json");
           return;
         }
       }
       Opened o = open_store(db);
       if (!o.store) return unavailable(res, o.error);
       try {
-        res.set_content(report::history_json(*o.store, k, from, to).dump() + "\n", "application/json");
+        res.set_content(body(report::history_json(*o.store, k, from, to)), "application/json");
       } catch (const std::exception& e) {
         unavailable(res, e.what());
       }
     });
   }
-  sv.Get("/metrics", [db](const httplib::Request&, httplib::Response& res) {
+  const std::unique_ptr<Edge>* edge = &edge_;
+  sv.Get("/metrics", [db, edge](const httplib::Request&, httplib::Response& res) {
     Opened o = open_store(db);
     if (!o.store) {
       // Scrapable even then: the database is reported as not readable.
@@ -237,7 +277,7 @@ Dashboard::Dashboard(Options o) : o_(std::move(o)), server_(std::make_unique<htt
     try {
       res.set_content("# HELP fgmcal_database_readable 1 when the pipeline database can be read.\n"
                       "# TYPE fgmcal_database_readable gauge\nfgmcal_database_readable 1\n" +
-                          metrics_text(*o.store),
+                          metrics_text(*o.store) + (*edge ? http_metrics(edge->get()) : std::string()),
                       "text/plain; version=0.0.4; charset=utf-8");
     } catch (const std::exception& e) {
       res.status = 503;
@@ -278,21 +318,33 @@ Dashboard::Dashboard(Options o) : o_(std::move(o)), server_(std::make_unique<htt
   }
 }
 
-Dashboard::~Dashboard() = default;
+Dashboard::~Dashboard() {
+  std::error_code ec;
+  if (!socket_dir_.empty()) fs::remove_all(socket_dir_, ec);
+}
 
 void Dashboard::bind() {
-  if (o_.port == 0) {
-    port_ = server_->bind_to_any_port(o_.host);
-  } else {
-    port_ = server_->bind_to_port(o_.host, o_.port) ? o_.port : -1;
-  }
-  if (port_ <= 0) throw std::runtime_error("cannot listen on " + o_.host + ":" + std::to_string(o_.port));
+  edge_ = std::make_unique<Edge>(o_.host, o_.port);
+  port_ = edge_->port();
+  std::string dir = (fs::temp_directory_path() / "fgmcal-web-XXXXXX").string();
+  if (!::mkdtemp(dir.data())) throw std::runtime_error("cannot make a private folder for the dashboard's socket");
+  socket_dir_ = dir;
+  server_->set_address_family(AF_UNIX);
+  if (!server_->bind_to_port(socket_dir_ + "/http.sock", 80))
+    throw std::runtime_error("cannot listen on " + socket_dir_ + "/http.sock");
 }
 
 void Dashboard::serve() {
-  if (!server_->listen_after_bind()) throw std::runtime_error("the HTTP server stopped with an error");
+  std::thread inner([this] { server_->listen_after_bind(); });
+  edge_->serve(socket_dir_ + "/http.sock");
+  server_->stop();
+  inner.join();
+  std::error_code ec;
+  fs::remove_all(socket_dir_, ec);
 }
 
-void Dashboard::stop() { server_->stop(); }
+void Dashboard::stop() {
+  if (edge_) edge_->stop();
+}
 
 }  // namespace fgmcal::web

@@ -258,11 +258,17 @@ class Store {
   void set_cursor(const std::string& service, const std::string& key, const std::string& value);
   std::optional<std::string> cursor(const std::string& service, const std::string& key);
 
+  /// Read-only connections keep a record whose JSON does not parse as {"unreadable": why}
+  /// (a read-write one throws StoreError naming it): the rows so kept since opening, named.
+  [[nodiscard]] const std::vector<std::string>& unreadable() const { return unreadable_; }
+
  private:
   void migrate();
   std::string path_;
   SQLite::Database db_;
   bool read_only_;
+  std::vector<std::string> unreadable_;
+  std::vector<std::string>* tolerant() { return read_only_ ? &unreadable_ : nullptr; }
 };
 
 }  // namespace fgmcal::store

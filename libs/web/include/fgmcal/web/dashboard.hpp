@@ -27,6 +27,8 @@ class Server;
 
 namespace fgmcal::web {
 
+class Edge;  // edge.hpp
+
 struct Options {
   std::string database;                                   ///< the pipeline database (read only)
   std::string host = "127.0.0.1";
@@ -56,7 +58,9 @@ class Dashboard {
 
  private:
   Options o_;
-  std::unique_ptr<httplib::Server> server_;
+  std::unique_ptr<httplib::Server> server_;  // behind the edge, on a Unix socket of its own
+  std::unique_ptr<Edge> edge_;               // the address clients connect to (see edge.hpp)
+  std::string socket_dir_;
   int port_ = 0;
 };
 
