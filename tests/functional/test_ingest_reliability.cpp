@@ -6,14 +6,22 @@
 #include <gtest/gtest.h>
 
 #include <SQLiteCpp/Database.h>
+#include <zmq_addon.hpp>
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <random>
+#include <span>
 #include <thread>
 
 #include "../support/services.hpp"
 #include "../support/sim.hpp"
+#include "fgmcal/bus/bus.hpp"
 #include "fgmcal/core/time.hpp"
 #include "fgmcal/pipeline/ingest.hpp"
 #include "fgmcal/pipeline/rebuild.hpp"
@@ -475,4 +483,111 @@ TEST_F(IngestReliability, ADatabaseLostBesideItsArchiveIsRefusedThenRebuiltFromT
       EXPECT_EQ(d.counts[std::string(telemetry::apid_name(id))]["duplicates"].get<std::uint64_t>(), 0u)
           << d.date << ": the spool files are not read again as duplicates";
   EXPECT_TRUE(db.failures().empty());
+}
+
+namespace {
+int free_tcp_port() {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  socklen_t n = sizeof a;
+  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
+  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &n);
+  ::close(fd);
+  return ntohs(a.sin_port);
+}
+
+std::uint64_t live_segments_on_disk(const fs::path& spool) {
+  std::uint64_t n = 0;
+  for (const auto& e : fs::directory_iterator(spool))
+    if (e.path().filename().string().rfind("live-", 0) == 0) n += e.file_size();
+  return n;
+}
+}  // namespace
+
+// The attack put 300 MiB of junk into spool/live_input.bin in 4 s from one local peer (never
+// rotated, never removed), real data waited 55 s behind it, and its rejects appeared nowhere.
+// Here a flooder (source address 127.0.0.2) sends 64 MiB of junk as fast as it can while the
+// ground station (127.0.0.1) sends a real day cut into 7,777-octet messages (packets split
+// across messages). Every packet of the day is archived once; the flood is refused beyond its
+// rate (counted per day in the history and in total for /metrics); the live segments on disk
+// never exceed ingest.live_max_octets, and once archived they are removed.
+TEST_F(IngestReliability, LiveInputIsBoundedRotatedRemovedAndFairPerPeer) {
+  const int port = free_tcp_port();
+  c_.endpoints.input = "tcp://127.0.0.1:" + std::to_string(port);
+  c_.ingest.live_rotate_s = 0.5;
+  c_.ingest.live_rotate_octets = 1 << 20;
+  c_.ingest.live_max_octets = 4 << 20;
+  c_.ingest.live_peer_junk_octets_per_s = 1 << 20;
+  c_.ingest.idle_complete_s = 2.0;
+  pipeline::Ingest ingest(c_, &ctx_);
+  zmq::context_t peers;
+  auto pusher = [&](const std::string& endpoint) {
+    zmq::socket_t s(peers, zmq::socket_type::push);
+    s.set(zmq::sockopt::sndhwm, 0);
+    s.connect(endpoint);
+    return s;
+  };
+  auto message = [](std::span<const std::uint8_t> octets, std::uint64_t seq) {
+    bus::Message m;
+    m.topic = bus::topic::raw;
+    m.header = {"test", seq, 0.0, time::now_utc()};
+    m.payload.assign(octets.begin(), octets.end());
+    return bus::encode(m);
+  };
+  zmq::socket_t flood = pusher("tcp://127.0.0.2:0;127.0.0.1:" + std::to_string(port));
+  zmq::socket_t station = pusher("tcp://127.0.0.1:" + std::to_string(port));
+  std::atomic<bool> flooding{true};
+  const auto flood_start = std::chrono::steady_clock::now();
+  std::thread flooder([&] {
+    std::vector<std::uint8_t> junk(1 << 16);
+    std::mt19937 rng(5);
+    for (std::uint64_t k = 0; k < 1024 && flooding; ++k) {
+      for (auto& b : junk) b = static_cast<std::uint8_t>(rng());
+      auto f = message(junk, k);
+      zmq::send_multipart(flood, f);
+    }
+  });
+  const auto day = read_all(day_file(0));
+  for (std::size_t at = 0, k = 0; at < day.size(); at += 7777, ++k) {
+    auto f = message(std::span(day.data() + at, std::min<std::size_t>(7777, day.size() - at)), k);
+    zmq::send_multipart(station, f);
+  }
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  const std::uint64_t fgm = inspect(day_file(0)).valid(telemetry::Apid::fgm);
+  std::uint64_t peak = 0;
+  auto valid = [&] {
+    const auto d = db.ingest_days();
+    return d.empty() ? std::uint64_t{0} : d[0].counts["FGM"]["valid"].get<std::uint64_t>();
+  };
+  const bool all = run_until({&ingest}, [&] {
+    peak = std::max(peak, live_segments_on_disk(c_.paths.spool));
+    return valid() == fgm;
+  }, 90s);
+  flooding = false;
+  flooder.join();
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - flood_start).count();
+  if (!all) {
+    for (const auto& e : fs::directory_iterator(c_.paths.spool))
+      std::printf("%s %ju offset %s\n", e.path().filename().c_str(), static_cast<std::uintmax_t>(e.file_size()),
+                  db.cursor("ingest", "offset:" + e.path().filename().string()).value_or("-").c_str());
+    std::printf("refused %s\n", db.cursor("ingest", "live_rejected").value_or("-").c_str());
+  }
+  ASSERT_TRUE(all) << valid() << " of " << fgm << " FGM packets archived from the live input";
+  EXPECT_LE(peak, c_.ingest.live_max_octets + (1u << 20)) << "live segments on disk (the bound, and one message of at most 1 MiB)";
+  const Counts a = inspect(archive("2023-11-20"));
+  EXPECT_EQ(a.valid(telemetry::Apid::fgm), fgm);
+  EXPECT_EQ(a.stats.of(telemetry::Apid::fgm).duplicates, 0u);
+  // The flood's refusals: in total (for /metrics) and on the day in the history.
+  const auto total = nlohmann::json::parse(db.cursor("ingest", "live_rejected").value_or("{}"));
+  // At most two seconds' burst plus the rate over the time the flood lasted get through: of
+  // 64 KiB messages at 1 MiB/s, 16 a second.
+  const double admitted_at_most = (2.0 + elapsed) * 16.0 + 1.0;
+  EXPECT_GE(total.value("live_rate", 0.0), 1024.0 - admitted_at_most) << total << " after " << elapsed << " s";
+  ASSERT_TRUE(run_until({&ingest}, [&] { return live_segments_on_disk(c_.paths.spool) == 0; }, 30s))
+      << "closed segments are removed once archived";
+  const auto d = db.ingest_days();
+  ASSERT_FALSE(d.empty());
+  EXPECT_EQ(d[0].rejected.value("live_rate", 0), total.value("live_rate", 0)) << d[0].rejected;
 }

@@ -80,23 +80,37 @@ TEST(Pipeline, ReplayThroughTheServicesEqualsTheBatchTools) {
     ASSERT_NE(at, std::string::npos) << v.out;
     EXPECT_EQ(v.out.substr(at, v.out.find('\n', at) - at).find("MISS"), std::string::npos) << v.out;
   }
-  // Reprocessing in batch into another folder, as CSV, from the database alone: the same rows,
-  // the same calibration versions; the pipeline's own files stay.
-  const fs::path again = work / "reprocessed";
+  // An export in batch into another folder, as CSV, from the database alone: the same rows and
+  // calibration versions, and the pipeline's records and files untouched (the attack found the
+  // records repointed at the export, and a summary saying the other days were up to date).
+  const fs::path again = work / "exported";
   const auto rp = run_command(fgmcal_bin() + " products --db " + db + " --out " + again.string() + " --format csv");
   ASSERT_EQ(rp.status, 0) << rp.out;
-  EXPECT_NE(rp.out.find("3 products written"), std::string::npos) << rp.out;
-  const json reprocessed = json::parse(run_command(fgmcal_bin() + " history --db " + db + " products --format json", false).out);
-  ASSERT_EQ(reprocessed.size(), 3u);
+  EXPECT_NE(rp.out.find("3 products exported to " + again.string() + " (the pipeline's records and products unchanged)"),
+            std::string::npos) << rp.out;
+  const json after = json::parse(run_command(fgmcal_bin() + " history --db " + db + " products --format json", false).out);
+  EXPECT_EQ(after, prods) << "an export leaves the store's product records alone";
   for (std::size_t i = 0; i < 3; ++i) {
-    EXPECT_EQ(reprocessed[i]["calibration_version"], prods[i]["calibration_version"]);
     EXPECT_TRUE(fs::exists(prods[i]["path"].get<std::string>()));
-    const fs::path csv = reprocessed[i]["path"].get<std::string>();
-    EXPECT_EQ(csv.parent_path(), again);
+    const std::string name = fs::path(prods[i]["path"].get<std::string>()).stem().string() + ".csv";
+    const fs::path csv = again / name;
+    ASSERT_TRUE(fs::exists(csv)) << csv << " (the same calibration version as the pipeline's)";
     std::ifstream in(csv);
     long rows = 0;
     for (std::string line; std::getline(in, line);) rows += line[0] != '#' && line.rfind("Timestamp,", 0) != 0;
     EXPECT_EQ(rows, prods[i]["rows"].get<long>());
+  }
+  // With --record the folder becomes the canonical one, explicitly.
+  const fs::path moved = work / "canonical";
+  const auto rec = run_command(fgmcal_bin() + " products --db " + db + " --out " + moved.string() + " --record");
+  ASSERT_EQ(rec.status, 0) << rec.out;
+  EXPECT_NE(rec.out.find("3 products written to " + moved.string() + " and recorded; 0 other days up to date"),
+            std::string::npos) << rec.out;
+  const json recorded = json::parse(run_command(fgmcal_bin() + " history --db " + db + " products --format json", false).out);
+  ASSERT_EQ(recorded.size(), 3u);
+  for (std::size_t i = 0; i < 3; ++i) {
+    EXPECT_EQ(fs::path(recorded[i]["path"].get<std::string>()).parent_path(), moved);
+    EXPECT_EQ(recorded[i]["calibration_version"], prods[i]["calibration_version"]);
   }
   // Each day processed exactly once: no late data in an in-order replay.
   const json ing = json::parse(run_command(fgmcal_bin() + " history --db " + db + " ingest --format json", false).out);

@@ -69,7 +69,9 @@ Config Config::from_json(const json& j) {
                                                                                          c.ingest.idle_complete_s)(
         "poll_ms", c.ingest.poll_ms)("mission_start", c.ingest.mission_start)("mission_end", c.ingest.mission_end)(
         "max_time_jump_s", c.ingest.max_time_jump_s)("max_future_s", c.ingest.max_future_s)("dedup_horizon_s",
-                                                                                             c.ingest.dedup_horizon_s);
+                                                                                             c.ingest.dedup_horizon_s)(
+        "live_rotate_s", c.ingest.live_rotate_s)("live_rotate_octets", c.ingest.live_rotate_octets)(
+        "live_max_octets", c.ingest.live_max_octets)("live_peer_junk_octets_per_s", c.ingest.live_peer_junk_octets_per_s);
     s.done();
   }
   {
@@ -172,6 +174,12 @@ void Config::validate() const {
   range("ingest.max_time_jump_s", ingest.max_time_jump_s, 60.0, 366 * 86400.0);
   range("ingest.max_future_s", ingest.max_future_s, 0.0, 366 * 86400.0);
   range("ingest.dedup_horizon_s", ingest.dedup_horizon_s, 0.0, 30 * 86400.0);
+  range("ingest.live_rotate_s", ingest.live_rotate_s, 0.1, 3600.0);
+  range("ingest.live_rotate_octets", static_cast<double>(ingest.live_rotate_octets), 65536.0, 4294967296.0);
+  range("ingest.live_max_octets", static_cast<double>(ingest.live_max_octets), 1048576.0, 1099511627776.0);
+  range("ingest.live_peer_junk_octets_per_s", static_cast<double>(ingest.live_peer_junk_octets_per_s), 1024.0, 1073741824.0);
+  if (ingest.live_max_octets < 2 * ingest.live_rotate_octets)
+    bad("ingest.live_max_octets", "must be at least twice ingest.live_rotate_octets");
   for (const auto& [k, v] : {std::pair{"ingest.mission_start", ingest.mission_start}, std::pair{"ingest.mission_end", ingest.mission_end}}) {
     if (!date_ok(v)) bad(k, "must be a date YYYY-MM-DD, not '" + v + "'");
   }
@@ -224,7 +232,9 @@ json Config::to_json() const {
             {"idle_complete_s", ingest.idle_complete_s}, {"poll_ms", ingest.poll_ms},
             {"mission_start", ingest.mission_start}, {"mission_end", ingest.mission_end},
             {"max_time_jump_s", ingest.max_time_jump_s}, {"max_future_s", ingest.max_future_s},
-            {"dedup_horizon_s", ingest.dedup_horizon_s}}},
+            {"dedup_horizon_s", ingest.dedup_horizon_s}, {"live_rotate_s", ingest.live_rotate_s},
+            {"live_rotate_octets", ingest.live_rotate_octets}, {"live_max_octets", ingest.live_max_octets},
+            {"live_peer_junk_octets_per_s", ingest.live_peer_junk_octets_per_s}}},
           {"scalar",
            {{"time_shift", scalar.time_shift}, {"hk_coupling", scalar.hk_coupling},
             {"temperature_terms", scalar.temperature_terms}, {"huber_k", scalar.huber_k}, {"min_pairs", scalar.min_pairs}}},

@@ -8,6 +8,7 @@
 #include <zmq_addon.hpp>
 
 #include "dates.hpp"
+#include "fgmcal/pipeline/live_input.hpp"
 #include "spool.hpp"
 #include "fgmcal/auxdata/indices.hpp"
 #include "fgmcal/core/fault.hpp"
@@ -28,6 +29,13 @@ constexpr std::size_t kIndexDays = 3;  // archive indexes kept in memory (the da
 constexpr std::uint64_t kBatchOctets = 2u << 20;
 constexpr std::size_t kLateMax = 4096;  // out-of-order index entries kept aside before they are merged in
 
+// A cursor's counts by reason ({"reason": n, …}).
+std::map<std::string, std::uint64_t> counts_by_reason(const std::string& text) {
+  const nlohmann::json j = nlohmann::json::parse(text);
+  std::map<std::string, std::uint64_t> out;
+  for (auto it = j.begin(); it != j.end(); ++it) out[it.key()] = it.value().get<std::uint64_t>();
+  return out;
+}
 }  // namespace
 
 namespace spool {
@@ -82,6 +90,8 @@ nlohmann::json counts_json(const PerApid& valid, const PerApid& duplicates, cons
 nlohmann::json rejected_json(const std::map<std::string, std::uint64_t>& rejected) {
   nlohmann::json j = nlohmann::json::object();
   for (const auto& [why, n] : telemetry::RejectStats{}.by_reason()) j[why] = rejected.contains(why) ? rejected.at(why) : n;
+  for (const auto& [why, n] : rejected)
+    if (!j.contains(why)) j[why] = n;
   return j;
 }
 }  // namespace spool
@@ -165,7 +175,7 @@ nlohmann::json Ingest::Day::counts() const { return spool::counts_json(valid, du
 nlohmann::json Ingest::Day::rejected_json() const { return spool::rejected_json(rejected); }
 
 Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
-    : Service(c, "ingest", c.endpoints.ingest, {}, {}, shared), input_(ctx_, zmq::socket_type::pull) {
+    : Service(c, "ingest", c.endpoints.ingest, {}, {}, shared), live_(c), input_(ctx_, zmq::socket_type::pull) {
   fs::create_directories(c.paths.archive);
   fs::create_directories(c.paths.spool);
   // Bounded: a live-input frame of at most 1 MiB (a sender of more is disconnected), 256 queued.
@@ -196,9 +206,8 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
       for (const auto& [why, n] : d.rejected.items()) day.rejected[why] = n.get<std::uint64_t>();
   }
   if (auto m = store_.cursor(name_, "max_time")) max_time_ = std::stod(*m);
-  if (auto p = store_.cursor(name_, "pending_rejected")) {
-    for (const auto& [why, n] : nlohmann::json::parse(*p).items()) pending_rejected_[why] = n.get<std::uint64_t>();
-  }
+  if (auto l = store_.cursor(name_, "live_rejected")) live_rejected_ = counts_by_reason(*l);
+  if (auto p = store_.cursor(name_, "pending_rejected")) pending_rejected_ = counts_by_reason(*p);
   for (const auto& f : store_.index_files()) index_seen_[f.path] = f.modified;  // read again only when changed
   repair_archives();
 }
@@ -259,22 +268,70 @@ DayIndex& Ingest::index_of(const std::string& date) {
   return it->second;
 }
 
-// Live input: octets as received, appended to a spool file (fsync'd) before anything else
-// happens to them, so the spool path below treats them like any recorded file.
+// Live input: octets as received, appended to the peer's spool segment (fsync'd) before anything
+// else happens to them, so the spool path below treats them like any recorded file (see
+// live_input.hpp). Refusals are counted: per day in the history (with the next batch's day, as
+// rejects without a day are) and in total (cursor live_rejected, for /metrics), with the
+// failed CURVE handshakes of the input.
 void Ingest::take_live_input() {
   std::vector<zmq::message_t> frames;
+  std::map<std::string, std::uint64_t> refused;
   // At most 1000 messages a round, so the stop flag and the spool are looked at in between.
-  for (int n = 0; n < 1000 && !stop_requested() &&
+  // At the disk bound nothing is received: the queue and then the senders wait (nothing is lost).
+  if (live_.full()) log_.warn("input_backpressure", "endpoint={} live_on_disk={}: receiving paused until ingest catches up",
+                              cfg_.endpoints.input, live_.on_disk());
+  for (int n = 0; n < 1000 && !stop_requested() && !live_.full() &&
                   zmq::recv_multipart(input_, std::back_inserter(frames), zmq::recv_flags::dontwait);
        ++n) {
+    std::string peer = "local";
+    try {
+      if (!frames.empty()) peer = frames.front().gets("Peer-Address");
+    } catch (const zmq::error_t&) {  // inproc and ipc peers have no address
+    }
     std::string why;
     const auto m = bus::decode(frames, &why);
     frames.clear();
     if (!m || m->topic != bus::topic::raw) {
-      log_.warn("input_rejected", "endpoint={} reason={}", cfg_.endpoints.input, m ? "topic " + m->topic : why);
+      log_.warn("input_rejected", "endpoint={} peer={} reason={}", cfg_.endpoints.input, peer, m ? "topic " + m->topic : why);
+      ++refused["live_frame"];
       continue;
     }
-    files::append_durable((fs::path(cfg_.paths.spool) / "live_input.bin").string(), m->payload.data(), m->payload.size());
+    why = live_.take(peer, m->payload.data(), m->payload.size());
+    if (!why.empty()) {
+      log_.warn("input_refused", "endpoint={} peer={} reason={} octets={} live_on_disk={}", cfg_.endpoints.input, peer, why,
+                m->payload.size(), live_.on_disk());
+      ++refused[why];
+    }
+  }
+  live_.rotate_due();
+  const std::uint64_t handshakes = input_watch_ ? input_watch_->failed() : 0;
+  if (refused.empty() && handshakes == handshakes_counted_) return;
+  for (const auto& [why, n] : refused) {
+    pending_rejected_[why] += n;
+    live_rejected_[why] += n;
+  }
+  live_rejected_["curve_unauthenticated"] += handshakes - handshakes_counted_;
+  store::IngestBatch b;
+  b.cursors = {{"pending_rejected", nlohmann::json(pending_rejected_).dump()}, {"live_rejected", nlohmann::json(live_rejected_).dump()}};
+  store_.commit_ingest(name_, b);
+  handshakes_counted_ = handshakes;
+}
+
+// Closed live segments that ingest has read to their end are archived: removed, with their cursors.
+void Ingest::remove_consumed_segments(const std::vector<std::string>& files) {
+  for (const auto& f : files) {
+    const std::string name = fs::path(f).filename().string();
+    if (!LiveInput::is_segment(name) || live_.is_open(name)) continue;
+    std::error_code ec;
+    const auto size = fs::file_size(f, ec);
+    const auto offset = store_.cursor(name_, "offset:" + name);
+    if (ec || !offset || std::stoull(*offset) != size) continue;
+    fs::remove(f, ec);
+    if (ec) continue;
+    store_.delete_cursors(name_, {"offset:" + name, "ident:" + name});
+    live_.removed(size);
+    sizes_.erase(f);
+    identified_.erase(f);
   }
 }
 
@@ -337,6 +394,7 @@ void Ingest::work(const bus::Message*) {
     });
     if (held || stop_requested()) break;
   }
+  remove_consumed_segments(files);
   const auto now = std::chrono::steady_clock::now();
   if (any) last_data_ = now;
   // An idle spool (replays) completes what has arrived, unless a file is failing (or backing

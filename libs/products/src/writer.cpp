@@ -574,6 +574,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
     if (p.date == d.date)
       for (const auto& f : p.files.empty() ? json::array({{{"path", p.path}}}) : p.files) old.push_back(f.at("path"));
   store::ProductRecord rec{d.date, main, d.calibration_version, static_cast<long>(cols.n), meta.generation_date, main_sha, files};
+  if (export_) return rec;
   fault::point("products.written");  // the files written, not yet recorded
   s.put_product(rec);
   // Only files of this products folder are superseded (a reprocessing into another folder

@@ -863,6 +863,12 @@ std::vector<InversionRecord> Store::inversions(const std::string& from, const st
   return out;
 }
 
+void Store::delete_cursors(const std::string& service, const std::vector<std::string>& keys) {
+  SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);
+  for (const auto& k : keys) exec_bound(db_, "DELETE FROM cursor WHERE service = ? AND key = ?", service, k);
+  tx.commit();
+}
+
 void Store::set_cursor(const std::string& service, const std::string& key, const std::string& value) {
   upsert(db_, "cursor", {"service", "key", "value", "updated_utc"}, "service, key", service, key, value, time::now_utc());
 }

@@ -168,6 +168,20 @@ std::string metrics_text(store::Store& s) {
   for (const auto& [why, n] : rejected) m << "fgmcal_packets_rejected_total{reason=\"" << prometheus_label(why) << "\"} " << n << '\n';
   head("fgmcal_packets_duplicate_total", "counter", "Telemetry packets dropped as duplicates.");
   m << "fgmcal_packets_duplicate_total " << st["ingest"]["duplicates"].get<std::uint64_t>() << '\n';
+  head("fgmcal_live_input_refused_total", "counter",
+       "Live input refused by ingest, by reason (live_frame: not a bus message; live_rate: junk beyond the peer's "
+       "rate; curve_unauthenticated: failed CURVE handshakes).");
+  {
+    std::map<std::string, std::uint64_t> refused{{"live_frame", 0}, {"live_rate", 0}, {"curve_unauthenticated", 0}};
+    if (const auto c = s.cursor("ingest", "live_rejected")) {
+      const json j = json::parse(*c, nullptr, false);
+      if (j.is_object())
+        for (auto it = j.begin(); it != j.end(); ++it)
+          if (it.value().is_number_unsigned()) refused[it.key()] = it.value().get<std::uint64_t>();
+    }
+    for (const auto& [why, n] : refused)
+      m << "fgmcal_live_input_refused_total{reason=\"" << prometheus_label(why) << "\"} " << n << '\n';
+  }
   head("fgmcal_records_unreadable", "gauge", "Records of the database whose JSON does not parse (named in /api/status).");
   m << "fgmcal_records_unreadable " << st["unreadable_records"].size() << '\n';
   head("fgmcal_days_complete", "gauge", "UTC days declared complete by ingest.");

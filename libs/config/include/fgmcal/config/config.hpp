@@ -44,6 +44,14 @@ struct Ingest {
   double max_time_jump_s = 86400.0;  ///< packets this far from the stream's recent time are rejected as `time`
   double max_future_s = 3600.0;      ///< packets dated later than the wall clock plus this are rejected as `time`
   double dedup_horizon_s = 86400.0;  ///< how far back the reader recognises duplicates by itself
+  /// Live input: each peer's stream is written to spool segments (live-*.bin), closed after this
+  /// long or this size and removed once archived; at most live_max_octets of them on disk (then
+  /// receiving waits); each peer address may send at most live_peer_junk_octets_per_s of octets
+  /// that are no packet (bursts of two seconds' worth), packets without bound.
+  double live_rotate_s = 10.0;
+  std::size_t live_rotate_octets = std::size_t{16} << 20;
+  std::size_t live_max_octets = std::size_t{1} << 30;
+  std::size_t live_peer_junk_octets_per_s = std::size_t{64} << 10;
 };
 
 struct Scalar {

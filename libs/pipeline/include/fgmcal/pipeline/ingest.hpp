@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "fgmcal/pipeline/service.hpp"
+#include "fgmcal/pipeline/live_input.hpp"
 #include "fgmcal/telemetry/reader.hpp"
 
 namespace fgmcal::pipeline {
@@ -77,6 +78,7 @@ class Ingest final : public Service {
 
   void work(const bus::Message* m) override;
   void take_live_input();
+  void remove_consumed_segments(const std::vector<std::string>& files);
   void take_index_files();
   Read read_new_bytes(const std::string& path);
   void repair_archives();
@@ -98,6 +100,9 @@ class Ingest final : public Service {
   /// of this run): kept as the cursor "pending_rejected" and added to the next batch's day.
   std::map<std::string, std::uint64_t> pending_rejected_;
   std::chrono::steady_clock::time_point last_data_ = std::chrono::steady_clock::now();
+  LiveInput live_;
+  std::map<std::string, std::uint64_t> live_rejected_;  // live input refused since the history began, by reason
+  std::uint64_t handshakes_counted_ = 0;                // the input's failed handshakes already in live_rejected_
   zmq::socket_t input_;
   std::unique_ptr<bus::HandshakeWatch> input_watch_;  // failed handshakes on a CURVE input (destroyed first)
   std::map<std::string, std::string> index_seen_;  // path → size@mtime read last

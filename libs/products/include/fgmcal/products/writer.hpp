@@ -67,6 +67,10 @@ class Writer {
   /// (at the latest 10 × `seconds` after it fell due); 0 (the default): at once. Dry plans do not
   /// wait. The products service sets products.settle_s.
   void set_settle(double seconds) { settle_s_ = seconds; }
+  /// Export mode: write() writes the files into the configuration's products folder and returns
+  /// their record without storing it or removing any file (an export leaves the pipeline's
+  /// records and products alone). Plan an export dry: every day not in that folder is due.
+  void set_export(bool on) { export_ = on; }
   /// After a plan that held days back to settle: when the first of them is ready.
   [[nodiscard]] std::optional<std::chrono::steady_clock::time_point> next_settled() const { return next_settled_; }
   /// Writes the product of one day and records it in the store; returns the record. With a
@@ -93,6 +97,7 @@ class Writer {
   std::map<std::string, std::size_t> last_counts_;
   std::string last_geometry_;
   double settle_s_ = 0.0;
+  bool export_ = false;
   std::optional<std::chrono::steady_clock::time_point> next_settled_;
   struct Memo;  ///< what plans know of the history between them (writer.cpp)
   std::unique_ptr<Memo> memo_;

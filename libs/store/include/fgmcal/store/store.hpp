@@ -257,6 +257,7 @@ class Store {
   // Per-service cursors (what each consumer has processed), for restarts.
   void set_cursor(const std::string& service, const std::string& key, const std::string& value);
   std::optional<std::string> cursor(const std::string& service, const std::string& key);
+  void delete_cursors(const std::string& service, const std::vector<std::string>& keys);
 
   /// Read-only connections keep a record whose JSON does not parse as {"unreadable": why}
   /// (a read-write one throws StoreError naming it): the rows so kept since opening, named.
