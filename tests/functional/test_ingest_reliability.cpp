@@ -573,6 +573,7 @@ TEST_F(IngestReliability, LiveInputIsBoundedRotatedRemovedAndFairPerPeer) {
       std::printf("%s %ju offset %s\n", e.path().filename().c_str(), static_cast<std::uintmax_t>(e.file_size()),
                   db.cursor("ingest", "offset:" + e.path().filename().string()).value_or("-").c_str());
     std::printf("refused %s\n", db.cursor("ingest", "live_rejected").value_or("-").c_str());
+    for (const auto& d : db.ingest_days()) std::printf("%s %s %s\n", d.date.c_str(), d.counts.dump().c_str(), d.rejected.dump().c_str());
   }
   ASSERT_TRUE(all) << valid() << " of " << fgm << " FGM packets archived from the live input";
   EXPECT_LE(peak, c_.ingest.live_max_octets + (1u << 20)) << "live segments on disk (the bound, and one message of at most 1 MiB)";
@@ -590,4 +591,47 @@ TEST_F(IngestReliability, LiveInputIsBoundedRotatedRemovedAndFairPerPeer) {
   const auto d = db.ingest_days();
   ASSERT_FALSE(d.empty());
   EXPECT_EQ(d[0].rejected.value("live_rate", 0), total.value("live_rate", 0)) << d[0].rejected;
+}
+
+// Plausible time across batches and restarts: a small file (6 packets, consistent among
+// themselves) dated five months before the stream, delivered after a restart, was judged against
+// its own packets and made a day of its own. Now each batch starts from the stream's persisted
+// recent time: the six are rejected as `time`, no day is made and no cursor moves; a whole day
+// from the past (a legitimate backfill) is still taken, the reader's window moving within it.
+TEST_F(IngestReliability, ASmallFileFarFromTheStreamsPersistedTimeIsRejectedAcrossARestart) {
+  {
+    pipeline::Ingest ingest(c_, &ctx_);
+    fs::copy_file(day_file(1), fs::path(c_.paths.spool) / "b-day2.bin");
+    store::Store db(c_.paths.database, store::Store::Mode::read_only);
+    ASSERT_TRUE(run_until({&ingest}, [&] {
+      return db.cursor("ingest", "offset:b-day2.bin") == std::to_string(fs::file_size(day_file(1)));
+    }));
+  }
+  const auto bytes = read_all(day_file(0));
+  std::vector<std::uint8_t> stray;
+  std::size_t pos = 0;
+  for (int k = 0; k < 6; ++k) {
+    telemetry::Packet p;
+    const auto r = telemetry::decode(std::span(bytes.data() + pos, bytes.size() - pos), p);
+    ASSERT_EQ(r.status, telemetry::DecodeStatus::ok);
+    pos += r.octets;
+    p.time.coarse -= 150u * 86400u;  // 2023-06-23: inside the mission window, before the wall clock
+    telemetry::encode(p, stray);
+  }
+  pipeline::Ingest restarted(c_, &ctx_);
+  store::Store db(c_.paths.database, store::Store::Mode::read_only);
+  const std::string max_time = db.cursor("ingest", "max_time").value_or("");
+  write_all(fs::path(c_.paths.spool) / "c-stray.bin", stray);
+  ASSERT_TRUE(run_until({&restarted}, [&] { return db.cursor("ingest", "offset:c-stray.bin") == std::to_string(stray.size()); }));
+  for (const auto& d : db.ingest_days()) EXPECT_NE(d.date.substr(0, 7), "2023-06") << "a day made of six stray packets";
+  EXPECT_EQ(db.cursor("ingest", "max_time").value_or(""), max_time);
+  // Rejects of a batch without a day wait for the next batch's day.
+  EXPECT_EQ(nlohmann::json::parse(db.cursor("ingest", "pending_rejected").value_or("{}")).value("time", 0), 6)
+      << db.cursor("ingest", "pending_rejected").value_or("-") << " " << db.ingest_days()[0].rejected << " " << db.ingest_days().size();
+  // The day before, delivered late and whole: taken.
+  fs::copy_file(day_file(0), fs::path(c_.paths.spool) / "d-day1.bin");
+  ASSERT_TRUE(run_until({&restarted}, [&] { return db.ingest_days().size() == 2; }));
+  ASSERT_TRUE(run_until({&restarted}, [&] {
+    return db.ingest_days()[0].counts["FGM"]["valid"].get<std::uint64_t>() == inspect(day_file(0)).valid(telemetry::Apid::fgm);
+  }, 60s));
 }

@@ -2,6 +2,7 @@
 #include "fgmcal/pipeline/ingest.hpp"
 
 #include <algorithm>
+#include <deque>
 #include <filesystem>
 #include <fstream>
 #include <span>
@@ -28,6 +29,7 @@ constexpr std::size_t kIndexDays = 3;  // archive indexes kept in memory (the da
 // appends) near 8 MiB in all, while one transaction and fsync still serve many packets.
 constexpr std::uint64_t kBatchOctets = 2u << 20;
 constexpr std::size_t kLateMax = 4096;  // out-of-order index entries kept aside before they are merged in
+constexpr std::size_t kRecentTags = 15;  // the stream's recent time kept between batches (the reader's window)
 
 // A cursor's counts by reason ({"reason": n, …}).
 std::map<std::string, std::uint64_t> counts_by_reason(const std::string& text) {
@@ -207,6 +209,10 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
   }
   if (auto m = store_.cursor(name_, "max_time")) max_time_ = std::stod(*m);
   if (auto l = store_.cursor(name_, "live_rejected")) live_rejected_ = counts_by_reason(*l);
+  if (auto r = store_.cursor(name_, "recent_time")) {
+    const nlohmann::json j = nlohmann::json::parse(*r);
+    for (auto it = j.begin(); it != j.end(); ++it) recent_admitted_.push_back(it->get<double>());
+  }
   if (auto p = store_.cursor(name_, "pending_rejected")) pending_rejected_ = counts_by_reason(*p);
   for (const auto& f : store_.index_files()) index_seen_[f.path] = f.modified;  // read again only when changed
   repair_archives();
@@ -495,8 +501,11 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   dates::DateOf date_of;
   // Nothing is measured in the future: the batch's mission window ends at the wall clock plus a margin.
   reader_options_.mission_end_tai = std::min(mission_end_tai_, dates::tai(time::now_utc()) + cfg_.ingest.max_future_s);
+  std::deque<double> recent = recent_admitted_;  // the stream's recent time, this batch's packets added
   telemetry::PacketReader reader(reader_options_, [&](const telemetry::Packet& p) {
     const double t = static_cast<double>(p.time.coarse) + p.time.fine / 65536.0;
+    recent.push_back(t);
+    if (recent.size() > kRecentTags) recent.pop_front();
     const std::string& date = date_of(t);
     encoded.clear();
     telemetry::encode(p, encoded);
@@ -537,6 +546,10 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
                 e.reason == telemetry::DecodeStatus::ok ? "non_finite" : telemetry::status_name(e.reason));
     }
   });
+  // Judged against the stream's persisted recent time: a small file far from it (a stray or
+  // forged pass) is rejected as `time` instead of making a day of its own.
+  const std::vector<double> seed(recent_admitted_.begin(), recent_admitted_.end());
+  reader.seed_recent(seed);
   try {
     reader.feed(std::span(buf.data(), usable), path);
     // At the end of a file that no longer grows, a cut packet is truncated for good;
@@ -597,6 +610,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
                      {ident_key, spool::prefix_identity(path, offset + consumed)},
                      {"max_time", std::to_string(batch_max_time)}};
     if (pending != pending_rejected_) batch.cursors.emplace_back("pending_rejected", nlohmann::json(pending).dump());
+    if (recent != recent_admitted_) batch.cursors.emplace_back("recent_time", nlohmann::json(recent).dump());
     fault::point("ingest.appended");  // the archive appended, the store not yet committed
     store_.commit_ingest(name_, batch);
     if (!batch.days.empty()) unit_done("ingest_batch", batch.days.back().date);
@@ -622,6 +636,7 @@ Ingest::Read Ingest::read_new_bytes(const std::string& path) {
   for (const auto& [date, octets] : batch.archive_octets) committed_[date] = octets;
   max_time_ = batch_max_time;
   last_date_ = batch_last_date;
+  recent_admitted_ = std::move(recent);
   pending_rejected_ = std::move(pending);
   for (const auto& [date, bytes] : out) pub_.send_packets(bytes, dates::tai(date));
   if (consumed == 0) return Read::held;

@@ -111,9 +111,14 @@ std::string LiveInput::take(const std::string& peer, const std::uint8_t* data, s
 void LiveInput::rotate_due() {
   const auto now = Clock::now();
   const auto age = std::chrono::duration<double>(cfg_.ingest.live_rotate_s);
+  // A carry is written as it is only when its peer has been silent for a while although ingest
+  // was receiving: while receiving pauses at the disk bound, the rest of the packet waits in the
+  // queue, and writing the carry would cut a good packet in two.
+  if (full()) paused_at_ = now;
+  const auto wait = std::max<Clock::duration>(std::chrono::duration_cast<Clock::duration>(age), std::chrono::seconds(30));
   for (auto it = streams_.begin(); it != streams_.end();) {
     Stream& s = it->second;
-    if (!s.carry.empty() && now - s.carried > age) {  // the rest of the packet never came
+    if (!s.carry.empty() && now - std::max(s.carried, paused_at_) > wait) {  // the rest of the packet never came
       append(s, s.carry.data(), s.carry.size());
       s.carry.clear();
       s.carried = {};

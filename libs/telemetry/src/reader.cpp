@@ -497,6 +497,11 @@ void PacketReader::release_older_than(std::int64_t ticks) {
   }
 }
 
+void PacketReader::seed_recent(std::span<const double> tai) {
+  for (const double t : tai) recent_[recent_n_++ % recent_.size()] = std::floor(t * 65536.0);
+  if (recent_n_ >= kWarmup && warmup_.empty()) settled_ = true;
+}
+
 void PacketReader::release_decoded() {
   if (!settled_) settle();
   judge_suspects(true);

@@ -21,6 +21,7 @@
 
 #include <array>
 #include <chrono>
+#include <deque>
 #include <cstdint>
 #include <filesystem>
 #include <list>
@@ -99,6 +100,9 @@ class Ingest final : public Service {
   /// Rejects of batches that had no day to be counted on (every packet refused, before any day
   /// of this run): kept as the cursor "pending_rejected" and added to the next batch's day.
   std::map<std::string, std::uint64_t> pending_rejected_;
+  /// The time tags of the last packets accepted (TAI s, newest last), persisted as the cursor
+  /// "recent_time": each batch's reader starts from them.
+  std::deque<double> recent_admitted_;
   std::chrono::steady_clock::time_point last_data_ = std::chrono::steady_clock::now();
   LiveInput live_;
   std::map<std::string, std::uint64_t> live_rejected_;  // live input refused since the history began, by reason

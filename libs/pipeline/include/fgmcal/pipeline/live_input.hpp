@@ -6,8 +6,9 @@
 //   sit between another's packets, and a flood from one peer is one file among others.
 // - A segment holds whole packets: a message's trailing incomplete packet is carried to the same
 //   peer's next message (ICD §3: a live stream is a concatenation of packets, cut anywhere), so a
-//   segment can be closed after any message. A carry older than the rotation time is written
-//   as it is (the reader then counts it as truncated).
+//   segment can be closed after any message. A carry whose peer stays silent for 30 s (or the
+//   rotation time, if longer) while ingest is receiving is written as it is (the reader then
+//   counts it as truncated).
 // - A segment is closed after ingest.live_rotate_s or ingest.live_rotate_octets; a closed
 //   segment that ingest has read to its end is removed (with its cursors).
 // - Per peer address a token bucket of ingest.live_peer_junk_octets_per_s (two seconds' burst)
@@ -64,6 +65,7 @@ class LiveInput {
   std::map<std::string, Stream> streams_;  // by peer address
   std::map<std::string, Bucket> buckets_;  // by peer address
   std::uint64_t on_disk_ = 0;
+  Clock::time_point paused_at_{};  // the last time receiving was paused at the disk bound
   unsigned sequence_ = 0;
 };
 

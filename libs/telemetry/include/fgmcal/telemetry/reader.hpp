@@ -117,6 +117,10 @@ class PacketReader {
   /// Releases every decoded packet but keeps the octets of a packet not yet
   /// complete (a file that may still grow): feed its continuation later.
   void release_decoded();
+  /// Starts the stream's recent time from the tags of the stream before (TAI seconds since 1958,
+  /// the newest last; at most the last 15 count): a batch of a continuing stream is judged
+  /// against what came before it, not against its own first packets.
+  void seed_recent(std::span<const double> tai);
   /// Octets fed but not yet consumed (the start of an incomplete packet).
   [[nodiscard]] std::size_t unconsumed_octets() const { return frame_.buf.size() - frame_.pos; }
   /// Feeds whole files in chunks, ending each file's source, and flushes. With `pipelined`,
