@@ -33,11 +33,23 @@ TEST(DeployUnits, EveryServiceIsSandboxedAndBounded) {
                                             {"ProtectProc", "invisible"}, {"SystemCallArchitectures", "native"},
                                             {"IPAddressDeny", "any"}, {"IPAddressAllow", "localhost"},
                                             {"NoNewPrivileges", "true"}, {"ProtectSystem", "strict"},
-                                            {"TasksMax", "64"}, {"StartLimitBurst", "10"}}) {
+                                            {"StartLimitBurst", "10"}}) {
       ASSERT_TRUE(k.count(key)) << svc << " lacks " << key;
       EXPECT_EQ(k.at(key), value) << svc << " " << key;
     }
     ASSERT_TRUE(k.count("MemoryMax")) << svc;
+    ASSERT_TRUE(k.count("TasksMax")) << svc;
+    EXPECT_LE(std::stoi(k.at("TasksMax")), 128) << svc;
+    EXPECT_EQ(k.at("Group"), "fgmcal") << svc;
+    if (std::string(svc) == "web") {
+      // The dashboard: its own account, nothing writable (the attack found it able to write the database).
+      EXPECT_EQ(k.at("User"), "fgmcal-web");
+      EXPECT_FALSE(k.count("ReadWritePaths"));
+      EXPECT_FALSE(k.count("StateDirectory")) << "StateDirectory would hand the services' folder to the dashboard's account";
+      EXPECT_EQ(k.at("ReadOnlyPaths"), "/var/lib/fgmcal");
+    } else {
+      EXPECT_EQ(k.at("User"), "fgmcal") << svc;
+    }
     ASSERT_TRUE(k.count("StartLimitIntervalSec")) << svc;
   }
 }

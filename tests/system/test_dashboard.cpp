@@ -15,6 +15,7 @@
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -415,5 +416,53 @@ TEST(Dashboard, SlowIdleAndHugeRequestsAndABadRecordLeaveItAnswering) {
   EXPECT_NE(metrics->body.find("fgmcal_records_unreadable 1"), std::string::npos);
   EXPECT_NE(metrics->body.find("fgmcal_http_refused_total{reason=\"head_too_large\"} 4"), std::string::npos) << metrics->body;
   run_command("kill " + std::to_string(pid));
+  fs::remove_all(dir);
+}
+
+// The dashboard runs as its own account (deploy/systemd/fgmcal-web.service: User=fgmcal-web,
+// Group=fgmcal, the state folder read-only): here uid 65534 with the folder's group only, the
+// database written meanwhile by another process in WAL mode (whose shared-memory index the
+// dashboard cannot write). It serves the records, and the ones written after it started.
+TEST(Dashboard, AsItsOwnAccountItReadsADatabaseItCannotWrite) {
+  if (::geteuid() != 0) GTEST_SKIP() << "needs root to run the dashboard under another uid";
+  const fs::path dir = fs::temp_directory_path() / "fgmcal-test-dashboard-account";
+  fs::remove_all(dir);
+  fs::create_directories(dir / "state");
+  const gid_t group = 54321;  // the services' group (fgmcal in the unit)
+  const fs::path state = dir / "state", db = state / "fgmcal.db", log = dir / "web.log";
+  ASSERT_EQ(::chown(state.c_str(), 0, group), 0);
+  ASSERT_EQ(::chmod(state.c_str(), 02750), 0);  // new files (the -wal and -shm) take the group
+  const mode_t old_mask = ::umask(027);           // the services' UMask
+  {
+    fgmcal::store::Store writer(db.string());
+    SQLite::Database raw(db.string(), SQLite::OPEN_READWRITE);
+    raw.exec("INSERT INTO scalar_day (date, usable, rms_nT, record_json, software_version, config_hash, computed_utc) VALUES "
+             "('2024-01-01', 1, 0.1, '{\"date\": \"2024-01-01\", \"usable\": true}', 'v', 'h', '2024-01-02T00:00:00Z')");
+    ASSERT_TRUE(fs::exists(state / "fgmcal.db-shm"));
+    const std::string cmd = "setpriv --reuid=65534 --regid=" + std::to_string(group) + " --clear-groups -- " +
+                            std::string(FGMCAL_BIN_DIR) + "/fgmcal-web --db " + db.string() + " --listen 127.0.0.1:0 > " +
+                            log.string() + " 2>&1 & echo $!";
+    const int pid = std::stoi(run_command(cmd, false).out);
+    const auto [host, port] = address_in(log);
+    ASSERT_GT(port, 0) << read_file(log);
+    EXPECT_NE(read_file("/proc/" + std::to_string(pid) + "/status").find("Uid:\t65534"), std::string::npos);
+    httplib::Client http(host, port);
+    const auto first = http.Get("/api/scalar");
+    ASSERT_TRUE(first);
+    ASSERT_EQ(first->status, 200) << first->body;
+    EXPECT_EQ(json::parse(first->body).size(), 1u);
+    // Written after the dashboard opened it, into the WAL (not checkpointed): seen at once.
+    raw.exec("INSERT INTO scalar_day (date, usable, rms_nT, record_json, software_version, config_hash, computed_utc) VALUES "
+             "('2024-01-02', 1, 0.1, '{\"date\": \"2024-01-02\", \"usable\": true}', 'v', 'h', '2024-01-03T00:00:00Z')");
+    const auto second = http.Get("/api/scalar");
+    ASSERT_TRUE(second);
+    ASSERT_EQ(second->status, 200) << second->body;
+    EXPECT_EQ(json::parse(second->body).size(), 2u);
+    const auto st = http.Get("/api/status");
+    ASSERT_TRUE(st);
+    EXPECT_EQ(st->status, 200) << st->body;
+    run_command("kill " + std::to_string(pid));
+  }
+  ::umask(old_mask);
   fs::remove_all(dir);
 }
