@@ -1,6 +1,8 @@
 // Index readers on the providers' real sample files, and the writers.
 #include <gtest/gtest.h>
 
+#include <sys/resource.h>
+
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -130,4 +132,34 @@ TEST(Indices, WritersRoundTripThroughTheReaders) {
     ++n;
   }
   EXPECT_EQ(n, 120);
+}
+
+// Memory bounded by the input: a real Dst file followed by a million one-character bad lines
+// took ~150 bytes a line of problems (path and message each). Now the first 100 are listed, the
+// rest counted, and reading the 2 MB file grows the peak memory by less than 24 times its size
+// (the lines held as strings while the format is recognised: 32 octets each, 16 times here).
+TEST(Indices, AFileOfBadLinesCostsASmallMultipleOfItsSize) {
+  std::ifstream in(shared_data("indices/SW_OPER_AUX_DST_2F_20160720T000000_20160722T055959_0001.DBL"));
+  const std::string good((std::istreambuf_iterator<char>(in)), {});
+  const auto dir = temp_dir("indices-bad-lines");
+  const auto path = dir / "dst-then-junk.dat";
+  {
+    std::ofstream out(path);
+    out << good;
+    for (int i = 0; i < 1000000; ++i) out << "x\n";
+  }
+  const auto size = std::filesystem::file_size(path);
+  rusage before{};
+  ::getrusage(RUSAGE_SELF, &before);
+  GeomagneticIndices idx;
+  const auto r = idx.add_file(path.string());
+  rusage after{};
+  ::getrusage(RUSAGE_SELF, &after);
+  EXPECT_EQ(r.format, auxdata::IndexFormat::wdc_dst);
+  EXPECT_EQ(r.problems.size(), auxdata::IndexLoadReport::kMaxListed + 1);
+  EXPECT_EQ(r.problem_count(), 1000000u);
+  EXPECT_GT(r.values, 0u);
+  const long grown_kb = after.ru_maxrss - before.ru_maxrss;
+  EXPECT_LT(grown_kb * 1024, static_cast<long>(24 * size)) << grown_kb << " kB grown for a " << size << "-octet file";
+  std::filesystem::remove_all(dir);
 }

@@ -35,9 +35,18 @@ double file_mtime(const std::string& path) {
   return std::chrono::duration<double>(t.time_since_epoch()).count();
 }
 
+// An index file is read whole as lines (its format is recognised from them): bounded, so that
+// memory stays a small multiple of what a real file needs (a year of OMNI2 hourly rows is 3 MB).
+constexpr std::uintmax_t kMaxIndexFileOctets = std::uintmax_t{256} << 20;
+
 std::vector<std::string> read_lines(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw IndexFileError(path + ": cannot open index file");
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec && size > kMaxIndexFileOctets)
+    throw IndexFileError(path + ": " + std::to_string(size) + " octets, more than an index file holds (at most " +
+                         std::to_string(kMaxIndexFileOctets) + ")");
   std::vector<std::string> lines;
   std::string l;
   while (std::getline(in, l)) {
@@ -162,7 +171,7 @@ std::vector<IndexLoadReport> GeomagneticIndices::add_folder(const std::string& d
     } catch (const IndexFileError& e) {
       IndexLoadReport r;
       r.path = f;
-      r.problems.push_back(e.what());
+      r.problem(e.what());
       out.push_back(std::move(r));
     }
   }
@@ -180,7 +189,7 @@ IndexLoadReport GeomagneticIndices::read_gfz(const std::string& path, const std:
       r.format = IndexFormat::gfz_kp_3hourly;
       double hh = 0.0, kp = 0.0;
       if (!inum(w[0], y) || !inum(w[1], m) || !inum(w[2], d) || !num(w[3], hh) || !num(w[7], kp) || !inum(w[9], def)) {
-        r.problems.push_back(where(path, i) + "malformed three-hourly Kp row");
+        r.problem(where(path, i) + "malformed three-hourly Kp row");
         continue;
       }
       try {
@@ -188,12 +197,12 @@ IndexLoadReport GeomagneticIndices::read_gfz(const std::string& path, const std:
         put(kp_, kp_key(t), kp < 0.0 ? kMissing : kp, def, ft);
         ++r.values;
       } catch (const std::exception& e) {
-        r.problems.push_back(where(path, i) + e.what());
+        r.problem(where(path, i) + e.what());
       }
     } else if (w.size() == 28) {
       r.format = IndexFormat::gfz_kp_daily;
       if (!inum(w[0], y) || !inum(w[1], m) || !inum(w[2], d) || !inum(w[27], def)) {
-        r.problems.push_back(where(path, i) + "malformed daily Kp row");
+        r.problem(where(path, i) + "malformed daily Kp row");
         continue;
       }
       try {
@@ -205,10 +214,10 @@ IndexLoadReport GeomagneticIndices::read_gfz(const std::string& path, const std:
           ++r.values;
         }
       } catch (const std::exception& e) {
-        r.problems.push_back(where(path, i) + e.what());
+        r.problem(where(path, i) + e.what());
       }
     } else {
-      r.problems.push_back(where(path, i) + "expected 10 (three-hourly) or 28 (daily) fields, found " +
+      r.problem(where(path, i) + "expected 10 (three-hourly) or 28 (daily) fields, found " +
                            std::to_string(w.size()));
     }
   }
@@ -223,13 +232,13 @@ IndexLoadReport GeomagneticIndices::read_wdc(const std::string& path, const std:
     if (blank_or_comment(l)) continue;
     auto col = [&](int first, int last) { return std::string_view(l).substr(first - 1, last - first + 1); };
     if (l.size() < 116 || l.rfind("DST", 0) != 0 || l[7] != '*' || l[12] != 'X') {
-      r.problems.push_back(where(path, i) + "not a 120-column WDC Dst line (DST, '*' in column 8, 'X' in 13)");
+      r.problem(where(path, i) + "not a 120-column WDC Dst line (DST, '*' in column 8, 'X' in 13)");
       continue;
     }
     int yy = 0, mm = 0, dd = 0, cc = 0, version = 0, base = 0;
     if (!inum(col(4, 5), yy) || !inum(col(6, 7), mm) || !inum(col(9, 10), dd) || !inum(col(14, 14), version) ||
         !inum(col(17, 20), base)) {
-      r.problems.push_back(where(path, i) + "bad date, version or base field");
+      r.problem(where(path, i) + "bad date, version or base field");
       continue;
     }
     // Columns 15-16: first two digits of the year; blank in old files (19xx).
@@ -247,7 +256,7 @@ IndexLoadReport GeomagneticIndices::read_wdc(const std::string& path, const std:
         ++r.values;
       }
     } catch (const std::exception& e) {
-      r.problems.push_back(where(path, i) + e.what());
+      r.problem(where(path, i) + e.what());
     }
   }
   return r;
@@ -263,7 +272,7 @@ IndexLoadReport GeomagneticIndices::read_omni2(const std::string& path, const st
     double by = 0.0;
     if (w.size() < 16 || !inum(w[0], y) || !inum(w[1], doy) || !inum(w[2], hr) || !num(w[15], by) || doy < 1 ||
         doy > 366 || hr < 0 || hr > 23) {
-      r.problems.push_back(where(path, i) + "malformed OMNI2 row (year, day of year, hour, By GSM in word 16)");
+      r.problem(where(path, i) + "malformed OMNI2 row (year, day of year, hour, By GSM in word 16)");
       continue;
     }
     try {
@@ -271,7 +280,7 @@ IndexLoadReport GeomagneticIndices::read_omni2(const std::string& path, const st
       put(by_, hour_key(t), std::abs(by) >= 999.0 ? kMissing : by, 0, ft);
       ++r.values;
     } catch (const std::exception& e) {
-      r.problems.push_back(where(path, i) + e.what());
+      r.problem(where(path, i) + e.what());
     }
   }
   return r;

@@ -365,7 +365,7 @@ void Ingest::take_index_files() {
       for (const auto& p : r.problems) log_.warn("index_file_problem", "{}", p);
       store_.put_index_file({path, auxdata::format_name(r.format), static_cast<long>(r.values), r.problems, stamp, ""});
       index_seen_[path] = stamp;
-      pub_.publish(bus::IndicesUpdated{path, auxdata::format_name(r.format), r.values, r.problems.size()});
+      pub_.publish(bus::IndicesUpdated{path, auxdata::format_name(r.format), r.values, r.problem_count()});
     });
   }
 }

@@ -34,7 +34,19 @@ struct IndexLoadReport {
   std::string path;
   IndexFormat format = IndexFormat::unknown;
   std::size_t values = 0;             ///< values stored (missing ones included)
-  std::vector<std::string> problems;  ///< "file:line: what" for each bad line (skipped)
+  std::vector<std::string> problems;  ///< "file:line: what" for the first kMaxListed bad lines (skipped)
+  std::size_t problems_not_listed = 0;  ///< bad lines beyond those (skipped, counted)
+  static constexpr std::size_t kMaxListed = 100;  ///< a file of bad lines costs no more than its size
+  [[nodiscard]] std::size_t problem_count() const {
+    return problems.size() - (problems_not_listed > 0 ? 1 : 0) + problems_not_listed;
+  }
+  void problem(std::string what) {
+    if (problems.size() < kMaxListed) {
+      problems.push_back(std::move(what));
+    } else if (++problems_not_listed == 1) {
+      problems.emplace_back("... further bad lines are counted, not listed");
+    }
+  }
 };
 
 inline constexpr double kMissing = std::numeric_limits<double>::quiet_NaN();
