@@ -14,6 +14,8 @@
 #include <future>
 #include <thread>
 
+#include <nlohmann/json.hpp>
+
 #include "../support/capability.hpp"
 #include "../support/process.hpp"
 #include "../support/services.hpp"
@@ -137,6 +139,11 @@ TEST(CurveAcrossNamespaces, OnlyAdmittedKeysPushTelemetryOrHearTopics) {
   ASSERT_FALSE(days.empty());
   for (const auto& d : days) EXPECT_EQ(d.date, "2023-11-20");
   EXPECT_EQ(s.products().size(), 1u);
+  // And counted for /metrics: the unkeyed pusher on ingest's input, the unkeyed subscriber on the
+  // products service's publisher.
+  const auto input = nlohmann::json::parse(s.cursor("ingest", "live_rejected").value_or("{}"));
+  EXPECT_GE(input.value("curve_unauthenticated", 0), 1) << input;
+  EXPECT_GE(std::stoi(s.cursor("products", "curve_unauthenticated").value_or("0")), 1);
   // Every refusal is logged by the services that bind on those links.
   std::ifstream log(control / "run" / "ingest.log");
   const std::string text((std::istreambuf_iterator<char>(log)), {});

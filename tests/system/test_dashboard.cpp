@@ -415,6 +415,11 @@ TEST(Dashboard, SlowIdleAndHugeRequestsAndABadRecordLeaveItAnswering) {
   EXPECT_EQ(metrics->status, 200);
   EXPECT_NE(metrics->body.find("fgmcal_records_unreadable 1"), std::string::npos);
   EXPECT_NE(metrics->body.find("fgmcal_http_refused_total{reason=\"head_too_large\"} 4"), std::string::npos) << metrics->body;
+  // The page: drawn without the damaged record, which its banner names.
+  const std::string dom = chromium("--dump-dom", "http://" + host + ":" + std::to_string(port) + "/");
+  EXPECT_NE(dom.find("data-ready=\"true\""), std::string::npos) << dom.substr(0, 2000);
+  EXPECT_NE(dom.find("Records that cannot be read"), std::string::npos);
+  EXPECT_NE(dom.find("scalar_day 2024-01-01"), std::string::npos);
   run_command("kill " + std::to_string(pid));
   fs::remove_all(dir);
 }

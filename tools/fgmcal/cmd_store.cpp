@@ -46,14 +46,16 @@ void register_store(CLI::App& app) {
   auto a = std::make_shared<StoreArgs>();
   CLI::App* store = app.add_subcommand("store", "Maintenance of the pipeline's database");
   store->require_subcommand(1);
+  store->footer("Example: build/bin/fgmcal store rebuild --config config/mss1a.json");
   CLI::App* sub = store->add_subcommand(
       "rebuild", "Rebuild the ingest history (days, counts, archive sizes, cursors) from the archive, the services stopped");
   sub->add_option("--config", a->config, "Pipeline configuration (JSON): names the database, archive and spool");
   sub->add_option("--db", a->db, "Database to rebuild (default: the configuration's paths.database)");
   sub->add_flag("--force", a->force, "Replace an ingest history the database already has");
   sub->footer(wrap("Counts of duplicates, conflicts and rejects before the rebuild were in the lost database and start "
-                   "again from zero. Example: build/bin/fgmcal store rebuild --config config/mss1a.json",
-                   0, 0));
+                   "again from zero.",
+                   0, 0) +
+              "Example: build/bin/fgmcal store rebuild --config config/mss1a.json");
   sub->callback([a] {
     const config::Config c = configuration(*a);
     const auto r = pipeline::rebuild_ingest_history(c, a->force);

@@ -91,6 +91,8 @@ void Publisher::send(const std::string& t, const std::vector<std::uint8_t>& payl
   zmq::send_multipart(socket_, frames);
 }
 
+std::uint64_t Publisher::handshakes_failed() const { return watch_ ? watch_->failed() : 0; }
+
 void Publisher::send_packets(const std::vector<std::uint8_t>& b, double sample_time) {
   std::size_t from = 0, at = 0;
   while (at < b.size()) {

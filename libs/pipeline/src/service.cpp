@@ -167,6 +167,14 @@ void Service::record_status() {
   last_status_ = std::chrono::steady_clock::now();
   try {
     store_.put_service_status(status_);
+    // Failed CURVE handshakes on the service's publisher, in total across restarts (for /metrics).
+    const std::uint64_t failed = pub_.handshakes_failed();
+    if (failed != handshakes_recorded_) {
+      const auto before = store_.cursor(name_, "curve_unauthenticated");
+      const std::uint64_t total = (before ? std::stoull(*before) : 0) + (failed - handshakes_recorded_);
+      store_.set_cursor(name_, "curve_unauthenticated", std::to_string(total));
+      handshakes_recorded_ = failed;
+    }
   } catch (const std::exception& e) {
     log_.warn("status_not_recorded", "service={} error={}", name_, e.what());
   }

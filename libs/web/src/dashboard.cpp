@@ -182,6 +182,12 @@ std::string metrics_text(store::Store& s) {
     for (const auto& [why, n] : refused)
       m << "fgmcal_live_input_refused_total{reason=\"" << prometheus_label(why) << "\"} " << n << '\n';
   }
+  head("fgmcal_curve_unauthenticated_total", "counter",
+       "Failed CURVE handshakes on each service's bus publisher (ingest's live input: fgmcal_live_input_refused_total).");
+  for (const char* svc : {"ingest", "scalar", "euler", "products"}) {
+    const auto c = s.cursor(svc, "curve_unauthenticated");
+    m << "fgmcal_curve_unauthenticated_total{service=\"" << svc << "\"} " << (c ? *c : std::string("0")) << '\n';
+  }
   head("fgmcal_records_unreadable", "gauge", "Records of the database whose JSON does not parse (named in /api/status).");
   m << "fgmcal_records_unreadable " << st["unreadable_records"].size() << '\n';
   head("fgmcal_days_complete", "gauge", "UTC days declared complete by ingest.");

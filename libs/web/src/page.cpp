@@ -228,8 +228,13 @@ async function refresh() {
   try {
     const [st, scalar, euler, ingest, products, failures] = await Promise.all(
         ["/api/status", "/api/scalar", "/api/euler", "/api/ingest", "/api/products", "/api/failures"].map(get));
-    banner.hidden = true;
-    statusTable(st); ingestTable(ingest); scalarCharts(scalar); eulerCharts(euler); productsTable(products); failuresTable(failures);
+    // A damaged record comes as {unreadable: why}: named in the banner, left out of the charts and tables.
+    const readable = rows => rows.filter(r => !("unreadable" in r));
+    const bad = st.unreadable_records || [];
+    banner.textContent = bad.length ? "Records that cannot be read (shown without them): " + bad.join("; ") : "";
+    banner.hidden = bad.length === 0;
+    statusTable(st); ingestTable(readable(ingest)); scalarCharts(readable(scalar)); eulerCharts(readable(euler));
+    productsTable(readable(products)); failuresTable(failures);
     document.getElementById("updated").textContent = "updated " + new Date().toISOString().slice(0, 19).replace("T", " ") + " UTC";
     document.body.dataset.ready = "true";
   } catch (e) {

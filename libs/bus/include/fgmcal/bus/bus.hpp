@@ -93,6 +93,8 @@ class Publisher {
     std::lock_guard lock(mutex_);
     return sequence_;
   }
+  /// Failed CURVE handshakes on this publisher since it was made (0 without CURVE).
+  [[nodiscard]] std::uint64_t handshakes_failed() const;
   /// Concatenated CCSDS packets of any length, as tm.packets messages of at most
   /// kMaxPayloadOctets each, cut at packet boundaries.
   void send_packets(const std::vector<std::uint8_t>& packets, double sample_time);

@@ -128,6 +128,7 @@ class Service {
   };
   std::map<std::string, Backoff> backoff_;  // by kind/unit
   std::chrono::steady_clock::time_point store_busy_until_{};
+  std::uint64_t handshakes_recorded_ = 0;  // the publisher's failed handshakes already in the store
   static constexpr int kBusyTimeoutMs = 500;  // a locked database is waited for this long per write, then retried
   static store::Store open_store(const config::Config& c);
   // The keeper: while a round's work lasts longer than web.status_interval_s (a curve refit,
