@@ -76,12 +76,10 @@ std::vector<int> fixture_versions() {
 
 }  // namespace
 
-TEST(SchemaUpgrade, FixturesCoverEarlierVersions) {
-  // Versions 1-3 lived two days at the project's start and have no fixture yet (see
-  // tests/fixtures/schema/README.md); every later one must.
+TEST(SchemaUpgrade, FixturesCoverEveryEarlierVersion) {
   const auto v = fixture_versions();
-  for (int k = 4; k < store::kSchemaVersion; ++k)
-    EXPECT_NE(std::find(v.begin(), v.end(), k), v.end()) << "no fixture of schema version " << k;
+  for (int k = 1; k < store::kSchemaVersion; ++k)
+    EXPECT_TRUE(std::find(v.begin(), v.end(), k) != v.end()) << "no fixture of schema version " << k;
 }
 
 TEST(SchemaUpgrade, EveryEarlierVersionMigratesAndKeepsItsHistory) {
