@@ -160,6 +160,13 @@ TEST(Indices, AFileOfBadLinesCostsASmallMultipleOfItsSize) {
   EXPECT_EQ(r.problem_count(), 1000000u);
   EXPECT_GT(r.values, 0u);
   const long grown_kb = after.ru_maxrss - before.ru_maxrss;
+#if defined(__SANITIZE_ADDRESS__)
+  // AddressSanitizer's red zones and quarantine multiply every small allocation: the bound is
+  // the Release build's (the problems list above is bounded in both).
+  (void)grown_kb;
+  (void)size;
+#else
   EXPECT_LT(grown_kb * 1024, static_cast<long>(24 * size)) << grown_kb << " kB grown for a " << size << "-octet file";
+#endif
   std::filesystem::remove_all(dir);
 }
