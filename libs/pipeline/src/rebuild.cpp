@@ -90,9 +90,10 @@ class ArchivedCheck {
   explicit ArchivedCheck(const config::Config& c) : c_(c) {}
   bool all_archived(const std::string& path) {
     bool all = true;
+    std::vector<std::uint8_t> encoded;  // one buffer for the file's packets
     telemetry::PacketReader r(spool::reader_options(c_), [&](const telemetry::Packet& p) {
       if (!all) return;
-      std::vector<std::uint8_t> encoded;
+      encoded.clear();
       telemetry::encode(p, encoded);
       const double t = time::TaiTime::from_cuc(p.time).seconds_since_1958();
       if (index(date_of_(t)).insert(telemetry::packet_key(p.apid, p.time), telemetry::payload_hash(encoded)) !=
