@@ -101,6 +101,7 @@ target_link_libraries(test_midnight_jump PRIVATE fgmcal::products fgmcal::spline
 add_dependencies(test_midnight_jump fgmcal)
 fgmcal_test_suite(test_ingest_reliability functional functional/test_ingest_reliability.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::products fgmcal::calib fgmcal::dataset fgmcal::sim)
+fgmcal_test(test_applicable unit unit/test_applicable.cpp)
 # One simulated day shared by the product tests (one ctest entry); jcdf is the reader.
 fgmcal_test_suite(test_products functional functional/test_products.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::sim)

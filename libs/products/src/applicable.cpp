@@ -1,0 +1,202 @@
+// The applicability rule (see applicable.hpp).
+#include "fgmcal/products/applicable.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+
+namespace fgmcal::products {
+namespace {
+
+constexpr double kConsistentSigmas = 4.0;        // rule 2(b)
+constexpr double kHausmanFloor = 0.25;           // v ≥ var(x_k)/4
+constexpr double kDriftPairMaxS = 5.0 * 86400.0;  // rule 4: consecutive fits at most this far apart
+
+Eigen::Index compared(const CalibrationHistory& h) { return h.weight.size(); }
+
+bool in_window(const CalibrationHistory& h, double t) { return h.curve && h.window_t0 <= t && t < h.window_t1; }
+
+// The curve's covariance at t (times the factor), unscaled.
+Eigen::MatrixXd curve_cov(const CalibrationHistory& h, double t) { return h.curve_cov_factor * h.curve->covariance_at(t); }
+
+// Variance of the difference curve − fit, parameter j (Hausman, with a floor).
+double difference_variance(double var_fit, double var_curve) {
+  return std::max(var_fit - var_curve, kHausmanFloor * var_fit);
+}
+
+// √(Σ w_j² C_jj) over the compared parameters, with C scaled by s² and grown by Q·dt.
+double field_error(const CalibrationHistory& h, const Eigen::MatrixXd& c, const Eigen::VectorXd& s, const Eigen::VectorXd& q,
+                   double dt) {
+  double e = 0.0;
+  for (Eigen::Index j = 0; j < compared(h); ++j) e += h.weight[j] * h.weight[j] * (s[j] * s[j] * c(j, j) + q[j] * dt);
+  return std::sqrt(e);
+}
+
+std::string fmt(const char* f, double a, double b = 0.0) {
+  char buf[160];
+  std::snprintf(buf, sizeof buf, f, a, b);
+  return buf;
+}
+
+}  // namespace
+
+const char* source_name(Source s) {
+  switch (s) {
+    case Source::own_fit: return "own_fit";
+    case Source::curve: return "curve";
+    case Source::nearest_fit: return "nearest_fit";
+    case Source::curve_end: return "curve_end";
+    case Source::none: break;
+  }
+  return "none";
+}
+
+Eigen::VectorXd curve_scale(const CalibrationHistory& h) {
+  const Eigen::Index p = compared(h);
+  Eigen::VectorXd s = Eigen::VectorXd::Ones(p);
+  if (!h.curve || !h.curve->usable) return s;
+  Eigen::VectorXd chi2 = Eigen::VectorXd::Zero(p);
+  int n = 0;
+  for (const auto& f : h.fits) {
+    const double t = f.middle();
+    if (!in_window(h, t)) continue;
+    const Eigen::VectorXd xc = h.curve->at(t);
+    const Eigen::MatrixXd cc = curve_cov(h, t);
+    for (Eigen::Index j = 0; j < p; ++j) {
+      const double d = xc[j] - f.x[j];
+      const double v = difference_variance(f.cov(j, j), cc(j, j));
+      if (v > 0.0) chi2[j] += d * d / v;
+    }
+    ++n;
+  }
+  if (n == 0) return s;
+  for (Eigen::Index j = 0; j < p; ++j) s[j] = std::sqrt(std::max(1.0, chi2[j] / n));
+  return s;
+}
+
+Eigen::VectorXd drift_rates(const std::vector<UnitFit>& fits, Eigen::Index p) {
+  Eigen::VectorXd num = Eigen::VectorXd::Zero(p);
+  double den = 0.0;
+  for (std::size_t k = 1; k < fits.size(); ++k) {
+    const UnitFit& a = fits[k - 1];
+    const UnitFit& b = fits[k];
+    const double dt = b.middle() - a.middle();
+    if (!(dt > 0.0) || dt > kDriftPairMaxS) continue;
+    for (Eigen::Index j = 0; j < p; ++j) {
+      const double d = b.x[j] - a.x[j];
+      num[j] += d * d - a.cov(j, j) - b.cov(j, j);
+    }
+    den += dt;
+  }
+  if (den <= 0.0) return Eigen::VectorXd::Zero(p);
+  return (num / den).cwiseMax(0.0);
+}
+
+Decision decide(const CalibrationHistory& h, double t0, double t1) {
+  Decision d;
+  const Eigen::Index p = compared(h);
+  const double mid = 0.5 * (t0 + t1);
+  d.scale = curve_scale(h);
+  d.drift = drift_rates(h.fits, p);
+  const bool curve = h.curve && h.curve->usable;
+  // Its own fit: the fit holding the unit's middle.
+  for (std::size_t k = 0; k < h.fits.size(); ++k)
+    if (h.fits[k].t0 <= mid && mid < h.fits[k].t1) d.fit = k;
+  d.own_data = d.fit < h.fits.size();
+
+  if (d.own_data) {
+    const UnitFit& f = h.fits[d.fit];
+    d.source = Source::own_fit;
+    d.own_error_nT = field_error(h, f.cov, Eigen::VectorXd::Ones(p), Eigen::VectorXd::Zero(p), 0.0);
+    if (!curve || !in_window(h, mid)) {
+      d.why = curve ? "the unit's own fit (outside the curve's window)" : "the unit's own fit";
+      return d;
+    }
+    // (a) the curve's field error at the worst of start, middle and end of the unit.
+    double worst = 0.0;
+    for (double t : {std::max(t0, h.window_t0), mid, std::min(t1, h.window_t1) - 1e-3})
+      worst = std::max(worst, field_error(h, curve_cov(h, t), d.scale, d.drift, 0.0));
+    d.curve_error_nT = worst;
+    // (b) consistency with the unit's fit at its middle.
+    const Eigen::VectorXd xc = h.curve->at(mid);
+    const Eigen::MatrixXd cc = curve_cov(h, mid);
+    double z = 0.0;
+    for (Eigen::Index j = 0; j < p; ++j) {
+      // Unscaled: one day's step inflates the Birge ratio of the whole window, and must still show.
+      const double v = difference_variance(f.cov(j, j), cc(j, j));
+      if (v > 0.0) z = std::max(z, std::abs(xc[j] - f.x[j]) / std::sqrt(v));
+    }
+    d.departure_sigmas = z;
+    if (worst > d.own_error_nT) {
+      d.why = fmt("the unit's own fit: the curve is less precise there (%.4f against %.4f nT)", worst, d.own_error_nT);
+    } else if (z > kConsistentSigmas) {
+      d.why = fmt("the unit's own fit: the curve departs from it by %.1f sigma", z);
+    } else {
+      d.source = Source::curve;
+      d.why = fmt("the curve (%.4f against %.4f nT for the unit's own fit)", worst, d.own_error_nT);
+    }
+    return d;
+  }
+  if (curve && in_window(h, mid)) {
+    d.source = Source::curve;
+    d.why = "the curve, constrained there by other units only (the unit has no usable fit)";
+    return d;
+  }
+  if (curve && mid >= h.window_t1) {
+    d.source = Source::curve_end;
+    d.hold_t = h.window_t1 - 1e-3;
+    d.why = "the curve's end value, held (the unit lies after its window and has no usable fit)";
+    return d;
+  }
+  // The nearest fit (ties: the earlier).
+  double best = std::numeric_limits<double>::infinity();
+  for (std::size_t k = 0; k < h.fits.size(); ++k) {
+    const double dist = mid < h.fits[k].t0 ? h.fits[k].t0 - mid : std::max(0.0, mid - h.fits[k].t1);
+    if (dist < best) {
+      best = dist;
+      d.fit = k;
+    }
+  }
+  if (d.fit < h.fits.size()) {
+    d.source = Source::nearest_fit;
+    d.why = fmt("the nearest unit's fit, %.2f days away, its sigma grown by the drift", best / 86400.0);
+  } else {
+    d.why = "nothing usable";
+  }
+  return d;
+}
+
+AppliedAt applied_at(const CalibrationHistory& h, const Decision& d, double t) {
+  AppliedAt a;
+  const Eigen::Index p = compared(h);
+  double dt = 0.0;  // the time the drift has had
+  switch (d.source) {
+    case Source::own_fit:
+      a.x = h.fits[d.fit].x;
+      a.cov = h.fits[d.fit].cov;
+      return a;
+    case Source::nearest_fit: {
+      const UnitFit& f = h.fits[d.fit];
+      a.x = f.x;
+      a.cov = f.cov;
+      dt = t < f.t0 ? f.t0 - t : std::max(0.0, t - f.t1);
+      break;
+    }
+    case Source::curve:
+    case Source::curve_end: {
+      const double tc = d.source == Source::curve_end ? d.hold_t : t;
+      a.x = h.curve->at(tc);
+      a.cov = curve_cov(h, tc);
+      for (Eigen::Index i = 0; i < p; ++i)
+        for (Eigen::Index j = 0; j < p; ++j) a.cov(i, j) *= d.scale[i] * d.scale[j];
+      if (d.source == Source::curve_end) dt = std::max(0.0, t - d.hold_t);
+      break;
+    }
+    case Source::none:
+      return a;
+  }
+  for (Eigen::Index j = 0; j < p; ++j) a.cov(j, j) += d.drift[j] * dt;
+  return a;
+}
+
+}  // namespace fgmcal::products
