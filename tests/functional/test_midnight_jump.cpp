@@ -45,16 +45,7 @@ struct Row {
   Eigen::Vector4d q_nec_crf;
 };
 
-// The first and last rows of a product CSV (ICD §7 columns).
-std::pair<Row, Row> ends_of(const std::string& path) {
-  std::ifstream in(path);
-  std::string line, first, last;
-  while (std::getline(in, line)) {
-    if (line.empty() || line[0] == '#' || line.rfind("Timestamp", 0) == 0) continue;
-    if (first.empty()) first = line;
-    last = line;
-  }
-  auto parse = [](const std::string& l) {
+Row parse_row(const std::string& l) {
     std::stringstream ss(l);
     std::vector<std::string> f;
     for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
@@ -64,18 +55,35 @@ std::pair<Row, Row> ends_of(const std::string& path) {
     r.b_nec = {std::stod(f.at(9)), std::stod(f.at(10)), std::stod(f.at(11))};
     r.q_nec_crf = {std::stod(f.at(12)), std::stod(f.at(13)), std::stod(f.at(14)), std::stod(f.at(15))};
     return r;
-  };
-  return {parse(first), parse(last)};
+}
+
+// Every row of a product CSV (ICD §7 columns).
+std::vector<Row> rows_of(const std::string& path) {
+  std::ifstream in(path);
+  std::vector<Row> rows;
+  for (std::string line; std::getline(in, line);) {
+    if (line.empty() || line[0] == '#' || line.rfind("Timestamp", 0) == 0) continue;
+    rows.push_back(parse_row(line));
+  }
+  return rows;
+}
+
+// The first and last rows of a product CSV.
+std::pair<Row, Row> ends_of(const std::string& path) {
+  const auto rows = rows_of(path);
+  return {rows.front(), rows.back()};
 }
 
 // The pipeline on the simulation `dir` with the calibration model given; the product CSV per date.
-void run_pipeline(const fs::path& dir, const std::string& model, std::map<std::string, std::string>& out) {
-  const fs::path work = dir / ("work-" + model);
+void run_pipeline(const fs::path& dir, const std::string& model, const std::string& apply,
+                  std::map<std::string, std::string>& out) {
+  const fs::path work = dir / ("work-" + model + "-" + apply);
   config::Config c = test::local_config(dir, work, test::Sockets::inproc);
   c.ingest.idle_complete_s = 0.5;
   c.products.format = "csv";
   c.calibration.model = model;
   c.calibration.knot_spacing_days = 1.0;
+  c.calibration.apply = apply;
   c.validate();
   test::spool_telemetry(dir, c);
   zmq::context_t ctx;
@@ -262,30 +270,47 @@ TEST(MidnightJump, SplineCalibrationIsContinuousDailyFitsStep) {
     return Eigen::Vector3d(r.b_nec - ref);
   };
 
-  std::map<std::string, double> worst, worst_euler;
-  for (const std::string model : {"daily", "spline"}) {
+  // Knots a day apart on three days: curves that follow the drift within each day, but each is
+  // less precise by its own σ than the day's fit (36 coefficients from three days). The rule of
+  // calibration.apply = best then applies the daily fits; `curve` applies the curves regardless
+  // (the continuity measured here).
+  std::map<std::string, double> worst, worst_euler, rms;
+  for (const auto& [model, apply] : {std::pair{"daily", "best"}, std::pair{"spline", "curve"}, std::pair{"spline", "best"}}) {
     std::map<std::string, std::string> files;
-    run_pipeline(dir, model, files);
+    const std::string label = std::string(model) + "/" + apply;
+    run_pipeline(dir, model, apply, files);
     ASSERT_EQ(files.size(), 3u) << model;
     for (const auto& [a, b] : {std::pair{"2023-11-20", "2023-11-21"}, std::pair{"2023-11-21", "2023-11-22"}}) {
       const Row before = ends_of(files.at(a)).second, after = ends_of(files.at(b)).first;
       ASSERT_LT(after.t - before.t, 2.5) << "adjacent samples across midnight";
       const Eigen::Vector3d jump = (after.b_fgm - truth_at(after.t)) - (before.b_fgm - truth_at(before.t));
-      std::printf("%s: calibration jump at %s/%s midnight %.4f nT (%+.4f %+.4f %+.4f)\n", model.c_str(), a, b,
+      std::printf("%s: calibration jump at %s/%s midnight %.4f nT (%+.4f %+.4f %+.4f)\n", label.c_str(), a, b,
                   jump.norm(), jump[0], jump[1], jump[2]);
-      worst[model] = std::max(worst[model], jump.norm());
+      worst[label] = std::max(worst[label], jump.norm());
       const Eigen::Vector3d ej = rotation_error(after) - rotation_error(before);
-      std::printf("%s: Euler-angle jump in B_NEC at %s/%s midnight %.4f nT (%+.4f %+.4f %+.4f)\n", model.c_str(), a, b,
+      std::printf("%s: Euler-angle jump in B_NEC at %s/%s midnight %.4f nT (%+.4f %+.4f %+.4f)\n", label.c_str(), a, b,
                   ej.norm(), ej[0], ej[1], ej[2]);
-      worst_euler[model] = std::max(worst_euler[model], ej.norm());
+      worst_euler[label] = std::max(worst_euler[label], ej.norm());
     }
-    if (model == "spline") {
+    // The calibration error over every row, against the true parameters at the row's time.
+    double sum = 0.0;
+    std::size_t n = 0;
+    for (const auto& [date, path] : files)
+      for (const Row& r : rows_of(path)) {
+        sum += (r.b_fgm - truth_at(r.t)).squaredNorm();
+        ++n;
+      }
+    rms[label] = std::sqrt(sum / static_cast<double>(n));
+    std::printf("%s: rms calibration error of B_FGM %.4f nT over %zu rows\n", label.c_str(), rms[label], n);
+    if (label == "spline/curve") {
       // The products name the curves they apply.
       for (const auto& [date, path] : files) {
         std::string cal = path;  // the calibration product beside it (ICD §7 names)
         cal.replace(cal.rfind("FGM_LR_1B"), 9, "FGM_CAL_1B");
         cal.replace(cal.size() - 3, 3, "json");
         const nlohmann::json j = test::read_json(cal);
+        std::printf("%s: scalar rule %s; Euler rule %s\n", date.c_str(), j["scalar"]["rule"].dump().c_str(),
+                    j["euler"]["rule"].dump().c_str());
         EXPECT_EQ(j["scalar"]["model"], "spline") << date;
         EXPECT_EQ(j["euler"]["model"], "spline") << date;
       }
@@ -293,12 +318,15 @@ TEST(MidnightJump, SplineCalibrationIsContinuousDailyFitsStep) {
   }
   // The figures: at most 0.01 nT with the spline, at least 0.1 nT with daily fits (drift of S
   // 2·10⁻⁵ a day at 40–50 µT: about 1 nT from one day's mean to the next).
-  EXPECT_LE(worst["spline"], 0.01);
-  EXPECT_GE(worst["daily"], 0.1);
+  EXPECT_LE(worst["spline/curve"], 0.01);
+  EXPECT_GE(worst["daily/best"], 0.1);
+  // What the products apply by default is never worse than the daily fits (here: they are the daily
+  // fits, the curves being less precise), to the CSV's rounding.
+  EXPECT_LE(rms["spline/best"], rms["daily/best"] + 1e-4);
   // The Euler curve is continuous too: what is left is the curve's error vector (≈ 1 arcsec, 0.2 nT)
   // turning with the NEC frame and the field over the 2 s between the rows (0.13°: ≈ 0.001 nT) and
   // the CSV's rounding (10⁻⁴ nT). The segments step by their estimation error, about 1 arcsec
   // (0.2 nT), which has no lower bound, so their figure is only printed.
-  EXPECT_LE(worst_euler["spline"], 0.01);
+  EXPECT_LE(worst_euler["spline/curve"], 0.01);
   fs::remove_all(dir);
 }

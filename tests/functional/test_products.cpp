@@ -435,7 +435,8 @@ struct Expect {
 const Expect kVariables[] = {
     {"Timestamp", "EPOCH", "0:[]", "ms"},     {"Latitude", "DOUBLE", "0:[]", "deg"}, {"Longitude", "DOUBLE", "0:[]", "deg"},
     {"Radius", "DOUBLE", "0:[]", "m"},        {"F", "DOUBLE", "0:[]", "nT"},         {"dF", "DOUBLE", "0:[]", "nT"},
-    {"B_FGM", "DOUBLE", "1:[3]", "nT"},       {"B_NEC", "DOUBLE", "1:[3]", "nT"},    {"q_NEC_CRF", "DOUBLE", "1:[4]", "-"},
+    {"B_FGM", "DOUBLE", "1:[3]", "nT"},       {"B_NEC", "DOUBLE", "1:[3]", "nT"},    {"B_error", "DOUBLE", "1:[3]", "nT"},
+    {"q_NEC_CRF", "DOUBLE", "1:[4]", "-"},    {"Att_error", "DOUBLE", "0:[]", "mdeg"},
     {"Flags_B", "UINT4", "0:[]", "-"},        {"Flags_F", "UINT4", "0:[]", "-"},     {"Flags_Q", "UINT4", "0:[]", "-"},
 };
 
@@ -583,21 +584,23 @@ TEST(ProductCsv, SameRowsFlagsAndRealF) {
       continue;
     }
     if (!header) {
-      EXPECT_EQ(line, "Timestamp,Latitude,Longitude,Radius,F,dF,B_FGM_1,B_FGM_2,B_FGM_3,B_N,B_E,B_C,q0,q1,q2,q3,Flags_B,Flags_F,Flags_Q");
+      EXPECT_EQ(line, "Timestamp,Latitude,Longitude,Radius,F,dF,B_FGM_1,B_FGM_2,B_FGM_3,B_N,B_E,B_C,q0,q1,q2,q3,B_error_1,B_error_2,B_error_3,Att_error,"
+                "Flags_B,Flags_F,Flags_Q");
       header = true;
       continue;
     }
     const auto f = test::split(line, ',');
-    ASSERT_EQ(f.size(), 19u);
+    ASSERT_EQ(f.size(), 23u);
     const double F = std::stod(f[4]);
     if (c.f_nT[rows] == products::kFillDouble) {
       EXPECT_EQ(f[4], "-1.0E31");
     } else {
       EXPECT_NEAR(F, c.f_nT[rows], 5e-5);  // printed to 0.1 pT
     }
-    EXPECT_EQ(std::stoul(f[16]), c.flags_b[rows]);
-    EXPECT_EQ(std::stoul(f[17]), c.flags_f[rows]);
-    EXPECT_EQ(std::stoul(f[18]), c.flags_q[rows]);
+    for (int k = 0; k < 3; ++k) EXPECT_NEAR(std::stod(f[16 + k]), c.b_error[3 * rows + k], 5e-5);
+    EXPECT_EQ(std::stoul(f[20]), c.flags_b[rows]);
+    EXPECT_EQ(std::stoul(f[21]), c.flags_f[rows]);
+    EXPECT_EQ(std::stoul(f[22]), c.flags_q[rows]);
     ++rows;
   }
   EXPECT_EQ(rows, c.n);

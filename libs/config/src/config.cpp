@@ -90,7 +90,7 @@ Config Config::from_json(const json& j) {
   {
     Section s(sub(j, "calibration"), "calibration.");
     s("model", c.calibration.model)("knot_spacing_days", c.calibration.knot_spacing_days)(
-        "window_days", c.calibration.window_days);
+        "window_days", c.calibration.window_days)("apply", c.calibration.apply);
     s.done();
   }
   {
@@ -197,6 +197,7 @@ void Config::validate() const {
   if (calibration.model != "daily" && calibration.model != "spline") bad("calibration.model", "must be daily or spline");
   range("calibration.knot_spacing_days", calibration.knot_spacing_days, 1.0, 366.0);
   range("calibration.window_days", calibration.window_days, 1.0, 3660.0);
+  if (calibration.apply != "best" && calibration.apply != "curve") bad("calibration.apply", "must be best or curve");
   if (products.format != "cdf" && products.format != "csv") bad("products.format", "must be cdf or csv");
   range("products.settle_s", products.settle_s, 0.0, 3600.0);
   {
@@ -244,7 +245,7 @@ json Config::to_json() const {
             {"geometry_cache_days", euler.geometry_cache_days}}},
           {"calibration",
            {{"model", calibration.model}, {"knot_spacing_days", calibration.knot_spacing_days},
-            {"window_days", calibration.window_days}}},
+            {"window_days", calibration.window_days}, {"apply", calibration.apply}}},
           {"products", {{"format", products.format}, {"settle_s", products.settle_s}}},
           {"security",
            {{"key", security.key}, {"server_public_key", security.server_public_key},

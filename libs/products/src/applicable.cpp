@@ -24,6 +24,18 @@ double difference_variance(double var_fit, double var_curve) {
   return std::max(var_fit - var_curve, kHausmanFloor * var_fit);
 }
 
+}  // namespace
+
+Eigen::VectorXd intraday_variance(const CalibrationHistory& h, double t0, double t1) {
+  const Eigen::Index p = compared(h);
+  if (!h.curve || !h.curve->usable || !(t1 > t0)) return Eigen::VectorXd::Zero(p);
+  const double mid = 0.5 * (t0 + t1), dt = 0.25 * (t1 - t0);
+  const Eigen::VectorXd change = (h.curve->at(mid + dt) - h.curve->at(mid - dt)).head(p) * 2.0;  // slope × (t1 − t0)
+  return change.cwiseAbs2() / 12.0;
+}
+
+namespace {
+
 // √(Σ w_j² C_jj) over the compared parameters, with C scaled by s² and grown by Q·dt.
 double field_error(const CalibrationHistory& h, const Eigen::MatrixXd& c, const Eigen::VectorXd& s, const Eigen::VectorXd& q,
                    double dt) {
@@ -62,9 +74,10 @@ Eigen::VectorXd curve_scale(const CalibrationHistory& h) {
     if (!in_window(h, t)) continue;
     const Eigen::VectorXd xc = h.curve->at(t);
     const Eigen::MatrixXd cc = curve_cov(h, t);
+    const Eigen::VectorXd m = intraday_variance(h, f.t0, f.t1);
     for (Eigen::Index j = 0; j < p; ++j) {
       const double d = xc[j] - f.x[j];
-      const double v = difference_variance(f.cov(j, j), cc(j, j));
+      const double v = difference_variance(f.cov(j, j), cc(j, j)) + m[j];
       if (v > 0.0) chi2[j] += d * d / v;
     }
     ++n;
@@ -107,7 +120,10 @@ Decision decide(const CalibrationHistory& h, double t0, double t1) {
   if (d.own_data) {
     const UnitFit& f = h.fits[d.fit];
     d.source = Source::own_fit;
-    d.own_error_nT = field_error(h, f.cov, Eigen::VectorXd::Ones(p), Eigen::VectorXd::Zero(p), 0.0);
+    d.intraday = in_window(h, mid) ? intraday_variance(h, f.t0, f.t1) : Eigen::VectorXd::Zero(p);
+    Eigen::MatrixXd own = f.cov;
+    for (Eigen::Index j = 0; j < p; ++j) own(j, j) += d.intraday[j];
+    d.own_error_nT = field_error(h, own, Eigen::VectorXd::Ones(p), Eigen::VectorXd::Zero(p), 0.0);
     if (!curve || !in_window(h, mid)) {
       d.why = curve ? "the unit's own fit (outside the curve's window)" : "the unit's own fit";
       return d;
@@ -123,11 +139,14 @@ Decision decide(const CalibrationHistory& h, double t0, double t1) {
     double z = 0.0;
     for (Eigen::Index j = 0; j < p; ++j) {
       // Unscaled: one day's step inflates the Birge ratio of the whole window, and must still show.
-      const double v = difference_variance(f.cov(j, j), cc(j, j));
+      const double v = difference_variance(f.cov(j, j), cc(j, j)) + d.intraday[j];
       if (v > 0.0) z = std::max(z, std::abs(xc[j] - f.x[j]) / std::sqrt(v));
     }
     d.departure_sigmas = z;
-    if (worst > d.own_error_nT) {
+    if (h.always_curve) {
+      d.source = Source::curve;
+      d.why = fmt("the curve (calibration.apply = curve; %.4f against %.4f nT for the unit's own fit)", worst, d.own_error_nT);
+    } else if (worst > d.own_error_nT) {
       d.why = fmt("the unit's own fit: the curve is less precise there (%.4f against %.4f nT)", worst, d.own_error_nT);
     } else if (z > kConsistentSigmas) {
       d.why = fmt("the unit's own fit: the curve departs from it by %.1f sigma", z);
@@ -174,6 +193,7 @@ AppliedAt applied_at(const CalibrationHistory& h, const Decision& d, double t) {
     case Source::own_fit:
       a.x = h.fits[d.fit].x;
       a.cov = h.fits[d.fit].cov;
+      for (Eigen::Index j = 0; j < std::min(p, d.intraday.size()); ++j) a.cov(j, j) += d.intraday[j];
       return a;
     case Source::nearest_fit: {
       const UnitFit& f = h.fits[d.fit];

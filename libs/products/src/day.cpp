@@ -41,6 +41,34 @@ std::size_t segment_at(const std::vector<AppliedSegment>& segs, double t, bool& 
   return best;
 }
 
+// Variances of B_FGM's components from the covariance C of the intrinsic parameters (the first
+// nine of the model's layout: b [nT], S, u [rad]) at parameters p, for the calibrated field B:
+// J C Jᵀ's diagonal, J = ∂B/∂(b, S, u) of B = P⁻¹ S⁻¹ (F − b) (ICD §2), analytically:
+// ∂B/∂b_i = −P⁻¹ e_i / S_i, ∂B/∂S_i = −P⁻¹ e_i (P B)_i / S_i, ∂B/∂u_k = −P⁻¹ (∂P/∂u_k) B,
+// with S_i the effective sensitivity S_i (1 + ks_i ΔT).
+Vec3 field_variance(const calib::ScalarParameters& p, const Vec3& B, double dT, const Eigen::MatrixXd& C) {
+  constexpr double kDeg = M_PI / 180.0;
+  const double u1 = p.nonorthogonality_deg[0] * kDeg, u2 = p.nonorthogonality_deg[1] * kDeg, u3 = p.nonorthogonality_deg[2] * kDeg;
+  const double s1 = std::sin(u1), c1 = std::cos(u1), s2 = std::sin(u2), c2 = std::cos(u2), s3 = std::sin(u3), c3 = std::cos(u3);
+  const double w = std::sqrt(1.0 - s2 * s2 - s3 * s3);
+  auto solve = [&](const Vec3& v) {  // P⁻¹ v by forward substitution
+    const double b1 = v[0], b2 = (v[1] + s1 * b1) / c1;
+    return Vec3(b1, b2, (v[2] - s2 * b1 - s3 * b2) / w);
+  };
+  const Vec3 y(B[0], -s1 * B[0] + c1 * B[1], s2 * B[0] + s3 * B[1] + w * B[2]);  // P B
+  Eigen::Matrix<double, 3, 9> J;
+  for (int i = 0; i < 3; ++i) {
+    const double si = p.sensitivities[i] * (1.0 + p.scale_per_degC[i] * dT);
+    J.col(i) = -solve(Vec3::Unit(i) / si);
+    J.col(3 + i) = -solve(Vec3::Unit(i) * (y[i] / p.sensitivities[i]));
+  }
+  J.col(6) = -solve(Vec3(0.0, -c1 * B[0] - s1 * B[1], 0.0));
+  J.col(7) = -solve(Vec3(0.0, 0.0, c2 * B[0] - s2 * c2 / w * B[2]));
+  J.col(8) = -solve(Vec3(0.0, 0.0, c3 * B[1] - s3 * c3 / w * B[2]));
+  const Eigen::Matrix<double, 9, 9> c9 = C.topLeftCorner<9, 9>();
+  return (J * c9 * J.transpose()).diagonal();
+}
+
 // The time shift of every row of the day, when it is one: the day's fit, or a curve (and the
 // curve blended from) without a time-shift parameter (δ then 0 throughout).
 std::optional<double> constant_time_shift(const AppliedScalar& s) {
@@ -50,6 +78,12 @@ std::optional<double> constant_time_shift(const AppliedScalar& s) {
 }
 
 }  // namespace
+
+std::size_t AppliedEulerRule::span_at(double t) const {
+  std::size_t k = 0;
+  while (k + 1 < spans.size() && spans[k + 1].t0 <= t) ++k;
+  return k;
+}
 
 std::shared_ptr<euler::DayGeometry> open_geometry(const DayInputs& in, double t_from, double t_to) {
   const std::optional<double> shift = constant_time_shift(in.scalar);
@@ -90,6 +124,8 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   c.b_fgm.resize(3 * n);
   c.b_nec.resize(3 * n);
   c.q_nec_crf.resize(4 * n);
+  c.b_error.assign(3 * n, 0.0);
+  c.att_error_mdeg.assign(n, 0.0);
   c.flags_b.assign(n, 0);
   c.flags_f.assign(n, 0);
   c.flags_q.assign(n, 0);
@@ -104,6 +140,17 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   std::vector<Mat3> r_euler_t(in.segments.size());  // R(ε)ᵀ: FGM → ASC
   for (std::size_t k = 0; k < in.segments.size(); ++k)
     r_euler_t[k] = rotation::dcm_from_euler323_deg(in.segments[k].euler_deg).transpose();
+  // The Euler rule's parts of the day; a constant source's rotation computed once.
+  const AppliedEulerRule& rule = in.euler_rule;
+  std::vector<Mat3> r_span(rule.spans.size(), Mat3::Identity());
+  for (std::size_t k = 0; k < rule.spans.size(); ++k) {
+    const Decision& ed = rule.spans[k].decision;
+    if (ed.source == Source::own_fit || ed.source == Source::nearest_fit) {
+      const Eigen::VectorXd& x = rule.history.fits[ed.fit].x;
+      r_span[k] = rotation::dcm_from_euler323({x[0], x[1], x[2]}).transpose();
+    }
+  }
+  const bool scalar_rule = in.scalar.decision.source != Source::none;
   const time::Mjd2000Of mjd2000_of(t_from, t_to);
   std::atomic<bool> cancelled{false};
   // Rows [r0, r1): each range has its own cursors and caches, so ranges run in parallel.
@@ -122,6 +169,14 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
     double kp = NAN, dst = NAN, ddst = NAN, by = NAN;
     constexpr double eps = 1e-6;
     Mat3 r_curve;  // R(ε(t))ᵀ with an Euler curve
+    // The rule's span of the row, and the covariances applied, evaluated once a minute of time
+    // (they change over days: a knot interval, a fit's drift).
+    std::size_t span = rule.spans.empty() ? 0 : rule.span_at(t_first);
+    constexpr double kCovStepS = 60.0;
+    std::int64_t scalar_bucket = INT64_MIN, euler_bucket = INT64_MIN;
+    std::size_t euler_bucket_span = SIZE_MAX;
+    Eigen::MatrixXd scalar_cov;
+    double att_sigma_rad = 0.0;
 
     for (std::size_t row = r0; row < r1; ++row) {
       if ((row & 16383u) == 0 && in.cancel && in.cancel->load()) {
@@ -164,7 +219,16 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
       const std::size_t seg = segment_at(in.segments, t, covered);
       c.segment[row] = seg;
       const Mat3* r_et = &r_euler_t[seg];
-      if (const auto& ec = in.euler_curve; ec.curve) {
+      const auto& ec = in.euler_curve;
+      const Decision* ed = nullptr;
+      if (!rule.spans.empty()) {
+        while (span + 1 < rule.spans.size() && rule.spans[span + 1].t0 <= t) ++span;
+        ed = &rule.spans[span].decision;
+      }
+      if (ed && ed->source != Source::curve && ed->source != Source::curve_end) {
+        r_et = &r_span[span];
+        covered = ed->own_data;
+      } else if (ec.curve) {
         // The curve at the sample (blended from the previous day's over the first hours), radians;
         // beyond the curve's window, its value at the nearest end (flag bit 3, as a nearest segment).
         const auto& g = ec.curve->fit.grid;
@@ -178,9 +242,31 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         }
         r_curve = rotation::dcm_from_euler323({e[0], e[1], e[2]}).transpose();
         r_et = &r_curve;
-        covered = tc == t;
+        covered = ed ? ed->own_data : tc == t;
       }
       if (!covered) fb |= kEulerFromOtherSegment;
+      // The σ of what applies: B_FGM's components from the scalar covariance (variances here,
+      // the noise added at the end), the largest angle's σ for Att_error.
+      if (scalar_rule) {
+        const auto bucket = static_cast<std::int64_t>(std::floor(t / kCovStepS));
+        if (bucket != scalar_bucket) {
+          scalar_bucket = bucket;
+          scalar_cov = applied_at(in.scalar.history, in.scalar.decision, (static_cast<double>(bucket) + 0.5) * kCovStepS).cov;
+        }
+        const Vec3 var = field_variance(spi, b, f.t_sensor_degC - in.preflight->reference_temperature_sensor_degC, scalar_cov);
+        for (int k = 0; k < 3; ++k) c.b_error[3 * row + k] = var[k];
+      }
+      if (ed) {
+        const auto bucket = static_cast<std::int64_t>(std::floor(t / kCovStepS));
+        if (bucket != euler_bucket || span != euler_bucket_span) {
+          euler_bucket = bucket;
+          euler_bucket_span = span;
+          const double tm = std::clamp((static_cast<double>(bucket) + 0.5) * kCovStepS, rule.spans[span].t0, rule.spans[span].t1);
+          const Eigen::MatrixXd ca = applied_at(rule.history, *ed, tm).cov;
+          att_sigma_rad = std::sqrt(std::max({ca(0, 0), ca(1, 1), ca(2, 2), 0.0}));
+        }
+      }
+      c.att_error_mdeg[row] = att_sigma_rad * frames::kRadToDeg * 1000.0;
 
       // Attitude and position at the time of validity: at a sample's tag, or interpolated
       // (slerp; cubic Hermite with the GPS velocities) across a gap up to ICD §7.2's limits.
@@ -224,6 +310,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         fb = (fb | kNoAttitude) & ~kAttitudeInterpolated;
         for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = kFillDouble;
         for (int k = 0; k < 4; ++k) c.q_nec_crf[4 * row + k] = kFillDouble;
+        c.att_error_mdeg[row] = kFillDouble;
       }
 
       // F: the CDSM magnitude at the time of validity, as the scalar calibration pairs it
@@ -295,6 +382,9 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
     for (std::size_t row = 0; row < n; ++row)
       if (!(c.flags_f[row] & kNoCdsm) && std::abs(c.df_nT[row]) > limit) c.flags_b[row] |= kDfSpike;
   }
+  // B_error: the calibration's variance with the day's noise level in quadrature.
+  const double noise = in.scalar.noise_nT > 0.0 ? in.scalar.noise_nT : c.df_robust_sigma_nT;
+  for (double& v : c.b_error) v = std::sqrt(v + noise * noise);
 
   static const std::pair<const char*, std::uint32_t> kB[] = {{"no_attitude", kNoAttitude},
                                                              {"attitude_interpolated", kAttitudeInterpolated},

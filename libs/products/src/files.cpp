@@ -119,6 +119,7 @@ std::vector<std::string> scalar_parameter_entries(const ProductMeta& m) {
                 (m.scalar.own_day ? " (the day's own fit)"
                                   : " (nearest usable day; the fit of " + m.date + " is not usable: " + m.scalar_reason + ")"));
   }
+  if (!m.scalar.decision.why.empty()) e.push_back("rule: " + m.scalar.decision.why);
   char b[256];
   auto row = [&](const char* f, int k, double v, double sv) {
     std::snprintf(b, sizeof b, f, k + 1, v, sv);
@@ -148,6 +149,9 @@ std::vector<std::string> euler_angle_entries(const ProductMeta& m) {
                 " days apart), evaluated at each sample's time; the values below are the curve at the middle of each "
                 "segment's part of the day, sigma with the along-track correlation");
   }
+  for (const auto& sp : m.euler_rule.spans)
+    e.push_back("rule, " + fmt("%.0f", sp.t0 - time::TaiTime::parse_iso_utc(m.date).seconds_since_1958()) + " to " +
+                fmt("%.0f", sp.t1 - time::TaiTime::parse_iso_utc(m.date).seconds_since_1958()) + " s of the day: " + sp.decision.why);
   for (const auto& s : m.segments) {
     e.push_back("alpha beta gamma = " + fmt("%.7f", s.euler_deg[0]) + " " + fmt("%.7f", s.euler_deg[1]) + " " +
                 fmt("%.7f", s.euler_deg[2]) + " deg; sigma = " + fmt("%.3f", s.sigma_arcsec[0]) + " " +
@@ -211,9 +215,18 @@ std::string write_product_cdf(const std::string& path, const DayColumns& c, cons
   define(w, {"B_NEC", Type::double_, {3}, "Calibrated magnetic field in North, East, Centre (geocentric)", "nT", "data", -80000,
              80000, "F12.4", T},
          n, c.b_nec.data());
+  define(w, {"B_error", Type::double_, {3},
+             "1 sigma of each B_FGM component: the covariance of the calibration applied, propagated, with the day's noise level",
+             "nT", "data", 0, 1000, "F10.4", T},
+         n, c.b_error.data());
   define(w, {"q_NEC_CRF", Type::double_, {4}, "Unit quaternion, scalar first, rotating CRF components to NEC components", "-",
              "support_data", -1, 1, "F13.10", T},
          n, c.q_nec_crf.data());
+  define(w, {"Att_error", Type::double_, {},
+             "1 sigma of the FGM to NEC rotation from the Euler angles applied (the largest of the three, with the along-track "
+             "correlation)",
+             "mdeg", "data", 0, 1000, "F10.4", T},
+         n, c.att_error_mdeg.data());
   define(w, {"Flags_B", Type::uint4, {}, "Flags of the vector (ICD 7.2)", "-", "support_data", 0, 31, "I3", T}, n, c.flags_b.data());
   define(w, {"Flags_F", Type::uint4, {}, "Flags of F (ICD 7.2)", "-", "support_data", 0, 1, "I3", T}, n, c.flags_f.data());
   define(w, {"Flags_Q", Type::uint4, {}, "Quiet-time selection flags, a bit set: criterion not met (ICD 7.2)", "-", "support_data", 0,
@@ -239,10 +252,12 @@ std::string write_product_csv(const std::string& path, const DayColumns& c, cons
          "dF = F - |B_FGM| [nT]\n";
   out += "# B_FGM: orthogonal FGM frame [nT]; B_NEC: North, East, Centre [nT]; q_NEC_CRF: CRF -> NEC, scalar first; "
          "flags: ICD 7.2; fill value -1.0E31\n";
+  out += "# B_error_1..3: 1 sigma of B_FGM's components [nT]; Att_error: 1 sigma of the FGM -> NEC rotation from the Euler "
+         "angles [mdeg]\n";
   for (const auto& s : scalar_parameter_entries(m)) out += "# scalar: " + s + "\n";
   for (const auto& s : euler_angle_entries(m)) out += "# euler: " + s + "\n";
   out += "# reference model: " + reference_model_text(m) + "\n";
-  out += "Timestamp,Latitude,Longitude,Radius,F,dF,B_FGM_1,B_FGM_2,B_FGM_3,B_N,B_E,B_C,q0,q1,q2,q3,Flags_B,Flags_F,Flags_Q\n";
+  out += "Timestamp,Latitude,Longitude,Radius,F,dF,B_FGM_1,B_FGM_2,B_FGM_3,B_N,B_E,B_C,q0,q1,q2,q3,B_error_1,B_error_2,B_error_3,Att_error,Flags_B,Flags_F,Flags_Q\n";
   char line[640];
   auto g = [](double v, const char* f, char* b) {
     if (v == kFillDouble) {
@@ -252,7 +267,7 @@ std::string write_product_csv(const std::string& path, const DayColumns& c, cons
     }
   };
   for (std::size_t i = 0; i < c.n; ++i) {
-    char v[19][24];
+    char v[23][24];
     const time::TaiTime t = time::TaiTime::from_mjd2000_utc(c.mjd2000[i]);
     g(c.latitude_deg[i], "%.5f", v[0]);
     g(c.longitude_deg[i], "%.5f", v[1]);
@@ -262,9 +277,11 @@ std::string write_product_csv(const std::string& path, const DayColumns& c, cons
     for (int k = 0; k < 3; ++k) g(c.b_fgm[3 * i + k], "%.4f", v[5 + k]);
     for (int k = 0; k < 3; ++k) g(c.b_nec[3 * i + k], "%.4f", v[8 + k]);
     for (int k = 0; k < 4; ++k) g(c.q_nec_crf[4 * i + k], "%.10f", v[11 + k]);
-    std::snprintf(line, sizeof line, "%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%u,%u,%u\n", t.iso_utc(3).c_str(), v[0], v[1],
-                  v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11], v[12], v[13], v[14], c.flags_b[i], c.flags_f[i],
-                  c.flags_q[i]);
+    for (int k = 0; k < 3; ++k) g(c.b_error[3 * i + k], "%.4f", v[15 + k]);
+    g(c.att_error_mdeg[i], "%.4f", v[18]);
+    std::snprintf(line, sizeof line, "%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%s,%u,%u,%u\n", t.iso_utc(3).c_str(),
+                  v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11], v[12], v[13], v[14], v[15], v[16],
+                  v[17], v[18], c.flags_b[i], c.flags_f[i], c.flags_q[i]);
     out += line;
     flush(false);
   }
@@ -290,6 +307,7 @@ json calibration_json(const DayColumns& c, const ProductMeta& m) {
                  {"curve_window", m.scalar.curve ? json(m.scalar.curve_window) : json(nullptr)},
                  {"applied_day", m.scalar.date},
                  {"own_day", m.scalar.own_day},
+                 {"rule", {{"source", source_name(m.scalar.decision.source)}, {"why", m.scalar.decision.why}}},
                  {"reason", m.scalar.own_day ? json(nullptr) : json(m.scalar_reason)},
                  {"offsets_nT", p.offsets_nT},
                  {"offsets_sigma_nT", s.offsets_nT},
@@ -322,6 +340,12 @@ json calibration_json(const DayColumns& c, const ProductMeta& m) {
                 {"curve_sha256", ec.curve ? json(ec.curve_id) : json(nullptr)},
                 {"curve_window", ec.curve ? json(ec.curve_window) : json(nullptr)},
                 {"curve_before_revision", ec.curve_before ? json(ec.curve_before_revision) : json(nullptr)}};
+  json spans = json::array();
+  const double t_day = time::TaiTime::parse_iso_utc(m.date).seconds_since_1958();
+  for (const auto& sp : m.euler_rule.spans)
+    spans.push_back({{"from_s", sp.t0 - t_day}, {"to_s", sp.t1 - t_day}, {"source", source_name(sp.decision.source)},
+                     {"why", sp.decision.why}});
+  j["euler"]["rule"] = spans;
   j["selection"] = selection_entries(m);
   j["reference_model"] = reference_model_text(m);
   j["input_files"] = m.input_files;

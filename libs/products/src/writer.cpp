@@ -53,6 +53,53 @@ std::string index_values_sha256(const auxdata::GeomagneticIndices& idx, double d
   return sha256::of(v.data(), v.size() * sizeof(double));
 }
 
+// The applicability rule's weights (applicable.hpp): nT per unit of each compared parameter at a
+// typical field at LEO (45 µT): b 1, S and u (rad) 45 000; the Euler angles (rad) 45 000.
+constexpr double kTypicalFieldNT = 45000.0;
+Eigen::VectorXd scalar_weight() {
+  Eigen::VectorXd w(9);
+  w << 1.0, 1.0, 1.0, kTypicalFieldNT, kTypicalFieldNT, kTypicalFieldNT, kTypicalFieldNT, kTypicalFieldNT, kTypicalFieldNT;
+  return w;
+}
+Eigen::VectorXd euler_weight() { return Eigen::VectorXd::Constant(3, kTypicalFieldNT); }
+
+// A usable day record as the rule's unit fit: its parameters in the model's layout (angles in
+// rad), the covariance from its σ and correlation matrix (identity when the record has none).
+std::optional<UnitFit> scalar_unit(const calib::DayRecord& r, const json& j, double t0) {
+  if (!r.usable) return std::nullopt;
+  calib::ScalarOptions o;
+  if (const auto it = j.find("options"); it != j.end() && it->is_object()) {
+    o.time_shift = it->value("time_shift", false);
+    o.hk_coupling = it->value("hk_coupling", false);
+    o.temperature_terms = it->value("temperature_terms", false);
+  }
+  const calib::ScalarModel m(o);
+  const Eigen::Index p = m.size();
+  UnitFit f{t0, t0 + 86400.0, m.pack(r.parameters), {}};
+  const Eigen::VectorXd sd = m.pack(r.sigma).cwiseAbs();
+  Eigen::MatrixXd corr = Eigen::MatrixXd::Identity(p, p);
+  if (const auto it = j.find("correlation"); it != j.end() && it->is_array() && static_cast<Eigen::Index>(it->size()) == p) {
+    for (Eigen::Index a = 0; a < p; ++a)
+      for (Eigen::Index b = 0; b < p; ++b) {
+        const json& v = (*it)[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)];
+        if (v.is_number()) corr(a, b) = v.get<double>();
+      }
+  }
+  f.cov = sd.asDiagonal() * corr * sd.asDiagonal();
+  return f;
+}
+
+// A usable segment as the rule's unit fit: the angles [rad] with their correlated σ.
+std::optional<UnitFit> euler_unit(const euler::SegmentSummary& g, double t0, double t1) {
+  if (!g.usable) return std::nullopt;
+  constexpr double kDeg = M_PI / 180.0;
+  UnitFit f{t0, t1, Eigen::Vector3d(g.euler_deg[0] * kDeg, g.euler_deg[1] * kDeg, g.euler_deg[2] * kDeg), {}};
+  Eigen::Vector3d var;
+  for (int k = 0; k < 3; ++k) var[k] = std::pow(g.sigma_correlated_arcsec[k] * kDeg / 3600.0, 2);
+  f.cov = var.asDiagonal();
+  return f;
+}
+
 std::string folder_signature(const std::string& dir) {
   std::ostringstream s;
   std::error_code ec;
@@ -82,6 +129,7 @@ struct Writer::Memo {
     std::string record, residuals;
     euler::SegmentSummary sum;
     double t0 = 0.0, t1 = 0.0;
+    std::optional<UnitFit> fit;  ///< the rule's unit (usable segments)
     store::EulerRecord full() const {
       store::EulerRecord r = rec;
       r.record = json::parse(record);
@@ -94,6 +142,7 @@ struct Writer::Memo {
     long revision = 0, number = 0;  ///< the store's revision; the day (MJD2000)
     std::string text;               ///< the record as text
     calib::DayRecord rec;
+    std::optional<UnitFit> fit;     ///< the rule's unit (usable days)
   };
   std::map<std::string, Day> days;  ///< scalar days by date
   /// The usable curves of a kind (no JSON) by (window_to, revision descending): the order of the
@@ -136,7 +185,8 @@ struct Writer::Memo {
       auto e = s.euler_segment(r.key);
       if (!e) continue;  // removed since the list was read
       Seg g{{}, e->record.dump(), e->residuals.dump(), euler::read_segment_record(e->record), tai_of(e->start_utc),
-            tai_of(e->end_utc)};
+            tai_of(e->end_utc), {}};
+      g.fit = euler_unit(g.sum, g.t0, g.t1);
       e->record = nullptr;
       e->residuals = nullptr;
       g.rec = std::move(*e);
@@ -152,7 +202,9 @@ struct Writer::Memo {
       }
       auto d = s.scalar(r.key);
       if (!d) continue;
-      next_days.emplace(r.key, Day{d->revision, day_number(d->date), d->record.dump(), calib::read_day_record(d->record)});
+      Day day{d->revision, day_number(d->date), d->record.dump(), calib::read_day_record(d->record), {}};
+      day.fit = scalar_unit(day.rec, d->record, tai_of(d->date));
+      next_days.emplace(r.key, std::move(day));
     }
     days.swap(next_days);
     for (const auto kind : {store::Curve::scalar, store::Curve::euler}) {
@@ -371,12 +423,32 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     const store::CurveRecord* ec_before = ec_now ? m.curve_for(Curve::euler, n - 1, true) : nullptr;
     if (ec_before && ec_before->revision == ec_now->revision) ec_before = nullptr;
 
+    // The applicability rule's units (applicable.hpp): the usable days in the scalar curve's
+    // window, else those within 6 days of the day, and the day applied; the usable segments
+    // overlapping the Euler curve's window, else those within 6 days, and those applied.
+    constexpr double kNearS = 6.0 * 86400.0;
+    std::vector<const Memo::Day*> rule_days;
+    {
+      const double lo = sc ? tai_of(sc->window_from) : t0 - kNearS, hi = sc ? tai_of(sc->window_to) : t1 + kNearS;
+      for (const auto& [k, v] : usable)
+        if ((v->fit->t0 >= lo && v->fit->t0 < hi) || v == applied) rule_days.push_back(v);
+    }
+    std::vector<const Seg*> rule_segs;
+    {
+      const double lo = ec_now ? tai_of(ec_now->window_from) : t0 - kNearS, hi = ec_now ? tai_of(ec_now->window_to) : t1 + kNearS;
+      for (const auto& [start, g] : m.segs)
+        if (g.fit && ((g.t0 < hi && g.t1 > lo) || std::find(use.begin(), use.end(), &g) != use.end())) rule_segs.push_back(&g);
+    }
+
     // The identity of the day's inputs: every revision and file its inputs below are made from.
     // Unchanged, with its product on disk in the version it gave, the day is up to date.
     std::string identity = shared_id + "|" + std::to_string(octets) + "|";
     identity += sc ? "curve " + rev(sc) + " " + rev(sb) : applied->rec.date + " " + std::to_string(applied->revision);
     for (const Seg* g : use) identity += "|" + g->rec.start_utc + " " + std::to_string(g->rec.revision);
-    identity += "|curve " + rev(ec_now) + " " + rev(ec_before);
+    identity += "|curve " + rev(ec_now) + " " + rev(ec_before) + "|rule";
+    for (const auto* v : rule_days) identity.append(" ").append(std::to_string(v->revision));
+    identity += "|";
+    for (const Seg* g : rule_segs) identity.append(" ").append(std::to_string(g->rec.revision));
     const auto have_it = have.find(date);
     const auto up_to_date = [&](long version) {
       return have_it != have.end() && have_it->second.calibration_version == version &&
@@ -390,43 +462,112 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     d.date = date;
     d.scalar_reason = scalar_reason;
     d.scalar = AppliedScalar{};
-    d.scalar.date = applied->rec.date;
-    d.scalar.own_day = own.rec.usable;
-    d.scalar.parameters = applied->rec.parameters;
-    d.scalar.sigma = applied->rec.sigma;
-    d.scalar_record = json::parse(applied->text);
+    AppliedScalar& S = d.scalar;
+    // The scalar rule: the day's own fit, the curve, or the nearest day's fit.
+    S.history.weight = scalar_weight();
+    S.history.always_curve = cfg_.calibration.apply == "curve";
+    for (const auto* v : rule_days) S.history.fits.push_back(*v->fit);
     if (sc) {
-      d.scalar.curve = m.parsed<spline::ScalarSplineResult>(s, Curve::scalar, sc->revision);
-      const calib::ScalarResult noon = d.scalar.curve->at(0.5 * (t0 + t1));
-      d.scalar.date = d.date;
-      d.scalar.own_day = true;
-      d.scalar.parameters = noon.parameters;
-      d.scalar.sigma = noon.sigma;
-      d.scalar.curve_revision = sc->revision;
-      d.scalar.curve_id = m.curve_id(s, Curve::scalar, sc->revision);
-      d.scalar.curve_window = sc->window_from + "/" + sc->window_to;
-      d.scalar_reason.clear();
+      S.rule_curve = m.parsed<spline::ScalarSplineResult>(s, Curve::scalar, sc->revision);
+      S.history.curve = &S.rule_curve->fit;
+      S.history.window_t0 = tai_of(sc->window_from);
+      S.history.window_t1 = tai_of(sc->window_to);
+    }
+    S.decision = decide(S.history, t0, t1);
+    const Memo::Day* ruled = S.decision.fit < rule_days.size() ? rule_days[S.decision.fit] : applied;
+    S.date = ruled->rec.date;
+    S.own_day = S.decision.own_data;
+    S.parameters = ruled->rec.parameters;
+    S.sigma = ruled->rec.sigma;
+    d.scalar_record = json::parse(ruled->text);
+    if (S.decision.source == Source::curve) {
+      S.curve = S.rule_curve;
+      const calib::ScalarResult noon = S.curve->at(0.5 * (t0 + t1));
+      S.date = d.date;
+      S.parameters = noon.parameters;
+      S.sigma = noon.sigma;
+      for (auto* v : {&S.sigma.offsets_nT, &S.sigma.sensitivities, &S.sigma.nonorthogonality_deg})
+        for (int k = 0; k < 3; ++k) {
+          const int j = (v == &S.sigma.offsets_nT ? 0 : v == &S.sigma.sensitivities ? 3 : 6) + k;
+          (*v)[static_cast<std::size_t>(k)] *= S.decision.scale[j];
+        }
+      S.curve_revision = sc->revision;
+      S.curve_id = m.curve_id(s, Curve::scalar, sc->revision);
+      S.curve_window = sc->window_from + "/" + sc->window_to;
       // The inputs name the curves by content: a refit to the same curve makes no new version.
-      d.scalar_record = {{"model", "spline"}, {"curve_sha256", d.scalar.curve_id}, {"window", d.scalar.curve_window}};
+      d.scalar_record = {{"model", "spline"}, {"curve_sha256", S.curve_id}, {"window", S.curve_window}};
+      // Blended from the previous day's curve when the rule applied that one there.
       if (sb) {
-        d.scalar.curve_before = m.parsed<spline::ScalarSplineResult>(s, Curve::scalar, sb->revision);
-        d.scalar.curve_before_revision = sb->revision;
-        d.scalar_record["curve_before_sha256"] = m.curve_id(s, Curve::scalar, sb->revision);
-        d.scalar_record["blend_s"] = d.scalar.blend_s;
+        CalibrationHistory hp = S.history;
+        auto before = m.parsed<spline::ScalarSplineResult>(s, Curve::scalar, sb->revision);
+        hp.curve = &before->fit;
+        hp.window_t0 = tai_of(sb->window_from);
+        hp.window_t1 = tai_of(sb->window_to);
+        if (decide(hp, t0 - 86400.0, t0).source == Source::curve) {
+          S.curve_before = before;
+          S.curve_before_revision = sb->revision;
+          d.scalar_record["curve_before_sha256"] = m.curve_id(s, Curve::scalar, sb->revision);
+          d.scalar_record["blend_s"] = S.blend_s;
+        }
       }
     }
+    d.scalar_record["rule"] = {{"source", source_name(S.decision.source)}, {"why", S.decision.why}};
     json seg_records = json::array();
     for (const Seg* g : use) {
       d.segments.push_back({g->t0, g->t1, g->rec.start_utc, g->rec.end_utc, g->sum.euler_deg, g->sum.sigma_arcsec});
       d.segment_records.push_back(g->full());
       seg_records.push_back(d.segment_records.back().record);
     }
-    // With an Euler curve, the segments applied report the curve at their middle, with its
-    // correlated σ.
-    json euler_curve = nullptr;
+    // The Euler rule: each part of the day with what applies to it.
+    AppliedEulerRule& R = d.euler_rule;
+    R.history.weight = euler_weight();
+    R.history.always_curve = cfg_.calibration.apply == "curve";
+    for (const Seg* g : rule_segs) R.history.fits.push_back(*g->fit);
     if (ec_now) {
+      R.curve = m.parsed<spline::EulerSplineResult>(s, Curve::euler, ec_now->revision);
+      R.history.curve = &R.curve->fit;
+      R.history.window_t0 = tai_of(ec_now->window_from);
+      R.history.window_t1 = tai_of(ec_now->window_to);
+      R.history.curve_cov_factor = R.curve->correlation_time;
+    }
+    {
+      std::vector<std::pair<double, double>> parts;
+      for (const Seg* g : use)
+        if (g->t0 < t1 && g->t1 > t0) parts.emplace_back(std::max(g->t0, t0), std::min(g->t1, t1));
+      std::sort(parts.begin(), parts.end());
+      std::vector<std::pair<double, double>> all;
+      const auto uncovered = [&](double a, double b) {  // split at the curve's window end
+        const double w = R.history.window_t1;
+        if (ec_now && a < w && w < b) {
+          all.emplace_back(a, w);
+          all.emplace_back(w, b);
+        } else {
+          all.emplace_back(a, b);
+        }
+      };
+      double at = t0;
+      for (const auto& [a, b] : parts) {
+        if (b <= at) continue;
+        if (a > at) uncovered(at, a);
+        all.emplace_back(std::max(a, at), b);
+        at = b;
+      }
+      if (at < t1) uncovered(at, t1);
+      for (const auto& [a, b] : all) R.spans.push_back({a, b, decide(R.history, a, b)});
+    }
+    json euler_rule = json::array();
+    for (const auto& sp : R.spans)
+      euler_rule.push_back({{"from_s", sp.t0 - t0}, {"to_s", sp.t1 - t0}, {"source", source_name(sp.decision.source)},
+                            {"why", sp.decision.why}});
+    // With an Euler curve, the segments whose part of the day the rule gives the curve report the
+    // curve at that part's middle, with its correlated σ scaled as the rule scales it.
+    json euler_curve = nullptr;
+    bool curve_applies = false;
+    for (const auto& sp : R.spans)
+      curve_applies = curve_applies || sp.decision.source == Source::curve || sp.decision.source == Source::curve_end;
+    if (ec_now && curve_applies) {
       auto& e = d.euler_curve;
-      e.curve = m.parsed<spline::EulerSplineResult>(s, Curve::euler, ec_now->revision);
+      e.curve = R.curve;
       e.curve_revision = ec_now->revision;
       e.curve_id = m.curve_id(s, Curve::euler, ec_now->revision);
       e.curve_window = ec_now->window_from + "/" + ec_now->window_to;
@@ -438,11 +579,14 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
         euler_curve["blend_s"] = e.blend_s;
       }
       for (auto& g : d.segments) {
+        const double mid = 0.5 * (std::max(g.t0, t0) + std::min(g.t1, t1));
+        const EulerSpan& sp = R.spans[R.span_at(mid)];
+        if (sp.decision.source != Source::curve && sp.decision.source != Source::curve_end) continue;
         const auto& grid = e.curve->fit.grid;
-        const euler::EulerResult r =
-            e.curve->at(std::clamp(0.5 * (std::max(g.t0, t0) + std::min(g.t1, t1)), grid.t0(), grid.t_end()));
+        const euler::EulerResult r = e.curve->at(std::clamp(mid, grid.t0(), grid.t_end()));
         g.euler_deg = r.euler_deg;
         g.sigma_arcsec = r.sigma_correlated_arcsec;
+        for (int k = 0; k < 3; ++k) g.sigma_arcsec[static_cast<std::size_t>(k)] *= sp.decision.scale[k];
       }
     }
     d.inputs = {{"layout", kProductLayout},
@@ -450,6 +594,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
                 {"scalar", {{"applied_day", d.scalar.date}, {"record", d.scalar_record}}},
                 {"segments", seg_records},
                 {"euler_curve", euler_curve},
+                {"euler_rule", euler_rule},
                 {"index_values_sha256", index_values_sha256(idx_, static_cast<double>(n))},
                 {"selection", cfg_.euler.selection},
                 {"model_nmax", cfg_.euler.model_nmax},
@@ -513,6 +658,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   in.scalar = d.scalar;
   in.segments = d.segments;
   in.euler_curve = d.euler_curve;
+  in.euler_rule = d.euler_rule;
   in.selection = euler::Selection::preset(cfg_.euler.selection);
   in.cancel = cancel;
   in.geometry_file = geometry_file;
@@ -545,6 +691,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   meta.segments = d.segments;
   meta.segment_records = d.segment_records;
   meta.euler_curve = d.euler_curve;
+  meta.euler_rule = d.euler_rule;
   meta.selection_name = cfg_.euler.selection;
   meta.selection = in.selection;
   for (const auto& m : model_files_) meta.model_files.push_back(fs::path(m).filename().string());

@@ -87,6 +87,11 @@ struct Calibration {
   std::string model = "spline";
   double knot_spacing_days = 10.0;
   double window_days = 30.0;
+  /// With `spline`, what the products apply: `best` (the default), the rule of
+  /// docs/calibration.md ("What the products apply": the curve only where it is at
+  /// least as precise as the day's own fit and consistent with it), or `curve`
+  /// (the curve wherever one holds the day: for studies of the curves themselves).
+  std::string apply = "best";
 };
 
 /// The daily products (ICD §7).

@@ -10,14 +10,17 @@
 //    the unit fits in its window about it: s_j² = max(1, mean_k d_kj²/v_kj),
 //    d = x_curve(t_k) − x_k at the unit's middle, v the variance of that
 //    difference when the curve includes the unit's data (Hausman:
-//    var(x_k) − var(x_curve), at least var(x_k)/4). A curve that does not
+//    var(x_k) − var(x_curve), at least var(x_k)/4) plus m_kj, the variance
+//    of the change the curve shows within the unit ((slope·length)²/12), which
+//    the unit's constant fit cannot follow and so misses. A curve that does not
 //    follow the units (temperature steps, an edge held by one day) says so
 //    in its σ.
 // 2. A unit with its own usable fit gets the curve only when the curve is
 //    (a) at least as precise in the field, Σ w_j² C_jj over the compared
 //    parameters (w: nT per unit of the parameter), at the worst of the
-//    unit's start, middle and end, and (b) consistent with the unit's fit,
-//    every |d_j| ≤ 4 √v_j (unscaled: a step of one day must show, though it
+//    unit's start, middle and end, against Σ w_j² (C_jj + m_j) for the
+//    unit's fit, and (b) consistent with the unit's fit,
+//    every |d_j| ≤ 4 √v_j (v with m, unscaled: a step of one day must show, though it
 //    raises the window's Birge ratio). Otherwise its own fit.
 // 3. A unit without a usable fit gets the curve inside its window, the
 //    curve's end value held beyond it (σ grown by the drift below), or,
@@ -54,6 +57,8 @@ struct CalibrationHistory {
   /// nT per unit of each compared parameter (the first weight.size() of the layout): how much
   /// its error moves the field. Only these parameters are compared, scaled and propagated.
   Eigen::VectorXd weight;
+  /// calibration.apply = curve: a unit inside the curve's window gets the curve, whatever rule 2 says.
+  bool always_curve = false;
 };
 
 enum class Source { own_fit, curve, nearest_fit, curve_end, none };
@@ -66,6 +71,9 @@ struct Decision {
   std::size_t fit = std::numeric_limits<std::size_t>::max();  ///< own_fit / nearest_fit: index into fits
   Eigen::VectorXd scale;  ///< the curve's σ factors s_j (1 without a curve)
   Eigen::VectorXd drift;  ///< Q_j, variance per second
+  /// own_fit inside a curve's window: m_j, the variance of the change the curve shows over the
+  /// unit ((slope · length)²/12), which a constant fit does not follow; added to its covariance.
+  Eigen::VectorXd intraday;
   double hold_t = 0.0;    ///< curve_end: where the curve is held
   /// The field error measures compared (nT, √ΣwC w) and the largest departure in units of its σ.
   double curve_error_nT = std::numeric_limits<double>::quiet_NaN(), own_error_nT = std::numeric_limits<double>::quiet_NaN();
@@ -78,6 +86,8 @@ Decision decide(const CalibrationHistory& h, double t0, double t1);
 
 /// The Birge ratios s_j of the curve about the fits whose middles lie in its window (1 without).
 Eigen::VectorXd curve_scale(const CalibrationHistory& h);
+/// m_j of a unit [t0, t1): (the curve's slope there × the unit's length)² / 12 (0 without a curve).
+Eigen::VectorXd intraday_variance(const CalibrationHistory& h, double t0, double t1);
 /// The drift rates Q_j (variance per second) of the fits.
 Eigen::VectorXd drift_rates(const std::vector<UnitFit>& fits, Eigen::Index p);
 

@@ -25,6 +25,7 @@
 #include "fgmcal/dataset/dataset.hpp"
 #include "fgmcal/euler/day_geometry.hpp"
 #include "fgmcal/euler/euler.hpp"
+#include "fgmcal/products/applicable.hpp"
 #include "fgmcal/spline/euler_spline.hpp"
 #include "fgmcal/spline/scalar_spline.hpp"
 
@@ -71,6 +72,31 @@ struct AppliedScalar {
   std::shared_ptr<const spline::ScalarSplineResult> curve_before;
   long curve_before_revision = 0;
   double blend_s = 3.0 * 3600.0;
+  /// The applicability rule's history (the usable days' fits about the day, the curve in
+  /// question: `curve` when it applies) and its decision for the day (applicable.hpp). Its
+  /// covariance at each sample gives B_error; not own data: Flags_B bit 2.
+  CalibrationHistory history;
+  Decision decision;
+  std::shared_ptr<const spline::ScalarSplineResult> rule_curve;  ///< the curve history.curve points into
+  /// The day's noise level per component [nT] for B_error (the robust σ of the day's dF when 0).
+  double noise_nT = 0.0;
+};
+
+/// A part of the day with what applies to its Euler angles (applicable.hpp).
+struct EulerSpan {
+  double t0 = 0.0, t1 = 0.0;
+  Decision decision;
+};
+
+/// The Euler angles' rule: its history (the usable segments about the day, the curve in
+/// question) and the parts of the day in time order, each with its decision: the part of each
+/// usable segment in the day, and the parts no segment covers (split at the curve's window end).
+struct AppliedEulerRule {
+  CalibrationHistory history;
+  std::shared_ptr<const spline::EulerSplineResult> curve;  ///< the curve history.curve points into
+  std::vector<EulerSpan> spans;
+  /// The span holding t (spans cover the day; beyond them, the nearest).
+  [[nodiscard]] std::size_t span_at(double t) const;
 };
 
 /// A usable Euler segment that may be applied.
@@ -103,7 +129,8 @@ struct DayInputs {
   const auxdata::GeomagneticIndices* indices = nullptr;
   AppliedScalar scalar;
   std::vector<AppliedSegment> segments;  ///< at least one
-  AppliedEulerCurve euler_curve;         ///< with a curve: its angles, not the segments'
+  AppliedEulerCurve euler_curve;         ///< with a curve: its angles where the rule applies it
+  AppliedEulerRule euler_rule;           ///< what applies to each part of the day
   euler::Selection selection;
   euler::Vec3 dipole_axis = euler::Vec3::UnitZ();  ///< of the reference model (for MLT)
   const std::atomic<bool>* cancel = nullptr;       ///< looked at every 16 384 rows; raised: throws Cancelled
@@ -122,6 +149,8 @@ struct DayColumns {
   std::size_t n = 0;
   std::vector<double> mjd2000, epoch, latitude_deg, longitude_deg, radius_m, f_nT, df_nT;
   std::vector<double> b_fgm, b_nec, q_nec_crf;  ///< 3, 3 and 4 values per row
+  std::vector<double> b_error;                  ///< 3 per row [nT]: B_FGM's 1σ (ICD §7.1)
+  std::vector<double> att_error_mdeg;           ///< the FGM→NEC rotation's 1σ from the angles applied
   std::vector<std::uint32_t> flags_b, flags_f, flags_q;
   std::vector<std::size_t> segment;  ///< index into DayInputs::segments applied to each row
   double df_robust_sigma_nT = 0.0;   ///< of the day's dF (the spike threshold / kSpikeSigmas)

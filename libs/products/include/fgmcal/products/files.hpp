@@ -26,6 +26,7 @@ struct ProductMeta {
   std::vector<AppliedSegment> segments;
   std::vector<store::EulerRecord> segment_records;
   AppliedEulerCurve euler_curve;
+  AppliedEulerRule euler_rule;
   std::string selection_name;
   euler::Selection selection;
   std::vector<std::string> model_files;

@@ -32,7 +32,7 @@
 namespace fgmcal::products {
 
 /// Layout version of the product files (part of every calibration version's inputs).
-inline constexpr const char* kProductLayout = "MSS1A_FGM_LR_1B/1";
+inline constexpr const char* kProductLayout = "MSS1A_FGM_LR_1B/2";
 
 /// A day whose product is due, with what it is made from.
 struct DueDay {
@@ -42,7 +42,8 @@ struct DueDay {
   nlohmann::json scalar_record;            ///< the record applied
   std::vector<AppliedSegment> segments;    ///< usable segments that may apply (covering or nearest)
   std::vector<store::EulerRecord> segment_records;
-  AppliedEulerCurve euler_curve;           ///< calibration.model = spline, once a curve holds the day
+  AppliedEulerCurve euler_curve;           ///< calibration.model = spline, where the rule applies a curve
+  AppliedEulerRule euler_rule;             ///< what applies to each part of the day
   nlohmann::json inputs;                   ///< what the calibration version identifies
   std::string fingerprint;                 ///< SHA-256 of `inputs`
   long calibration_version = 0;
