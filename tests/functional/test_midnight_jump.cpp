@@ -302,6 +302,15 @@ TEST(MidnightJump, SplineCalibrationIsContinuousDailyFitsStep) {
       }
     rms[label] = std::sqrt(sum / static_cast<double>(n));
     std::printf("%s: rms calibration error of B_FGM %.4f nT over %zu rows\n", label.c_str(), rms[label], n);
+    if (std::string(model) == "spline") {
+      for (const auto& [date, path] : files) {
+        std::string cal = path;
+        cal.replace(cal.rfind("FGM_LR_1B"), 9, "FGM_CAL_1B");
+        cal.replace(cal.size() - 3, 3, "json");
+        const nlohmann::json j = test::read_json(cal);
+        std::printf("%s %s: scalar rule %s\n", label.c_str(), date.c_str(), j["scalar"]["rule"].dump().c_str());
+      }
+    }
     if (label == "spline/curve") {
       // The products name the curves they apply.
       for (const auto& [date, path] : files) {
@@ -309,8 +318,6 @@ TEST(MidnightJump, SplineCalibrationIsContinuousDailyFitsStep) {
         cal.replace(cal.rfind("FGM_LR_1B"), 9, "FGM_CAL_1B");
         cal.replace(cal.size() - 3, 3, "json");
         const nlohmann::json j = test::read_json(cal);
-        std::printf("%s: scalar rule %s; Euler rule %s\n", date.c_str(), j["scalar"]["rule"].dump().c_str(),
-                    j["euler"]["rule"].dump().c_str());
         EXPECT_EQ(j["scalar"]["model"], "spline") << date;
         EXPECT_EQ(j["euler"]["model"], "spline") << date;
       }
@@ -320,9 +327,13 @@ TEST(MidnightJump, SplineCalibrationIsContinuousDailyFitsStep) {
   // 2·10⁻⁵ a day at 40–50 µT: about 1 nT from one day's mean to the next).
   EXPECT_LE(worst["spline/curve"], 0.01);
   EXPECT_GE(worst["daily/best"], 0.1);
-  // What the products apply by default is never worse than the daily fits (here: they are the daily
-  // fits, the curves being less precise), to the CSV's rounding.
+  // What the products apply by default is never worse than the daily fits. Here the curves follow the
+  // drift within each day, which the daily fits cannot: each curve fits its days' pairs better than
+  // the days' own fits by far more than noise can (Δχ² < 0), and the rule applies them although
+  // their stated σ is larger than the daily fits' (0.039 against 0.465 nT rms on the 2-core machine):
+  // the default gets what the curves give, within a tenth.
   EXPECT_LE(rms["spline/best"], rms["daily/best"] + 1e-4);
+  EXPECT_LE(rms["spline/best"], 1.1 * rms["spline/curve"]);
   // The Euler curve is continuous too: what is left is the curve's error vector (≈ 1 arcsec, 0.2 nT)
   // turning with the NEC frame and the field over the 2 s between the rows (0.13°: ≈ 0.001 nT) and
   // the CSV's rounding (10⁻⁴ nT). The segments step by their estimation error, about 1 arcsec

@@ -41,7 +41,7 @@ UnitFit day_fit(int day, int p, double value, double sigma) {
 
 CalibrationHistory history(int p) {
   CalibrationHistory h;
-  h.weight = Eigen::VectorXd::Ones(p);
+  h.metric = Eigen::MatrixXd::Identity(p, p);
   return h;
 }
 
@@ -168,4 +168,43 @@ TEST(Applicable, OnlyTheComparedParametersAreScaledAndGrown) {
   EXPECT_GT(d.scale[0], 2.5);
   const auto a = applied_at(h, d, 1.5 * kDay);
   EXPECT_NEAR(a.cov(1, 1), c.covariance_at(1.5 * kDay)(1, 1), 1e-15);
+}
+
+TEST(Applicable, OnTheUnitsOwnDataTheCurveIsJudgedByItsDeltaChi2) {
+  CalibrationHistory h = history(1);
+  // Ten days 1.0 ± 0.1 away from a curve of σ 0.01: 10 σ in parameter space, as when the days'
+  // constant fits absorb a change within each day that the curve follows.
+  for (int k = 0; k < 10; ++k) h.fits.push_back(day_fit(k, 1, k % 2 ? 2.0 : 0.0, 0.1));
+  SplineFit c = constant_curve(1, 1.0, 1e-4, 10, 5.0);
+  h.curve = &c;
+  h.window_t1 = 10 * kDay;
+  EXPECT_EQ(decide(h, 4 * kDay, 5 * kDay).source, Source::own_fit) << "without support: the parameters decide";
+  // The data say the curve fits every day better than the day's fit (Δχ² < 0): no scaling, applied.
+  for (int k = 0; k < 10; ++k) c.support.push_back({k * kDay, (k + 1) * kDay, -50.0, 86400});
+  const auto d = decide(h, 4 * kDay, 5 * kDay);
+  EXPECT_EQ(d.source, Source::curve) << d.why;
+  EXPECT_DOUBLE_EQ(d.scale[0], 1.0);
+  EXPECT_DOUBLE_EQ(d.delta_chi2, -50.0);
+  // One day the curve does not fit (Δχ² 40 > the χ²₁ 0.999 quantile, 10.8): that day keeps its own fit;
+  // the window's mean Δχ² (−41) stays below q: the others keep the curve, unscaled.
+  c.support[4].delta_chi2 = 40.0;
+  EXPECT_EQ(decide(h, 4 * kDay, 5 * kDay).source, Source::own_fit);
+  EXPECT_EQ(decide(h, 5 * kDay, 6 * kDay).source, Source::curve);
+  // A curve less precise by its σ than the day's fit is still applied where it fits the day's data
+  // better than the day's own constant fit by more than noise can (Δχ² −50 < −3√2): the day holds a
+  // change the constant fit cannot follow, which that fit's σ does not include.
+  {
+    CalibrationHistory w = history(1);
+    for (int k = 0; k < 4; ++k) w.fits.push_back(day_fit(k, 1, 1.0, 0.01));
+    SplineFit loose = constant_curve(1, 1.0, 0.01, 4, 2.0);  // σ ≈ 0.07 against the day's 0.01
+    w.curve = &loose;
+    w.window_t1 = 4 * kDay;
+    EXPECT_EQ(decide(w, kDay, 2 * kDay).source, Source::own_fit);
+    for (int k = 0; k < 4; ++k) loose.support.push_back({k * kDay, (k + 1) * kDay, k == 1 ? -50.0 : 0.5, 86400});
+    EXPECT_EQ(decide(w, kDay, 2 * kDay).source, Source::curve) << decide(w, kDay, 2 * kDay).why;
+    EXPECT_EQ(decide(w, 2 * kDay, 3 * kDay).source, Source::own_fit);
+  }
+  // Every day misfits: the parameter-space Birge ratios scale the curve (about 10 here).
+  for (auto& s : c.support) s.delta_chi2 = 40.0;
+  EXPECT_GT(decide(h, 5 * kDay, 6 * kDay).scale[0], 9.0);
 }

@@ -101,7 +101,8 @@ int run_verdict(const VerdictArgs& a) {
   };
   scalar_verdict(s.scalar_days(), "scalar calibration, daily fits");
   euler_verdict(s.euler_segments(), "Euler angles per segment");
-  // calibration.model = spline: the curves the products apply, at 12:00 UTC and at the segments' middles.
+  // calibration.model = spline: the curves (which the products apply where the rule of docs/calibration.md finds them
+  // at least as precise as the day's own fit), at 12:00 UTC and at the segments' middles.
   if (const auto sd = s.scalar_spline_days(); !sd.empty()) scalar_verdict(sd, "scalar calibration, B-spline curve");
   if (const auto es = s.euler_spline_segments(); !es.empty()) euler_verdict(es, "Euler angles, B-spline curve");
 

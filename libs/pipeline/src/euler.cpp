@@ -136,8 +136,10 @@ void Euler::fit_curve_window(const std::vector<store::SegmentIndex>& segs, const
   attempt("euler_curve", from + "/" + to, [&] {
     std::vector<spline::LinearizedBin> held;  // the window's bins, in segment order
     std::vector<std::array<double, 2>> bounds;
+    std::vector<std::size_t> firsts;  // each segment's first bin in `held`
     double tau_sum = 0.0, tau_weight = 0.0;
     for (const store::SegmentIndex* g : window) {
+      firsts.push_back(held.size());
       long tag = -1;
       double tau = 1.0;
       std::vector<spline::LinearizedBin> b = spline::read_bins(cfg_.euler_bins_file(g->start_utc), tag, tau);
@@ -160,8 +162,18 @@ void Euler::fit_curve_window(const std::vector<store::SegmentIndex>& segs, const
     so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
     const double t0 = time::TaiTime::from_mjd2000_utc(bounds.front()[0]).seconds_since_1958();
     const double t1 = time::TaiTime::from_mjd2000_utc(bounds.back()[1]).seconds_since_1958();
-    const spline::EulerSplineResult curve = spline::estimate_euler_spline(
+    spline::EulerSplineResult curve = spline::estimate_euler_spline(
         bins, o_.euler.external_dst, o_.euler.q1_induction, tau_weight > 0.0 ? tau_sum / tau_weight : 1.0, t0, t1, so);
+    // How the curve fits each segment's own samples against the segment's fit (the products' rule).
+    std::vector<std::vector<const spline::LinearizedBin*>> unit_bins;
+    std::vector<std::array<double, 2>> spans;
+    for (std::size_t k = 0; k < window.size(); ++k) {
+      const std::size_t end = k + 1 < firsts.size() ? firsts[k + 1] : held.size();
+      unit_bins.emplace_back(bins.begin() + static_cast<std::ptrdiff_t>(firsts[k]), bins.begin() + static_cast<std::ptrdiff_t>(end));
+      spans.push_back({time::TaiTime::from_mjd2000_utc(bounds[k][0]).seconds_since_1958(),
+                       time::TaiTime::from_mjd2000_utc(bounds[k][1]).seconds_since_1958()});
+    }
+    curve.fit.support = spline::unit_support(curve.fit, unit_bins, spans);
     nlohmann::json j = spline::euler_spline_json(curve, bounds, cfg_.calibration.knot_spacing_days);
     std::vector<std::pair<std::string, nlohmann::json>> records;
     if (curve.fit.usable)

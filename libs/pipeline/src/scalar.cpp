@@ -142,8 +142,15 @@ void Scalar::refit_curve(const std::string& last_end) {
       spline::ScalarSplineOptions so;
       so.scalar = o_.scalar;
       so.knot_spacing_days = cfg_.calibration.knot_spacing_days;
-      const spline::ScalarSplineResult curve = spline::calibrate_scalar_spline(
+      spline::ScalarSplineResult curve = spline::calibrate_scalar_spline(
           bins, dataset::day_start_tai(first_day), dataset::day_start_tai(last_day + 1.0), so);
+      // How the curve fits each day's own pairs against the day's fit (the products' rule).
+      std::vector<std::array<double, 2>> spans;
+      for (const store::IngestDay* d : window) {
+        const double n = std::floor(time::TaiTime::parse_iso_utc(d->date).mjd2000_utc());
+        spans.push_back({dataset::day_start_tai(n), dataset::day_start_tai(n + 1.0)});
+      }
+      curve.fit.support = spline::unit_support(curve.fit, day_bins, spans);
       const auto days = spline::spline_days(curve, day_bins, stubs);
       nlohmann::json j = spline::spline_json(curve, days, cfg_.calibration.knot_spacing_days);
       std::vector<std::pair<std::string, nlohmann::json>> records;

@@ -12,7 +12,22 @@ constexpr double kConsistentSigmas = 4.0;        // rule 2(b)
 constexpr double kHausmanFloor = 0.25;           // v ≥ var(x_k)/4
 constexpr double kDriftPairMaxS = 5.0 * 86400.0;  // rule 4: consecutive fits at most this far apart
 
-Eigen::Index compared(const CalibrationHistory& h) { return h.weight.size(); }
+Eigen::Index compared(const CalibrationHistory& h) { return h.metric.rows(); }
+
+// The curve's Δχ² on the unit fit's own data (UnitSupport), when the curve carries it.
+const spline::UnitSupport* support_of(const CalibrationHistory& h, const UnitFit& f) {
+  if (!h.curve) return nullptr;
+  for (const auto& s : h.curve->support)
+    if (std::abs(s.t0 - f.t0) < 1.0 && std::abs(s.t1 - f.t1) < 1.0) return &s;
+  return nullptr;
+}
+
+// The χ² quantile of p degrees of freedom at the probability of a standard normal z (Wilson–Hilferty).
+double chi2_quantile(double p, double z) {
+  const double a = 2.0 / (9.0 * p);
+  return p * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+constexpr double kConsistentZ = 3.09;  // the 0.999 quantile (rule 2(b) on the data)
 
 bool in_window(const CalibrationHistory& h, double t) { return h.curve && h.window_t0 <= t && t < h.window_t1; }
 
@@ -40,8 +55,11 @@ namespace {
 double field_error(const CalibrationHistory& h, const Eigen::MatrixXd& c, const Eigen::VectorXd& s, const Eigen::VectorXd& q,
                    double dt) {
   double e = 0.0;
-  for (Eigen::Index j = 0; j < compared(h); ++j) e += h.weight[j] * h.weight[j] * (s[j] * s[j] * c(j, j) + q[j] * dt);
-  return std::sqrt(e);
+  const Eigen::Index p = compared(h);
+  Eigen::MatrixXd cc = s.asDiagonal() * c.topLeftCorner(p, p) * s.asDiagonal();
+  cc.diagonal() += q * dt;
+  e = (h.metric.cwiseProduct(cc)).sum();  // tr(M C), M symmetric
+  return std::sqrt(std::max(0.0, e));
 }
 
 std::string fmt(const char* f, double a, double b = 0.0) {
@@ -69,6 +87,19 @@ Eigen::VectorXd curve_scale(const CalibrationHistory& h) {
   if (!h.curve || !h.curve->usable) return s;
   Eigen::VectorXd chi2 = Eigen::VectorXd::Zero(p);
   int n = 0;
+  // On the data, when the curve carries its support: the curve misfits the window's units only if
+  // their Δχ² exceed, on average, what the units' own fits give (p each, p the curve's
+  // parameters) by more than three standard deviations of that mean; then the parameters say where.
+  double data_chi2 = 0.0;
+  int data_n = 0;
+  for (const auto& f : h.fits)
+    if (in_window(h, f.middle()))
+      if (const auto* s = support_of(h, f)) {
+        data_chi2 += s->delta_chi2;
+        ++data_n;
+      }
+  const auto q = static_cast<double>(h.curve->coefficients.cols());
+  if (data_n > 0 && data_chi2 / data_n <= q * (1.0 + 3.0 * std::sqrt(2.0 / (q * data_n)))) return s;
   for (const auto& f : h.fits) {
     const double t = f.middle();
     if (!in_window(h, t)) continue;
@@ -143,13 +174,29 @@ Decision decide(const CalibrationHistory& h, double t0, double t1) {
       if (v > 0.0) z = std::max(z, std::abs(xc[j] - f.x[j]) / std::sqrt(v));
     }
     d.departure_sigmas = z;
+    // On the data when the curve carries its support (the parameters' comparison blames the curve
+    // for what a constant fit absorbs of a change within the unit).
+    bool consistent = z <= kConsistentSigmas, follows_change = false;
+    if (const auto* sup = support_of(h, f)) {
+      const auto q = static_cast<double>(h.curve->coefficients.cols());
+      d.delta_chi2 = sup->delta_chi2;
+      consistent = sup->delta_chi2 <= chi2_quantile(q, kConsistentZ);
+      // Fitting the unit's data better than the unit's own least-squares constant by more than
+      // noise can (its expectation is ≥ 0 when the truth is constant over the unit): the unit
+      // holds a change the curve follows and the fit cannot, which the fit's σ does not include.
+      follows_change = sup->delta_chi2 < -3.0 * std::sqrt(2.0 * q);
+    }
     if (h.always_curve) {
       d.source = Source::curve;
       d.why = fmt("the curve (calibration.apply = curve; %.4f against %.4f nT for the unit's own fit)", worst, d.own_error_nT);
-    } else if (worst > d.own_error_nT) {
+    } else if (worst > d.own_error_nT && !(consistent && follows_change)) {
       d.why = fmt("the unit's own fit: the curve is less precise there (%.4f against %.4f nT)", worst, d.own_error_nT);
-    } else if (z > kConsistentSigmas) {
-      d.why = fmt("the unit's own fit: the curve departs from it by %.1f sigma", z);
+    } else if (!consistent) {
+      d.why = std::isfinite(d.delta_chi2) ? fmt("the unit's own fit: the curve does not fit the unit's data (delta chi2 %.1f)", d.delta_chi2)
+                                          : fmt("the unit's own fit: the curve departs from it by %.1f sigma", z);
+    } else if (worst > d.own_error_nT) {
+      d.source = Source::curve;
+      d.why = fmt("the curve: it follows a change within the unit that the unit's fit cannot (delta chi2 %.1f)", d.delta_chi2);
     } else {
       d.source = Source::curve;
       d.why = fmt("the curve (%.4f against %.4f nT for the unit's own fit)", worst, d.own_error_nT);

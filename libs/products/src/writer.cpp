@@ -53,15 +53,24 @@ std::string index_values_sha256(const auxdata::GeomagneticIndices& idx, double d
   return sha256::of(v.data(), v.size() * sizeof(double));
 }
 
-// The applicability rule's weights (applicable.hpp): nT per unit of each compared parameter at a
-// typical field at LEO (45 µT): b 1, S and u (rad) 45 000; the Euler angles (rad) 45 000.
+// The applicability rule's metrics (applicable.hpp): |δB|² averaged over the directions of a field
+// of a typical magnitude at LEO, F = 45 µT (E[B_i B_j] = F²/3 δ_ij).
+// Scalar (b, S, u in rad, at S ≈ 1 and u ≈ 0): δB = −δb − diag(B) δS + (0, B1 δu1, −B1 δu2 − B2 δu3),
+// so E|δB|² = Σ δb² + F²/3 (Σ δS² + Σ δu²): diagonal, with no b–S term (E[B] = 0).
+// Euler (3-2-3): δB = Σ_k δε_k a_k × B with a_α·a_γ = cos β and the others orthogonal, so
+// E|δB|² = 2F²/3 δεᵀ A δε, A = [[1, 0, cos β], [0, 1, 0], [cos β, 0, 1]].
 constexpr double kTypicalFieldNT = 45000.0;
-Eigen::VectorXd scalar_weight() {
-  Eigen::VectorXd w(9);
-  w << 1.0, 1.0, 1.0, kTypicalFieldNT, kTypicalFieldNT, kTypicalFieldNT, kTypicalFieldNT, kTypicalFieldNT, kTypicalFieldNT;
-  return w;
+Eigen::MatrixXd scalar_metric() {
+  Eigen::VectorXd d(9);
+  const double f2 = kTypicalFieldNT * kTypicalFieldNT / 3.0;
+  d << 1.0, 1.0, 1.0, f2, f2, f2, f2, f2, f2;
+  return d.asDiagonal();
 }
-Eigen::VectorXd euler_weight() { return Eigen::VectorXd::Constant(3, kTypicalFieldNT); }
+Eigen::MatrixXd euler_metric(double beta_rad) {
+  Eigen::Matrix3d a = Eigen::Matrix3d::Identity();
+  a(0, 2) = a(2, 0) = std::cos(beta_rad);
+  return 2.0 * kTypicalFieldNT * kTypicalFieldNT / 3.0 * a;
+}
 
 // A usable day record as the rule's unit fit: its parameters in the model's layout (angles in
 // rad), the covariance from its σ and correlation matrix (identity when the record has none).
@@ -464,7 +473,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     d.scalar = AppliedScalar{};
     AppliedScalar& S = d.scalar;
     // The scalar rule: the day's own fit, the curve, or the nearest day's fit.
-    S.history.weight = scalar_weight();
+    S.history.metric = scalar_metric();
     S.history.always_curve = cfg_.calibration.apply == "curve";
     for (const auto* v : rule_days) S.history.fits.push_back(*v->fit);
     if (sc) {
@@ -520,7 +529,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     }
     // The Euler rule: each part of the day with what applies to it.
     AppliedEulerRule& R = d.euler_rule;
-    R.history.weight = euler_weight();
+    R.history.metric = euler_metric(rule_segs.empty() ? 0.0 : rule_segs.front()->fit->x[1]);
     R.history.always_curve = cfg_.calibration.apply == "curve";
     for (const Seg* g : rule_segs) R.history.fits.push_back(*g->fit);
     if (ec_now) {

@@ -464,6 +464,12 @@ nlohmann::json fit_json(const SplineFit& f, const std::vector<std::string>& name
     }
   }
   j["covariance_blocks"] = blocks;
+  if (!f.support.empty()) {
+    nlohmann::json u = nlohmann::json::array();
+    for (const auto& s : f.support)
+      u.push_back({{"t0_tai_s", s.t0}, {"t1_tai_s", s.t1}, {"delta_chi2", s.delta_chi2}, {"items", s.items}});
+    j["unit_support"] = u;
+  }
   return j;
 }
 
@@ -491,6 +497,10 @@ SplineFit read_fit_json(const nlohmann::json& j, const std::vector<std::string>&
   f.rms = j.at("rms").get<double>();
   f.condition = j.at("condition").get<double>();
   f.n_used = j.at("n_used").get<std::size_t>();
+  if (const auto it = j.find("unit_support"); it != j.end())
+    for (const auto& s : *it)
+      f.support.push_back({s.at("t0_tai_s").get<double>(), s.at("t1_tai_s").get<double>(), s.at("delta_chi2").get<double>(),
+                           s.at("items").get<std::size_t>()});
   return f;
 }
 

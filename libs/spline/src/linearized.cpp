@@ -331,6 +331,35 @@ double sum_squares_at(const LinearizedBin& b, const SplineFit& fit) {
   return std::max(0.0, b.yy + 2.0 * c.dot(ub) + c.dot(Ub * c));
 }
 
+double delta_chi2_at(const LinearizedBin& b, const SplineFit& fit) {
+  if (b.used == 0 || !(b.sigma > 0.0)) return 0.0;
+  int iv = 0;
+  double off = 0.0, kappa = 0.0;
+  if (!place(b, fit.grid, iv, off, kappa) || fit.coefficients.rows() < iv + 4) return std::nan("");
+  const Eigen::VectorXd c = local(fit, iv);
+  const Eigen::MatrixXd Nb = block_of(shifted(b.N, off, kappa));
+  const Eigen::VectorXd nb = vector_of(shifted(b.n, off, kappa));
+  const double at_curve = b.wyy + 2.0 * c.dot(nb) + c.dot(Nb * c);
+  const double at_x0 = b.wyy + 2.0 * b.x0.dot(b.n[0]) + b.x0.dot(b.N[0] * b.x0);
+  return (at_curve - at_x0) / (b.sigma * b.sigma);
+}
+
+std::vector<UnitSupport> unit_support(const SplineFit& fit, const std::vector<std::vector<const LinearizedBin*>>& unit_bins,
+                                      const std::vector<std::array<double, 2>>& spans) {
+  if (unit_bins.size() != spans.size()) throw std::invalid_argument("unit_support: one span per unit");
+  std::vector<UnitSupport> out;
+  if (!fit.usable) return out;
+  for (std::size_t k = 0; k < spans.size(); ++k) {
+    UnitSupport u{spans[k][0], spans[k][1], 0.0, 0};
+    for (const LinearizedBin* b : unit_bins[k]) {
+      u.delta_chi2 += delta_chi2_at(*b, fit);
+      u.items += b->used;
+    }
+    out.push_back(u);
+  }
+  return out;
+}
+
 Eigen::VectorXd max_departure(const LinearizedBin& b, const SplineFit& fit) {
   Eigen::VectorXd out = Eigen::VectorXd::Zero(b.x0.size());
   for (double f : {0.0, 0.5, 1.0}) out = out.cwiseMax((fit.at(b.t0 + f * b.length) - b.x0).cwiseAbs());

@@ -11,17 +11,22 @@
 //    d = x_curve(t_k) − x_k at the unit's middle, v the variance of that
 //    difference when the curve includes the unit's data (Hausman:
 //    var(x_k) − var(x_curve), at least var(x_k)/4) plus m_kj, the variance
-//    of the change the curve shows within the unit ((slope·length)²/12), which
-//    the unit's constant fit cannot follow and so misses. A curve that does not
-//    follow the units (temperature steps, an edge held by one day) says so
-//    in its σ.
+//    of the change the curve shows within the unit ((slope·length)²/12).
+//    When the curve carries its support on the units' own data (Δχ² of each
+//    unit at the curve against its own fit, spline::UnitSupport), the ratio
+//    is taken only if the units' mean Δχ² exceeds q (the curve's parameter
+//    count) by more than 3 σ of that mean, 3 √(2q/n): the data decide
+//    whether the curve misfits, the parameters say where.
 // 2. A unit with its own usable fit gets the curve only when the curve is
-//    (a) at least as precise in the field, Σ w_j² C_jj over the compared
-//    parameters (w: nT per unit of the parameter), at the worst of the
-//    unit's start, middle and end, against Σ w_j² (C_jj + m_j) for the
-//    unit's fit, and (b) consistent with the unit's fit,
-//    every |d_j| ≤ 4 √v_j (v with m, unscaled: a step of one day must show, though it
-//    raises the window's Birge ratio). Otherwise its own fit.
+//    (a) at least as precise in the field, √Σ w_j² s_j² C_jj over the
+//    compared parameters (w: nT per unit of the parameter), at the worst of
+//    the unit's start, middle and end, against √Σ w_j² (C_jj + m_j) for the
+//    unit's fit, and (b) consistent with it: Δχ² on the unit's data at most
+//    the χ²_q 0.999 quantile, or, without support, every |d_j| ≤ 4 √v_j
+//    (unscaled: one day's step must show). A consistent curve that fits the
+//    unit's data better than the unit's own constant fit by more than noise
+//    can, Δχ² < −3 √(2q), follows a change within the unit that the fit's σ
+//    does not include: it is applied whatever (a) says. Otherwise its own fit.
 // 3. A unit without a usable fit gets the curve inside its window, the
 //    curve's end value held beyond it (σ grown by the drift below), or,
 //    without a curve, the nearest fit with its σ grown by the drift. Its
@@ -54,9 +59,10 @@ struct CalibrationHistory {
   const spline::SplineFit* curve = nullptr;  ///< the curve in question (null: none)
   double window_t0 = 0.0, window_t1 = 0.0;   ///< the curve's window [t0, t1)
   double curve_cov_factor = 1.0;             ///< on the curve's covariance (τ for the Euler angles' correlated σ)
-  /// nT per unit of each compared parameter (the first weight.size() of the layout): how much
-  /// its error moves the field. Only these parameters are compared, scaled and propagated.
-  Eigen::VectorXd weight;
+  /// The field error of a covariance C of the compared parameters (the first metric.rows() of
+  /// the layout) is √tr(M C), in nT: the mean over field directions of |δB|² (see the writer's
+  /// scalar_metric and euler_metric). Only these parameters are compared, scaled and propagated.
+  Eigen::MatrixXd metric;
   /// calibration.apply = curve: a unit inside the curve's window gets the curve, whatever rule 2 says.
   bool always_curve = false;
 };
@@ -78,6 +84,7 @@ struct Decision {
   /// The field error measures compared (nT, √ΣwC w) and the largest departure in units of its σ.
   double curve_error_nT = std::numeric_limits<double>::quiet_NaN(), own_error_nT = std::numeric_limits<double>::quiet_NaN();
   double departure_sigmas = std::numeric_limits<double>::quiet_NaN();
+  double delta_chi2 = std::numeric_limits<double>::quiet_NaN();  ///< the curve's on the unit's data, when known
   std::string why;  ///< one line: what applies and why
 };
 

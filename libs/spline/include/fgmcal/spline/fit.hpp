@@ -73,6 +73,17 @@ struct SplineFitOptions {
   Eigen::VectorXd initial;  ///< the parameters every coefficient starts at (p values)
 };
 
+/// How well a curve fits one unit of its data (a day of pairs, a segment's samples) against the
+/// unit's own constant fit: Δχ² = Σ w (r_curve² − r_fit²) / σ² over the unit's items, with the
+/// unit's Huber weights w and scale σ (linearized at the unit's fit: LinearizedBin). About p or
+/// less when the curve is right (it is within the fit's errors); much more when the curve does
+/// not follow the unit; negative when it follows a change within the unit that the fit cannot.
+struct UnitSupport {
+  double t0 = 0.0, t1 = 0.0;  ///< the unit [t0, t1), TAI s since 1958
+  double delta_chi2 = 0.0;
+  std::size_t items = 0;      ///< used items of the unit
+};
+
 struct SplineFit {
   UniformCubic grid;
   Eigen::MatrixXd coefficients;  ///< coefficients() × p
@@ -85,6 +96,7 @@ struct SplineFit {
   double rms = 0.0, robust_sigma = 0.0, condition = 0.0, solve_seconds = 0.0;
   std::vector<float> residual;         ///< m per item at the solution (NaN when invalid)
   std::vector<std::uint8_t> rejected;  ///< per item: 0 used, 1 invalid or outside the period, 2 gross outlier
+  std::vector<UnitSupport> support;    ///< per unit of a fit from linearized bins (unit_support), else empty
 
   /// Parameters at time t (p values).
   [[nodiscard]] Eigen::VectorXd at(double t) const;

@@ -83,6 +83,12 @@ SplineFit fit_linearized(const std::vector<const LinearizedBin*>& bins, const Un
 /// Σ of the squared linearized residuals of a bin's used items at the curve.
 double sum_squares_at(const LinearizedBin& bin, const SplineFit& fit);
 
+/// Δχ² of a bin's used items at the curve against its linearization point x0 (UnitSupport):
+/// (Σ w (y + J·x(t))² − Σ w (y + J·x0)²) / σ², exact in the linearized model.
+double delta_chi2_at(const LinearizedBin& bin, const SplineFit& fit);
+/// The support of a curve on each unit: the Δχ² of the unit's bins (unit_bins[k], spans[k]).
+std::vector<UnitSupport> unit_support(const SplineFit& fit, const std::vector<std::vector<const LinearizedBin*>>& unit_bins,
+                                      const std::vector<std::array<double, 2>>& spans);
 /// The largest change of each parameter, |x(t) − x0|, over a bin (at its ends and middle:
 /// the curve is a cubic over a bin much shorter than the knot spacing).
 Eigen::VectorXd max_departure(const LinearizedBin& bin, const SplineFit& fit);
