@@ -126,6 +126,10 @@ target_link_libraries(test-zmq-peer PRIVATE libzmq)
 set(FGMCAL_TEST_LIBS fgmcal::sim fgmcal::bus fgmcal::config fgmcal::store)
 fgmcal_test(test_curve_netns system system/test_curve_netns.cpp)
 set(FGMCAL_TEST_LIBS fgmcal::pipeline fgmcal::products fgmcal::store fgmcal::core)
+# A pass of the independent simulator (../shared/tools/icd_sim.py), through the pipeline three ways.
+fgmcal_test(test_icd_sim functional functional/test_icd_sim.cpp LONG
+  IcdSimPass.WhatTheProductsApplyIsNeverWorseThanTheDailyFitsAndItsSigmaSaysSo)
+target_link_libraries(test_icd_sim PRIVATE fgmcal::calib fgmcal::dataset fgmcal::auxdata fgmcal::sim)
 fgmcal_test(test_schema_upgrade system system/test_schema_upgrade.cpp LONG SchemaUpgrade.EveryEarlierVersionMigratesAndKeepsItsHistory)
 target_link_libraries(test_schema_upgrade PRIVATE SQLiteCpp)
 add_dependencies(test_curve_netns fgmcal test-zmq-peer)

@@ -208,3 +208,17 @@ TEST(Applicable, OnTheUnitsOwnDataTheCurveIsJudgedByItsDeltaChi2) {
   for (auto& s : c.support) s.delta_chi2 = 40.0;
   EXPECT_GT(decide(h, 5 * kDay, 6 * kDay).scale[0], 9.0);
 }
+
+TEST(Applicable, ADaysFitCarriesTheChangeWithinTheDayItCannotFollow) {
+  CalibrationHistory h = history(1);
+  // A steady drift of 1 a day, fits with σ 0.01: the day's constant fit misses (1 × 1 day)²/12.
+  for (int k : {0, 1, 2, 6}) h.fits.push_back(day_fit(k, 1, k, 0.01));
+  const auto d1 = decide(h, kDay, 2 * kDay);
+  EXPECT_NEAR(d1.intraday[0], (4.0 - 2e-4) / 4.0 / 12.0, 1e-12);
+  EXPECT_NEAR(applied_at(h, d1, 1.5 * kDay).cov(0, 0), 1e-4 + d1.intraday[0], 1e-12);
+  // Day 6, alone after a gap: no neighbours; the drift rate measured on days 0–2 (steps of 1 a day,
+  // Q = (1 − 2·10⁻⁴)/day; day 6 is 4 days from day 2, within 5: (16 − 2·10⁻⁴) joins) gives Q·day/12.
+  const auto d6 = decide(h, 6 * kDay, 7 * kDay);
+  EXPECT_NEAR(d6.intraday[0], d6.drift[0] * kDay / 12.0, 1e-15);
+  EXPECT_NEAR(d6.drift[0] * kDay, (1.0 + 1.0 + 16.0 - 6e-4) / 6.0, 1e-9);
+}

@@ -1,6 +1,7 @@
 // Euler-angle estimation: closed-form start, Huber IRLS, sandwich covariance.
 #include <Eigen/Dense>
 #include <algorithm>
+#include <climits>
 #include <cmath>
 
 #include "fgmcal/core/frames.hpp"
@@ -148,8 +149,52 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
       for (std::size_t i = 0; i < s.size(); ++i) rk[i] = r[3 * i + k];
       tau += robust::correlation_time(t, rk) / 3.0;
     }
-    res.correlation_time = tau;
-    for (int k = 0; k < 3; ++k) res.sigma_correlated_arcsec[k] = res.sigma_arcsec[k] * std::sqrt(tau);
+    // Residuals also share fields over hours (an index read hourly, the ring current, the
+    // dayside currents of one pass), which the lag sum along the series does not reach when
+    // the selection leaves patches of minutes per orbit. The cluster-robust sandwich with
+    // hours of time as clusters, A'⁻¹ (Σ_c g_c g_cᵀ) A'⁻¹ · C/(C − 1) with g_c the clusters'
+    // summed scores Σ ψ J, gives what the angles' σ are with any correlation within an
+    // hour; its ratio to the formal variance, averaged over the angles, is the τ used when
+    // larger (with at least 8 clusters).
+    const double h = o.huber_k * sigma;
+    const Mat3 R = rotation::dcm_from_euler323(e);
+    const auto D = rotation::dcm_euler323_partials(e);
+    const Eigen::Matrix<double, 6, 1> pv(p.data());
+    Eigen::MatrixXd Ap = Eigen::MatrixXd::Zero(np, np), Bc = Eigen::MatrixXd::Zero(np, np);
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(np);
+    Eigen::Matrix<double, Eigen::Dynamic, 3> Jt(np, 3);
+    long cluster = LONG_MIN;
+    int clusters = 0;
+    for (std::size_t i = 0; i <= s.size(); ++i) {
+      const long c = i < s.size() ? static_cast<long>(std::floor(s[i]->t / 3600.0)) : LONG_MAX;
+      if (c != cluster) {
+        if (cluster != LONG_MIN) {
+          Bc += g * g.transpose();
+          ++clusters;
+        }
+        g.setZero();
+        cluster = c;
+      }
+      if (i == s.size()) break;
+      Vec3 bm = s[i]->b_model_itrf;
+      if (o.external_dst) bm += G[i] * pv;
+      const Vec3 ai = s[i]->dcm_asc_itrf * bm;
+      for (int k = 0; k < 3; ++k) Jt.row(k) = -(D[k] * ai).transpose();
+      if (o.external_dst) Jt.bottomRows(6) = -(R * s[i]->dcm_asc_itrf * G[i]).transpose();
+      for (int k = 0; k < 3; ++k) {
+        const double rk3 = r[3 * i + k];
+        if (std::abs(rk3) <= h) Ap += Jt.col(k) * Jt.col(k).transpose();
+        g += std::clamp(rk3, -h, h) * Jt.col(k);
+      }
+    }
+    double tau_cluster = 0.0;
+    if (clusters >= 8) {
+      const Eigen::MatrixXd Ai = Ap.inverse();
+      const Eigen::MatrixXd Vc = Ai * Bc * Ai * (clusters / (clusters - 1.0));
+      for (int k = 0; k < 3; ++k) tau_cluster += Vc(k, k) / res.covariance(k, k) / 3.0;
+    }
+    res.correlation_time = std::isfinite(tau_cluster) ? std::max(tau, tau_cluster) : tau;
+    for (int k = 0; k < 3; ++k) res.sigma_correlated_arcsec[k] = res.sigma_arcsec[k] * std::sqrt(res.correlation_time);
   }
   res.n_used = s.size();
   res.robust_sigma_nT = sigma;

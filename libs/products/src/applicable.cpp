@@ -49,6 +49,29 @@ Eigen::VectorXd intraday_variance(const CalibrationHistory& h, double t0, double
   return change.cwiseAbs2() / 12.0;
 }
 
+Eigen::VectorXd neighbour_intraday_variance(const CalibrationHistory& h, std::size_t k) {
+  const Eigen::Index p = compared(h);
+  Eigen::VectorXd m = Eigen::VectorXd::Zero(p);
+  if (k >= h.fits.size()) return Eigen::VectorXd::Constant(p, std::numeric_limits<double>::quiet_NaN());
+  const UnitFit& f = h.fits[k];
+  const UnitFit* a = k > 0 ? &h.fits[k - 1] : nullptr;
+  const UnitFit* b = k + 1 < h.fits.size() ? &h.fits[k + 1] : nullptr;
+  const double len = f.t1 - f.t0, near = 1.5 * len;
+  if (a && f.middle() - a->middle() > near) a = nullptr;
+  if (b && b->middle() - f.middle() > near) b = nullptr;
+  if (!a && !b) return Eigen::VectorXd::Constant(p, std::numeric_limits<double>::quiet_NaN());
+  const UnitFit& lo = a ? *a : f;
+  const UnitFit& hi = b ? *b : f;
+  const double dt = hi.middle() - lo.middle();
+  for (Eigen::Index j = 0; j < p; ++j) {
+    // The slope's own noise (the two fits' variances) taken out of its square.
+    const double d = hi.x[j] - lo.x[j];
+    const double signal = std::max(0.0, d * d - lo.cov(j, j) - hi.cov(j, j));
+    m[j] = signal * (len / dt) * (len / dt) / 12.0;
+  }
+  return m;
+}
+
 namespace {
 
 // √(Σ w_j² C_jj) over the compared parameters, with C scaled by s² and grown by Q·dt.
@@ -151,7 +174,10 @@ Decision decide(const CalibrationHistory& h, double t0, double t1) {
   if (d.own_data) {
     const UnitFit& f = h.fits[d.fit];
     d.source = Source::own_fit;
-    d.intraday = in_window(h, mid) ? intraday_variance(h, f.t0, f.t1) : Eigen::VectorXd::Zero(p);
+    d.intraday = curve && in_window(h, mid) ? intraday_variance(h, f.t0, f.t1) : neighbour_intraday_variance(h, d.fit);
+    // Without neighbours (the first day, a day after a gap): the drift rate's, Q·length/12 (the
+    // same as (slope·length)²/12 for a steady drift whose day-to-day steps Q measures).
+    if (!d.intraday.allFinite()) d.intraday = d.drift * ((f.t1 - f.t0) / 12.0);
     Eigen::MatrixXd own = f.cov;
     for (Eigen::Index j = 0; j < p; ++j) own(j, j) += d.intraday[j];
     d.own_error_nT = field_error(h, own, Eigen::VectorXd::Ones(p), Eigen::VectorXd::Zero(p), 0.0);

@@ -523,7 +523,7 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     d.scalar_record["rule"] = {{"source", source_name(S.decision.source)}, {"why", S.decision.why}};
     json seg_records = json::array();
     for (const Seg* g : use) {
-      d.segments.push_back({g->t0, g->t1, g->rec.start_utc, g->rec.end_utc, g->sum.euler_deg, g->sum.sigma_arcsec});
+      d.segments.push_back({g->t0, g->t1, g->rec.start_utc, g->rec.end_utc, g->sum.euler_deg, g->sum.sigma_correlated_arcsec});
       d.segment_records.push_back(g->full());
       seg_records.push_back(d.segment_records.back().record);
     }

@@ -77,8 +77,9 @@ struct Decision {
   std::size_t fit = std::numeric_limits<std::size_t>::max();  ///< own_fit / nearest_fit: index into fits
   Eigen::VectorXd scale;  ///< the curve's σ factors s_j (1 without a curve)
   Eigen::VectorXd drift;  ///< Q_j, variance per second
-  /// own_fit inside a curve's window: m_j, the variance of the change the curve shows over the
-  /// unit ((slope · length)²/12), which a constant fit does not follow; added to its covariance.
+  /// own_fit: m_j, the variance of the change over the unit ((slope · length)²/12, the slope the
+  /// curve's inside its window, else that between the neighbouring fits, else Q_j·length/12),
+  /// which a constant fit does not follow; added to its covariance.
   Eigen::VectorXd intraday;
   double hold_t = 0.0;    ///< curve_end: where the curve is held
   /// The field error measures compared (nT, √ΣwC w) and the largest departure in units of its σ.
@@ -95,6 +96,10 @@ Decision decide(const CalibrationHistory& h, double t0, double t1);
 Eigen::VectorXd curve_scale(const CalibrationHistory& h);
 /// m_j of a unit [t0, t1): (the curve's slope there × the unit's length)² / 12 (0 without a curve).
 Eigen::VectorXd intraday_variance(const CalibrationHistory& h, double t0, double t1);
+/// m_j of the fit k from its neighbours (the fits before and after it within 1.5 unit lengths):
+/// (the slope between them × the unit's length)² / 12, the slope's noise taken out; NaN without
+/// neighbours.
+Eigen::VectorXd neighbour_intraday_variance(const CalibrationHistory& h, std::size_t k);
 /// The drift rates Q_j (variance per second) of the fits.
 Eigen::VectorXd drift_rates(const std::vector<UnitFit>& fits, Eigen::Index p);
 

@@ -103,7 +103,7 @@ struct AppliedEulerRule {
 struct AppliedSegment {
   double t0 = 0.0, t1 = 0.0;         ///< [s] TAI since 1958, [t0, t1)
   std::string start_utc, end_utc;
-  std::array<double, 3> euler_deg{}, sigma_arcsec{};
+  std::array<double, 3> euler_deg{}, sigma_arcsec{};  ///< σ with the along-track correlation (the honest one)
 };
 
 /// calibration.model = spline: the Euler angles as a B-spline curve, evaluated at each
