@@ -74,7 +74,8 @@ fgmcal_test(test_spline_unit unit unit/test_scalar_spline.cpp unit/test_euler_co
 set(FGMCAL_TEST_LIBS fgmcal::euler fgmcal::calib fgmcal::dataset fgmcal::sim)
 fgmcal_test(test_euler_unit unit unit/test_euler_unit.cpp)
 fgmcal_test(test_euler_sim functional functional/test_euler_sim.cpp
-  LONG EulerOnSimulation.LocalTimePrecessionShowsInTheSeries EulerOnSimulation.SigmaIsHonestOverTenSeeds)
+  LONG EulerOnSimulation.LocalTimePrecessionShowsInTheSeries EulerOnSimulation.SigmaIsHonestOverTenSeeds
+  EulerOnSimulation.SigmaIsHonestWithUnmodelledFieldsOverTenSeeds)
 target_link_libraries(test_euler_sim PRIVATE fgmcal::spline)
 fgmcal_test(test_cli_scalar_euler functional functional/test_cli_scalar_euler.cpp)
 add_dependencies(test_cli_scalar_euler fgmcal)

@@ -351,3 +351,53 @@ TEST(EulerOnSimulation, SigmaIsHonestOverTenSeeds) {
   EXPECT_LT(worst_bins, 0.5);
   EXPECT_LT(worst_bound, 1e-3);
 }
+
+// The residuals correlated as real ones are: the reference model to degree 16 against the
+// simulation's internal field to degree 60 (the lithosphere beyond the model: nT over hundreds
+// of kilometres along the track), with the simulation's ring current and its induced part, at
+// 0.5 Hz, night selection (the default). The segments' correlated σ must still be honest.
+// Measured on these seeds (2-core machine): rms of error/σ 1.03, 0.97, 0.64, τ 45–70.
+// With the `paper` selection (dayside passes kept) the same passes give 0.79, 5.00, 3.07: the
+// dayside fields bias β and γ alike in every orbit of a pass (the same local time), which no
+// σ from the residuals' scatter can show (docs/calibration.md); that is not tested here.
+TEST(EulerOnSimulation, SigmaIsHonestWithUnmodelledFieldsOverTenSeeds) {
+  std::array<double, 3> z2{};
+  int n = 0;
+  for (std::uint64_t seed = 221; seed <= 230; ++seed) {
+    json sc;
+    sc["swarm"] = {{"enabled", false}};
+    sc["orbit"] = {{"raan_deg", 36.0 * static_cast<double>(seed - 220)}};
+    const auto dir = test::run_sim("euler-sigma-unmodelled", 2, 0.5, seed, sc);
+    const auto data = dataset::load({(dir / "telemetry").string()});
+    const auto pre = auxdata::Preflight::read((dir / "preflight.json").string());
+    auxdata::GeomagneticIndices idx;
+    idx.add_folder((dir / "indices").string());
+    const json truth = test::read_json(dir / "truth.json");
+    std::filesystem::remove_all(dir);
+    euler::RunOptions o;
+    o.segment_days = 2.0;
+    o.euler.external_dst = true;
+    o.geometry.model_nmax = 16;
+    const json j = euler::run(data, calib::parameters_by_day(calib::calibrate_days(data, pre, {})), pre, reference(), idx, o);
+    ASSERT_EQ(j["segments"].size(), 1u);
+    const auto& s = j["segments"][0];
+    if (!s["usable"].get<bool>()) continue;  // a storm over the pass: nothing selected
+    const auto t = truth["euler_deg"].get<std::array<double, 3>>();
+    for (int k = 0; k < 3; ++k) {
+      const double err = (s["euler_deg"][k].get<double>() - t[k]) * 3600.0;
+      const double sig = s["sigma_correlated_arcsec"][k].get<double>();
+      std::printf("seed %llu angle %d: error %+.3f″, σ %.3f″ (formal %.3f″, τ %.1f)\n", static_cast<unsigned long long>(seed), k,
+                  err, sig, s["sigma_arcsec"][k].get<double>(), s["correlation_time_samples"].get<double>());
+      z2[k] += (err / sig) * (err / sig);
+    }
+    ++n;
+  }
+  ASSERT_GE(n, 8);
+  for (int k = 0; k < 3; ++k) {
+    const double rms = std::sqrt(z2[k] / n);
+    std::printf("angle %d: rms of error/σ over %d passes %.2f\n", k, n, rms);
+    // Ten values an angle: the 0.5–2 band of an honest σ (rms of ten N(0,1) lies in 0.55–1.45 at 99 %).
+    EXPECT_GT(rms, 0.5) << "angle " << k << ": σ too large";
+    EXPECT_LT(rms, 2.0) << "angle " << k << ": σ too small";
+  }
+}
