@@ -364,25 +364,17 @@ TEST(EulerOnSimulation, SigmaIsHonestWithUnmodelledFieldsOverTenSeeds) {
   std::array<double, 3> z2{};
   int n = 0;
   for (std::uint64_t seed = 221; seed <= 230; ++seed) {
-    json sc;
-    sc["swarm"] = {{"enabled", false}};
-    sc["orbit"] = {{"raan_deg", 36.0 * static_cast<double>(seed - 220)}};
-    const auto dir = test::run_sim("euler-sigma-unmodelled", 2, 0.5, seed, sc);
-    const auto data = dataset::load({(dir / "telemetry").string()});
-    const auto pre = auxdata::Preflight::read((dir / "preflight.json").string());
-    auxdata::GeomagneticIndices idx;
-    idx.add_folder((dir / "indices").string());
-    const json truth = test::read_json(dir / "truth.json");
-    std::filesystem::remove_all(dir);
+    const Mission m = simulate("euler-sigma-unmodelled", 2, 0.5, seed,
+                               {{"orbit", {{"raan_deg", 36.0 * static_cast<double>(seed - 220)}}}});
     euler::RunOptions o;
     o.segment_days = 2.0;
     o.euler.external_dst = true;
     o.geometry.model_nmax = 16;
-    const json j = euler::run(data, calib::parameters_by_day(calib::calibrate_days(data, pre, {})), pre, reference(), idx, o);
+    const json j = euler::run(m.data, calib::parameters_by_day(calib::calibrate_days(m.data, m.pre, {})), m.pre, reference(), m.idx, o);
     ASSERT_EQ(j["segments"].size(), 1u);
     const auto& s = j["segments"][0];
     if (!s["usable"].get<bool>()) continue;  // a storm over the pass: nothing selected
-    const auto t = truth["euler_deg"].get<std::array<double, 3>>();
+    const auto t = m.truth["euler_deg"].get<std::array<double, 3>>();
     for (int k = 0; k < 3; ++k) {
       const double err = (s["euler_deg"][k].get<double>() - t[k]) * 3600.0;
       const double sig = s["sigma_correlated_arcsec"][k].get<double>();

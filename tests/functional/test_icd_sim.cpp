@@ -19,6 +19,7 @@
 #include <map>
 
 #include "../support/csv.hpp"
+#include "../support/inprocess.hpp"
 #include "../support/process.hpp"
 #include "../support/services.hpp"
 #include "../support/sim.hpp"
@@ -99,27 +100,14 @@ PipelineRun run_pipeline(const fs::path& dir, const std::string& model, const st
   c.calibration.model = model;
   c.calibration.apply = apply;
   c.validate();
-  test::spool_telemetry(pass, c);
-  zmq::context_t ctx;
-  pipeline::Ingest ingest(c, &ctx);
-  pipeline::Scalar scalar(c, &ctx);
-  pipeline::Euler euler(c, &ctx);
-  pipeline::Products products(c, &ctx);
-  store::Store db(c.paths.database);
-  products::Writer writer(c);
-  const auto deadline = std::chrono::steady_clock::now() + 600s;
+  test::InProcessPipeline services(pass, c);
+  store::Store& db = services.db;
+  products::Writer& writer = services.writer;
   auto settled = [&] {
-    const auto days = db.ingest_days();
-    if (days.size() != 4 || !days.back().complete || db.products().size() != 4) return false;
+    if (!test::days_complete_with_products(db, 4)) return false;
     return writer.plan(db, "", "", true).empty();
   };
-  while (std::chrono::steady_clock::now() < deadline && !settled()) {
-    ingest.step(5ms);
-    scalar.step(5ms);
-    euler.step(5ms);
-    products.step(5ms);
-  }
-  EXPECT_TRUE(settled()) << model << "/" << apply << ": products up to date before the time-out";
+  EXPECT_TRUE(services.step_until(settled)) << model << "/" << apply << ": products up to date before the time-out";
   PipelineRun r;
   for (const auto& p : db.products()) {
     r.products[p.date] = p.path;

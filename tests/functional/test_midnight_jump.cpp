@@ -19,6 +19,7 @@
 #include <sstream>
 #include <thread>
 
+#include "../support/inprocess.hpp"
 #include "../support/process.hpp"
 #include "../support/services.hpp"
 #include "../support/sim.hpp"
@@ -85,18 +86,11 @@ void run_pipeline(const fs::path& dir, const std::string& model, const std::stri
   c.calibration.knot_spacing_days = 1.0;
   c.calibration.apply = apply;
   c.validate();
-  test::spool_telemetry(dir, c);
-  zmq::context_t ctx;
-  pipeline::Ingest ingest(c, &ctx);
-  pipeline::Scalar scalar(c, &ctx);
-  pipeline::Euler euler(c, &ctx);
-  pipeline::Products products(c, &ctx);
-  store::Store db(c.paths.database);
-  products::Writer writer(c);
-  const auto deadline = std::chrono::steady_clock::now() + 600s;
+  test::InProcessPipeline services(dir, c);
+  store::Store& db = services.db;
+  products::Writer& writer = services.writer;
   auto settled = [&] {
-    const auto days = db.ingest_days();
-    if (days.size() != 3 || !days.back().complete || db.products().size() != 3) return false;
+    if (!test::days_complete_with_products(db, 3)) return false;
     if (model == "spline") {
       const auto sc = db.curves(store::Curve::scalar), ec = db.curves(store::Curve::euler);
       if (sc.empty() || sc.back().window_to != "2023-11-23") return false;
@@ -105,13 +99,7 @@ void run_pipeline(const fs::path& dir, const std::string& model, const std::stri
     }
     return writer.plan(db, "", "", true).empty();  // every product up to date with what the store holds
   };
-  while (std::chrono::steady_clock::now() < deadline && !settled()) {
-    ingest.step(5ms);
-    scalar.step(5ms);
-    euler.step(5ms);
-    products.step(5ms);
-  }
-  EXPECT_TRUE(settled()) << model << ": products up to date before the time-out";
+  EXPECT_TRUE(services.step_until(settled)) << model << ": products up to date before the time-out";
   for (const auto& p : db.products()) out[p.date] = p.path;
   if (model == "spline") {
     // The Euler curve's history: the latest fit over the window ending with the newest usable

@@ -320,26 +320,25 @@ SplineFit fit_linearized(const std::vector<const LinearizedBin*>& bins, const Un
   return res;
 }
 
-double sum_squares_at(const LinearizedBin& b, const SplineFit& fit) {
-  if (b.used == 0) return 0.0;
+// ΣF(y + J·x(t))² of a bin at the curve from its moments M (of JJᵀ), v (of J y) and Σy²:
+// yy + 2 c·v + cᵀMc with c the bin's interval's coefficients (NaN when the grid lacks it).
+static double quadratic_at(const LinearizedBin& b, const SplineFit& fit, const std::array<Eigen::MatrixXd, 7>& M,
+                           const std::array<Eigen::VectorXd, 4>& v, double yy) {
   int iv = 0;
   double off = 0.0, kappa = 0.0;
   if (!place(b, fit.grid, iv, off, kappa) || fit.coefficients.rows() < iv + 4) return std::nan("");
   const Eigen::VectorXd c = local(fit, iv);
-  const Eigen::MatrixXd Ub = block_of(shifted(b.U, off, kappa));
-  const Eigen::VectorXd ub = vector_of(shifted(b.u, off, kappa));
-  return std::max(0.0, b.yy + 2.0 * c.dot(ub) + c.dot(Ub * c));
+  return yy + 2.0 * c.dot(vector_of(shifted(v, off, kappa))) + c.dot(block_of(shifted(M, off, kappa)) * c);
+}
+
+double sum_squares_at(const LinearizedBin& b, const SplineFit& fit) {
+  if (b.used == 0) return 0.0;
+  return std::max(0.0, quadratic_at(b, fit, b.U, b.u, b.yy));
 }
 
 double delta_chi2_at(const LinearizedBin& b, const SplineFit& fit) {
   if (b.used == 0 || !(b.sigma > 0.0)) return 0.0;
-  int iv = 0;
-  double off = 0.0, kappa = 0.0;
-  if (!place(b, fit.grid, iv, off, kappa) || fit.coefficients.rows() < iv + 4) return std::nan("");
-  const Eigen::VectorXd c = local(fit, iv);
-  const Eigen::MatrixXd Nb = block_of(shifted(b.N, off, kappa));
-  const Eigen::VectorXd nb = vector_of(shifted(b.n, off, kappa));
-  const double at_curve = b.wyy + 2.0 * c.dot(nb) + c.dot(Nb * c);
+  const double at_curve = quadratic_at(b, fit, b.N, b.n, b.wyy);
   const double at_x0 = b.wyy + 2.0 * b.x0.dot(b.n[0]) + b.x0.dot(b.N[0] * b.x0);
   return (at_curve - at_x0) / (b.sigma * b.sigma);
 }
