@@ -23,6 +23,7 @@ packages=(
   chromium   # the dashboard's browser test and the main job's screenshot (headless)
   iproute2   # ip netns: the other hosts of the authenticated-bus test (test_curve_netns)
   bsdutils   # script: the terminal of the progress-bar test (essential in Debian; named for minimal images)
+  python3-numpy python3-erfa   # ../shared/tools/icd_sim.py, the independent simulator of test_icd_sim
 )
 
 missing=()
