@@ -101,15 +101,12 @@ PipelineRun run_pipeline(const fs::path& dir, const std::string& model, const st
   c.calibration.apply = apply;
   c.validate();
   test::InProcessPipeline services(pass, c);
-  store::Store& db = services.db;
-  products::Writer& writer = services.writer;
   auto settled = [&] {
-    if (!test::days_complete_with_products(db, 4)) return false;
-    return writer.plan(db, "", "", true).empty();
+    return test::days_complete_with_products(services.db, 4) && services.writer.plan(services.db, "", "", true).empty();
   };
   EXPECT_TRUE(services.step_until(settled)) << model << "/" << apply << ": products up to date before the time-out";
   PipelineRun r;
-  for (const auto& p : db.products()) {
+  for (const auto& p : services.db.products()) {
     r.products[p.date] = p.path;
     std::string cal = p.path;
     cal.replace(cal.rfind("FGM_LR_1B"), 9, "FGM_CAL_1B");
