@@ -107,6 +107,17 @@ PipelineRun run_pipeline(const fs::path& dir, const std::string& model, const st
   EXPECT_TRUE(services.step_until(settled)) << model << "/" << apply << ": products up to date before the time-out";
   PipelineRun r;
   for (const auto& p : services.db.products()) {
+    // ICD §7: each file with its .sha256 sidecar in sha256sum's format.
+    std::size_t sidecars = 0;
+    for (const auto& f : p.files) {
+      if (f.at("kind") != "sha256") continue;
+      const fs::path side = f.at("path").get<std::string>();
+      const auto check = test::run_command("cd '" + side.parent_path().string() + "' && sha256sum -c '" +
+                                           side.filename().string() + "'");
+      EXPECT_EQ(check.status, 0) << check.out;
+      ++sidecars;
+    }
+    EXPECT_EQ(sidecars, 3u) << p.date;  // the product, the calibration CDF and its JSON
     r.products[p.date] = p.path;
     std::string cal = p.path;
     cal.replace(cal.rfind("FGM_LR_1B"), 9, "FGM_CAL_1B");

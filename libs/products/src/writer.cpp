@@ -723,6 +723,13 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   meta.product_sha256 = main_sha;
   files.push_back({{"kind", "calibration_cdf"}, {"path", cal_cdf}, {"sha256", write_calibration_cdf(cal_cdf, cols, meta)}});
   files.push_back({{"kind", "calibration_json"}, {"path", cal_json}, {"sha256", write_calibration_json(cal_json, cols, meta)}});
+  // ICD §7: beside each file its SHA-256 in sha256sum's format, so that `sha256sum -c` checks it.
+  const std::size_t written = files.size();
+  for (std::size_t k = 0; k < written; ++k) {
+    const std::string p = files[k].at("path"), side = p + ".sha256";
+    files::write_atomic(side, files[k].at("sha256").get<std::string>() + "  " + fs::path(p).filename().string() + "\n");
+    files.push_back({{"kind", "sha256"}, {"path", side}});
+  }
 
   // Recorded in one transaction; then the files of the version it supersedes go.
   std::vector<std::string> old;
