@@ -70,6 +70,14 @@ void bench(double rate) {
   in.scalar.date = "2023-11-20";  // the day's own daily fit, no curve
   in.scalar.parameters = fit.fit.parameters;
   in.scalar.sigma = fit.fit.sigma;
+  // The applicability rule's decision for it, so that the rows carry B_error as in the pipeline.
+  {
+    const calib::ScalarModel model(calib::ScalarOptions{});
+    const Eigen::VectorXd sd = model.pack(fit.fit.sigma).cwiseAbs();
+    in.scalar.history.metric = Eigen::MatrixXd::Identity(9, 9);
+    in.scalar.history.fits.push_back({t0, t0 + 86400.0, model.pack(fit.fit.parameters), sd.cwiseAbs2().asDiagonal()});
+    in.scalar.decision = products::decide(in.scalar.history, t0, t0 + 86400.0);
+  }
   in.segments.push_back({t0, t0 + 86400.0, "2023-11-20T00:00:00Z", "2023-11-21T00:00:00Z", {89.93, 55.33, 0.41}, {0.1, 0.1, 0.1}});
   in.selection = euler::Selection::preset("night");
   a = std::chrono::steady_clock::now();

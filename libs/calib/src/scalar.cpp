@@ -29,6 +29,26 @@ Eigen::Vector3d calibrated_field(const ScalarParameters& p, const std::array<dou
   return {B1, B2, (y[2] - s2 * B1 - s3 * B2) / w};
 }
 
+Eigen::Matrix<double, 3, 9> calibrated_field_jacobian(const ScalarParameters& p, const Eigen::Vector3d& B, double dT) {
+  const double u1 = p.nonorthogonality_deg[0] * kDeg, u2 = p.nonorthogonality_deg[1] * kDeg, u3 = p.nonorthogonality_deg[2] * kDeg;
+  const double s1 = std::sin(u1), c1 = std::cos(u1), s2 = std::sin(u2), c2 = std::cos(u2), s3 = std::sin(u3), c3 = std::cos(u3);
+  const double w = std::sqrt(1.0 - s2 * s2 - s3 * s3);
+  auto solve = [&](const Eigen::Vector3d& v) {  // P⁻¹ v, as in calibrated_field
+    const double b1 = v[0], b2 = (v[1] + s1 * b1) / c1;
+    return Eigen::Vector3d(b1, b2, (v[2] - s2 * b1 - s3 * b2) / w);
+  };
+  const Eigen::Vector3d y(B[0], -s1 * B[0] + c1 * B[1], s2 * B[0] + s3 * B[1] + w * B[2]);  // P B
+  Eigen::Matrix<double, 3, 9> J;
+  for (int i = 0; i < 3; ++i) {
+    J.col(i) = -solve(Eigen::Vector3d::Unit(i) / (p.sensitivities[i] * (1.0 + p.scale_per_degC[i] * dT)));
+    J.col(3 + i) = -solve(Eigen::Vector3d::Unit(i) * (y[i] / p.sensitivities[i]));
+  }
+  J.col(6) = -solve(Eigen::Vector3d(0.0, -c1 * B[0] - s1 * B[1], 0.0));
+  J.col(7) = -solve(Eigen::Vector3d(0.0, 0.0, c2 * B[0] - s2 * c2 / w * B[2]));
+  J.col(8) = -solve(Eigen::Vector3d(0.0, 0.0, c3 * B[1] - s3 * c3 / w * B[2]));
+  return J;
+}
+
 ScalarModel::ScalarModel(const ScalarOptions& o) : o_(o) {
   names_ = {"b1", "b2", "b3", "S1", "S2", "S3", "u1", "u2", "u3"};
   n_ = 9;

@@ -86,6 +86,18 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
   std::vector<double> r(3 * s.size());
   robust::HuberNormal ne(np);
   double sigma = 0.0;
+  // Sample i's model field in the ASC frame (with the external terms pv), and the Jacobian of its
+  // residual b − R a' at it (column k: the row of component k).
+  using Design = Eigen::Matrix<double, Eigen::Dynamic, 3>;
+  auto model_asc = [&](std::size_t i, const Eigen::Matrix<double, 6, 1>& pv) {
+    Vec3 bm = s[i]->b_model_itrf;
+    if (o.external_dst) bm += G[i] * pv;
+    return Vec3(s[i]->dcm_asc_itrf * bm);
+  };
+  auto jacobian = [&](std::size_t i, const Vec3& ai, const Mat3& R, const auto& D, Design& Jt) {
+    for (int k = 0; k < 3; ++k) Jt.row(k) = -(D[k] * ai).transpose();
+    if (o.external_dst) Jt.bottomRows(6) = -(R * s[i]->dcm_asc_itrf * G[i]).transpose();
+  };
   // One pass: residuals (b − R a'), and the Huber-weighted normal equations (with the
   // sandwich sums) for threshold c.
   auto pass = [&](double c, bool normal) {
@@ -93,16 +105,13 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
     const auto D = rotation::dcm_euler323_partials(e);
     const Eigen::Matrix<double, 6, 1> pv(p.data());
     if (normal) ne.reset(np, true);
-    Eigen::Matrix<double, Eigen::Dynamic, 3> Jt(np, 3);  // column k: the Jacobian row of component k
+    Design Jt(np, 3);
     for (std::size_t i = 0; i < s.size(); ++i) {
-      Vec3 bm = s[i]->b_model_itrf;
-      if (o.external_dst) bm += G[i] * pv;
-      const Vec3 ai = s[i]->dcm_asc_itrf * bm;
+      const Vec3 ai = model_asc(i, pv);
       const Vec3 res3 = b[i] - R * ai;
       for (int k = 0; k < 3; ++k) r[3 * i + k] = res3[k];
       if (!normal) continue;
-      for (int k = 0; k < 3; ++k) Jt.row(k) = -(D[k] * ai).transpose();
-      if (o.external_dst) Jt.bottomRows(6) = -(R * s[i]->dcm_asc_itrf * G[i]).transpose();
+      jacobian(i, ai, R, D, Jt);
       for (int k = 0; k < 3; ++k) ne.add(Jt.col(k).data(), res3[k], c);
     }
     if (normal) ne.finish();
@@ -162,7 +171,7 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
     const Eigen::Matrix<double, 6, 1> pv(p.data());
     Eigen::MatrixXd Ap = Eigen::MatrixXd::Zero(np, np), Bc = Eigen::MatrixXd::Zero(np, np);
     Eigen::VectorXd g = Eigen::VectorXd::Zero(np);
-    Eigen::Matrix<double, Eigen::Dynamic, 3> Jt(np, 3);
+    Design Jt(np, 3);
     long cluster = LONG_MIN;
     int clusters = 0;
     for (std::size_t i = 0; i <= s.size(); ++i) {
@@ -176,11 +185,7 @@ EulerResult estimate_euler(const std::vector<VectorSample>& all, const EulerOpti
         cluster = c;
       }
       if (i == s.size()) break;
-      Vec3 bm = s[i]->b_model_itrf;
-      if (o.external_dst) bm += G[i] * pv;
-      const Vec3 ai = s[i]->dcm_asc_itrf * bm;
-      for (int k = 0; k < 3; ++k) Jt.row(k) = -(D[k] * ai).transpose();
-      if (o.external_dst) Jt.bottomRows(6) = -(R * s[i]->dcm_asc_itrf * G[i]).transpose();
+      jacobian(i, model_asc(i, pv), R, D, Jt);
       for (int k = 0; k < 3; ++k) {
         const double rk3 = r[3 * i + k];
         if (std::abs(rk3) <= h) Ap += Jt.col(k) * Jt.col(k).transpose();

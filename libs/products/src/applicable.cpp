@@ -74,15 +74,13 @@ Eigen::VectorXd neighbour_intraday_variance(const CalibrationHistory& h, std::si
 
 namespace {
 
-// √(Σ w_j² C_jj) over the compared parameters, with C scaled by s² and grown by Q·dt.
+// √tr(M C) over the compared parameters, with C scaled by s (S C S) and grown by Q·dt.
 double field_error(const CalibrationHistory& h, const Eigen::MatrixXd& c, const Eigen::VectorXd& s, const Eigen::VectorXd& q,
                    double dt) {
-  double e = 0.0;
   const Eigen::Index p = compared(h);
   Eigen::MatrixXd cc = s.asDiagonal() * c.topLeftCorner(p, p) * s.asDiagonal();
   cc.diagonal() += q * dt;
-  e = (h.metric.cwiseProduct(cc)).sum();  // tr(M C), M symmetric
-  return std::sqrt(std::max(0.0, e));
+  return std::sqrt(std::max(0.0, h.metric.cwiseProduct(cc).sum()));  // M symmetric
 }
 
 std::string fmt(const char* f, double a, double b = 0.0) {

@@ -41,34 +41,6 @@ std::size_t segment_at(const std::vector<AppliedSegment>& segs, double t, bool& 
   return best;
 }
 
-// Variances of B_FGM's components from the covariance C of the intrinsic parameters (the first
-// nine of the model's layout: b [nT], S, u [rad]) at parameters p, for the calibrated field B:
-// J C Jᵀ's diagonal, J = ∂B/∂(b, S, u) of B = P⁻¹ S⁻¹ (F − b) (ICD §2), analytically:
-// ∂B/∂b_i = −P⁻¹ e_i / S_i, ∂B/∂S_i = −P⁻¹ e_i (P B)_i / S_i, ∂B/∂u_k = −P⁻¹ (∂P/∂u_k) B,
-// with S_i the effective sensitivity S_i (1 + ks_i ΔT).
-Vec3 field_variance(const calib::ScalarParameters& p, const Vec3& B, double dT, const Eigen::MatrixXd& C) {
-  constexpr double kDeg = M_PI / 180.0;
-  const double u1 = p.nonorthogonality_deg[0] * kDeg, u2 = p.nonorthogonality_deg[1] * kDeg, u3 = p.nonorthogonality_deg[2] * kDeg;
-  const double s1 = std::sin(u1), c1 = std::cos(u1), s2 = std::sin(u2), c2 = std::cos(u2), s3 = std::sin(u3), c3 = std::cos(u3);
-  const double w = std::sqrt(1.0 - s2 * s2 - s3 * s3);
-  auto solve = [&](const Vec3& v) {  // P⁻¹ v by forward substitution
-    const double b1 = v[0], b2 = (v[1] + s1 * b1) / c1;
-    return Vec3(b1, b2, (v[2] - s2 * b1 - s3 * b2) / w);
-  };
-  const Vec3 y(B[0], -s1 * B[0] + c1 * B[1], s2 * B[0] + s3 * B[1] + w * B[2]);  // P B
-  Eigen::Matrix<double, 3, 9> J;
-  for (int i = 0; i < 3; ++i) {
-    const double si = p.sensitivities[i] * (1.0 + p.scale_per_degC[i] * dT);
-    J.col(i) = -solve(Vec3::Unit(i) / si);
-    J.col(3 + i) = -solve(Vec3::Unit(i) * (y[i] / p.sensitivities[i]));
-  }
-  J.col(6) = -solve(Vec3(0.0, -c1 * B[0] - s1 * B[1], 0.0));
-  J.col(7) = -solve(Vec3(0.0, 0.0, c2 * B[0] - s2 * c2 / w * B[2]));
-  J.col(8) = -solve(Vec3(0.0, 0.0, c3 * B[1] - s3 * c3 / w * B[2]));
-  const Eigen::Matrix<double, 9, 9> c9 = C.topLeftCorner<9, 9>();
-  return (J * c9 * J.transpose()).diagonal();
-}
-
 // The time shift of every row of the day, when it is one: the day's fit, or a curve (and the
 // curve blended from) without a time-shift parameter (δ then 0 throughout).
 std::optional<double> constant_time_shift(const AppliedScalar& s) {
@@ -175,7 +147,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
     constexpr double kCovStepS = 60.0;
     std::int64_t scalar_bucket = INT64_MIN, euler_bucket = INT64_MIN;
     std::size_t euler_bucket_span = SIZE_MAX;
-    Eigen::MatrixXd scalar_cov;
+    Eigen::Matrix<double, 9, 9> scalar_cov9;  // of b, S, u
     double att_sigma_rad = 0.0;
 
     for (std::size_t row = r0; row < r1; ++row) {
@@ -251,10 +223,12 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         const auto bucket = static_cast<std::int64_t>(std::floor(t / kCovStepS));
         if (bucket != scalar_bucket) {
           scalar_bucket = bucket;
-          scalar_cov = applied_at(in.scalar.history, in.scalar.decision, (static_cast<double>(bucket) + 0.5) * kCovStepS).cov;
+          scalar_cov9 = applied_at(in.scalar.history, in.scalar.decision, (static_cast<double>(bucket) + 0.5) * kCovStepS)
+                            .cov.topLeftCorner<9, 9>();
         }
-        const Vec3 var = field_variance(spi, b, f.t_sensor_degC - in.preflight->reference_temperature_sensor_degC, scalar_cov);
-        for (int k = 0; k < 3; ++k) c.b_error[3 * row + k] = var[k];
+        // J C Jᵀ's diagonal (ICD §2's model, calib::calibrated_field_jacobian), one row at a time.
+        const auto J = calib::calibrated_field_jacobian(spi, b, f.t_sensor_degC - in.preflight->reference_temperature_sensor_degC);
+        for (int k = 0; k < 3; ++k) c.b_error[3 * row + k] = J.row(k) * scalar_cov9 * J.row(k).transpose();
       }
       if (ed) {
         const auto bucket = static_cast<std::int64_t>(std::floor(t / kCovStepS));

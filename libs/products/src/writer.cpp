@@ -101,7 +101,7 @@ std::optional<UnitFit> scalar_unit(const calib::DayRecord& r, const json& j, dou
 // A usable segment as the rule's unit fit: the angles [rad] with their correlated σ.
 std::optional<UnitFit> euler_unit(const euler::SegmentSummary& g, double t0, double t1) {
   if (!g.usable) return std::nullopt;
-  constexpr double kDeg = M_PI / 180.0;
+  constexpr double kDeg = frames::kDegToRad;
   UnitFit f{t0, t1, Eigen::Vector3d(g.euler_deg[0] * kDeg, g.euler_deg[1] * kDeg, g.euler_deg[2] * kDeg), {}};
   Eigen::Vector3d var;
   for (int k = 0; k < 3; ++k) var[k] = std::pow(g.sigma_correlated_arcsec[k] * kDeg / 3600.0, 2);
@@ -495,11 +495,11 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
       S.date = d.date;
       S.parameters = noon.parameters;
       S.sigma = noon.sigma;
-      for (auto* v : {&S.sigma.offsets_nT, &S.sigma.sensitivities, &S.sigma.nonorthogonality_deg})
-        for (int k = 0; k < 3; ++k) {
-          const int j = (v == &S.sigma.offsets_nT ? 0 : v == &S.sigma.sensitivities ? 3 : 6) + k;
-          (*v)[static_cast<std::size_t>(k)] *= S.decision.scale[j];
-        }
+      for (int k = 0; k < 3; ++k) {  // the rule's scaling of b, S, u (the layout's first nine)
+        S.sigma.offsets_nT[k] *= S.decision.scale[k];
+        S.sigma.sensitivities[k] *= S.decision.scale[3 + k];
+        S.sigma.nonorthogonality_deg[k] *= S.decision.scale[6 + k];
+      }
       S.curve_revision = sc->revision;
       S.curve_id = m.curve_id(s, Curve::scalar, sc->revision);
       S.curve_window = sc->window_from + "/" + sc->window_to;

@@ -123,6 +123,12 @@ inline bool uses_hk_coupling(const ScalarParameters& p) {
   return false;
 }
 
+/// ∂B/∂(b, S, u) of calibrated_field (u in rad) at parameters p, for the calibrated field B it gave
+/// at ΔT: ∂B/∂b_i = −P⁻¹ e_i / S_i, ∂B/∂S_i = −P⁻¹ e_i (P B)_i / S_i, ∂B/∂u_k = −P⁻¹ (∂P/∂u_k) B,
+/// with S_i in the first the effective sensitivity S_i (1 + ks_i ΔT). The HK coupling, the
+/// temperature terms and the time shift are not among the columns.
+Eigen::Matrix<double, 3, 9> calibrated_field_jacobian(const ScalarParameters& p, const Eigen::Vector3d& B, double dt_sensor_degC);
+
 Eigen::Vector3d calibrated_field(const ScalarParameters& p, const std::array<double, 3>& f_nT, double dt_sensor_degC,
                                  const std::array<double, 5>* hk);
 
