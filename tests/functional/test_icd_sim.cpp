@@ -172,10 +172,11 @@ TEST(IcdSimPass, WhatTheProductsApplyIsNeverWorseThanTheDailyFitsAndItsSigmaSays
       const Eigen::Vector3d b_true =
           calib::calibrated_field(true_at(s.t), pre.apply(s.f_raw_nT, s.t_sensor_degC, s.t_electronics_degC),
                                   s.t_sensor_degC - pre.reference_temperature_sensor_degC, nullptr);
-      const auto flags = std::stoul(c.at(20));
+      // ICD §7.1's columns (products::kCsvHeader): B_FGM 7–9, B_error 13–15, Flags_B 25.
+      const auto flags = std::stoul(c.at(25));
       for (int k = 0; k < 3; ++k) {
-        se += std::pow(std::stod(c.at(6 + k)) - b_true[k], 2);
-        ss += std::pow(std::stod(c.at(16 + k)), 2);
+        se += std::pow(std::stod(c.at(7 + k)) - b_true[k], 2);
+        ss += std::pow(std::stod(c.at(13 + k)), 2);
       }
       f.bit2 += (flags & 4u) ? 1 : 0;
       f.bit3 += (flags & 8u) ? 1 : 0;
@@ -209,14 +210,12 @@ TEST(IcdSimPass, WhatTheProductsApplyIsNeverWorseThanTheDailyFitsAndItsSigmaSays
     // are estimates of one truth from much the same data; the σ is the daily fit's own).
     const double daily_sigma = z["daily/best"].back() > 0.0 ? f["daily/best"].rms_nT / z["daily/best"].back() : 0.0;
     EXPECT_LE(f["spline/best"].rms_nT, f["daily/best"].rms_nT + daily_sigma) << date;
-    // Flags_B bit 2 on every row of the day without CDSM data (no scalar fit), on no other day's.
+    // Flags_B bits 2 and 3 (ICD §7.2), under both calibration models: on every row of the day
+    // without CDSM data (no scalar fit, hence no Euler segment of its own), on no other day's.
     const bool cut = date == time::TaiTime::from_seconds(static_cast<std::int64_t>(t_start) + 2 * 86400, 0.0).iso_utc(0).substr(0, 10);
     for (const auto& [label, run] : runs) {
-      if (cut) {
-        EXPECT_EQ(f[label].bit2, f[label].rows) << label << " " << date;
-      } else {
-        EXPECT_EQ(f[label].bit2, 0u) << label << " " << date;
-      }
+      EXPECT_EQ(f[label].bit2, cut ? f[label].rows : 0u) << label << " " << date;
+      EXPECT_EQ(f[label].bit3, cut ? f[label].rows : 0u) << label << " " << date;
     }
   }
   // The Euler angles applied (the segments' part of each day: the segment's own or the curve at

@@ -52,9 +52,10 @@ Row parse_row(const std::string& l) {
     for (std::string c; std::getline(ss, c, ',');) f.push_back(c);
     Row r;
     r.t = time::TaiTime::parse_iso_utc(f.at(0)).seconds_since_1958();
-    r.b_fgm = {std::stod(f.at(6)), std::stod(f.at(7)), std::stod(f.at(8))};
-    r.b_nec = {std::stod(f.at(9)), std::stod(f.at(10)), std::stod(f.at(11))};
-    r.q_nec_crf = {std::stod(f.at(12)), std::stod(f.at(13)), std::stod(f.at(14)), std::stod(f.at(15))};
+    // ICD §7.1's columns (products::kCsvHeader): B_FGM 7–9, B_NEC 10–12, q1..q4 19–22 (q4 scalar).
+    r.b_fgm = {std::stod(f.at(7)), std::stod(f.at(8)), std::stod(f.at(9))};
+    r.b_nec = {std::stod(f.at(10)), std::stod(f.at(11)), std::stod(f.at(12))};
+    r.q_nec_crf = {std::stod(f.at(22)), std::stod(f.at(19)), std::stod(f.at(20)), std::stod(f.at(21))};  // scalar first here
     return r;
 }
 

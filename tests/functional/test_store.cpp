@@ -70,6 +70,16 @@ TEST(Store, RecordsReplaceAndListInOrder) {
   EXPECT_EQ(v2, 1);
   EXPECT_EQ(v3, 2);
   EXPECT_EQ(w1, 1);
+  // File versions (ICD §7.3 VV) count within a baseline: inputs without one are baseline 1.
+  const long v4 = s.product_version("2023-11-20", "f3", {{"scalar", 3}, {"baseline", 2}});
+  const long v5 = s.product_version("2023-11-20", "f4", {{"scalar", 4}, {"baseline", 2}});
+  EXPECT_EQ(v4, 3);
+  EXPECT_EQ(s.file_version("2023-11-20", v1), 1);
+  EXPECT_EQ(s.file_version("2023-11-20", v3), 2);
+  EXPECT_EQ(s.file_version("2023-11-20", v4), 1);
+  EXPECT_EQ(s.file_version("2023-11-20", v5), 2);
+  EXPECT_EQ(s.file_version("2023-11-21", w1), 1);
+  EXPECT_EQ(s.file_version("2023-11-21", 7), 0);  // not recorded
   s.put_product({"2023-11-20", "/x/p.cdf", v1, 86400, "", "ab12", {{{"kind", "cdf"}, {"path", "/x/p.cdf"}}}});
   EXPECT_EQ(s.products().at(0).calibration_version, v1);
   EXPECT_EQ(s.products().at(0).sha256, "ab12");

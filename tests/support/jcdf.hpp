@@ -23,6 +23,7 @@ struct JcdfVariable {
 struct JcdfListing {
   std::map<std::string, std::vector<std::string>> globals;  ///< global attribute → its entries
   std::vector<JcdfVariable> variables;
+  std::string raw;  ///< the whole listing (attribute values of several lines are whole only here)
   [[nodiscard]] const JcdfVariable& var(const std::string& n) const {
     for (const auto& v : variables)
       if (v.name == n) return v;
@@ -37,6 +38,7 @@ inline JcdfListing jcdf_list(const std::string& path) {
   const RunResult r = run_command("java -cp " + jcdf_jar() + " uk.ac.bristol.star.cdf.util.CdfList -data " + path, false);
   if (r.status != 0) throw std::runtime_error("jcdf CdfList failed on " + path + ":\n" + r.out);
   JcdfListing out;
+  out.raw = r.out;
   std::istringstream in(r.out);
   std::string line;
   enum { none, globals, variable } section = none;

@@ -80,7 +80,7 @@ json cli_json(const std::string& args) { return json::parse(run_command(fgmcal_b
 // the input sets a day went through: more when a killed service redid a unit).
 std::string product_listing(const std::string& path) {
   auto l = fgmcal::test::jcdf_list(path);
-  for (const char* g : {"Generation_date", "Calibration_version", "Logical_file_id"}) l.globals.erase(g);
+  for (const char* g : {"Generation_date", "Data_version", "File_version", "Logical_file_id"}) l.globals.erase(g);
   std::string out;
   for (const auto& [k, v] : l.globals)
     for (const auto& e : v) out += k + ": " + e + "\n";

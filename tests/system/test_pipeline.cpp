@@ -54,11 +54,14 @@ TEST(Pipeline, ReplayThroughTheServicesEqualsTheBatchTools) {
   for (std::size_t i = 0; i < 3; ++i) {
     const std::string d = prods[i]["date"], compact = d.substr(0, 4) + d.substr(5, 2) + d.substr(8, 2);
     const fs::path f = prods[i]["path"].get<std::string>();
-    char v[8];
-    std::snprintf(v, sizeof v, "%04ld", prods[i]["calibration_version"].get<long>());
+    // BBVV: baseline 02, the file version within it: in a database of one baseline, the day's
+    // calibration version (the sets of inputs it went through).
+    const std::string v = "02" + prods[i]["file_version"].get<std::string>();
+    EXPECT_EQ(prods[i]["baseline"], "02");
+    EXPECT_EQ(std::stol(prods[i]["file_version"].get<std::string>()), prods[i]["calibration_version"].get<long>());
     EXPECT_EQ(f.filename().string(), "MSS1A_FGM_LR_1B_" + compact + "T000000_" + compact + "T235959_" + v + ".cdf");
     const auto l = fgmcal::test::jcdf_list(f.string());
-    EXPECT_EQ(l.globals.at("Calibration_version").at(0), std::to_string(prods[i]["calibration_version"].get<long>()));
+    EXPECT_EQ(l.globals.at("Data_version").at(0), v);
     const auto& ts = l.var("Timestamp").records;
     ASSERT_EQ(static_cast<long>(ts.size()), prods[i]["rows"].get<long>());
     EXPECT_EQ(ts.front().rfind(d, 0), 0u);

@@ -93,7 +93,7 @@ void bench(double rate) {
   m.segments = in.segments;
   m.selection_name = "night";
   m.selection = in.selection;
-  const std::string out = (dir / products::product_file_name("FGM_LR_1B", m.date, 1, "cdf")).string();
+  const std::string out = (dir / products::product_file_name("FGM_LR_1B", m.date, products::kProcessingBaseline, 1, "cdf")).string();
   a = std::chrono::steady_clock::now();
   products::write_product_cdf(out, c, m);
   const double t_write = seconds_since(a);

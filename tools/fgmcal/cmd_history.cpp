@@ -188,10 +188,17 @@ void run_history(const HistoryArgs& a) {
       t.rows.push_back({f.path, f.format, std::to_string(f.values), std::to_string(f.problems.size()), f.checked_utc});
     }
   } else if (a.what == "products") {
-    t.header = {"date", "version", "rows", "file", "sha256", "written_utc"};
+    // One row per file of each day's product (the sidecars hold the SHA-256 shown).
+    t.header = {"date", "BB", "VV", "kind", "rows", "file", "sha256", "written_utc"};
     for (const auto& p : s.products(a.from, a.to)) {
-      t.rows.push_back({p.date, std::to_string(p.calibration_version), std::to_string(p.rows),
-                        std::filesystem::path(p.path).filename().string(), p.sha256.substr(0, 12), p.written_utc});
+      const auto files = p.files.empty() ? nlohmann::json::array({{{"kind", "product"}, {"path", p.path}, {"sha256", p.sha256}}}) : p.files;
+      for (const auto& f : files) {
+        if (f.value("kind", "") == "sha256") continue;
+        const std::string path = f.at("path");
+        const auto [bb, vv] = report::baseline_and_file_version(path);
+        t.rows.push_back({p.date, bb, vv, f.value("kind", ""), path == p.path ? std::to_string(p.rows) : "",
+                          std::filesystem::path(path).filename().string(), f.value("sha256", "").substr(0, 16), p.written_utc});
+      }
     }
   } else if (a.what == "failures") {
     t.header = {"kind", "unit", "attempts", "first_utc", "last_utc", "reason"};

@@ -123,8 +123,24 @@ Writer::VarId Writer::variable(const std::string& name, Type type, std::vector<s
   if (records < 0 || records > INT32_MAX) throw std::invalid_argument("CDF variable '" + name + "': bad record count");
   for (auto d : dims)
     if (d <= 0) throw std::invalid_argument("CDF variable '" + name + "': dimension sizes must be positive");
-  vars_.push_back({name, type, std::move(dims), records, nullptr});
+  vars_.push_back({name, type, std::move(dims), records, nullptr, 1, true, {}});
   return vars_.size() - 1;
+}
+
+Writer::VarId Writer::text_variable(const std::string& name, const std::vector<std::string>& values) {
+  if (values.empty()) throw std::invalid_argument("CDF text variable '" + name + "': no values");
+  std::size_t len = 1;
+  for (const auto& s : values) len = std::max(len, s.size());
+  const VarId id = variable(name, Type::char_, {static_cast<std::int32_t>(values.size())}, 1);
+  Var& v = vars_[id];
+  v.num_elems = static_cast<std::int32_t>(len);
+  v.record_variance = false;
+  for (const auto& s : values) {
+    v.owned.insert(v.owned.end(), s.begin(), s.end());
+    v.owned.insert(v.owned.end(), len - s.size(), ' ');
+  }
+  v.values = v.owned.data();
+  return id;
 }
 
 void Writer::attribute(VarId v, const std::string& name, Value value) {
@@ -168,7 +184,7 @@ std::string Writer::write(const std::string& path) const {
   for (std::size_t v = 0; v < vars_.size(); ++v) {
     std::int64_t n = 1;
     for (auto d : vars_[v].dims) n *= d;
-    rec_size[v] = n * static_cast<std::int64_t>(element_size(vars_[v].type));
+    rec_size[v] = n * static_cast<std::int64_t>(element_size(vars_[v].type)) * vars_[v].num_elems;
     vdr_at[v] = at;
     at += kZvdrBase + 8 * static_cast<std::int64_t>(vars_[v].dims.size());
     vxr_at[v] = vars_[v].records > 0 ? at : 0;
@@ -267,12 +283,12 @@ std::string Writer::write(const std::string& path) const {
     o.i32(static_cast<std::int32_t>(V.records - 1));  // MaxRec
     o.i64(vxr_at[v]);                                  // VXRhead
     o.i64(vxr_at[v]);                                  // VXRtail
-    o.i32(0x1);                                        // flags: record variance, no pad value
+    o.i32(V.record_variance ? 0x1 : 0x0);              // flags: record variance (or none), no pad value
     o.i32(0);                                          // sRecords: no sparse records
     o.i32(0);
     o.i32(-1);
     o.i32(-1);
-    o.i32(1);                                          // NumElems
+    o.i32(V.num_elems);                                // NumElems
     o.i32(static_cast<std::int32_t>(v));
     o.i64(-1);                                         // no CPR/SPR
     o.i32(static_cast<std::int32_t>(std::max<std::int64_t>(V.records, 1)));  // blocking factor

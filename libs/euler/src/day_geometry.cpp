@@ -17,6 +17,8 @@
 #include <stdexcept>
 #include <string_view>
 
+#include <Eigen/Geometry>
+
 #include "fgmcal/core/rotation.hpp"
 #include "fgmcal/core/sha256.hpp"
 #include "fgmcal/core/time.hpp"
@@ -28,7 +30,7 @@ namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 constexpr double kEps = 1e-6;  // [s] a sample this close to the time is "at" it
 constexpr char kMagic[16] = {'F', 'G', 'M', 'C', 'A', 'L', '-', 'G', 'E', 'O', 'M', 'E', 'T', 'R', 'Y', '\n'};
-static_assert(sizeof(GeometryRow) == 16 * sizeof(double), "GeometryRow is 16 doubles, no padding");
+static_assert(sizeof(GeometryRow) == 17 * sizeof(double), "GeometryRow is 17 doubles, no padding");
 
 // Moves all n octets at offset `at` with pread or pwrite (`op`), retrying partial transfers and EINTR.
 template <class Op, class Octet>
@@ -69,6 +71,38 @@ std::string make_key(const DayGeometry::Spec& s) {
 }
 
 std::atomic<unsigned> g_tmp_counter{0};
+
+// The acceleration in the Earth-fixed frame [m/s²]: two-body and J2 gravity (EGM2008's GM, J2,
+// a), Coriolis and centrifugal terms of the Earth's rotation about its z axis.
+Vec3 orbit_acceleration(const Vec3& r, const Vec3& v) {
+  constexpr double gm = 3.986004418e14, j2 = 1.08262982e-3, re = 6378137.0, w = 7.292115e-5;
+  const double r2 = r.squaredNorm(), rn = std::sqrt(r2), z2 = r.z() * r.z() / r2;
+  const double k = 1.5 * j2 * re * re / r2;
+  Vec3 a = -gm / (r2 * rn) * r;
+  a.x() += -gm * r.x() / (r2 * rn) * k * (1.0 - 5.0 * z2);
+  a.y() += -gm * r.y() / (r2 * rn) * k * (1.0 - 5.0 * z2);
+  a.z() += -gm * r.z() / (r2 * rn) * k * (3.0 - 5.0 * z2);
+  const Vec3 om(0.0, 0.0, w);
+  return a - 2.0 * om.cross(v) - om.cross(om.cross(r));
+}
+
+// The position dt [s] after a GPS state (r, v), by RK4 in steps of at most 10 s.
+Vec3 propagate(Vec3 r, Vec3 v, double dt) {
+  const int steps = std::max(1, static_cast<int>(std::ceil(std::abs(dt) / 10.0)));
+  const double h = dt / steps;
+  for (int s = 0; s < steps; ++s) {
+    const Vec3 a1 = orbit_acceleration(r, v);
+    const Vec3 r2 = r + 0.5 * h * v, v2 = v + 0.5 * h * a1;
+    const Vec3 a2 = orbit_acceleration(r2, v2);
+    const Vec3 r3 = r + 0.5 * h * v2, v3 = v + 0.5 * h * a2;
+    const Vec3 a3 = orbit_acceleration(r3, v3);
+    const Vec3 r4 = r + h * v3, v4 = v + h * a3;
+    const Vec3 a4 = orbit_acceleration(r4, v4);
+    r += h / 6.0 * (v + 2.0 * v2 + 2.0 * v3 + v4);
+    v += h / 6.0 * (a1 + 2.0 * a2 + 2.0 * a3 + a4);
+  }
+  return r;
+}
 
 }  // namespace
 
@@ -112,26 +146,34 @@ void RowComputer::compute(std::size_t i, double time_shift_s, GeometryRow& out) 
     }
   }
 
-  // Position: the GPS sample at the time, or cubic Hermite with the velocities.
+  // Position: the GPS sample at the time, cubic Hermite with the velocities between two samples
+  // at most 2 kPositionReachS apart, else propagated from the nearest within kPositionReachS.
   const auto& gps = d_.gps;
   for (double& v : out.r_itrf_m) v = kNaN;
   out.position_gap_s = kNaN;
+  out.position_reach_s = kNaN;
   while (ig_ + 1 < gps.size() && gps[ig_ + 1].t <= t + kEps) ++ig_;
-  if (!gps.empty() && gps[ig_].t <= t + kEps) {
-    const auto& g0 = gps[ig_];
-    const Vec3 p0(g0.r_itrf_m[0], g0.r_itrf_m[1], g0.r_itrf_m[2]);
+  if (!gps.empty()) {
+    const bool has0 = gps[ig_].t <= t + kEps;  // at or before t (else t precedes the series)
+    const dataset::GpsSample* g0 = has0 ? &gps[ig_] : nullptr;
+    const dataset::GpsSample* g1 = has0 ? (ig_ + 1 < gps.size() ? &gps[ig_ + 1] : nullptr) : &gps[ig_];
+    const double d0 = g0 ? t - g0->t : INFINITY, d1 = g1 ? g1->t - t : INFINITY;
+    auto vec = [](const std::array<double, 3>& x) { return Vec3(x[0], x[1], x[2]); };
     std::optional<Vec3> r;
-    if (std::abs(g0.t - t) <= kEps) {
-      r = p0;
+    out.position_reach_s = std::max(0.0, std::min(d0, d1));
+    if (g0 && std::abs(d0) <= kEps) {
+      r = vec(g0->r_itrf_m);
       out.position_gap_s = 0.0;
-    } else if (ig_ + 1 < gps.size()) {
-      const auto& g1 = gps[ig_ + 1];
-      const double h = g1.t - g0.t, u = (t - g0.t) / h, u2 = u * u, u3 = u2 * u;
-      const Vec3 p1(g1.r_itrf_m[0], g1.r_itrf_m[1], g1.r_itrf_m[2]);
-      const Vec3 v0(g0.v_itrf_m_s[0], g0.v_itrf_m_s[1], g0.v_itrf_m_s[2]);
-      const Vec3 v1(g1.v_itrf_m_s[0], g1.v_itrf_m_s[1], g1.v_itrf_m_s[2]);
+      out.position_reach_s = 0.0;
+    } else if (g0 && g1 && g1->t - g0->t <= 2.0 * kPositionReachS + kEps) {
+      const double h = g1->t - g0->t, u = d0 / h, u2 = u * u, u3 = u2 * u;
+      const Vec3 p0 = vec(g0->r_itrf_m), p1 = vec(g1->r_itrf_m), v0 = vec(g0->v_itrf_m_s), v1 = vec(g1->v_itrf_m_s);
       r = (2 * u3 - 3 * u2 + 1) * p0 + (u3 - 2 * u2 + u) * h * v0 + (-2 * u3 + 3 * u2) * p1 + (u3 - u2) * h * v1;
       out.position_gap_s = h;
+    } else if (out.position_reach_s <= kPositionReachS + kEps) {
+      const dataset::GpsSample& g = d0 <= d1 ? *g0 : *g1;
+      r = propagate(vec(g.r_itrf_m), vec(g.v_itrf_m_s), t - g.t);
+      out.position_gap_s = INFINITY;
     }
     if (r)
       for (int k = 0; k < 3; ++k) out.r_itrf_m[k] = (*r)[k];

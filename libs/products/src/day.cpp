@@ -41,12 +41,81 @@ std::size_t segment_at(const std::vector<AppliedSegment>& segs, double t, bool& 
   return best;
 }
 
+// The CDSM's behaviour over [t_from, t_to): its noise level from the third differences of
+// regularly spaced samples (white noise σ gives var(Δ³F) = 20σ²), and the 99th percentiles
+// of |F'| and of |F''| (the latter from second differences over ~30 s, where noise is small
+// against the orbit's curvature), which bound what interpolating F between samples misses.
+struct CdsmLevel {
+  double noise_nT = 0.0, slope_nT_s = 0.0, curvature_nT_s2 = 0.0;
+};
+
+double percentile99(std::vector<double>& v) {
+  if (v.empty()) return 0.0;
+  const auto k = static_cast<std::ptrdiff_t>(0.99 * static_cast<double>(v.size() - 1));
+  std::nth_element(v.begin(), v.begin() + k, v.end());
+  return v[static_cast<std::size_t>(k)];
+}
+
+CdsmLevel cdsm_level(const std::vector<dataset::CdsmSample>& c, double t_from, double t_to) {
+  CdsmLevel out;
+  const std::size_t a = dataset::lower_index(c, t_from), b = dataset::lower_index(c, t_to);
+  if (b < a + 8) return out;
+  const double h = dataset::cadence(c);
+  const auto regular = [&](std::size_t i, std::size_t j) { return std::abs(c[j].t - c[i].t - static_cast<double>(j - i) * h) < 0.1 * h; };
+  std::vector<double> d3, d1, d2;
+  for (std::size_t i = a; i + 3 < b; ++i)
+    if (regular(i, i + 3)) d3.push_back(c[i + 3].f_nT - 3.0 * c[i + 2].f_nT + 3.0 * c[i + 1].f_nT - c[i].f_nT);
+  for (std::size_t i = a; i + 1 < b; ++i)
+    if (regular(i, i + 1)) d1.push_back(std::abs(c[i + 1].f_nT - c[i].f_nT) / h);
+  const std::size_t m = std::max<std::size_t>(1, static_cast<std::size_t>(std::lround(30.0 / h)));
+  for (std::size_t i = a; i + 2 * m < b; i += m)
+    if (regular(i, i + 2 * m))
+      d2.push_back(std::abs(c[i + 2 * m].f_nT - 2.0 * c[i + m].f_nT + c[i].f_nT) / (static_cast<double>(m * m) * h * h));
+  if (d3.size() >= 8) out.noise_nT = robust::mad_sigma(d3) / std::sqrt(20.0);
+  out.slope_nT_s = percentile99(d1);
+  out.curvature_nT_s2 = percentile99(d2);
+  return out;
+}
+
 // The time shift of every row of the day, when it is one: the day's fit, or a curve (and the
 // curve blended from) without a time-shift parameter (δ then 0 throughout).
 std::optional<double> constant_time_shift(const AppliedScalar& s) {
   if (!s.curve) return s.parameters.time_shift_s;
   if (s.curve->options.time_shift || (s.curve_before && s.curve_before->options.time_shift)) return std::nullopt;
   return calib::ScalarParameters{}.time_shift_s;
+}
+
+// B_NEC_Model where the geometry rows had no model field (computed here): the reference model
+// along the track at the tags of the rows with a position, exactly at nodes kept
+// model_node_spacing_s apart and cubic between (as the Euler estimation's rows), in NEC.
+void fill_model_field(const DayInputs& in, DayColumns& c) {
+  std::vector<geomag::FieldPoint> pts;
+  std::vector<double> ts;
+  std::vector<std::size_t> at;
+  for (std::size_t i = 0; i < c.n; ++i) {
+    if (c.b_nec_model[3 * i] == c.b_nec_model[3 * i]) continue;  // given, or FILLVAL
+    at.push_back(i);
+  }
+  if (at.empty()) return;
+  if (!in.model) throw std::invalid_argument("compute_day: no reference model for B_NEC_Model");
+  const double deg = frames::kDegToRad;
+  for (const std::size_t i : at) {
+    pts.push_back({c.mjd2000[i], c.radius_m[i] / 1000.0, (90.0 - c.latitude_deg[i]) * deg, c.longitude_deg[i] * deg});
+    ts.push_back(c.mjd2000[i] * 86400.0);
+  }
+  std::vector<std::array<double, 3>> bm(pts.size());
+  geomag::EvalOptions eo;
+  eo.nmax = in.model_nmax;
+  eo.extrapolate = true;  // beyond the model's validity its linear continuation (no estimate uses it there)
+  in.model->evaluate_along_track(pts, ts, bm, in.model_node_spacing_s, eo);  // Earth-fixed Cartesian
+  for (std::size_t m = 0; m < at.size(); ++m) {
+    frames::Spherical s;
+    s.r = pts[m].r_km * 1000.0;
+    s.theta = pts[m].theta;
+    s.phi = pts[m].phi;
+    const Vec3 b = frames::dcm_nec_from_itrf(s) * Vec3(bm[m][0], bm[m][1], bm[m][2]);
+    for (int k = 0; k < 3; ++k) c.b_nec_model[3 * at[m] + k] = b[k];
+  }
 }
 
 }  // namespace
@@ -92,15 +161,17 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   DayColumns c;
   c.n = i1 - i0;
   const std::size_t n = c.n;
-  for (auto* v : {&c.mjd2000, &c.epoch, &c.latitude_deg, &c.longitude_deg, &c.radius_m, &c.f_nT, &c.df_nT}) v->resize(n);
+  for (auto* v : {&c.mjd2000, &c.epoch, &c.latitude_deg, &c.longitude_deg, &c.radius_m, &c.f_nT, &c.f_error_nT, &c.df_nT, &c.mlt_h})
+    v->resize(n);
   c.b_fgm.resize(3 * n);
   c.b_nec.resize(3 * n);
+  c.b_nec_model.resize(3 * n);
   c.q_nec_crf.resize(4 * n);
   c.b_error.assign(3 * n, 0.0);
   c.att_error_mdeg.assign(n, 0.0);
   c.flags_b.assign(n, 0);
   c.flags_f.assign(n, 0);
-  c.flags_q.assign(n, 0);
+  c.flags_selection.assign(n, 0);
   c.segment.resize(n);
 
   const bool hk_used = calib::uses_hk_coupling(sp);
@@ -109,6 +180,8 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   if (in.scalar.curve) curve_model.emplace(in.scalar.curve->options);
   calib::ScalarParameters sp_at;
   const double cdsm_gap = 1.5 * dataset::cadence(d.cdsm);
+  const CdsmLevel cdsm = cdsm_level(d.cdsm, t_from - 60.0, t_to + 60.0);
+  c.cdsm_noise_nT = cdsm.noise_nT;
   std::vector<Mat3> r_euler_t(in.segments.size());  // R(ε)ᵀ: FGM → ASC
   for (std::size_t k = 0; k < in.segments.size(); ++k)
     r_euler_t[k] = rotation::dcm_from_euler323_deg(in.segments[k].euler_deg).transpose();
@@ -252,7 +325,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         if (gr->attitude_gap_s > kAttitudeGapInterpolatedS + eps) fb |= kAttitudeInterpolated;
       }
       std::optional<Vec3> r;
-      if (gr->has_position() && gr->position_gap_s <= kPositionGapMaxS + eps)
+      if (gr->has_position() && gr->position_reach_s <= kPositionGapMaxS + eps)
         r = Vec3(gr->r_itrf_m[0], gr->r_itrf_m[1], gr->r_itrf_m[2]);
 
       double mlt = NAN;
@@ -267,30 +340,51 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         const time::TaiTime te =
             time::TaiTime::from_seconds(whole, f.t - static_cast<double>(whole)).plus_seconds(spi.time_shift_s);
         mlt = frames::magnetic_local_time_h(*r, C * sun(te), in.dipole_axis);  // CRF → ITRF, the Sun
+        c.mlt_h[row] = mlt;
+        const Mat3 nec_itrf = frames::dcm_nec_from_itrf(s);
+        const Mat3 nec_crf = nec_itrf * C;
+        // q_NEC_CRF in Swarm's order (q1, q2, q3, q4), q4 the scalar part ≥ 0.
+        const rotation::Quaternion qn = rotation::quaternion_from_dcm(nec_crf);
+        c.q_nec_crf[4 * row + 0] = qn.q1;
+        c.q_nec_crf[4 * row + 1] = qn.q2;
+        c.q_nec_crf[4 * row + 2] = qn.q3;
+        c.q_nec_crf[4 * row + 3] = qn.q0;
+        // The reference model: the geometry row's (the Euler estimation's), else after the rows.
+        if (gr->b_model_itrf[0] == gr->b_model_itrf[0]) {
+          const Vec3 bm = nec_itrf * Vec3(gr->b_model_itrf[0], gr->b_model_itrf[1], gr->b_model_itrf[2]);
+          for (int k = 0; k < 3; ++k) c.b_nec_model[3 * row + k] = bm[k];
+        } else {
+          for (int k = 0; k < 3; ++k) c.b_nec_model[3 * row + k] = NAN;
+        }
         if (q) {
-          const Mat3 nec_crf = frames::dcm_nec_from_itrf(s) * C;
           const Vec3 bn = nec_crf * (rotation::dcm_from_quaternion(*q).transpose() * (*r_et * b));
           for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = bn[k];
-          const rotation::Quaternion qn = rotation::quaternion_from_dcm(nec_crf);
-          c.q_nec_crf[4 * row + 0] = qn.q0;
-          c.q_nec_crf[4 * row + 1] = qn.q1;
-          c.q_nec_crf[4 * row + 2] = qn.q2;
-          c.q_nec_crf[4 * row + 3] = qn.q3;
+        } else {
+          // No attitude (bit 0): B_NEC, q_NEC_CRF and Att_error are FILLVAL (ICD §7.2).
+          fb = (fb | kNoAttitude) & ~kAttitudeInterpolated;
+          for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = kFillDouble;
+          for (int k = 0; k < 4; ++k) c.q_nec_crf[4 * row + k] = kFillDouble;
+          c.att_error_mdeg[row] = kFillDouble;
         }
       } else {
-        c.latitude_deg[row] = c.longitude_deg[row] = c.radius_m[row] = kFillDouble;
-      }
-      if (!r || !q) {
-        fb = (fb | kNoAttitude) & ~kAttitudeInterpolated;
-        for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = kFillDouble;
+        // No position (bit 5): what needs it cannot be computed; bit 0 says nothing of it.
+        fb |= kNoPosition;
+        c.latitude_deg[row] = c.longitude_deg[row] = c.radius_m[row] = c.mlt_h[row] = kFillDouble;
+        for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = c.b_nec_model[3 * row + k] = kFillDouble;
         for (int k = 0; k < 4; ++k) c.q_nec_crf[4 * row + k] = kFillDouble;
-        c.att_error_mdeg[row] = kFillDouble;
+        if (!q) {
+          fb = (fb | kNoAttitude) & ~kAttitudeInterpolated;
+          c.att_error_mdeg[row] = kFillDouble;
+        } else if (gr->attitude_gap_s > kAttitudeGapInterpolatedS + eps) {
+          fb |= kAttitudeInterpolated;
+        }
       }
 
       // F: the CDSM magnitude at the time of validity, as the scalar calibration pairs it
       // (the sample at the tag, or linear between neighbours at most 1.5 cadences apart).
       while (ic + 1 < d.cdsm.size() && d.cdsm[ic + 1].t <= t + eps) ++ic;
-      double F = NAN;
+      double F = NAN, F_var = 0.0;
+      const double s2 = cdsm.noise_nT * cdsm.noise_nT;
       if (!d.cdsm.empty()) {
         const bool before = d.cdsm[ic].t <= t + eps;
         const std::size_t kb = ic, ka = before ? ic + 1 : ic;  // at/before, after
@@ -299,9 +393,13 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         if (std::min(db, da) <= kCdsmWindowS + eps) {
           if (db <= eps) {
             F = d.cdsm[kb].f_nT;
+            F_var = s2;
           } else if (has_b && has_a && d.cdsm[ka].t - d.cdsm[kb].t <= std::max(cdsm_gap, 2.0 * kCdsmWindowS) + eps) {
-            const double w = db / (d.cdsm[ka].t - d.cdsm[kb].t);
+            const double h = d.cdsm[ka].t - d.cdsm[kb].t, w = db / h;
             F = d.cdsm[kb].f_nT + w * (d.cdsm[ka].f_nT - d.cdsm[kb].f_nT);
+            // The two samples' noise, and what a straight line between them misses of the curve.
+            const double trunc = 0.5 * w * (1.0 - w) * h * h * cdsm.curvature_nT_s2;
+            F_var = s2 * ((1.0 - w) * (1.0 - w) + w * w) + trunc * trunc;
           } else {
             // One neighbour within ±1 s: linear from it and the next sample on its side, when
             // those are close enough (the rate of the field), else its value.
@@ -309,16 +407,24 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
             const std::size_t k = use_b ? kb : ka;
             const std::size_t k2 = use_b ? (kb > 0 ? kb - 1 : kb) : (ka + 1 < d.cdsm.size() ? ka + 1 : ka);
             F = d.cdsm[k].f_nT;
-            const double h = d.cdsm[k].t - d.cdsm[k2].t;
-            if (k2 != k && std::abs(h) <= cdsm_gap + eps) F += (d.cdsm[k].f_nT - d.cdsm[k2].f_nT) / h * (t - d.cdsm[k].t);
+            const double h = d.cdsm[k].t - d.cdsm[k2].t, dt = t - d.cdsm[k].t;
+            if (k2 != k && std::abs(h) <= cdsm_gap + eps) {
+              F += (d.cdsm[k].f_nT - d.cdsm[k2].f_nT) / h * dt;
+              const double a = dt / h, trunc = 0.5 * std::abs(dt * (dt + h)) * cdsm.curvature_nT_s2;
+              F_var = s2 * ((1.0 + a) * (1.0 + a) + a * a) + trunc * trunc;
+            } else {
+              const double held = std::abs(dt) * cdsm.slope_nT_s;  // the value held: the field's rate misses
+              F_var = s2 + held * held;
+            }
           }
         }
       }
       if (std::isfinite(F)) {
         c.f_nT[row] = F;
+        c.f_error_nT[row] = std::sqrt(F_var);
         c.df_nT[row] = F - b.norm();
       } else {
-        c.f_nT[row] = c.df_nT[row] = kFillDouble;
+        c.f_nT[row] = c.f_error_nT[row] = c.df_nT[row] = kFillDouble;
         c.flags_f[row] = kNoCdsm;
       }
 
@@ -330,7 +436,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         ddst = in.indices->ddst_dt(mjd);
         by = in.indices->imf_by(mjd);
       }
-      c.flags_q[row] = euler::selection_flags(in.selection, kp, dst, ddst, by, mlt, 0.0, 180.0) & kFlagsQMask;
+      c.flags_selection[row] = euler::selection_flags(in.selection, kp, dst, ddst, by, mlt, 0.0, 180.0) & kFlagsSelectionMask;
       c.flags_b[row] = fb;
     }
 
@@ -345,6 +451,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
   }
   if (cancelled) throw Cancelled{};
   c.geometry = in.geometry ? "read" : "memory";
+  fill_model_field(in, c);
   // Spikes: |dF| beyond kSpikeSigmas robust standard deviations of the day's dF.
   std::vector<double> dfs;
   dfs.reserve(n);
@@ -364,7 +471,8 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
                                                              {"attitude_interpolated", kAttitudeInterpolated},
                                                              {"scalar_from_other_day", kScalarFromOtherDay},
                                                              {"euler_from_other_segment", kEulerFromOtherSegment},
-                                                             {"dF_spike", kDfSpike}};
+                                                             {"dF_spike", kDfSpike},
+                                                             {"no_position", kNoPosition}};
   for (const auto& [name, bit] : kB) c.counts[name] = 0;
   c.counts["no_cdsm"] = 0;
   c.counts["not_quiet"] = 0;
@@ -372,7 +480,7 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
     for (const auto& [name, bit] : kB)
       if (c.flags_b[row] & bit) ++c.counts[name];
     if (c.flags_f[row]) ++c.counts["no_cdsm"];
-    if (c.flags_q[row]) ++c.counts["not_quiet"];
+    if (c.flags_selection[row]) ++c.counts["not_quiet"];
   }
   return c;
 }

@@ -163,7 +163,7 @@ struct Writer::Memo {
   std::map<long, std::shared_ptr<const spline::EulerSplineResult>> euler_curves;
   struct Inputs {
     std::string identity, fingerprint;
-    long version = 0;
+    long version = 0, file_version = 0;
   };
   std::map<std::string, Inputs> inputs;  ///< by date
   /// Days due whose inputs have not yet settled (Writer::set_settle): the identity of their
@@ -309,8 +309,10 @@ Writer::Writer(const config::Config& c)
   fs::create_directories(cfg_.paths.products);
 }
 
-std::string Writer::path(const std::string& date, long version) const {
-  return (fs::path(cfg_.paths.products) / product_file_name("FGM_LR_1B", date, version, cfg_.products.format)).string();
+std::string Writer::path(const std::string& date, long file_version) const {
+  return (fs::path(cfg_.paths.products) /
+          product_file_name("FGM_LR_1B", date, kProcessingBaseline, file_version, cfg_.products.format))
+      .string();
 }
 
 std::string Writer::file_sha256(const std::string& p) {
@@ -332,7 +334,8 @@ json Writer::input_files() {
   for (const auto& e : fs::directory_iterator(cfg_.paths.indices, ec))
     if (e.is_regular_file()) idx.push_back(e.path().string());
   std::sort(idx.begin(), idx.end());
-  for (const auto& p : idx) files.push_back({{"kind", "indices"}, {"name", fs::path(p).filename().string()}});
+  for (const auto& p : idx)
+    files.push_back({{"kind", "indices"}, {"name", fs::path(p).filename().string()}, {"sha256", file_sha256(p)}});
   files.push_back({{"kind", "preflight"}, {"name", fs::path(cfg_.paths.preflight).filename().string()},
                    {"sha256", file_sha256(cfg_.paths.preflight)}});
   for (const auto& m : model_files_)
@@ -459,12 +462,12 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     identity += "|";
     for (const Seg* g : rule_segs) identity.append(" ").append(std::to_string(g->rec.revision));
     const auto have_it = have.find(date);
-    const auto up_to_date = [&](long version) {
+    const auto up_to_date = [&](long version, long file_version) {
       return have_it != have.end() && have_it->second.calibration_version == version &&
-             have_it->second.path == path(date, version) && fs::exists(have_it->second.path, ec);
+             have_it->second.path == path(date, file_version) && fs::exists(have_it->second.path, ec);
     };
-    if (const auto k = m.inputs.find(date);
-        k != m.inputs.end() && k->second.identity == identity && k->second.version > 0 && up_to_date(k->second.version))
+    if (const auto k = m.inputs.find(date); k != m.inputs.end() && k->second.identity == identity && k->second.version > 0 &&
+                                            up_to_date(k->second.version, k->second.file_version))
       continue;
 
     DueDay d;
@@ -599,6 +602,8 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
       }
     }
     d.inputs = {{"layout", kProductLayout},
+                {"baseline", kProcessingBaseline},
+                {"software", kSoftware},
                 {"date", d.date},
                 {"scalar", {{"applied_day", d.scalar.date}, {"record", d.scalar_record}}},
                 {"segments", seg_records},
@@ -613,9 +618,10 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
     for (const auto& f : shared_files) d.inputs["files"].push_back(f);
     d.fingerprint = sha256::of(d.inputs.dump());
     const std::optional<long> known = s.find_product_version(d.date, d.fingerprint);
+    const long known_file_version = known ? s.file_version(d.date, *known) : 0;
     // Up to date: this version, in this folder and format, on disk.
-    if (known && up_to_date(*known)) {
-      m.inputs[date] = {identity, d.fingerprint, *known};
+    if (known && up_to_date(*known, known_file_version)) {
+      m.inputs[date] = {identity, d.fingerprint, *known, known_file_version};
       m.waiting.erase(date);
       continue;
     }
@@ -638,7 +644,8 @@ std::vector<DueDay> Writer::plan(store::Store& s, const std::string& from, const
       }
     }
     d.calibration_version = known ? *known : dry ? 0 : s.product_version(d.date, d.fingerprint, d.inputs);
-    m.inputs[date] = {identity, d.fingerprint, d.calibration_version};
+    d.file_version = known ? known_file_version : dry ? 0 : s.file_version(d.date, d.calibration_version);
+    m.inputs[date] = {identity, d.fingerprint, d.calibration_version, d.file_version};
     if (!dry) m.waiting.erase(date);
     due.push_back(std::move(d));
   }
@@ -693,8 +700,13 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   ProductMeta meta;
   meta.date = d.date;
   meta.calibration_version = d.calibration_version;
+  meta.baseline = kProcessingBaseline;
+  meta.file_version = d.file_version;
   meta.generation_date = time::now_utc();
   meta.input_files = d.inputs.at("files");
+  // The telemetry archive with its SHA-256 (ICD §7.3; its octets and time are in the identity).
+  for (auto& f : meta.input_files)
+    if (f.at("kind") == "telemetry") f["sha256"] = file_sha256(cfg_.archive_file(d.date));
   meta.scalar = d.scalar;
   meta.scalar_reason = d.scalar_reason;
   meta.segments = d.segments;
@@ -707,7 +719,7 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
   meta.model_nmax = cfg_.euler.model_nmax;
 
   json files = json::array();
-  const std::string main = path(d.date, d.calibration_version);
+  const std::string main = path(d.date, d.file_version);
   std::string main_sha;
   if (cfg_.products.format == "cdf") {
     main_sha = write_product_cdf(main, cols, meta);
@@ -717,8 +729,9 @@ store::ProductRecord Writer::write(store::Store& s, const DueDay& d, const std::
     files.push_back({{"kind", "csv"}, {"path", main}, {"sha256", main_sha}});
   }
   const fs::path dir = cfg_.paths.products;
-  const std::string cal_cdf = (dir / product_file_name("FGM_CAL_1B", d.date, d.calibration_version, "cdf")).string();
-  const std::string cal_json = (dir / product_file_name("FGM_CAL_1B", d.date, d.calibration_version, "json")).string();
+  const std::string cal_cdf = (dir / product_file_name("FGM_CAL_1B", d.date, kProcessingBaseline, d.file_version, "cdf")).string();
+  const std::string cal_json =
+      (dir / product_file_name("FGM_CAL_1B", d.date, kProcessingBaseline, d.file_version, "json")).string();
   meta.product_file = fs::path(main).filename().string();
   meta.product_sha256 = main_sha;
   files.push_back({{"kind", "calibration_cdf"}, {"path", cal_cdf}, {"sha256", write_calibration_cdf(cal_cdf, cols, meta)}});

@@ -1,6 +1,7 @@
 // The stored history as JSON (see history.hpp).
 #include "fgmcal/report/history.hpp"
 
+#include <filesystem>
 #include <stdexcept>
 
 namespace fgmcal::report {
@@ -16,6 +17,15 @@ json exported(json record, std::initializer_list<const char*> estimates) {
 }
 
 }  // namespace
+
+std::pair<std::string, std::string> baseline_and_file_version(const std::string& path) {
+  // MSS1A_<type>_YYYYMMDDT000000_YYYYMMDDT235959_BBVV.<extension> (ICD §7)
+  const std::string stem = std::filesystem::path(path).stem().string();
+  const auto u = stem.rfind('_');
+  const std::string v = u == std::string::npos ? "" : stem.substr(u + 1);
+  if (v.size() != 4 || v.find_first_not_of("0123456789") != std::string::npos) return {"", ""};
+  return {v.substr(0, 2), v.substr(2, 2)};
+}
 
 const std::vector<std::string>& history_kinds() {
   static const std::vector<std::string> k{"scalar",      "euler",   "residuals", "ingest",   "inversions",
@@ -55,8 +65,12 @@ json history_json(store::Store& s, const std::string& kind, const std::string& f
       j.push_back({{"path", f.path}, {"format", f.format}, {"values", f.values}, {"problems", f.problems}, {"checked_utc", f.checked_utc}});
   } else if (kind == "products") {
     for (const auto& p : s.products(from, to)) {
-      j.push_back({{"date", p.date}, {"calibration_version", p.calibration_version}, {"rows", p.rows}, {"path", p.path},
-                   {"sha256", p.sha256}, {"files", p.files}, {"written_utc", p.written_utc}});
+      json files = p.files;
+      for (auto& f : files)
+        if (f.contains("path")) f["name"] = std::filesystem::path(f.at("path").get<std::string>()).filename().string();
+      const auto [bb, vv] = baseline_and_file_version(p.path);
+      j.push_back({{"date", p.date}, {"baseline", bb}, {"file_version", vv}, {"calibration_version", p.calibration_version},
+                   {"rows", p.rows}, {"path", p.path}, {"sha256", p.sha256}, {"files", files}, {"written_utc", p.written_utc}});
     }
   } else if (kind == "failures") {
     for (const auto& f : s.failures()) {

@@ -756,6 +756,19 @@ std::optional<long> Store::find_product_version(const std::string& date, const s
   return static_cast<long>(q.getColumn(0).getInt64());
 }
 
+long Store::file_version(const std::string& date, long version) {
+  SQLite::Statement q(db_, R"sql(
+SELECT COUNT(*) FROM product_version AS p
+ WHERE p.date = :date AND p.version <= :version
+   AND COALESCE(json_extract(p.inputs_json, '$.baseline'), 1) =
+       (SELECT COALESCE(json_extract(inputs_json, '$.baseline'), 1) FROM product_version WHERE date = :date AND version = :version)
+)sql");
+  q.bind(":date", date);
+  q.bind(":version", static_cast<std::int64_t>(version));
+  q.executeStep();
+  return static_cast<long>(q.getColumn(0).getInt64());
+}
+
 long Store::product_version(const std::string& date, const std::string& fingerprint, const nlohmann::json& inputs) {
   if (const auto v = find_product_version(date, fingerprint)) return *v;
   SQLite::Transaction tx(db_, SQLite::TransactionBehavior::IMMEDIATE);

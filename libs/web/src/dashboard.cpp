@@ -304,35 +304,51 @@ Dashboard::Dashboard(Options o) : o_(std::move(o)), server_(std::make_unique<htt
       res.set_content(std::string("# error: ") + e.what() + "\n", "text/plain");
     }
   });
-  sv.Get(R"(/products/(\d{4}-\d{2}-\d{2}))", [db, unavailable](const httplib::Request& req, httplib::Response& res) {
+  // A day's product file, or (with a file name) any file its record lists: the calibration
+  // product (CDF and JSON) and each file's .sha256 sidecar. Only listed files are served.
+  const auto serve = [db, unavailable](const httplib::Request& req, httplib::Response& res) {
     Opened o = open_store(db);
     if (!o.store) return unavailable(res, o.error);
     const std::string date = req.matches[1];
+    const std::string name = req.matches.size() > 2 ? std::string(req.matches[2]) : std::string();
     const auto ps = o.store->products(date, "");
     if (ps.empty() || ps.front().date != date) {
       res.status = 404;
-      res.set_content("no product for " + date + "\n", "text/plain");
+      res.set_content(json({{"error", "no product for " + date}}).dump() + "\n", "application/json");
       return;
     }
-    const fs::path p = ps.front().path;
+    fs::path p = ps.front().path;
+    if (!name.empty()) {
+      p.clear();
+      for (const auto& f : ps.front().files)
+        if (f.contains("path") && fs::path(f.at("path").get<std::string>()).filename() == name) p = f.at("path").get<std::string>();
+      if (p.empty()) {
+        res.status = 404;
+        res.set_content(json({{"error", name + " is not a file of the product of " + date}}).dump() + "\n", "application/json");
+        return;
+      }
+    }
     std::error_code ec;
     const auto size = fs::file_size(p, ec);
     auto in = std::make_shared<std::ifstream>(p, std::ios::binary);
     if (ec || !*in) {
       res.status = 404;
-      res.set_content(p.string() + ": not found on disk\n", "text/plain");
+      res.set_content(json({{"error", p.filename().string() + ": not found on disk"}}).dump() + "\n", "application/json");
       return;
     }
+    const std::string ext = p.extension().string();
+    const char* type = ext == ".cdf" ? "application/x-cdf" : ext == ".json" ? "application/json" : ext == ".csv" ? "text/csv" : "text/plain";
     res.set_header("Content-Disposition", "attachment; filename=\"" + p.filename().string() + "\"");
-    res.set_content_provider(size, p.extension() == ".cdf" ? "application/x-cdf" : "text/csv",
-                             [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
-                               std::vector<char> buf(std::min<std::size_t>(length, 1 << 20));
-                               in->seekg(static_cast<std::streamoff>(offset));
-                               in->read(buf.data(), static_cast<std::streamsize>(buf.size()));
-                               sink.write(buf.data(), static_cast<std::size_t>(in->gcount()));
-                               return in->gcount() > 0;
-                             });
-  });
+    res.set_content_provider(size, type, [in](std::size_t offset, std::size_t length, httplib::DataSink& sink) {
+      std::vector<char> buf(std::min<std::size_t>(length, 1 << 20));
+      in->seekg(static_cast<std::streamoff>(offset));
+      in->read(buf.data(), static_cast<std::streamsize>(buf.size()));
+      sink.write(buf.data(), static_cast<std::size_t>(in->gcount()));
+      return in->gcount() > 0;
+    });
+  };
+  sv.Get(R"(/products/(\d{4}-\d{2}-\d{2}))", serve);
+  sv.Get(R"(/products/(\d{4}-\d{2}-\d{2})/(MSS1A_[A-Za-z0-9_.]+))", serve);
   if (!sv.set_mount_point("/js", o_.dygraphs)) {
     spdlog::warn("event=dygraphs_missing folder={}: the charts need Debian's libjs-dygraphs", o_.dygraphs);
   }

@@ -67,7 +67,7 @@ const char* page_html() {
 <div><div class="caption">magnetic local time of the ascending node [h]</div><div class="chart" id="chart-mlt"></div></div>
 </div></section>
 <section><h2>Latest products</h2>
-<table id="products-table"><thead><tr><th class="text">date</th><th>calibration version</th><th>rows</th><th class="text">file</th>
+<table id="products-table"><thead><tr><th class="text">date</th><th class="text">baseline / version</th><th>rows</th><th class="text">file</th><th class="text">calibration</th>
 <th class="text">SHA-256</th><th class="text">written (UTC)</th></tr></thead><tbody></tbody></table>
 </section>
 <section><h2>Failing units</h2>
@@ -208,9 +208,16 @@ function ingestTable(days) {
 function productsTable(ps) {
   const latest = ps.slice().reverse().slice(0, 15);
   rows(document.querySelector("#products-table tbody"), latest, (tr, p) => {
-    cell(tr, p.date, "text"); cell(tr, p.calibration_version); cell(tr, p.rows.toLocaleString("en"));
+    cell(tr, p.date, "text"); cell(tr, p.baseline + " / " + p.file_version, "text"); cell(tr, p.rows.toLocaleString("en"));
     const td = cell(tr, "", "text"); const a = document.createElement("a");
     a.href = "/products/" + p.date; a.textContent = p.path.split("/").pop(); td.appendChild(a);
+    const cal = cell(tr, "", "text");
+    for (const f of (p.files || []).filter(f => f.kind === "calibration_cdf" || f.kind === "calibration_json")) {
+      const l = document.createElement("a"); l.href = "/products/" + p.date + "/" + f.name;
+      l.textContent = f.kind === "calibration_cdf" ? "CDF" : "JSON"; l.title = f.name;
+      if (cal.childNodes.length) cal.appendChild(document.createTextNode(" "));
+      cal.appendChild(l);
+    }
     cell(tr, p.sha256.slice(0, 16) + "…", "text"); cell(tr, p.written_utc.replace("T", " ").replace("Z", ""), "text");
   });
 }

@@ -55,6 +55,9 @@ class Writer {
   void global(const std::string& name, std::vector<Value> entries);
   /// A record-varying zVariable of `records` records of `dims` (empty: scalar) elements of `type`.
   VarId variable(const std::string& name, Type type, std::vector<std::int32_t> dims, std::int64_t records);
+  /// A CDF_CHAR zVariable without record variance (one record): one string per element of a
+  /// one-dimensional array, each padded with blanks to the longest (ISTP's label variables).
+  VarId text_variable(const std::string& name, const std::vector<std::string>& values);
   /// The entry of variable attribute `name` for a variable (attributes are created on first use).
   void attribute(VarId v, const std::string& name, Value value);
   /// The data of a variable: records × product(dims) elements, row-major, of the variable's
@@ -78,6 +81,9 @@ class Writer {
     std::vector<std::int32_t> dims;
     std::int64_t records = 0;
     const void* values = nullptr;
+    std::int32_t num_elems = 1;        // characters per element (CDF_CHAR)
+    bool record_variance = true;
+    std::vector<unsigned char> owned;  // the values of a text variable
   };
   std::size_t attr_index(const std::string& name, bool global);
   std::vector<Attr> attrs_;

@@ -27,7 +27,13 @@
 // Gaps: an attitude or position between two samples is stored with the
 // interval it was interpolated across (0 at a sample's own tag), so each
 // reader applies its own limit (the Euler estimation 1.5 cadences, the
-// product ICD §7.2's 10 s and 60 s) to the same rows.
+// product ICD §7.2's 10 s) to the same rows. A position is also stored with
+// the distance to the nearest GPS sample, which ICD §7.2's bit 5 looks at:
+// across an interval up to 2 kPositionReachS it is cubic Hermite between the
+// two samples; in a longer gap (or beyond the series' ends) the orbit is
+// propagated from the nearest sample, when that lies within kPositionReachS
+// (Earth-fixed frame: two-body and J2 gravity with the Coriolis and
+// centrifugal terms, RK4 in steps of at most 10 s).
 #pragma once
 
 #include <cstdint>
@@ -42,16 +48,19 @@
 
 namespace fgmcal::euler {
 
-inline constexpr int kGeometryLayout = 1;
+inline constexpr int kGeometryLayout = 2;
 inline constexpr std::size_t kGeometryChunkRows = 4096;
 /// Attitude and position neighbours are looked for this far before a chunk's first row [s]
 /// (beyond any reader's gap limit, so a chunk's rows equal those of a whole-day pass).
 inline constexpr double kGeometryLookbackS = 600.0;
+/// A position is given where a GPS sample lies within this [s] (ICD §7.2 bit 5).
+inline constexpr double kPositionReachS = 60.0;
 
-/// One FGM sample's geometry at its time of validity (128 octets).
+/// One FGM sample's geometry at its time of validity (136 octets).
 struct GeometryRow {
   double r_itrf_m[3];        ///< NaN: no position (no GPS sample at or before and after)
-  double position_gap_s;     ///< 0: at a GPS tag; else the interval interpolated across
+  double position_gap_s;     ///< 0: at a GPS tag; else the interval interpolated across (∞: propagated)
+  double position_reach_s;   ///< the distance to the nearest GPS sample (0 at its tag)
   double q_crf_asc[4];       ///< CRF → ASC, scalar first; NaN: no attitude
   double attitude_gap_s;     ///< 0: at an ASC tag; else the interval interpolated across
   double q_crf_itrf[4];      ///< CRF → ITRF (IAU 2006/2000A) as a unit quaternion, scalar first, q0 ≥ 0

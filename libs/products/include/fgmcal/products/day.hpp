@@ -6,7 +6,8 @@
 // FGM frame; B_ASC = R(ε)ᵀ B_FGM; B_CRF = R(q)ᵀ B_ASC with q the star-tracker
 // attitude at the sample; B_ITRF = C2T · B_CRF (IAU 2006/2000A); B_NEC from
 // the geocentric spherical frame at the GPS position. q_NEC_CRF is the unit
-// quaternion (scalar first, q0 ≥ 0) with R(q_NEC_CRF) = R_NEC_ITRF · C2T.
+// quaternion with R(q_NEC_CRF) = R_NEC_ITRF · C2T, stored in Swarm's order
+// (q1, q2, q3, q4), q4 the scalar part, q4 ≥ 0 (ICD §7.1, issue 3).
 // Geometry (attitude, position, Earth rotation) is evaluated at the tag plus
 // the scalar calibration's time shift, as in the Euler estimation.
 #pragma once
@@ -41,18 +42,20 @@ enum FlagB : std::uint32_t {
   kScalarFromOtherDay = 1u << 2,
   kEulerFromOtherSegment = 1u << 3,
   kDfSpike = 1u << 4,
+  kNoPosition = 1u << 5,  ///< no GPS sample within kPositionGapMaxS of the sample
 };
 /// Flags_F bit 0: no CDSM sample within ±1 s.
 inline constexpr std::uint32_t kNoCdsm = 1u << 0;
-/// Flags_Q: the selection criteria (bits 0–5 of euler::Criterion).
-inline constexpr std::uint32_t kFlagsQMask = 0x3Fu;
+/// Flags_Selection: the selection criteria (bits 0–5 of euler::Criterion).
+inline constexpr std::uint32_t kFlagsSelectionMask = 0x3Fu;
 
 /// Thresholds of ICD §7.2.
 inline constexpr double kAttitudeGapInterpolatedS = 1.0;  ///< gaps longer than this are flagged interpolated
 inline constexpr double kAttitudeGapMaxS = 10.0;          ///< gaps longer than this: no attitude
 inline constexpr double kCdsmWindowS = 1.0;               ///< a CDSM sample within ±this, or F is FILLVAL
 inline constexpr double kSpikeSigmas = 5.0;               ///< |dF| > this × the robust σ of the day's dF
-/// GPS positions are interpolated (cubic Hermite with the velocities) across gaps up to this.
+/// A position where a GPS sample lies within this of the sample (ICD §7.2 bit 5): interpolated
+/// or propagated from it (euler/day_geometry.hpp, kPositionReachS).
 inline constexpr double kPositionGapMaxS = 60.0;
 
 /// The scalar calibration applied to the day.
@@ -147,13 +150,16 @@ struct DayInputs {
 
 struct DayColumns {
   std::size_t n = 0;
-  std::vector<double> mjd2000, epoch, latitude_deg, longitude_deg, radius_m, f_nT, df_nT;
-  std::vector<double> b_fgm, b_nec, q_nec_crf;  ///< 3, 3 and 4 values per row
+  std::vector<double> mjd2000, epoch, latitude_deg, longitude_deg, radius_m, f_nT, f_error_nT, df_nT;
+  std::vector<double> b_fgm, b_nec, q_nec_crf;  ///< 3, 3 and 4 values per row (q: q1, q2, q3, q4 scalar)
   std::vector<double> b_error;                  ///< 3 per row [nT]: B_FGM's 1σ (ICD §7.1)
+  std::vector<double> b_nec_model;              ///< 3 per row [nT]: the reference model in NEC
   std::vector<double> att_error_mdeg;           ///< the FGM→NEC rotation's 1σ from the angles applied
-  std::vector<std::uint32_t> flags_b, flags_f, flags_q;
+  std::vector<double> mlt_h;                    ///< magnetic local time (centred dipole) [h]
+  std::vector<std::uint32_t> flags_b, flags_f, flags_selection;
   std::vector<std::size_t> segment;  ///< index into DayInputs::segments applied to each row
   double df_robust_sigma_nT = 0.0;   ///< of the day's dF (the spike threshold / kSpikeSigmas)
+  double cdsm_noise_nT = 0.0;        ///< the day's CDSM noise level (third differences; F_error)
   std::map<std::string, std::size_t> counts;  ///< rows per flag name
   /// The geometry: "read" from the day cache, or "memory" (computed here).
   std::string geometry;

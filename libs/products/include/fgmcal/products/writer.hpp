@@ -32,7 +32,7 @@
 namespace fgmcal::products {
 
 /// Layout version of the product files (part of every calibration version's inputs).
-inline constexpr const char* kProductLayout = "MSS1A_FGM_LR_1B/2";
+inline constexpr const char* kProductLayout = "MSS1A_FGM_LR_1B/3";
 
 /// A day whose product is due, with what it is made from.
 struct DueDay {
@@ -46,7 +46,8 @@ struct DueDay {
   AppliedEulerRule euler_rule;             ///< what applies to each part of the day
   nlohmann::json inputs;                   ///< what the calibration version identifies
   std::string fingerprint;                 ///< SHA-256 of `inputs`
-  long calibration_version = 0;
+  long calibration_version = 0;           ///< the store's version of the day's inputs (1, 2, …)
+  long file_version = 0;                  ///< VV: the version's place within the baseline (ICD §7.3)
 };
 
 class Writer {
@@ -77,8 +78,8 @@ class Writer {
   /// Writes the product of one day and records it in the store; returns the record. With a
   /// cancel flag, throws Cancelled (nothing written) when it is raised during the work.
   store::ProductRecord write(store::Store& s, const DueDay& d, const std::atomic<bool>* cancel = nullptr);
-  /// The file name of a day's product of a calibration version (ICD §7).
-  [[nodiscard]] std::string path(const std::string& date, long version) const;
+  /// The path of a day's product of a file version within kProcessingBaseline (ICD §7).
+  [[nodiscard]] std::string path(const std::string& date, long file_version) const;
   /// Flag counts of the last day written (rows per flag name).
   [[nodiscard]] const std::map<std::string, std::size_t>& last_counts() const { return last_counts_; }
   /// How the last day's geometry was had (DayColumns::geometry: read or memory).

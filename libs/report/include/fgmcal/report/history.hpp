@@ -15,6 +15,10 @@ namespace fgmcal::report {
 /// The kinds: scalar, euler, residuals, ingest, inversions, periodogram, indices, products, failures, status.
 const std::vector<std::string>& history_kinds();
 
+/// The processing baseline BB and file version VV of a product file's name (ICD §7:
+/// MSS1A_<type>_…_BBVV.<extension>); empty strings for a name without them.
+std::pair<std::string, std::string> baseline_and_file_version(const std::string& path);
+
 /// The records of one kind in [from, to) (UTC dates; empty: open; ignored by the kinds
 /// that are not per day). Throws std::invalid_argument for an unknown kind.
 nlohmann::json history_json(store::Store& s, const std::string& kind, const std::string& from = "",

@@ -238,6 +238,10 @@ class Store {
   long product_version(const std::string& date, const std::string& fingerprint, const nlohmann::json& inputs);
   /// The version recorded for (date, fingerprint), if any (read-only).
   std::optional<long> find_product_version(const std::string& date, const std::string& fingerprint);
+  /// The file version (ICD §7.3's VV) of a day's product version: its place among the day's
+  /// versions of the same processing baseline (the inputs' "baseline"; 1 where none is named),
+  /// counted from 1. 0 when the version is not recorded.
+  long file_version(const std::string& date, long version);
 
   void put_product(const ProductRecord& p);
   std::vector<ProductRecord> products(const std::string& from = "", const std::string& to = "", bool with_files = true);
