@@ -722,6 +722,22 @@ TEST(ProductCdf, TheUsersReaderListsEveryVariableAndAttributeAsMeant) {
   const test::JcdfListing lc = test::jcdf_list(cal);
   EXPECT_EQ(lc.globals.at("Product_file"), std::vector<std::string>{name});
   EXPECT_EQ(lc.globals.at("Logical_source"), V{"MSS1A_FGM_CAL_1B"});
+  // The same global attributes as the product's (ICD §7.4), and the product it goes with.
+  for (const auto& g : kGlobals) EXPECT_TRUE(lc.globals.count(g)) << g;
+  EXPECT_EQ(lc.globals.size(), kGlobals.size() + 2);  // + Product_file, Product_sha256
+  EXPECT_EQ(lc.globals.at("Product_sha256"), V{sha});
+  // Every variable with ISTP's attributes; the day's record and one per Euler segment.
+  for (const auto& v : lc.variables) {
+    SCOPED_TRACE(v.name);
+    for (const char* a : {"FIELDNAM", "CATDESC", "UNITS", "VAR_TYPE", "FILLVAL", "VALIDMIN", "VALIDMAX", "FORMAT",
+                          "DISPLAY_TYPE", "SCALETYP"})
+      EXPECT_TRUE(v.attrs.count(a)) << a;
+    if (v.name != "Day" && v.name != "Segment_start") {
+      EXPECT_TRUE(v.attrs.count("DEPEND_0"));
+    }
+    const bool per_segment = v.name == "Segment_start" || (v.attrs.count("DEPEND_0") && v.attrs.at("DEPEND_0") == "Segment_start");
+    EXPECT_EQ(v.records.size(), per_segment ? m.segments.size() : 1u);
+  }
   EXPECT_EQ(lc.globals.at("Data_version"), V{"0207"});
   // Terms not estimated: FILLVAL, never 0 ± 0 (ICD §7.4), in the CDF; null in the JSON.
   for (const char* t : {"Time_shift", "Time_shift_sigma", "Scale_per_degC", "Scale_per_degC_sigma", "Offset_per_degC",

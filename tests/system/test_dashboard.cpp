@@ -8,7 +8,10 @@
 // older schema, the page and the API say so instead of failing.
 #include <gtest/gtest.h>
 
+#include <set>
+
 // Before httplib.h: it brings <resolv.h>, whose macro _res renames a parameter of Eigen's.
+#include "fgmcal/core/sha256.hpp"
 #include "fgmcal/products/writer.hpp"
 
 #include <algorithm>
@@ -202,6 +205,31 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
   EXPECT_EQ(f->status, 200);
   EXPECT_EQ(f->body, read_file(products[0]["path"].get<std::string>()));
   EXPECT_EQ(http.Get("/products/1999-01-01")->status, 404);
+  // Every file of a product (the calibration CDF and JSON, the sidecars) with its baseline and
+  // file version (ICD §7.3) and SHA-256; each served by name, and only the files listed.
+  for (const auto& p : products) {
+    EXPECT_EQ(p["baseline"], "02");
+    EXPECT_EQ(p["file_version"].get<std::string>().size(), 2u);
+    std::set<std::string> kinds;
+    for (const auto& file : p["files"]) {
+      const std::string kind = file["kind"], name = file["name"], path = file["path"];
+      kinds.insert(kind);
+      EXPECT_NE(name.find("_" + p["baseline"].get<std::string>() + p["file_version"].get<std::string>() + "."), std::string::npos)
+          << name;
+      const auto got = http.Get(("/products/" + p["date"].get<std::string>() + "/" + name).c_str());
+      ASSERT_TRUE(got) << name;
+      EXPECT_EQ(got->status, 200) << name;
+      EXPECT_EQ(got->body, read_file(path)) << name;
+      if (kind != "sha256") {
+        EXPECT_EQ(file["sha256"], fgmcal::sha256::of_file(path)) << name;
+      }
+    }
+    EXPECT_EQ(kinds, (std::set<std::string>{"cdf", "calibration_cdf", "calibration_json", "sha256"}));
+  }
+  const auto other = http.Get(("/products/" + products[0]["date"].get<std::string>() + "/MSS1A_not_a_file.cdf").c_str());
+  ASSERT_TRUE(other);
+  EXPECT_EQ(other->status, 404);
+  EXPECT_EQ(json::parse(other->body).count("error"), 1u);
 
   // The page in a browser: charts with a row per stored day and segment, every service named.
   const std::string url = "http://" + host + ":" + std::to_string(port) + "/";

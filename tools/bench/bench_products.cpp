@@ -15,6 +15,7 @@
 #include <filesystem>
 
 #include "fgmcal/calib/daily.hpp"
+#include "fgmcal/geomag/field_model.hpp"
 #include "fgmcal/products/day.hpp"
 #include "fgmcal/products/files.hpp"
 #include "fgmcal/sim/simulator.hpp"
@@ -80,6 +81,12 @@ void bench(double rate) {
   }
   in.segments.push_back({t0, t0 + 86400.0, "2023-11-20T00:00:00Z", "2023-11-21T00:00:00Z", {89.93, 55.33, 0.41}, {0.1, 0.1, 0.1}});
   in.selection = euler::Selection::preset("night");
+  // The reference model of config/mss1a.json, for B_NEC_Model: here without the day's geometry
+  // cache (the products service's miss), so the rows' model field is synthesised too.
+  const std::string models = std::string(FGMCAL_SOURCE_DIR) + "/config/models/";
+  const auto model = geomag::FieldModel::load({models + "CHAOS-7.18_core.shc", models + "CHAOS-7_static.shc"});
+  in.model = &model;
+  in.model_nmax = 60;
   a = std::chrono::steady_clock::now();
   const products::DayColumns c = products::compute_day(in, t0, t0 + 86400.0);
   const double t_rows = seconds_since(a);

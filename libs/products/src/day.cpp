@@ -87,34 +87,40 @@ std::optional<double> constant_time_shift(const AppliedScalar& s) {
 
 // B_NEC_Model where the geometry rows had no model field (computed here): the reference model
 // along the track at the tags of the rows with a position, exactly at nodes kept
-// model_node_spacing_s apart and cubic between (as the Euler estimation's rows), in NEC.
+// model_node_spacing_s apart and cubic between (as the Euler estimation's rows), in NEC; in
+// blocks of rows, so that a 50 Hz day needs no second copy of its positions.
 void fill_model_field(const DayInputs& in, DayColumns& c) {
+  constexpr std::size_t kBlock = 1u << 16;
   std::vector<geomag::FieldPoint> pts;
   std::vector<double> ts;
   std::vector<std::size_t> at;
-  for (std::size_t i = 0; i < c.n; ++i) {
-    if (c.b_nec_model[3 * i] == c.b_nec_model[3 * i]) continue;  // given, or FILLVAL
-    at.push_back(i);
-  }
-  if (at.empty()) return;
-  if (!in.model) throw std::invalid_argument("compute_day: no reference model for B_NEC_Model");
-  const double deg = frames::kDegToRad;
-  for (const std::size_t i : at) {
-    pts.push_back({c.mjd2000[i], c.radius_m[i] / 1000.0, (90.0 - c.latitude_deg[i]) * deg, c.longitude_deg[i] * deg});
-    ts.push_back(c.mjd2000[i] * 86400.0);
-  }
-  std::vector<std::array<double, 3>> bm(pts.size());
+  std::vector<std::array<double, 3>> bm;
   geomag::EvalOptions eo;
   eo.nmax = in.model_nmax;
   eo.extrapolate = true;  // beyond the model's validity its linear continuation (no estimate uses it there)
-  in.model->evaluate_along_track(pts, ts, bm, in.model_node_spacing_s, eo);  // Earth-fixed Cartesian
-  for (std::size_t m = 0; m < at.size(); ++m) {
-    frames::Spherical s;
-    s.r = pts[m].r_km * 1000.0;
-    s.theta = pts[m].theta;
-    s.phi = pts[m].phi;
-    const Vec3 b = frames::dcm_nec_from_itrf(s) * Vec3(bm[m][0], bm[m][1], bm[m][2]);
-    for (int k = 0; k < 3; ++k) c.b_nec_model[3 * at[m] + k] = b[k];
+  const double deg = frames::kDegToRad;
+  for (std::size_t i0 = 0; i0 < c.n; i0 += kBlock) {
+    pts.clear();
+    ts.clear();
+    at.clear();
+    for (std::size_t i = i0; i < std::min(c.n, i0 + kBlock); ++i) {
+      if (c.b_nec_model[3 * i] == c.b_nec_model[3 * i]) continue;  // given, or FILLVAL
+      at.push_back(i);
+      pts.push_back({c.mjd2000[i], c.radius_m[i] / 1000.0, (90.0 - c.latitude_deg[i]) * deg, c.longitude_deg[i] * deg});
+      ts.push_back(c.mjd2000[i] * 86400.0);
+    }
+    if (at.empty()) continue;
+    if (!in.model) throw std::invalid_argument("compute_day: no reference model for B_NEC_Model");
+    bm.resize(pts.size());
+    in.model->evaluate_along_track(pts, ts, bm, in.model_node_spacing_s, eo);  // Earth-fixed Cartesian
+    for (std::size_t m = 0; m < at.size(); ++m) {
+      frames::Spherical s;
+      s.r = pts[m].r_km * 1000.0;
+      s.theta = pts[m].theta;
+      s.phi = pts[m].phi;
+      const Vec3 b = frames::dcm_nec_from_itrf(s) * Vec3(bm[m][0], bm[m][1], bm[m][2]);
+      for (int k = 0; k < 3; ++k) c.b_nec_model[3 * at[m] + k] = b[k];
+    }
   }
 }
 
