@@ -1,6 +1,9 @@
 // The SQLite store: schema and migrations, records, cursors, read-only access.
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
+#include <unistd.h>
+
 #include <filesystem>
 
 #include "fgmcal/store/store.hpp"
@@ -25,6 +28,37 @@ TEST(Store, CreatesAndMigratesToTheCurrentSchema) {
   EXPECT_EQ(again.schema_version(), kSchemaVersion);
   SQLite::Database raw(path, SQLite::OPEN_READONLY);
   EXPECT_EQ(raw.execAndGet("PRAGMA journal_mode").getString(), "wal");
+}
+
+// Services starting together open (and the first creates) one database: every one of them
+// opens it, whatever the interleaving (a new file switched to WAL while others open it).
+TEST(Store, ProcessesOpeningANewDatabaseTogetherAllSucceed) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() / "fgmcal-test-store-together";
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  for (int round = 0; round < 10; ++round) {
+    const std::string db = (dir / ("r" + std::to_string(round) + ".db")).string();
+    std::vector<pid_t> kids;
+    for (int k = 0; k < 6; ++k) {
+      const pid_t pid = fork();
+      if (pid == 0) {
+        try {
+          Store s(db);
+          _exit(s.schema_version() == kSchemaVersion ? 0 : 2);
+        } catch (...) {
+          _exit(1);
+        }
+      }
+      kids.push_back(pid);
+    }
+    for (const pid_t pid : kids) {
+      int st = 0;
+      ASSERT_EQ(waitpid(pid, &st, 0), pid);
+      EXPECT_TRUE(WIFEXITED(st) && WEXITSTATUS(st) == 0) << "round " << round << ": a process could not open " << db;
+    }
+  }
+  fs::remove_all(dir);
 }
 
 TEST(Store, RefusesANewerSchema) {

@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <ctime>
+#include <thread>
 
 #include "fgmcal/core/fault.hpp"
 #include "fgmcal/core/time.hpp"
@@ -318,11 +319,23 @@ Store::Store(const std::string& path, Mode mode, int busy_timeout_ms) try
   if (!read_only_) {
     // Services starting together all open (and the first creates) the database: setting WAL
     // and migrating wait up to 30 s for each other, then writes wait busy_timeout_ms.
+    // SQLite answers some of these at once with SQLITE_BUSY rather than calling the busy
+    // handler (switching to WAL while another connection opens a new file, a lock upgrade it
+    // would deadlock on): tried again, with a growing pause, until the same 30 s have passed.
     db_.setBusyTimeout(std::max(busy_timeout_ms, 30000));
-    db_.exec("PRAGMA journal_mode=WAL");
-    db_.exec("PRAGMA synchronous=NORMAL");
-    db_.exec("PRAGMA foreign_keys=ON");
-    migrate();
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::milliseconds(std::max(busy_timeout_ms, 30000));
+    for (int pause_ms = 20;; pause_ms = std::min(2 * pause_ms, 1000)) {
+      try {
+        db_.exec("PRAGMA journal_mode=WAL");
+        db_.exec("PRAGMA synchronous=NORMAL");
+        db_.exec("PRAGMA foreign_keys=ON");
+        migrate();
+        break;
+      } catch (const SQLite::Exception& e) {
+        if (!is_busy(e) || std::chrono::steady_clock::now() >= give_up) throw;
+        std::this_thread::sleep_for(std::chrono::milliseconds(pause_ms));
+      }
+    }
     db_.setBusyTimeout(busy_timeout_ms);
   } else if (schema_version() > kSchemaVersion) {
     throw StoreError(path + ": schema version " + std::to_string(schema_version()) + " is newer than this program's " +
