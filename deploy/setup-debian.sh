@@ -24,6 +24,7 @@ packages=(
   iproute2   # ip netns: the other hosts of the authenticated-bus test (test_curve_netns)
   bsdutils   # script: the terminal of the progress-bar test (essential in Debian; named for minimal images)
   python3-numpy python3-erfa   # ../shared/tools/icd_sim.py, the independent simulator of test_icd_sim
+  prometheus   # promtool: /metrics and deploy/prometheus/'s alerting rules checked in the tests (Debian ships it with the server)
 )
 
 missing=()
@@ -36,9 +37,16 @@ if [ "${#missing[@]}" -gt 0 ]; then
     echo "setup: missing packages (${missing[*]}); run as root to install them" >&2
     exit 1
   fi
-  echo "setup: installing ${missing[*]}"
-  apt-get update -qq
-  DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"
+  echo "setup: installing ${#missing[@]} Debian packages: ${missing[*]}"
+  # apt's and dpkg's lines (a thousand and more on a fresh machine) go to a log, shown on failure.
+  log=/var/log/fgmcal-setup-apt.log
+  if ! { apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends "${missing[@]}"; } \
+      >"$log" 2>&1; then
+    tail -n 40 "$log" >&2
+    echo "setup: apt-get failed (the whole log: $log)" >&2
+    exit 1
+  fi
+  echo "setup: installed $(grep -c '^Setting up ' "$log") packages with their dependencies (log: $log)"
   # The downloaded .deb files are not needed once installed (about 1.5 GB on a fresh machine):
   # the builds and the test suite need that room on a small disk.
   apt-get clean

@@ -1,11 +1,14 @@
 // The systemd units of the four services and the dashboard carry the sandbox and resource
-// bounds an always-on service needs (each key checked in each unit).
+// bounds an always-on service needs (each key checked in each unit); the alerting rules for
+// the centre's Prometheus pass promtool's check and their own tests, each alert firing.
 #include <gtest/gtest.h>
 
 #include <fstream>
 #include <map>
 #include <sstream>
 #include <string>
+
+#include "../support/process.hpp"
 
 namespace {
 std::map<std::string, std::string> keys_of(const std::string& path) {
@@ -79,4 +82,24 @@ TEST(DeployUnits, TheRemoteFeedDropInAddsOneAddressToIngestOnly) {
   EXPECT_FALSE(k.count("IPAddressDeny")) << "the unit's IPAddressDeny=any stays";
   const auto unit = keys_of(std::string(FGMCAL_SOURCE_DIR) + "/deploy/systemd/fgmcal-ingest.service");
   EXPECT_EQ(unit.at("IPAddressDeny"), "any");
+}
+
+// deploy/prometheus/: the rules load (promtool check rules) and each alert fires on the series
+// its test file gives, with its labels and text, and not before its `for` (promtool test rules;
+// a wrong expression, threshold or annotation fails it).
+TEST(DeployPrometheus, TheAlertingRulesCheckAndFireAsTheirTestsSay) {
+  const std::string dir = std::string(FGMCAL_SOURCE_DIR) + "/deploy/prometheus/";
+  const auto check = fgmcal::test::run_command("promtool check rules " + dir + "fgmcal-rules.yml");
+  EXPECT_EQ(check.status, 0) << check.out;
+  EXPECT_NE(check.out.find("SUCCESS: 7 rules found"), std::string::npos) << check.out;
+  // promtool resolves rule_files against the test file's folder.
+  const auto test = fgmcal::test::run_command("cd " + dir + " && promtool test rules fgmcal-rules.test.yml");
+  EXPECT_EQ(test.status, 0) << test.out;
+  for (const char* alert : {"FgmcalScrapeFailing", "FgmcalServiceDown", "FgmcalServiceSilent", "FgmcalBehindIngest",
+                            "FgmcalProductsNotWritten", "FgmcalUnitsFailing", "FgmcalRejectRateHigh"}) {
+    std::ifstream in(dir + "fgmcal-rules.test.yml");
+    const std::string text((std::istreambuf_iterator<char>(in)), {});
+    EXPECT_NE(text.find(std::string("alertname: ") + alert + "\n        exp_alerts:\n          - exp_labels"), std::string::npos)
+        << alert << " is never tested firing";
+  }
 }

@@ -195,8 +195,16 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
   EXPECT_EQ(fgm, fgm_db);
   EXPECT_GT(fgm, 3u * 40000u);  // three days at 0.5 Hz
   EXPECT_EQ(rejected, rejected_db);
-  EXPECT_NE(m->body.find("fgmcal_days_complete 3\n"), std::string::npos);
+  EXPECT_NE(m->body.find("fgmcal_ingest_dates_complete 3\n"), std::string::npos);
   EXPECT_NE(m->body.find("fgmcal_service_up{service=\"euler\"} 1\n"), std::string::npos);
+  // Prometheus's own linter accepts the exposition (names, units, counters' _total, HELP/TYPE).
+  {
+    const fs::path mf = fs::temp_directory_path() / "fgmcal-test-dashboard-metrics.txt";
+    std::ofstream(mf) << m->body;
+    const auto lint = run_command("promtool check metrics < " + mf.string());
+    EXPECT_EQ(lint.status, 0) << lint.out;
+    fs::remove(mf);
+  }
 
   // A product link serves the file itself.
   const json products = json::parse(http.Get("/api/products")->body);

@@ -190,14 +190,15 @@ std::string metrics_text(store::Store& s) {
   }
   head("fgmcal_records_unreadable", "gauge", "Records of the database whose JSON does not parse (named in /api/status).");
   m << "fgmcal_records_unreadable " << st["unreadable_records"].size() << '\n';
-  head("fgmcal_days_complete", "gauge", "UTC days declared complete by ingest.");
-  m << "fgmcal_days_complete " << st["ingest"]["days_complete"].get<std::size_t>() << '\n';
+  head("fgmcal_ingest_dates_complete", "gauge", "UTC dates (days of data) declared complete by ingest.");
+  m << "fgmcal_ingest_dates_complete " << st["ingest"]["days_complete"].get<std::size_t>() << '\n';
   head("fgmcal_units_failed", "gauge", "Units of work (days, segments, products, files) failing now, by kind.");
   std::map<std::string, long> failed{{"scalar_day", 0}, {"euler_segment", 0}, {"product", 0}, {"spool", 0}, {"index_file", 0}};
   for (const auto& f : s.failures()) ++failed[f.kind];
   for (const auto& [kind, n] : failed) m << "fgmcal_units_failed{kind=\"" << prometheus_label(kind) << "\"} " << n << '\n';
-  head("fgmcal_service_lag_days", "gauge", "Complete ingest days without the service's result.");
-  for (const auto& [svc, n] : st["lag_days"].items()) m << "fgmcal_service_lag_days{service=\"" << svc << "\"} " << n.get<long>() << '\n';
+  head("fgmcal_service_dates_behind", "gauge", "Complete ingest dates (days of data) without the service's result.");
+  for (const auto& [svc, n] : st["lag_days"].items())
+    m << "fgmcal_service_dates_behind{service=\"" << svc << "\"} " << n.get<long>() << '\n';
   head("fgmcal_service_heartbeat_age_seconds", "gauge", "Seconds since the service last recorded its state.");
   for (const auto& sv : st["services"]) {
     if (sv["heartbeat_age_s"].is_number())
@@ -207,9 +208,9 @@ std::string metrics_text(store::Store& s) {
   head("fgmcal_service_up", "gauge", "1 when the service is running and recording its state, 0 otherwise.");
   for (const auto& sv : st["services"])
     m << "fgmcal_service_up{service=\"" << prometheus_label(sv["service"]) << "\"} " << (up(sv["state"].get<std::string>()) ? 1 : 0) << '\n';
-  head("fgmcal_service_units_done", "counter", "Units of work done since the service started.");
+  head("fgmcal_service_units_done_total", "counter", "Units of work done since the service started.");
   for (const auto& sv : st["services"])
-    m << "fgmcal_service_units_done{service=\"" << prometheus_label(sv["service"]) << "\"} " << sv["units_done"].get<long>() << '\n';
+    m << "fgmcal_service_units_done_total{service=\"" << prometheus_label(sv["service"]) << "\"} " << sv["units_done"].get<long>() << '\n';
   return m.str();
 }
 
