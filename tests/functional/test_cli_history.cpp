@@ -38,9 +38,25 @@ TEST(CliHistory, StoredResultsReadBackWithTheSameKeys) {
   EXPECT_EQ(tr["n"].get<int>(), 7);
   EXPECT_NEAR(tr["mean"].get<double>(), batch["stability"]["sensitivities"]["mean"][0].get<double>(), 1e-12);
   EXPECT_NEAR(tr["slope_per_day"].get<double>(), batch["stability"]["sensitivities"]["slope_per_day"][0].get<double>(), 1e-15);
-  const auto pg = run_command(fgmcal_bin() + " periodogram --db " + db + " --param beta --json", false);
-  ASSERT_EQ(pg.status, 0);
-  EXPECT_TRUE(json::parse(pg.out).contains("false_alarm"));
+  // The periodograms stored with the segments are those `fgmcal periodogram` computes (one rule).
+  const json stored = json::parse(run_command(fgmcal_bin() + " history --db " + db + " periodogram --format json", false).out);
+  ASSERT_EQ(stored.size(), 3u);
+  for (const auto& st : stored) {
+    const auto pg = run_command(fgmcal_bin() + " periodogram --db " + db + " --param " + st["param"].get<std::string>() + " --json", false);
+    ASSERT_EQ(pg.status, 0);
+    const json p = json::parse(pg.out);
+    EXPECT_EQ(p["period_days"], st["period_days"]) << st;
+    EXPECT_EQ(p["power"], st["power"]) << st;
+    EXPECT_EQ(p["false_alarm"], st["false_alarm"]) << st;
+    EXPECT_EQ(p["n"], st["n"]) << st;
+  }
+  // An unknown kind is named as such, in both formats.
+  for (const char* fmt : {"table", "json"}) {
+    const auto u = run_command(fgmcal_bin() + " history --db " + db + " bogus --format " + fmt);
+    EXPECT_NE(u.status, 0) << fmt;
+    EXPECT_NE(u.out.find("unknown"), std::string::npos) << u.out;
+    EXPECT_NE(u.out.find("'bogus'"), std::string::npos) << u.out;
+  }
   const auto bad = run_command(fgmcal_bin() + " trend --db " + db + " --param S7");
   EXPECT_NE(bad.status, 0);
   EXPECT_NE(bad.out.find("--param"), std::string::npos);

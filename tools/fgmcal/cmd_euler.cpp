@@ -11,6 +11,7 @@
 #include "commands.hpp"
 #include "progress.hpp"
 #include "fgmcal/euler/run.hpp"
+#include "fgmcal/pipeline/euler.hpp"
 #include "fgmcal/spline/euler_spline.hpp"
 #include "fgmcal/store/store.hpp"
 
@@ -128,6 +129,7 @@ void run_euler(const EulerArgs& a) {
       s.put_euler({seg["start_utc"], seg["end_utc"], seg, seg.value("residuals", nlohmann::json::object()),
                    kSoftware, hash, ""});
     }
+    pipeline::store_periodograms(s);  // as the Euler service stores them
     // With the spline, the curve too, with its records at the segments' middles.
     if (j.contains("spline")) {
       nlohmann::json cj = j["spline"];

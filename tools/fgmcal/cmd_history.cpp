@@ -30,7 +30,28 @@ struct HistoryArgs {
 struct Table {
   std::vector<std::string> header;
   std::vector<std::vector<std::string>> rows;
+  std::vector<std::string> notes;  ///< printed under the table (format table): what a cell cannot say
 };
+
+// A text in lines of at most `width` characters (a word longer than that on a line of its
+// own), the lines after the first indented by four.
+void print_wrapped(const std::string& text, std::size_t width) {
+  std::string line;
+  std::size_t at = 0;
+  while (at <= text.size()) {
+    std::size_t end = text.find(' ', at);
+    if (end == std::string::npos) end = text.size();
+    const std::string word = text.substr(at, end - at);
+    at = end + 1;
+    if (word.empty()) continue;
+    if (!line.empty() && line.size() + 1 + word.size() > width) {
+      std::printf("%s\n", line.c_str());
+      line = "   ";
+    }
+    line += (line.empty() ? "" : " ") + word;
+  }
+  if (!line.empty()) std::printf("%s\n", line.c_str());
+}
 
 std::string num(const nlohmann::json& v, int digits = 7) {
   if (!v.is_number()) return v.is_null() ? "" : v.dump();
@@ -48,16 +69,7 @@ std::string fixed(double x, int decimals) {
   return b;
 }
 
-void print(const Table& t, const std::string& format) {
-  if (format == "csv") {
-    for (std::size_t i = 0; i < t.header.size(); ++i) std::printf("%s%s", i ? "," : "", t.header[i].c_str());
-    std::printf("\n");
-    for (const auto& r : t.rows) {
-      for (std::size_t i = 0; i < r.size(); ++i) std::printf("%s%s", i ? "," : "", r[i].c_str());
-      std::printf("\n");
-    }
-    return;
-  }
+void print_shown(const Table& t) {
   std::vector<std::size_t> w(t.header.size());
   std::vector<bool> numeric(t.header.size(), true);
   for (std::size_t i = 0; i < w.size(); ++i) w[i] = t.header[i].size();
@@ -103,6 +115,30 @@ void print(const Table& t, const std::string& format) {
       for (std::size_t i = from; i < to && i < r.size(); ++i) cell(i, r[i], i + 1 == to);
     }
   }
+  if (!t.notes.empty()) std::printf("\n");
+  for (const auto& n : t.notes) print_wrapped(n, 100);
+}
+
+void print(const Table& t, const std::string& format) {
+  if (format == "csv") {
+    for (std::size_t i = 0; i < t.header.size(); ++i) std::printf("%s%s", i ? "," : "", t.header[i].c_str());
+    std::printf("\n");
+    for (const auto& r : t.rows) {
+      for (std::size_t i = 0; i < r.size(); ++i) std::printf("%s%s", i ? "," : "", r[i].c_str());
+      std::printf("\n");
+    }
+    return;
+  }
+  // A key column too wide to repeat in each block of 100 characters: shortened in the table
+  // (whole in CSV and JSON), with the whole keys listed under it.
+  constexpr std::size_t kKeyMax = 36;
+  Table shown = t;
+  for (auto& r : shown.rows)
+    if (!r.empty() && r[0].size() > kKeyMax) {
+      shown.notes.push_back(r[0].substr(0, kKeyMax - 3) + "...: " + r[0]);
+      r[0] = r[0].substr(0, kKeyMax - 3) + "...";
+    }
+  print_shown(shown);
 }
 
 void run_history(const HistoryArgs& a) {
@@ -144,6 +180,7 @@ void run_history(const HistoryArgs& a) {
       }
       const euler::SegmentSummary e = euler::read_segment_record(r.record);
       auto v = [&](double x, int decimals) { return e.usable ? fixed(x, decimals) : std::string("-"); };
+      if (!e.usable) t.notes.push_back("not usable: " + e.start_utc + ": " + r.record.value("reason", std::string("(no reason recorded)")));
       t.rows.push_back({e.start_utc, e.end_utc, e.usable ? "yes" : "no", num(r.record.value("n_used", nlohmann::json())),
                         v(e.euler_deg[0], 7), v(e.euler_deg[1], 7), v(e.euler_deg[2], 7), v(e.sigma_correlated_arcsec[0], 3),
                         v(e.sigma_correlated_arcsec[1], 3), v(e.sigma_correlated_arcsec[2], 3), fixed(e.ascending_node_mlt_h, 2)});
@@ -212,8 +249,9 @@ void run_history(const HistoryArgs& a) {
                         std::to_string(st.units_done), std::to_string(st.units_failed), st.last_unit_kind + " " + st.last_unit});
     }
   } else {
-    throw std::invalid_argument("history: scalar, euler, ingest, residuals, periodogram, indices, inversions, products, "
-                                "failures or status");
+    throw std::invalid_argument("history: unknown record kind '" + a.what +
+                                "'; one of scalar, euler, ingest, residuals, periodogram, indices, inversions, products, "
+                                "failures, status");
   }
   print(t, a.format);
 }

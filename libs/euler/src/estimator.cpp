@@ -259,6 +259,14 @@ Periodogram lomb_scargle(const std::vector<double>& t, const std::vector<double>
   return out;
 }
 
+Periodogram series_periodogram(const std::vector<double>& t_days, const std::vector<double>& y) {
+  if (t_days.size() < 6 || y.size() != t_days.size())
+    throw std::runtime_error(std::to_string(t_days.size()) + " usable segments, a periodogram needs 6");
+  const double span = t_days.back() - t_days.front();
+  const double step = span / static_cast<double>(t_days.size() - 1);
+  return lomb_scargle(t_days, y, std::max(2.5 * step, 2.0), std::max(span, 3.0 * step));
+}
+
 ResidualStats model_residuals(const std::vector<VectorSample>& s, const EulerResult& r, const EulerOptions& o,
                               bool selected_only) {
   ResidualStats st;

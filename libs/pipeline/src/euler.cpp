@@ -200,23 +200,24 @@ void Euler::fit_curve_window(const std::vector<store::SegmentIndex>& segs, const
   });
 }
 
-// The periodogram of each angle's series so far (usable segments, at their mid-times).
-void Euler::store_periodograms() {
+void store_periodograms(store::Store& s) {
   std::vector<double> t;
   std::array<std::vector<double>, 3> y;
-  for (const auto& s : store_.euler_angles()) {
-    t.push_back(0.5 * (time::TaiTime::parse_iso_utc(s.start_utc).mjd2000_utc() +
-                       time::TaiTime::parse_iso_utc(s.end_utc).mjd2000_utc()));
-    for (int k = 0; k < 3; ++k) y[k].push_back(s.euler_deg[k]);
+  for (const auto& g : s.euler_angles()) {
+    t.push_back(0.5 * (time::TaiTime::parse_iso_utc(g.start_utc).mjd2000_utc() +
+                       time::TaiTime::parse_iso_utc(g.end_utc).mjd2000_utc()));
+    for (int k = 0; k < 3; ++k) y[k].push_back(g.euler_deg[k]);
   }
   if (t.size() < 6) return;
-  const double span = t.back() - t.front();
   const char* names[3] = {"alpha", "beta", "gamma"};
   for (int k = 0; k < 3; ++k) {
-    const euler::Periodogram p = euler::lomb_scargle(t, y[k], std::max(2.5 * o_.segment_days, 2.0), std::max(span, 3.0 * o_.segment_days));
-    store_.put_periodogram({names[k], static_cast<long>(t.size()), p.period_days, p.power, p.false_alarm, ""});
+    const euler::Periodogram p = euler::series_periodogram(t, y[k]);  // as fgmcal periodogram and the report
+    s.put_periodogram({names[k], static_cast<long>(t.size()), p.period_days, p.power, p.false_alarm, ""});
   }
 }
+
+// The periodogram of each angle's series so far.
+void Euler::store_periodograms() { pipeline::store_periodograms(store_); }
 
 void Euler::run_segment(double a, double b, const std::vector<std::string>& dates, const std::string& start,
                         long source_revision) {

@@ -73,9 +73,7 @@ euler::Periodogram periodogram_of(const Series& s) {
   if (s.day.size() < 6) {
     throw std::runtime_error(s.param + ": " + std::to_string(s.day.size()) + " usable segments, a periodogram needs 6");
   }
-  const double span = s.day.back() - s.day.front();
-  const double step = span / static_cast<double>(s.day.size() - 1);
-  return euler::lomb_scargle(s.day, s.value, std::max(2.5 * step, 2.0), std::max(span, 3.0 * step));
+  return euler::series_periodogram(s.day, s.value);
 }
 
 }  // namespace fgmcal::report

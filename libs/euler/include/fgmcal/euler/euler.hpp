@@ -196,6 +196,11 @@ struct Periodogram {
 /// false-alarm probability 1 − (1 − e^−P)^M with M the number of independent frequencies.
 Periodogram lomb_scargle(const std::vector<double>& t_days, const std::vector<double>& y, double min_period_days,
                          double max_period_days, int n_frequencies = 2000);
+/// The periodogram of an Euler-angle series (one value per segment, at its middle): periods
+/// from 2.5 mean spacings (at least 2 days) to the span (at least 3 mean spacings). The one
+/// rule for the Euler service's stored periodograms, `fgmcal periodogram` and the report.
+/// Needs 6 points (throws std::runtime_error otherwise).
+Periodogram series_periodogram(const std::vector<double>& t_days, const std::vector<double>& y);
 
 // ---- Validation ----------------------------------------------------------------
 /// Per component N, E, C, F [nT]: statistics and a histogram of 0.5 nT bins over ±20 nT.

@@ -24,6 +24,11 @@
 
 namespace fgmcal::pipeline {
 
+/// The periodogram of each angle's series of usable segments in the store (at their
+/// middles; euler::series_periodogram), stored with put_periodogram; nothing below 6
+/// segments. The Euler service's, and `estimate-euler --db`'s.
+void store_periodograms(store::Store& s);
+
 class Euler final : public Service {
  public:
   explicit Euler(const config::Config& c, zmq::context_t* shared = nullptr);
