@@ -89,6 +89,11 @@ TEST_F(Report, TablesHoldTheNumbersOfTrendAndPeriodogram) {
   ASSERT_EQ(run_.status, 0) << run_.out;
   const json t = fgmcal::test::read_json(dir_ / "report" / "report.json");
   ASSERT_EQ(t["table1"].size(), 9u);
+  // The period: none was asked, so the span of the stored days (8 from 2023-11-20), the last inclusive.
+  const json scalar = json::parse(fgmcal::test::run_command(bin_ + " history --format json --db " + db_ + " scalar", false).out);
+  EXPECT_EQ(t["period"]["from"], scalar.front()["date"]);
+  EXPECT_EQ(t["period"]["to"], scalar.back()["date"]);
+  EXPECT_EQ(t["period"]["to_inclusive"], true);
   const std::string html = read_file(dir_ / "report" / "report.html");
   for (const auto& row : t["table1"]) {
     const std::string p = row["param"];
@@ -133,10 +138,15 @@ TEST_F(Report, AnEmptyHistorySaysWhatIsMissingAndAMissingGnuplotIsNamed) {
                                              " --preflight " + (dir_ / "preflight.json").string() + " --db " + empty.string());
     ASSERT_TRUE(fs::exists(empty)) << r.out;
   }
-  const auto r = fgmcal::test::run_command(bin_ + " report --db " + empty.string() + " --out " + (dir_ / "empty-report").string());
-  EXPECT_EQ(r.status, 0) << r.out;
-  EXPECT_NE(r.out.find("not shown: Fig. 1 and Table 1: 0 usable scalar days"), std::string::npos) << r.out;
-  EXPECT_TRUE(fs::exists(dir_ / "empty-report" / "report.html"));
+  // Nothing stored, or nothing in the period asked for: exit 2, saying so, and no file claimed or written.
+  for (const auto& [db, from] : {std::pair{empty.string(), std::string()}, std::pair{db_, std::string(" --from 2030-01-01")}}) {
+    const fs::path out = dir_ / ("empty-report" + std::to_string(from.size()));
+    const auto r = fgmcal::test::run_command(bin_ + " report --db " + db + from + " --out " + out.string());
+    EXPECT_EQ(r.status, 2) << r.out;
+    EXPECT_NE(r.out.find("nothing to report"), std::string::npos) << r.out;
+    EXPECT_EQ(r.out.find("report.pdf"), std::string::npos) << r.out;
+    EXPECT_FALSE(fs::exists(out)) << r.out;
+  }
   const auto g = fgmcal::test::run_command(bin_ + " report --gnuplot /nonexistent/gnuplot --db " + db_ + " --out " +
                                            (dir_ / "no-gnuplot").string());
   EXPECT_EQ(g.status, 1);

@@ -1,6 +1,7 @@
 // `fgmcal report`: the calibration report of the stored history (figures of the
 // source paper drawn by gnuplot, tables, report.html / report.pdf / report.json).
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <memory>
 
@@ -23,7 +24,13 @@ void run_report(const ReportArgs& a) {
   o.pdf = !a.no_pdf;
   o.gnuplot = a.gnuplot;
   o.model = a.model;
-  const report::ReportResult r = report::write_report(s, a.out, o);
+  report::ReportResult r;
+  try {
+    r = report::write_report(s, a.out, o);
+  } catch (const report::NoData& e) {
+    std::fprintf(stderr, "fgmcal report: nothing to report: %s; nothing written\n", e.what());
+    std::exit(2);
+  }
   for (const auto& w : r.warnings) std::fprintf(stderr, "fgmcal report: gnuplot: %s\n", w.c_str());
   for (const auto& n : r.notes) std::printf("not shown: %s\n", n.c_str());
   std::printf("report: %s (%zu figure files%s)\n", std::filesystem::absolute(r.html).c_str(), r.figures.size(),

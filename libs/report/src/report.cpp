@@ -173,6 +173,11 @@ struct Html {
 
 ReportResult write_report(store::Store& st, const fs::path& out, const ReportOptions& o) {
   ReportResult res;
+  // Nothing stored in the period: nothing is written (no page that claims a report).
+  if (st.scalar_days(o.from, o.to).empty() && st.euler_segments(o.from, o.to).empty() && st.inversions(o.from, o.to).empty()) {
+    const std::string period = (o.from.empty() ? std::string("the start") : o.from) + " to " + (o.to.empty() ? std::string("the end") : o.to);
+    throw NoData("no scalar days, Euler segments or inversions stored from " + period + " in " + st.path());
+  }
   fs::create_directories(out);
   Gnuplot gp(o.gnuplot);
   Html h;
@@ -605,7 +610,8 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
   res.html = out / "report.html";
   files::write_atomic(res.html.string(), page.str());
   tables["notes"] = res.notes;
-  tables["period"] = {{"from", o.from}, {"to", o.to}};
+  // The period as asked, else the span of the stored days and segments (to: the last day, inclusive).
+  tables["period"] = {{"from", first}, {"to", o.to.empty() ? last : o.to}, {"to_inclusive", o.to.empty()}};
   res.json = out / "report.json";
   files::write_atomic(res.json.string(), tables.dump(1) + "\n");
   if (o.pdf) res.pdf = out / "report.pdf";

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <filesystem>
+#include <stdexcept>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
@@ -28,7 +29,13 @@ struct ReportResult {
   nlohmann::json tables;                       ///< the content of report.json
 };
 
-/// Writes the report of the history in `s` into `out` (created); throws
+/// Nothing stored in the report's period (write_report writes nothing then).
+struct NoData : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// Writes the report of the history in `s` into `out` (created); throws NoData when the
+/// period holds no scalar day, Euler segment or inversion (nothing written), and
 /// std::runtime_error naming what failed (gnuplot missing or failing, an unwritable folder).
 ReportResult write_report(store::Store& s, const std::filesystem::path& out, const ReportOptions& o = {});
 
