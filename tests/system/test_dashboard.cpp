@@ -154,6 +154,21 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
       EXPECT_EQ(api, cli) << kind;
     }
   }
+  // Each day's gaps (the dashboard's column) are those `fgmcal inspect` counts in its archive file.
+  {
+    std::uint64_t total = 0;
+    const json ingest = json::parse(http.Get("/api/ingest")->body);
+    ASSERT_EQ(ingest.size(), 3u);
+    for (const auto& d : ingest) {
+      const json in = json::parse(run_command(fgmcal_bin() + " inspect --json " + c.archive_file(d["date"]), false).out);
+      for (const auto& [apid, v] : in["apids"].items()) {
+        EXPECT_EQ(d["apids"][apid]["gaps"], v["gaps"]) << d["date"] << " " << apid;
+        EXPECT_EQ(d["apids"][apid]["missing_packets"], v["missing_packets"]) << d["date"] << " " << apid;
+        total += v["gaps"].get<std::uint64_t>();
+      }
+    }
+    EXPECT_GT(total, 0u);  // the simulated link loses packets: the column is not trivially 0
+  }
   const auto ranged = http.Get("/api/scalar?from=2023-11-21&to=2023-11-22");
   ASSERT_TRUE(ranged);
   EXPECT_EQ(json::parse(ranged->body).size(), 1u);

@@ -80,11 +80,16 @@ telemetry::ReaderOptions reader_options(const config::Config& c) {
   return o;
 }
 
-nlohmann::json counts_json(const PerApid& valid, const PerApid& duplicates, const PerApid& conflicts) {
+nlohmann::json counts_json(const PerApid& valid, const PerApid& duplicates, const PerApid& conflicts, const PerApid& gaps,
+                           const PerApid& missing_packets) {
   nlohmann::json j = nlohmann::json::object();
   for (telemetry::Apid a : telemetry::kAllApids) {
     const auto k = static_cast<std::size_t>(telemetry::apid_index(a));
-    j[std::string(telemetry::apid_name(a))] = {{"valid", valid[k]}, {"duplicates", duplicates[k]}, {"conflicts", conflicts[k]}};
+    j[std::string(telemetry::apid_name(a))] = {{"valid", valid[k]},
+                                               {"duplicates", duplicates[k]},
+                                               {"conflicts", conflicts[k]},
+                                               {"gaps", gaps[k]},
+                                               {"missing_packets", missing_packets[k]}};
   }
   return j;
 }
@@ -173,7 +178,9 @@ void DayIndex::compact() {
 }
 
 // ---- the service -------------------------------------------------------------------
-nlohmann::json Ingest::Day::counts() const { return spool::counts_json(valid, duplicates, conflicts); }
+nlohmann::json Ingest::Day::counts() const {
+  return spool::counts_json(valid, duplicates, conflicts, gaps, missing_packets);
+}
 nlohmann::json Ingest::Day::rejected_json() const { return spool::rejected_json(rejected); }
 
 Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
@@ -202,6 +209,8 @@ Ingest::Ingest(const config::Config& c, zmq::context_t* shared)
       day.valid[k] = d.counts[n].value("valid", std::uint64_t{0});
       day.duplicates[k] = d.counts[n].value("duplicates", std::uint64_t{0});
       day.conflicts[k] = d.counts[n].value("conflicts", std::uint64_t{0});
+      day.gaps[k] = d.counts[n].value("gaps", std::uint64_t{0});
+      day.missing_packets[k] = d.counts[n].value("missing_packets", std::uint64_t{0});
     }
     day.complete = d.complete;
     if (d.rejected.is_object())
@@ -423,6 +432,22 @@ void Ingest::publish_days(bool idle) {
   }
   for (auto& [date, d] : days_) {
     if (!d.dirty) continue;
+    if (d.complete) {
+      // The gaps of the day's archive, as `fgmcal inspect` counts them on that file.
+      telemetry::ReaderOptions ro;
+      ro.reorder_window_s = 5.0;  // inspect's default
+      telemetry::PacketReader reader(ro);
+      try {
+        telemetry::read_paths({cfg_.archive_file(date)}, reader);
+        for (telemetry::Apid a : telemetry::kAllApids) {
+          const auto k = static_cast<std::size_t>(telemetry::apid_index(a));
+          d.gaps[k] = reader.stats().of(a).gaps;
+          d.missing_packets[k] = reader.stats().of(a).missing_packets;
+        }
+      } catch (const std::exception& e) {
+        spdlog::warn("event=archive_gaps_unread date={} error={}", date, e.what());
+      }
+    }
     store_.put_ingest_day({date, d.counts(), d.rejected_json(), d.complete, ""});
     d.dirty = false;
     if (complete_now_.count(date)) {

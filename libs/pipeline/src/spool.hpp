@@ -24,7 +24,8 @@ telemetry::ReaderOptions reader_options(const config::Config& c);
 
 using PerApid = std::array<std::uint64_t, 6>;  // in the order of telemetry::kAllApids
 /// A day's counts as stored: per APID name, valid, duplicates and conflicts.
-nlohmann::json counts_json(const PerApid& valid, const PerApid& duplicates, const PerApid& conflicts);
+nlohmann::json counts_json(const PerApid& valid, const PerApid& duplicates, const PerApid& conflicts, const PerApid& gaps = {},
+                           const PerApid& missing_packets = {});
 /// A day's rejects as stored: every reason of the reader, with its count (0 when absent), and
 /// the live input's reasons (live_frame, live_rate, live_full) when present.
 nlohmann::json rejected_json(const std::map<std::string, std::uint64_t>& rejected);

@@ -69,6 +69,9 @@ class Ingest final : public Service {
   std::vector<std::vector<std::uint8_t>> out_spare_;             // emptied ones, capacity kept (no fresh pages per batch)
   struct Day {
     std::array<std::uint64_t, 6> valid{}, duplicates{}, conflicts{};  // per APID, in the order of kAllApids
+    /// Sequence-count gaps and the packets they miss, in the day's archive file as `fgmcal
+    /// inspect` counts them (per APID), counted when the day completes and on late data.
+    std::array<std::uint64_t, 6> gaps{}, missing_packets{};
     std::map<std::string, std::uint64_t> rejected;                      // by reason
     bool complete = false;
     bool dirty = false;
