@@ -30,8 +30,15 @@ out="$demo/pipeline.out"
 pipeline=$!
 while kill -0 "$pipeline" 2>/dev/null && ! grep -q "kept running" "$out"; do sleep 0.2; done
 url=$(grep -o 'dashboard: http://[0-9.]*:[0-9]*/' "$out" | head -1 | cut -d' ' -f2 || true)
-if [ -n "$url" ] && grep -q "kept running" "$out" && chromium --headless --no-sandbox --disable-gpu --hide-scrollbars \
-    --no-first-run --user-data-dir="$demo/chromium" --window-size=1400,1500 --virtual-time-budget=15000 \
+# The whole page: its height once filled (the page notes it in data-page-height), then the shot.
+chrome=(chromium --headless --no-sandbox --disable-gpu --hide-scrollbars --no-first-run --user-data-dir="$demo/chromium"
+        --virtual-time-budget=15000)
+height=1500
+if [ -n "$url" ] && grep -q "kept running" "$out"; then
+  h=$("${chrome[@]}" --window-size=1400,1500 --dump-dom "$url" 2>/dev/null | grep -o 'data-page-height="[0-9]*"' | grep -o '[0-9]*' || true)
+  [ -n "$h" ] && [ "$h" -gt 0 ] && height=$((h + 20))
+fi
+if [ -n "$url" ] && grep -q "kept running" "$out" && "${chrome[@]}" --window-size=1400,"$height" \
     --screenshot="$demo/dashboard.png" "$url" >/dev/null 2>&1; then
   shot="dashboard screenshot: $demo/dashboard.png"
 else

@@ -33,26 +33,6 @@ struct Table {
   std::vector<std::string> notes;  ///< printed under the table (format table): what a cell cannot say
 };
 
-// A text in lines of at most `width` characters (a word longer than that on a line of its
-// own), the lines after the first indented by four.
-void print_wrapped(const std::string& text, std::size_t width) {
-  std::string line;
-  std::size_t at = 0;
-  while (at <= text.size()) {
-    std::size_t end = text.find(' ', at);
-    if (end == std::string::npos) end = text.size();
-    const std::string word = text.substr(at, end - at);
-    at = end + 1;
-    if (word.empty()) continue;
-    if (!line.empty() && line.size() + 1 + word.size() > width) {
-      std::printf("%s\n", line.c_str());
-      line = "   ";
-    }
-    line += (line.empty() ? "" : " ") + word;
-  }
-  if (!line.empty()) std::printf("%s\n", line.c_str());
-}
-
 std::string num(const nlohmann::json& v, int digits = 7) {
   if (!v.is_number()) return v.is_null() ? "" : v.dump();
   char b[64];
@@ -116,7 +96,7 @@ void print_shown(const Table& t) {
     }
   }
   if (!t.notes.empty()) std::printf("\n");
-  for (const auto& n : t.notes) print_wrapped(n, 100);
+  for (const auto& n : t.notes) std::fputs(cli::wrap(n, 0, 4).c_str(), stdout);
 }
 
 void print(const Table& t, const std::string& format) {

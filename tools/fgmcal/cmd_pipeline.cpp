@@ -264,10 +264,10 @@ void run_pipeline(const PipelineArgs& a) {
                 e.residuals.contains("model") ? e.residuals["model"]["F"].value("rms", 0.0) : 0.0);
   }
   const auto prods = s.products();
-  if (!prods.empty()) std::printf("products in %s:\n", fs::path(prods.front().path).parent_path().c_str());
+  if (!prods.empty()) std::printf("products in %s:\n", cli::near(fs::path(prods.front().path).parent_path().string()).c_str());
   for (const auto& p : prods)
     std::printf("  product %s: %s (%ld rows)\n", p.date.c_str(), fs::path(p.path).filename().c_str(), p.rows);
-  std::printf("database: %s\n", c.paths.database.c_str());
+  std::printf("database: %s\n", cli::near(c.paths.database).c_str());
   if (failures) throw std::runtime_error("services did not stop cleanly");
 }
 

@@ -130,25 +130,22 @@ int run_verdict(const VerdictArgs& a) {
   std::printf("    duplicated packets %3ld -> %4ld dropped as duplicates%s\n", inj_dup, dup, miss(dup != inj_dup));
   std::printf("    NaN samples        %3ld -> %4ld rejected as non-finite%s\n", inj_nan, non_finite, miss(non_finite != inj_nan));
 
+  namespace fs = std::filesystem;
+  const auto near = [](const fs::path& p) { return cli::near(p.string()); };
   const auto prods = s.products();
   if (!prods.empty()) {
     std::printf("  products: %zu days (ICD 7 CDF, docs/products.md) in\n    %s\n", prods.size(),
-                std::filesystem::path(prods.front().path).parent_path().c_str());
+                near(fs::path(prods.front().path).parent_path()).c_str());
   } else {
     std::printf("  products: none written%s\n", miss(true));
   }
   if (!a.report.empty()) {
     const bool there = std::filesystem::exists(a.report);
-    std::printf("  report: %s%s\n", std::filesystem::absolute(a.report).lexically_relative(std::filesystem::current_path()).c_str(),
+    std::printf("  report: %s%s\n", near(a.report).c_str(),
                 there ? "" : " (missing)");
     ok = ok && there;
   }
   // The dashboard runs while the services run; afterwards it is started on the database.
-  namespace fs = std::filesystem;
-  auto near = [](const fs::path& p) {  // relative to the current folder when under it
-    const fs::path r = fs::absolute(p).lexically_relative(fs::current_path());
-    return r.empty() || r.begin()->string() == ".." ? fs::absolute(p).string() : r.string();
-  };
   std::printf("  dashboard: http://127.0.0.1:8600/ after\n    %s --db %s\n",
               near(fs::canonical("/proc/self/exe").parent_path() / "fgmcal-web").c_str(), near(a.db).c_str());
   if (!a.dashboard.empty()) std::printf("    screenshot of this run: %s\n", near(a.dashboard).c_str());

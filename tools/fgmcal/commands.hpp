@@ -35,5 +35,7 @@ std::vector<std::string> split_commas(const std::string& s);
 /// `text` broken at spaces into lines of at most `width` columns, the first starting at
 /// column `first` and the others indented to `indent`; newline-terminated.
 std::string wrap(const std::string& text, std::size_t first, std::size_t indent, std::size_t width = 100);
+/// A path as a person reads it: relative to the current folder when it lies under it, else absolute.
+std::string near(const std::string& path);
 
 }  // namespace fgmcal::cli

@@ -2,6 +2,8 @@
 #include "commands.hpp"
 #include "fgmcal/core/text.hpp"
 
+#include <filesystem>
+
 namespace fgmcal::cli {
 
 std::vector<std::string> split_commas(const std::string& s) {
@@ -34,6 +36,12 @@ std::string wrap(const std::string& text, std::size_t first, std::size_t indent,
     i = j + 1;
   }
   return out + "\n";
+}
+
+std::string near(const std::string& path) {
+  namespace fs = std::filesystem;
+  const fs::path a = fs::absolute(path), r = a.lexically_relative(fs::current_path());
+  return r.empty() || r.begin()->string() == ".." ? a.string() : r.string();
 }
 
 }  // namespace fgmcal::cli

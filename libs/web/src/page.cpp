@@ -174,7 +174,10 @@ function statusTable(st) {
     const key = s.service === "products" ? "products" : s.service;
     cell(tr, key in lag ? lag[key] : "-", (lag[key] || 0) > 1 ? "bad" : "");
   });
-  document.getElementById("software").textContent = st.software + " · " + st.database;
+  // The database by its file name (the whole path on hover): no machine's folders on the page.
+  const sw = document.getElementById("software");
+  sw.textContent = st.software + " · " + String(st.database).split("/").pop();
+  sw.title = st.database;
 }
 
 function ingestTable(days) {
@@ -244,6 +247,8 @@ async function refresh() {
     productsTable(readable(products)); failuresTable(failures);
     document.getElementById("updated").textContent = "updated " + new Date().toISOString().slice(0, 19).replace("T", " ") + " UTC";
     document.body.dataset.ready = "true";
+    // The page's height once filled, for a screenshot of all of it (tools/run-main.sh).
+    document.body.dataset.pageHeight = String(Math.ceil(document.documentElement.scrollHeight));
   } catch (e) {
     banner.textContent = "The pipeline database cannot be read now: " + e.message + ". Retrying every 15 s.";
     banner.hidden = false;
