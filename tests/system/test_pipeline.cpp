@@ -78,6 +78,16 @@ TEST(Pipeline, ReplayThroughTheServicesEqualsTheBatchTools) {
                            "Euler angles, B-spline curve, 3 usable segments", "offsets b1 b2 b3", "alpha beta gamma",
                            "products: 3 days"})
     EXPECT_NE(v.out.find(line), std::string::npos) << line << "\n" << v.out;
+  // Another run's truth (here: one day fewer) is said to be so, with exit 2, not measured as misses.
+  {
+    json other = fgmcal::test::read_json(dir / "truth.json");
+    other["per_day"].erase(other["per_day"].size() - 1);
+    std::ofstream(dir / "other-truth.json") << other.dump();
+    const auto w = run_command(fgmcal_bin() + " verdict --db " + db + " --truth " + (dir / "other-truth.json").string());
+    EXPECT_EQ(w.status, 2) << w.out;
+    EXPECT_NE(w.out.find("is not this run's truth"), std::string::npos) << w.out;
+    EXPECT_EQ(w.out.find("MISS"), std::string::npos) << w.out;
+  }
   for (const char* fault : {"corrupted packets", "duplicated packets", "NaN samples"}) {
     const auto at = v.out.find(fault);
     ASSERT_NE(at, std::string::npos) << v.out;

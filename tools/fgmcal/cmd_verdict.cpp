@@ -7,7 +7,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
+#include <set>
 
 #include "commands.hpp"
 #include "fgmcal/calib/daily.hpp"
@@ -33,6 +35,21 @@ int run_verdict(const VerdictArgs& a) {
   store::Store s(a.db, store::Store::Mode::read_only);
   std::map<std::string, nlohmann::json> by_date;
   for (const auto& d : truth.at("per_day")) by_date[d.at("date").get<std::string>()] = d;
+  // The truth of another run (other days) is said to be so, not measured against as misses.
+  {
+    std::set<std::string> run_days, truth_days;
+    for (const auto& d : s.ingest_days()) run_days.insert(d.date);
+    for (const auto& [date, d] : by_date) truth_days.insert(date);
+    if (run_days != truth_days) {
+      const auto span = [](const std::set<std::string>& v) {
+        return v.empty() ? std::string("no days") : *v.begin() + " to " + *v.rbegin() + " (" + std::to_string(v.size()) + " days)";
+      };
+      std::fprintf(stderr,
+                   "fgmcal verdict: %s is not this run's truth: it simulates %s, the database %s holds %s; nothing measured\n",
+                   a.truth.c_str(), span(truth_days).c_str(), a.db.c_str(), span(run_days).c_str());
+      return 2;
+    }
+  }
   bool ok = true;
 
   auto miss = [&](bool bad) {
