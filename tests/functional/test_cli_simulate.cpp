@@ -134,19 +134,32 @@ TEST(CliHelp, EverySubcommandHasAnExampleOfItself) {
   std::istringstream in(top.out.substr(at));
   std::string line;
   std::getline(in, line);
+  // Every help in at most 100 columns (descriptions wrapped beside their column).
+  auto narrow = [](const std::string& what, const std::string& text) {
+    std::istringstream lines(text);
+    for (std::string l; std::getline(lines, l);) EXPECT_LE(l.size(), 100u) << what << ": " << l;
+  };
+  narrow("fgmcal --help", top.out);
   std::size_t n = 0;
   while (std::getline(in, line)) {
+    // A subcommand's line starts its name at the third column; wrapped descriptions are indented.
+    if (line.size() < 3 || line[0] != ' ' || line[1] != ' ' || line[2] == ' ') continue;
     std::istringstream w(line);
     std::string sub;
     if (!(w >> sub)) continue;
     const auto h = fgmcal::test::run_command(bin + " " + sub + " --help", false);
     EXPECT_EQ(h.status, 0) << sub;
+    narrow(sub + " --help", h.out);
     const auto ex = h.out.find("Example: ");
     ASSERT_NE(ex, std::string::npos) << sub << ":\n" << h.out;
     EXPECT_NE(h.out.find("build/bin/fgmcal " + sub + " ", ex), std::string::npos) << sub << ":\n" << h.out;
     ++n;
   }
   EXPECT_GE(n, 17u);
+  narrow("store rebuild --help", fgmcal::test::run_command(bin + " store rebuild --help", false).out);
+  for (const char* svc : {"ingest", "scalar", "euler", "products", "web"})
+    narrow(std::string("fgmcal-") + svc + " --help",
+           fgmcal::test::run_command(std::string(FGMCAL_BIN_DIR) + "/fgmcal-" + svc + " --help", false).out);
   const auto web = fgmcal::test::run_command(std::string(FGMCAL_BIN_DIR) + "/fgmcal-web --help", false);
   EXPECT_NE(web.out.find("Example: build/bin/fgmcal-web --db "), std::string::npos) << web.out;
 }

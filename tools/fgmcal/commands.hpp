@@ -4,6 +4,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -35,6 +36,10 @@ std::vector<std::string> split_commas(const std::string& s);
 /// `text` broken at spaces into lines of at most `width` columns, the first starting at
 /// column `first` and the others indented to `indent`; newline-terminated.
 std::string wrap(const std::string& text, std::size_t first, std::size_t indent, std::size_t width = 100);
+/// CLI11's help in at most 100 columns: descriptions wrapped beside their column, footers
+/// (examples) broken at spaces with a shell continuation. Set on the app before its subcommands.
+std::shared_ptr<CLI::Formatter> narrow_formatter();
+
 /// A path as a person reads it: relative to the current folder when it lies under it, else absolute.
 std::string near(const std::string& path);
 

@@ -17,6 +17,7 @@ int main(int argc, char** argv) {
   // The services (their own executables) keep 4 KiB pages and a day's memory.
   fgmcal::memory::set_prefer_huge_pages(true);
   CLI::App app{"fgmcal: in-flight calibration of a satellite fluxgate magnetometer"};
+  app.formatter(fgmcal::cli::narrow_formatter());  // before the subcommands, which take it on
   app.require_subcommand(1);
   app.set_version_flag("--version", fgmcal::kSoftware);
   fgmcal::cli::register_field(app);
