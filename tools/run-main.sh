@@ -15,12 +15,19 @@ cd "$(dirname "$0")/.."
 bash deploy/setup-debian.sh
 build="${BUILD_DIR:-build}"
 days="${DAYS:-10}"
-cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release
-cmake --build "$build" -j2 --target fgmcal
+# The build's own lines (CMake's package search, the compiler's progress) go to a log, shown on failure.
+mkdir -p "$build"
+echo "== build ($build/, log: $build/main-build.log)"
+if ! { cmake -S . -B "$build" -DCMAKE_BUILD_TYPE=Release && cmake --build "$build" -j2 --target fgmcal; } >"$build/main-build.log" 2>&1; then
+  tail -n 40 "$build/main-build.log" >&2
+  echo "run-main: the build failed (the whole log: $build/main-build.log)" >&2
+  exit 1
+fi
 fgmcal="$build/bin/fgmcal"
 demo="$build/demo"
 rm -rf "$demo"
-"$fgmcal" simulate --start 2023-11-20 --days "$days" --out "$demo"
+echo; echo "== the simulation: $days days of MSS-1A telemetry and indices"
+"$fgmcal" simulate --quiet --start 2023-11-20 --days "$days" --out "$demo"
 echo; echo "== the pipeline: ingest, scalar calibration, Euler angles, products"
 # The services and the dashboard stay up 15 s after the run (--hold) for the dashboard's
 # screenshot, taken in headless Chromium while they run.

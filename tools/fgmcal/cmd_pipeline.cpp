@@ -233,7 +233,9 @@ void run_pipeline(const PipelineArgs& a) {
   if (!early.empty()) throw std::runtime_error("service " + early + " exited early; see " + (work / "logs").string());
   if (!ok) throw std::runtime_error("pipeline did not finish within " + std::to_string(a.timeout_s) + " s: " + state);
   store::Store s(c.paths.database, store::Store::Mode::read_only);
-  std::printf("pipeline: %s in %.1f s (services stopped %s)\n", state.c_str(), secs, failures ? "with errors" : "cleanly");
+  char took[96];
+  std::snprintf(took, sizeof took, " in %.1f s (services stopped %s)", secs, failures ? "with errors" : "cleanly");
+  std::fputs(wrap("pipeline: " + state + took, 0, 4).c_str(), stdout);
   std::printf("peak memory:%s\n", memory.c_str());
   for (const auto& rec : s.scalar_days()) {
     const calib::DayRecord r = calib::read_day_record(rec.record);
@@ -255,7 +257,7 @@ void run_pipeline(const PipelineArgs& a) {
   for (const auto& e : s.euler_segments()) {
     const euler::SegmentSummary r = euler::read_segment_record(e.record);
     if (!r.usable) {
-      std::printf("  euler %s not usable: %s\n", r.start_utc.c_str(), r.reason.c_str());
+      std::fputs(wrap("  euler " + r.start_utc + " not usable: " + r.reason, 0, 6).c_str(), stdout);
       continue;
     }
     std::printf("  euler %s: %.7f %.7f %.7f deg ± %.2f %.2f %.2f″, F rms %.3f nT\n", r.start_utc.substr(0, 10).c_str(),

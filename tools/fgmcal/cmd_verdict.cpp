@@ -80,7 +80,7 @@ int run_verdict(const VerdictArgs& a) {
         if (eu > wu[k]) wu[k] = eu, su[k] = r.sigma.nonorthogonality_deg[k];
       }
     }
-    std::printf("  %s, %d usable days (%d not usable); worst error over the days (σ of that day):\n", what, usable,
+    std::printf("  %s, %d usable days (%d not usable); worst error (σ that day):\n", what, usable,
                 unusable);
     std::printf("    offsets b1 b2 b3             %8.4f %8.4f %8.4f nT    (σ %.4f %.4f %.4f)%s\n", wb[0], wb[1], wb[2], sb[0],
                 sb[1], sb[2], miss(std::max({wb[0], wb[1], wb[2]}) > kOffsetTolNt || usable == 0));
