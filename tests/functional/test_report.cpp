@@ -95,6 +95,25 @@ TEST_F(Report, TablesHoldTheNumbersOfTrendAndPeriodogram) {
   EXPECT_EQ(t["period"]["to"], scalar.back()["date"]);
   EXPECT_EQ(t["period"]["to_inclusive"], true);
   const std::string html = read_file(dir_ / "report" / "report.html");
+  // What is not shown is listed (no inversion stored here), and the two temperatures' own
+  // correlation, which says whether Table 1's two columns can differ.
+  bool inversions_listed = false;
+  for (const auto& n : t["notes"]) inversions_listed = inversions_listed || n.get<std::string>().find("no joint inversion") != std::string::npos;
+  EXPECT_TRUE(inversions_listed) << t["notes"];
+  EXPECT_TRUE(t["temperature_correlation"].is_number());
+  // Each periodogram panel says how significant its strongest period is, with the table's number.
+  const std::string fig2b = read_file(dir_ / "report" / "fig2b_periodogram.svg");
+  int panels = 0;
+  for (const auto& row : t["table2"]) {
+    if (row["periodogram"].is_null()) continue;
+    ++panels;
+    const double fa = row["periodogram"]["false_alarm"].get<double>();
+    char want[64];
+    std::snprintf(want, sizeof want, "false-alarm probability %.2g", fa);
+    EXPECT_NE(fig2b.find(want), std::string::npos) << want;
+    EXPECT_NE(fig2b.find(fa < 0.01 ? "(significant)" : "(not significant"), std::string::npos);
+  }
+  EXPECT_EQ(panels, 3);  // eight daily segments: a periodogram per angle
   for (const auto& row : t["table1"]) {
     const std::string p = row["param"];
     const auto r = fgmcal::test::run_command(bin_ + " trend --json --db " + db_ + " --param " + p, false);

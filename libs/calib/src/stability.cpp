@@ -6,7 +6,7 @@
 #include <vector>
 
 namespace fgmcal::calib {
-namespace {
+
 double pearson(const std::vector<double>& a, const std::vector<double>& b) {
   const std::size_t n = a.size();
   if (n < 3) return 0.0;
@@ -25,7 +25,6 @@ double pearson(const std::vector<double>& a, const std::vector<double>& b) {
   }
   return saa > 0 && sbb > 0 ? sab / std::sqrt(saa * sbb) : 0.0;
 }
-}  // namespace
 
 Trend trend(std::span<const double> day, std::span<const double> values, std::span<const double> ts,
             std::span<const double> te) {

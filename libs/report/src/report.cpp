@@ -65,6 +65,14 @@ const char* kTimeAxis =
     "set offsets 0, 0, graph 0.08, graph 0.08\n";
 const char* kLastTimePanel = "set format x '%Y-%m-%d'\nset xtics rotate by -30\nset xlabel 'UTC'\n";
 
+// Time tics a whole number of days apart (a date is never printed twice): every day up to two
+// weeks, every week up to three months, else gnuplot's choice (weeks or more).
+std::string day_tics(double span_days) {
+  if (span_days <= 14.0) return "set xtics 86400\n";
+  if (span_days <= 92.0) return "set xtics 604800\n";
+  return "";
+}
+
 // Pooled statistics and summed histogram of residual accumulators stored per segment.
 struct Pooled {
   double n = 0, sum = 0, sum2 = 0;
@@ -112,7 +120,7 @@ double central_half_width(const Pooled& p) {
   }
   last = std::min(last, p.counts.size() - 1);
   const double lo = p.bin_min + first * p.bin_width, hi = p.bin_min + (last + 1) * p.bin_width;
-  return std::max({2.0, std::abs(lo), std::abs(hi)});
+  return std::max({5.0 * p.bin_width, std::abs(lo), std::abs(hi)});  // the data's range, at least five bins either side
 }
 
 // A 2 × 2 panel figure of N, E, C, F histograms with μ, σ and n printed on each.
@@ -220,7 +228,10 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
           const std::string p = std::string(1, g.g) + std::to_string(k);
           d << ' ' << (ser.at(p).value[i] - trends[p].mean) * g.scale;
         }
-      d << ' ' << ref.t_sensor[i] << ' ' << ref.t_electronics[i] << '\n';
+      d << ' ' << ref.t_sensor[i] << ' ' << ref.t_electronics[i];
+      for (const auto& g : groups)  // the σ of each (columns 13–21)
+        for (int k = 1; k <= 3; ++k) d << ' ' << ser.at(std::string(1, g.g) + std::to_string(k)).sigma[i] * g.scale;
+      d << '\n';
     }
     for (double x : {ref.day.front(), ref.day.back()}) {
       tr << gp_time(x + 0.5);
@@ -232,20 +243,47 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
       tr << '\n';
     }
     const std::string df = gp.data("fig1.dat", d.str()), tf = gp.data("fig1_trend.dat", tr.str());
+    // Over the points, the other model (the curve over the daily fits, or the daily fits under the
+    // curve) as a line with its ±σ band: the products apply either, by the rule of docs/calibration.md.
+    std::map<std::string, Series> other;
+    for (const auto& p : {"b1", "b2", "b3", "S1", "S2", "S3", "u1", "u2", "u3"})
+      other.emplace(p, parameter_series(st, p, o.from, o.to, spline ? "daily" : "spline"));
+    std::string of;
+    if (other.at("b1").day.size() >= 2) {
+      std::ostringstream d2;
+      for (std::size_t i = 0; i < other.at("b1").day.size(); ++i) {
+        d2 << gp_time(other.at("b1").day[i] + 0.5);
+        for (const auto& g : groups)
+          for (int k = 1; k <= 3; ++k) {
+            const std::string p = std::string(1, g.g) + std::to_string(k);
+            d2 << ' ' << (other.at(p).value[i] - trends[p].mean) * g.scale << ' ' << other.at(p).sigma[i] * g.scale;
+          }
+        d2 << '\n';
+      }
+      of = gp.data("fig1_other.dat", d2.str());
+    }
     std::ostringstream c;
-    c << kTimeAxis << "set multiplot layout 4,1 title '"
-      << (spline ? "Fig. 1  Scalar calibration (B-spline curve at 12:00 UTC) and temperatures"
-                 : "Fig. 1  Daily scalar calibration parameters and temperatures")
+    c << kTimeAxis << day_tics(ref.day.back() - ref.day.front()) << "set multiplot layout 4,1 title '"
+      << (spline ? "Fig. 1  Scalar calibration (B-spline curve at 12:00 UTC, ± 1σ) and temperatures"
+                 : "Fig. 1  Daily scalar calibration parameters (± 1σ) and temperatures")
       << "' font ',13'\n"
       ;
-    int col = 2;
+    int col = 2, ocol = 2;
     for (const auto& g : groups) {
       c << "set ylabel " << quoted(std::string("Δ") + g.label + " [" + g.unit + "]") << "\nplot ";
+      if (!of.empty())
+        for (int k = 1; k <= 3; ++k, ocol += 2)
+          c << of << " using 1:($" << ocol << "-$" << ocol + 1 << "):($" << ocol << "+$" << ocol + 1
+            << ") with filledcurves fc rgb '" << kColours[k - 1] << "' fs transparent solid 0.15 noborder notitle, \\\n  " << of
+            << " using 1:" << ocol << " with lines lw 1.2 lc rgb '" << kColours[k - 1] << "' "
+            << (k == 1 ? std::string("title ") + quoted(spline ? "daily fits ± σ" : "curve ± σ") : std::string("notitle"))
+            << ", \\\n  ";
       for (int k = 1; k <= 3; ++k, ++col) {
         const std::string p = std::string(1, g.g) + std::to_string(k);
         const double mean = trends[p].mean;
         const std::string key = p + " (mean " + (g.g == 'S' ? fmt("%.8f", mean) : g.g == 'b' ? fmt("%.3f nT", mean) : fmt("%.5f°", mean)) + ")";
-        c << df << " using 1:" << col << " with linespoints pt 7 ps 0.5 lc rgb '" << kColours[k - 1] << "' title " << quoted(key)
+        c << df << " using 1:" << col << ":" << col + 11 << " with yerrorlines pt 7 ps 0.5 lc rgb '" << kColours[k - 1]
+          << "' title " << quoted(key)
           << ", " << tf << " using 1:" << col << " with lines dt 2 lw 1.5 lc rgb '" << kColours[k - 1] << "' notitle";
         c << (k < 3 ? ", \\\n  " : "\n");
       }
@@ -271,6 +309,13 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
     }
     h.table("table1", "Table 1: mean ± standard deviation about the linear trend, the trend, and the correlation with temperature",
             {"parameter", "mean ± std about trend", "trend", "corr. T sensor", "corr. T electronics", "days"}, t1_rows);
+    // Two temperatures that move together cannot be told apart by a correlation: said, not hidden.
+    const double r_te = calib::pearson(ref.t_sensor, ref.t_electronics);
+    tables["temperature_correlation"] = r_te;
+    if (std::abs(r_te) > 0.99)
+      h.p("The sensor and electronics daily mean temperatures are collinear over the period (r = " + fmt("%.4f", r_te) +
+          "): their two correlations with each parameter are the same number and cannot say which temperature a "
+          "parameter follows.");
   } else {
     res.notes.push_back("Fig. 1 and Table 1: " + std::to_string(n_scalar_usable) + " usable scalar days, at least 3 are needed");
     h.p("Fig. 1 and Table 1 not drawn: " + res.notes.back() + ".");
@@ -302,16 +347,36 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
       ++n_mlt;
     }
     const std::string df = gp.data("fig2.dat", d.str());
+    // Over the points of the series shown, the other model as a line with its ±σ band: the
+    // segments and the curve, both of which the products apply (docs/calibration.md's rule).
+    const std::string other_model = spline ? "daily" : "spline";
+    std::map<std::string, Series> other;
+    for (const auto& p : {"alpha", "beta", "gamma"}) other.emplace(p, parameter_series(st, p, o.from, o.to, other_model));
+    std::string of;
+    if (other.at("alpha").day.size() >= 2) {
+      std::ostringstream d2;
+      for (std::size_t i = 0; i < other.at("alpha").day.size(); ++i) {
+        d2 << gp_time(other.at("alpha").day[i]);
+        for (const auto& p : {"alpha", "beta", "gamma"})
+          d2 << ' ' << (other.at(p).value[i] - trends[p].mean) * 3600.0 << ' ' << other.at(p).sigma[i] * 3600.0;
+        d2 << '\n';
+      }
+      of = gp.data("fig2_other.dat", d2.str());
+    }
     std::ostringstream c;
-    c << kTimeAxis << "set multiplot layout 4,1 title 'Fig. 2  Euler angles (3-2-3, star tracker → FGM) "
-      << (spline ? "of the B-spline curve, at the middle of each segment" : "per segment") << ", ± σ' font ',13'\n"
-      ;
+    c << kTimeAxis << day_tics(al.day.back() - al.day.front()) << "set multiplot layout 4,1 title 'Fig. 2  Euler angles (3-2-3, star tracker → FGM) "
+      << (spline ? "of the B-spline curve, at the middle of each segment" : "per segment") << ", ± σ"
+      << (of.empty() ? "" : spline ? "; line and band: the segments" : "; line and band: the B-spline curve") << "' font ',13'\n";
     int col = 2, k = 0;
     for (const char* p : {"alpha", "beta", "gamma"}) {
       const char* greek = k == 0 ? "α" : k == 1 ? "β" : "γ";
-      c << "set ylabel " << quoted(std::string("Δ") + greek + " [arcsec]") << "\nplot " << df << " using 1:" << col << ":" << col + 1
-        << " with yerrorbars pt 7 ps 0.6 lc rgb '" << kColours[k] << "' title "
-        << quoted(std::string(greek) + " (mean " + fmt("%.6f°", trends[p].mean) + ", scatter " +
+      c << "set ylabel " << quoted(std::string("Δ") + greek + " [arcsec]") << "\nplot ";
+      if (!of.empty())
+        c << of << " using 1:($" << col << "-$" << col + 1 << "):($" << col << "+$" << col + 1 << ") with filledcurves fc rgb '"
+          << kColours[k] << "' fs transparent solid 0.18 noborder notitle, \\\n  " << of << " using 1:" << col
+          << " with lines lw 1.5 lc rgb '" << kColours[k] << "' title " << quoted(spline ? "segments ± σ" : "curve ± σ") << ", \\\n  ";
+      c << df << " using 1:" << col << ":" << col + 1 << " with yerrorbars pt 7 ps 0.6 lc rgb '" << kColours[k] << "' title "
+        << quoted(std::string(greek) + (spline ? " curve" : " segments") + " (mean " + fmt("%.6f°", trends[p].mean) + ", scatter " +
                   fmt("%.2f″", trends[p].std_about_trend * 3600.0) + ")")
         << "\n";
       col += 2;
@@ -347,20 +412,20 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
         std::ostringstream d2;
         for (std::size_t i = 0; i < pg.periods_days.size(); ++i) d2 << pg.periods_days[i] << ' ' << pg.powers[i] << '\n';
         const std::string f = gp.data(std::string("fig2b_") + p + ".dat", d2.str());
-        // The label on the side of the marker with room for it.
-        const double lo = pg.periods_days.empty() ? 0.0 : *std::min_element(pg.periods_days.begin(), pg.periods_days.end());
-        const double hi = pg.periods_days.empty() ? 1.0 : *std::max_element(pg.periods_days.begin(), pg.periods_days.end());
-        const bool right_half = pg.period_days > 0.5 * (lo + hi);
+        // The strongest period and its significance in the panel's title (no label over the curve):
+        // significant at a false-alarm probability below 1 %.
+        const bool significant = pg.false_alarm < 0.01;
         c2 << "set arrow 1 from " << pg.period_days << ", graph 0 to " << pg.period_days << ", graph 1 nohead dt 2 lc rgb '#888888'\n"
-           << "set label 1 " << quoted("strongest: " + fmt("%.1f", pg.period_days) + " days (false alarm " + fmt("%.2g", pg.false_alarm) + ")")
-           << " at " << pg.period_days << ", graph 0.9 offset " << (right_half ? "-1" : "1") << ",0 " << (right_half ? "right" : "left")
-           << " font ',9'\n"
+           << "set title " << quoted(std::string(greek) + ": strongest period " + fmt("%.1f", pg.period_days) + " days, false-alarm probability " +
+                                     fmt("%.2g", pg.false_alarm) + (significant ? " (significant)" : " (not significant: no period found)"))
+           << " font ',10'\n"
            << "plot " << f << " using 1:2 with lines lw 1.5 lc rgb '" << kColours[e] << "' title " << quoted(greek) << "\n";
         t2[e]["periodogram"] = {{"period_days", pg.period_days}, {"power", pg.power}, {"false_alarm", pg.false_alarm}};
       }
       c2 << "unset multiplot\n";
       gp.figure("fig2b_periodogram", c2.str(), 1000, 900);
-      h.figure("fig2b_periodogram", "Fig. 2b: periodogram of each angle, the strongest period marked");
+      h.figure("fig2b_periodogram", "Fig. 2b: periodogram of each angle, the strongest period marked with its false-alarm "
+                                    "probability (a period is significant below 1 %)");
     } else {
       res.notes.push_back("Fig. 2b: " + std::to_string(al.day.size()) + " usable segments, a periodogram needs 6");
       h.p("Periodograms not drawn: " + res.notes.back() + ".");
@@ -423,7 +488,10 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
   // ---- Inversions: distribution maps, Figs. 6 and 7, tables -----------------------------
   const auto inversions = st.inversions(o.from, o.to);
   json t4 = json::array();
-  if (!inversions.empty()) {
+  if (inversions.empty()) {
+    res.notes.push_back("Figs. 5-7 and Tables 4-5: no joint inversion stored in the period (fgmcal invert --db stores one)");
+    h.p(res.notes.back() + ".");
+  } else {
     h.h2("4. Joint inversions");
     std::vector<std::vector<std::string>> rows, mis_rows;
     std::ostringstream c6, c7;

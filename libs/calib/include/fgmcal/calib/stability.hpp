@@ -4,6 +4,7 @@
 #pragma once
 
 #include <span>
+#include <vector>
 
 namespace fgmcal::calib {
 
@@ -16,6 +17,9 @@ struct Trend {
   double corr_t_sensor = 0.0;    ///< Pearson correlation of the values with the daily mean temperatures
   double corr_t_electronics = 0.0;
 };
+
+/// Pearson's correlation of two series of one length (0 with fewer than 3 points).
+double pearson(const std::vector<double>& a, const std::vector<double>& b);
 
 /// `day` in days (any origin); NaN values are skipped.
 Trend trend(std::span<const double> day, std::span<const double> values, std::span<const double> t_sensor = {},
