@@ -95,6 +95,18 @@ TEST_F(InvertSim, StoredForOperators) {
   ASSERT_EQ(h.size(), 1u);
   EXPECT_EQ(h[0]["name"], "sim-30d");
   EXPECT_EQ(h[0]["period_start"], "2023-11-01");
+  // What the data used cover (inclusive): within the 30 simulated days and the configured
+  // period, most of it (the selection leaves out disturbed times).
+  const std::string first = out_["data_period"]["first"], last = out_["data_period"]["last"];
+  EXPECT_GE(first, "2023-11-01");
+  EXPECT_LE(first, "2023-11-05");
+  EXPECT_GE(last, "2023-11-25");
+  EXPECT_LE(last, "2023-11-30");
+  // The table for people names the days the data cover.
+  const auto t = test::run_command(test::fgmcal_bin() + " history --db " + (dir_ / "fgmcal.db").string() + " inversions", false);
+  EXPECT_NE(t.out.find(last), std::string::npos) << t.out;
+  std::istringstream lines(t.out);
+  for (std::string l; std::getline(lines, l);) EXPECT_LE(l.size(), 100u) << l;
   EXPECT_EQ(h[0]["euler_deg"], out_["euler_deg"]);
   EXPECT_EQ(h[0]["sigma_arcsec"], out_["sigma_arcsec"]);
   EXPECT_EQ(h[0]["shc_file"], out_["shc_file"]);

@@ -186,10 +186,13 @@ void run_history(const HistoryArgs& a) {
       t.rows.push_back(row);
     }
   } else if (a.what == "inversions") {
-    t.header = {"name", "period_start", "period_end", "alpha_deg", "beta_deg", "gamma_deg", "s_alpha\"", "s_beta\"",
+    // The days the data cover (inclusive), not the period the configuration asked for.
+    t.header = {"name", "data_first", "data_last", "alpha_deg", "beta_deg", "gamma_deg", "s_alpha\"", "s_beta\"",
                 "s_gamma\"", "converged", "values", "computed_utc"};
     for (const auto& r : s.inversions(a.from, a.to)) {
-      t.rows.push_back({r.name, r.period_start, r.period_end, fixed(r.euler_deg[0], 7), fixed(r.euler_deg[1], 7),
+      const nlohmann::json dp = r.report.value("data_period", nlohmann::json::object());
+      const std::string first = dp.value("first", r.period_start), last = dp.value("last", r.period_end);
+      t.rows.push_back({r.name, first, last, fixed(r.euler_deg[0], 7), fixed(r.euler_deg[1], 7),
                         fixed(r.euler_deg[2], 7), fixed(r.sigma_arcsec[0], 3), fixed(r.sigma_arcsec[1], 3),
                         fixed(r.sigma_arcsec[2], 3), r.converged ? "yes" : "no", std::to_string(r.n_values), r.computed_utc});
     }

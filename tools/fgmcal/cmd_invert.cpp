@@ -49,8 +49,11 @@ void run_invert(const InvertArgs& a) {
   if (a.json) {
     std::printf("%s\n", invert::to_json(r).dump(1).c_str());
   } else {
-    std::printf("%s: %s after %d iterations; %zu values, %d parameters, condition %.3g\n", c.name.c_str(),
-                r.converged ? "converged" : "NOT converged", r.iterations, r.n_values, r.n_parameters, r.condition);
+    char head[160];
+    std::snprintf(head, sizeof head, ": %s after %d iterations; %zu values, %d parameters, condition %.3g; data %s to %s",
+                  r.converged ? "converged" : "NOT converged", r.iterations, r.n_values, r.n_parameters, r.condition,
+                  r.data_first.c_str(), r.data_last.c_str());
+    std::fputs(wrap(c.name + head, 0, 4).c_str(), stdout);
     std::printf("Euler angles (3-2-3, ASC → FGM): alpha %.6f  beta %.6f  gamma %.6f deg\n", r.euler_deg[0], r.euler_deg[1],
                 r.euler_deg[2]);
     std::printf("                          sigma: %.2f  %.2f  %.2f arcsec\n", r.sigma_arcsec[0], r.sigma_arcsec[1],
@@ -61,7 +64,8 @@ void run_invert(const InvertArgs& a) {
         const auto st = acc.summary();
         std::printf("%-8s %-8s %8zu %9.3f %9.3f\n", sat.c_str(), comp.c_str(), st.n, st.mean, st.rms);
       }
-    std::printf("model: %s\n", r.shc_file ? r.shc_file->c_str() : "none written (the fit did not converge)");
+    std::fputs(wrap(std::string("model: ") + (r.shc_file ? *r.shc_file : std::string("none written (the fit did not converge)")), 0, 4).c_str(),
+               stdout);
   }
   if (!r.converged) throw std::runtime_error(c.name + ": the fit did not converge; no model written (see the warnings)");
 }

@@ -168,6 +168,7 @@ json to_json(const Report& r) {
                   {"decimal_year", r.epoch_decimal_year},
                   {"utc", time::TaiTime::from_mjd2000_utc(r.epoch_mjd2000).iso_utc(0)}};
   out["period"] = {{"start", r.period_start}, {"end", r.period_end}};
+  out["data_period"] = {{"first", r.data_first}, {"last", r.data_last}};  // what the data cover (inclusive)
   out["degrees"] = {{"internal", r.internal_degree}, {"external", r.external_degree}};
   out["q1_induction"] = r.q1_induction;
   out["external_nT"] = coefficients_json(r.external, "value_nT", "sigma_nT", "sigma_correlated_nT");

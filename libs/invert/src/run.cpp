@@ -136,6 +136,12 @@ Report run(const InversionConfig& c) {
   r.epoch_decimal_year = time::decimal_year_365_25_from_mjd2000(g.epoch_mjd2000);
   r.period_start = c.start;
   r.period_end = c.end;
+  if (!g.obs.empty()) {
+    const auto [lo, hi] = std::minmax_element(g.obs.begin(), g.obs.end(),
+                                              [](const auto& x, const auto& y) { return x.mjd2000 < y.mjd2000; });
+    r.data_first = time::TaiTime::from_mjd2000_utc(lo->mjd2000).iso_utc(0).substr(0, 10);
+    r.data_last = time::TaiTime::from_mjd2000_utc(hi->mjd2000).iso_utc(0).substr(0, 10);
+  }
   r.internal_degree = c.internal_degree;
   r.external_degree = c.external_degree;
   r.q1_induction = c.q1_induction;

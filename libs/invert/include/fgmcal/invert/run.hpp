@@ -56,7 +56,8 @@ struct Report {
   std::optional<std::string> shc_file;  ///< absent when the fit did not converge (no model written)
   std::string residuals_file, parameters_file, spectrum_file, histograms_file;
   double epoch_mjd2000 = 0.0, epoch_decimal_year = 0.0;
-  std::string period_start, period_end;
+  std::string period_start, period_end;  ///< as configured (end exclusive)
+  std::string data_first, data_last;     ///< UTC days of the first and the last datum used (inclusive)
   int internal_degree = 0, external_degree = 0;
   double q1_induction = 0.0;
   std::vector<Coefficient> external, dst;
