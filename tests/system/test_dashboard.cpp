@@ -141,7 +141,7 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
   http.set_read_timeout(30, 0);
 
   // The API: the records of fgmcal history --format json.
-  for (const char* kind : {"scalar", "euler", "ingest", "products", "failures"}) {
+  for (const char* kind : {"scalar", "euler", "ingest", "products", "applied", "failures"}) {
     const auto r = http.Get((std::string("/api/") + kind).c_str());
     ASSERT_TRUE(r) << kind;
     ASSERT_EQ(r->status, 200) << kind << ": " << r->body;
@@ -150,6 +150,18 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
     if (std::string(kind) == "products") {
       EXPECT_EQ(api.size(), 3u);
       EXPECT_EQ(api, cli);
+    } else if (std::string(kind) == "applied") {
+      // What each product applies, read from its calibration product: a source and a reason for
+      // the scalar calibration and each part of the day.
+      EXPECT_EQ(api, cli);
+      ASSERT_EQ(api.size(), 3u) << api;
+      for (const auto& d : api) {
+        EXPECT_FALSE(d.contains("unreadable")) << d;
+        EXPECT_FALSE(d["scalar"]["source"].get<std::string>().empty()) << d;
+        EXPECT_FALSE(d["scalar"]["why"].get<std::string>().empty()) << d;
+        ASSERT_GE(d["euler"]["spans"].size(), 1u) << d;
+        EXPECT_EQ(d["euler"]["spans"].back()["to_s"], 86400.0) << d;
+      }
     } else {
       EXPECT_EQ(api, cli) << kind;
     }

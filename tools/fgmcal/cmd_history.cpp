@@ -220,6 +220,25 @@ void run_history(const HistoryArgs& a) {
                           std::filesystem::path(path).filename().string(), f.value("sha256", "").substr(0, 16), p.written_utc});
       }
     }
+  } else if (a.what == "applied") {
+    // What each day's product applies (its calibration product): the sources here, the reasons under the table.
+    t.header = {"date", "scalar_model", "scalar_applies", "euler_model", "euler_applies"};
+    for (const auto& r : report::history_json(s, "applied", a.from, a.to)) {
+      if (r.contains("unreadable")) {
+        t.rows.push_back({r["date"], "-", "-", "-", "-"});
+        t.notes.push_back(r["date"].get<std::string>() + ": " + r["unreadable"].get<std::string>());
+        continue;
+      }
+      std::string spans;
+      for (const auto& sp : r["euler"]["spans"]) spans += (spans.empty() ? "" : ",") + sp.value("source", std::string());
+      t.rows.push_back({r["date"], r["scalar"]["model"], r["scalar"]["source"], r["euler"]["model"], spans});
+      t.notes.push_back(r["date"].get<std::string>() + " scalar: " + r["scalar"]["why"].get<std::string>());
+      for (const auto& sp : r["euler"]["spans"]) {
+        char b[48];
+        std::snprintf(b, sizeof b, " euler %05.0f-%05.0f s: ", sp.value("from_s", 0.0), sp.value("to_s", 0.0));
+        t.notes.push_back(r["date"].get<std::string>() + b + sp.value("why", std::string()));
+      }
+    }
   } else if (a.what == "failures") {
     t.header = {"kind", "unit", "attempts", "first_utc", "last_utc", "reason"};
     for (const auto& f : s.failures()) {
@@ -234,7 +253,7 @@ void run_history(const HistoryArgs& a) {
   } else {
     throw std::invalid_argument("history: unknown record kind '" + a.what +
                                 "'; one of scalar, euler, ingest, residuals, periodogram, indices, inversions, products, "
-                                "failures, status");
+                                "applied, failures, status");
   }
   print(t, a.format);
 }
@@ -317,7 +336,7 @@ void register_history(CLI::App& app) {
   CLI::App* sub = app.add_subcommand("history", "Parameter history from the pipeline database");
   sub->footer("Example: build/bin/fgmcal history --db build/demo/work/fgmcal.db ingest");
   sub->add_option("--db", a->db, "Database file")->required();
-  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices, inversions (fgmcal invert --db), products (files, calibration versions, SHA-256), failures (units that failed, with the reason and attempts) or status (each service's state, last heartbeat and last unit done)")
+  sub->add_option("what", a->what, "scalar, euler, ingest, residuals, periodogram (stored by the Euler service), indices, inversions (fgmcal invert --db), products (files, baseline and file version, SHA-256), applied (what each day's product applies: the daily fit or the curve, and why), failures (units that failed, with the reason and attempts) or status (each service's state, last heartbeat and last unit done)")
       ->required();
   sub->add_option("--from", a->from, "First day (YYYY-MM-DD)");
   sub->add_option("--to", a->to, "Day after the last");

@@ -2,6 +2,7 @@
 #include "fgmcal/report/history.hpp"
 
 #include <filesystem>
+#include <fstream>
 #include <stdexcept>
 
 namespace fgmcal::report {
@@ -28,8 +29,8 @@ std::pair<std::string, std::string> baseline_and_file_version(const std::string&
 }
 
 const std::vector<std::string>& history_kinds() {
-  static const std::vector<std::string> k{"scalar",      "euler",   "residuals", "ingest",   "inversions",
-                                          "periodogram", "indices", "products",  "failures", "status"};
+  static const std::vector<std::string> k{"scalar",   "euler",    "residuals", "ingest", "inversions", "periodogram",
+                                          "indices",  "products", "applied",   "failures", "status"};
   return k;
 }
 
@@ -71,6 +72,31 @@ json history_json(store::Store& s, const std::string& kind, const std::string& f
       const auto [bb, vv] = baseline_and_file_version(p.path);
       j.push_back({{"date", p.date}, {"baseline", bb}, {"file_version", vv}, {"calibration_version", p.calibration_version},
                    {"rows", p.rows}, {"path", p.path}, {"sha256", p.sha256}, {"files", files}, {"written_utc", p.written_utc}});
+    }
+  } else if (kind == "applied") {
+    // What each day's product applies, from its calibration product (ICD §7.4): the scalar
+    // calibration's source and reason, the Euler angles' parts of the day with theirs.
+    for (const auto& p : s.products(from, to)) {
+      json row = {{"date", p.date}};
+      std::string path;
+      for (const auto& f : p.files)
+        if (f.value("kind", "") == "calibration_json") path = f.value("path", "");
+      std::ifstream in(path);
+      json cal = json::parse(in, nullptr, false);
+      if (path.empty() || !in || cal.is_discarded() || !cal.contains("scalar") || !cal.contains("euler")) {
+        row["unreadable"] = (path.empty() ? std::string("no calibration product recorded") : path + ": cannot be read");
+        j.push_back(row);
+        continue;
+      }
+      const json& sc = cal["scalar"];
+      row["scalar"] = {{"model", sc.value("model", "")},
+                       {"source", sc.contains("rule") ? sc["rule"].value("source", "") : ""},
+                       {"why", sc.contains("rule") ? sc["rule"].value("why", "") : ""},
+                       {"curve_revision", sc.value("curve_revision", json())}};
+      row["euler"] = {{"model", cal["euler"].value("model", "")},
+                      {"curve_revision", cal["euler"].value("curve_revision", json())},
+                      {"spans", cal["euler"].value("rule", json::array())}};
+      j.push_back(row);
     }
   } else if (kind == "failures") {
     for (const auto& f : s.failures()) {

@@ -15,6 +15,9 @@ const char* page_html() {
 <style>
   body { font-family: "DejaVu Sans", Arial, sans-serif; margin: 0; color: #222; background: #f6f7f9; }
   header { background: #1f3b57; color: #fff; padding: 12px 24px; display: flex; align-items: baseline; gap: 24px; }
+  #applied-table td { vertical-align: top; max-width: 560px; }
+  #applied-table .source { font-weight: 600; }
+  #applied-table .why { font-size: 12px; color: #555; }
   header h1 { font-size: 20px; margin: 0; }
   header span { font-size: 13px; color: #cfd8e3; }
   main { padding: 12px 24px 32px; max-width: 1400px; }
@@ -69,6 +72,10 @@ const char* page_html() {
 <section><h2>Latest products</h2>
 <table id="products-table"><thead><tr><th class="text">date</th><th class="text">baseline / version</th><th>rows</th><th class="text">file</th><th class="text">calibration</th>
 <th class="text">SHA-256</th><th class="text">written (UTC)</th></tr></thead><tbody></tbody></table>
+</section>
+<section><h2>What the products apply</h2>
+<p class="caption">Per day, from its calibration product: the scalar calibration (the day's own fit, the curve, or the nearest usable day's) and the Euler angles over each part of the day, with the rule's reason (docs/calibration.md).</p>
+<table id="applied-table"><thead><tr><th class="text">date</th><th class="text">scalar calibration</th><th class="text">Euler angles</th></tr></thead><tbody></tbody></table>
 </section>
 <section><h2>Failing units</h2>
 <table id="failures-table"><thead><tr><th class="text">kind</th><th class="text">unit</th><th>attempts</th><th class="text">first (UTC)</th>
@@ -208,6 +215,25 @@ function ingestTable(days) {
       " complete; " + valid.toLocaleString("en") + " packets accepted, " + rejected.toLocaleString("en") + " rejected";
 }
 
+function appliedTable(as) {
+  const names = {own_fit: "the day's own fit", curve: "the curve", curve_end: "the curve's end, held", nearest_fit: "the nearest fit", none: "none"};
+  const latest = as.slice().reverse().slice(0, 15);
+  rows(document.querySelector("#applied-table tbody"), latest, (tr, a) => {
+    cell(tr, a.date, "text");
+    if (a.unreadable) { cell(tr, a.unreadable, "text"); cell(tr, "", "text"); return; }
+    // The source in bold, the rule's reason under it.
+    const said = (td, source, why, span) => {
+      const b = document.createElement("div"); b.className = "source";
+      b.textContent = (span ? span + ": " : "") + (names[source] || source); td.appendChild(b);
+      const w = document.createElement("div"); w.className = "why"; w.textContent = why; td.appendChild(w);
+    };
+    said(cell(tr, "", "text"), a.scalar.source, a.scalar.why, "");
+    const eu = cell(tr, "", "text");
+    const hours = s => Math.round(s.from_s / 3600) + "–" + Math.round(s.to_s / 3600) + " h";
+    for (const s of a.euler.spans) said(eu, s.source, s.why, a.euler.spans.length > 1 ? hours(s) : "");
+  });
+}
+
 function productsTable(ps) {
   const latest = ps.slice().reverse().slice(0, 15);
   rows(document.querySelector("#products-table tbody"), latest, (tr, p) => {
@@ -236,15 +262,15 @@ function failuresTable(fs) {
 async function refresh() {
   const banner = document.getElementById("banner");
   try {
-    const [st, scalar, euler, ingest, products, failures] = await Promise.all(
-        ["/api/status", "/api/scalar", "/api/euler", "/api/ingest", "/api/products", "/api/failures"].map(get));
+    const [st, scalar, euler, ingest, products, failures, applied] = await Promise.all(
+        ["/api/status", "/api/scalar", "/api/euler", "/api/ingest", "/api/products", "/api/failures", "/api/applied"].map(get));
     // A damaged record comes as {unreadable: why}: named in the banner, left out of the charts and tables.
     const readable = rows => rows.filter(r => !("unreadable" in r));
     const bad = st.unreadable_records || [];
     banner.textContent = bad.length ? "Records that cannot be read (shown without them): " + bad.join("; ") : "";
     banner.hidden = bad.length === 0;
     statusTable(st); ingestTable(readable(ingest)); scalarCharts(readable(scalar)); eulerCharts(readable(euler));
-    productsTable(readable(products)); failuresTable(failures);
+    productsTable(readable(products)); appliedTable(applied); failuresTable(failures);
     document.getElementById("updated").textContent = "updated " + new Date().toISOString().slice(0, 19).replace("T", " ") + " UTC";
     document.body.dataset.ready = "true";
     // The page's height once filled, for a screenshot of all of it (tools/run-main.sh).

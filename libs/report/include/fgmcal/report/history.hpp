@@ -12,7 +12,8 @@
 
 namespace fgmcal::report {
 
-/// The kinds: scalar, euler, residuals, ingest, inversions, periodogram, indices, products, failures, status.
+/// The kinds: scalar, euler, residuals, ingest, inversions, periodogram, indices, products, applied
+/// (what each product applies, from its calibration product), failures, status.
 const std::vector<std::string>& history_kinds();
 
 /// The processing baseline BB and file version VV of a product file's name (ICD §7:
