@@ -72,5 +72,12 @@ TEST(CliHistory, StoredResultsReadBackWithTheSameKeys) {
     }
     EXPECT_GE(headers, 1u) << t.out;
   }
+  // Every other kind's table too (those this database has none of: their headers).
+  for (const char* what : {"residuals", "periodogram", "indices", "inversions", "products", "applied", "failures", "status"}) {
+    const auto t = run_command(fgmcal_bin() + " history --db " + db + " " + what, false);
+    ASSERT_EQ(t.status, 0) << what << ": " << t.out;
+    std::istringstream in(t.out);
+    for (std::string line; std::getline(in, line);) EXPECT_LE(line.size(), 100u) << what << ": " << line;
+  }
   std::filesystem::remove_all(dir);
 }

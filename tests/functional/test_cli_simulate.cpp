@@ -97,7 +97,9 @@ TEST(CliSimulate, ProgressIsLogLinesOffATerminalAndQuietSilencesIt) {
   std::size_t lines = 0;
   for (std::size_t at = 0; (at = logged.out.find("event=progress command=simulate", at)) != std::string::npos; ++at) ++lines;
   EXPECT_EQ(lines, 3u) << logged.out;
-  EXPECT_NE(logged.out.find("done=3 total=3 unit=days step=\"2023-11-22\""), std::string::npos) << logged.out;
+  EXPECT_NE(logged.out.find("done=3/3 days step=\"2023-11-22\""), std::string::npos) << logged.out;
+  std::istringstream lines_of(logged.out);
+  for (std::string l; std::getline(lines_of, l);) EXPECT_LE(l.size(), 100u) << l;
   const auto quiet = fgmcal::test::run_command("(" + cmd + " --quiet 2>&1 >/dev/null)", false);
   EXPECT_EQ(quiet.status, 0);
   EXPECT_EQ(quiet.out, "");

@@ -12,7 +12,7 @@
 int main(int argc, char** argv) {
   // Log lines (progress when stderr is not a terminal, warnings of the libraries) on stderr: stdout is the output.
   spdlog::set_default_logger(spdlog::stderr_color_mt("fgmcal"));
-  spdlog::set_pattern("%Y-%m-%dT%H:%M:%S.%eZ %n %l %v", spdlog::pattern_time_type::utc);
+  spdlog::set_pattern("%Y-%m-%dT%H:%M:%SZ %l %v", spdlog::pattern_time_type::utc);  // one command's lines: no logger name
   // Batch runs over whole days: large arrays in huge pages (fewer page faults; see memory.hpp).
   // The services (their own executables) keep 4 KiB pages and a day's memory.
   fgmcal::memory::set_prefer_huge_pages(true);

@@ -40,8 +40,9 @@ void ProgressBar::update(std::size_t done, std::size_t total, const std::string&
   const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
   const double left = rate > 0 && total >= done ? static_cast<double>(total - done) / rate : NAN;
   if (!tty_) {
-    spdlog::info("event=progress command={} done={} total={} unit={} step=\"{}\" rate_per_s={:.3g} left_s={:.0f}", what_, done,
-                 total, unit_, label, rate, std::isfinite(left) ? left : -1.0);
+    // Compact, to stay within 100 columns with the time stamp (the rate follows from done and the time).
+    spdlog::info("event=progress command={} done={}/{} {} step=\"{}\" left_s={:.0f}", what_, done, total, unit_, label,
+                 std::isfinite(left) ? left : -1.0);
     return;
   }
   // Redrawn at most ten times a second, and always at the last step.
