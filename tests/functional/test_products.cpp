@@ -593,22 +593,25 @@ TEST(ProductCdf, TheUsersReaderListsEveryVariableAndAttributeAsMeant) {
   }
   EXPECT_EQ(l.globals.size(), kGlobals.size());
   using V = std::vector<std::string>;
-  EXPECT_EQ(l.globals.at("Project"), V{"MSS-1"});
-  EXPECT_EQ(l.globals.at("Source_name"), V{"MSS1A>Macau Science Satellite-1A"});
-  EXPECT_EQ(l.globals.at("Discipline"), V{"Space Physics>Magnetospheric Science"});
-  EXPECT_EQ(l.globals.at("Data_type"), V{"LR_1B>Low rate level 1b"});
-  EXPECT_EQ(l.globals.at("Descriptor"), V{"FGM>Fluxgate Magnetometer"});
-  EXPECT_EQ(l.globals.at("Data_version"), V{"0207"});
-  EXPECT_EQ(l.globals.at("Logical_file_id"), V{name.substr(0, name.size() - 4)});
-  EXPECT_EQ(l.globals.at("Logical_source"), V{"MSS1A_FGM_LR_1B"});
-  EXPECT_EQ(l.globals.at("Instrument_type"), V{"Magnetic Fields (space)"});
-  EXPECT_EQ(l.globals.at("Mission_group"), V{"MSS"});
-  EXPECT_EQ(l.globals.at("Mission"), V{"MSS-1"});
-  EXPECT_EQ(l.globals.at("Satellite"), V{"A"});
-  EXPECT_EQ(l.globals.at("Instrument"), V{"FGM"});
-  EXPECT_EQ(l.globals.at("Product_type"), V{"FGM_LR_1B"});
-  EXPECT_EQ(l.globals.at("Processing_baseline"), V{"02"});
-  EXPECT_EQ(l.globals.at("File_version"), V{"07"});
+  const std::pair<const char*, std::string> kValues[] = {
+      {"Project", "MSS-1"},
+      {"Source_name", "MSS1A>Macau Science Satellite-1A"},
+      {"Discipline", "Space Physics>Magnetospheric Science"},
+      {"Data_type", "LR_1B>Low rate level 1b"},
+      {"Descriptor", "FGM>Fluxgate Magnetometer"},
+      {"Data_version", "0207"},
+      {"Logical_file_id", name.substr(0, name.size() - 4)},
+      {"Logical_source", "MSS1A_FGM_LR_1B"},
+      {"Instrument_type", "Magnetic Fields (space)"},
+      {"Mission_group", "MSS"},
+      {"Mission", "MSS-1"},
+      {"Satellite", "A"},
+      {"Instrument", "FGM"},
+      {"Product_type", "FGM_LR_1B"},
+      {"Processing_baseline", "02"},
+      {"File_version", "07"},
+  };
+  for (const auto& [g, v] : kValues) EXPECT_EQ(l.globals.at(g), V{v}) << g;
   EXPECT_EQ(l.globals.at("Generation_date"), V{m.generation_date});
   EXPECT_EQ(l.globals.at("Input_files"), products::input_file_entries(m));
   for (const auto& e : l.globals.at("Input_files")) EXPECT_NE(e.find(" sha256 "), std::string::npos) << e;

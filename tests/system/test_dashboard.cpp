@@ -141,7 +141,7 @@ TEST(Dashboard, BesideARunningPipelineShowsWhatTheHistoryHolds) {
   http.set_read_timeout(30, 0);
 
   // The API: the records of fgmcal history --format json.
-  for (const char* kind : {"scalar", "euler", "ingest", "products", "applied", "failures"}) {
+  for (const char* kind : {"scalar", "scalar_curve", "euler", "euler_curve", "ingest", "products", "applied", "failures"}) {
     const auto r = http.Get((std::string("/api/") + kind).c_str());
     ASSERT_TRUE(r) << kind;
     ASSERT_EQ(r->status, 200) << kind << ": " << r->body;

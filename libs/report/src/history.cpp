@@ -29,19 +29,22 @@ std::pair<std::string, std::string> baseline_and_file_version(const std::string&
 }
 
 const std::vector<std::string>& history_kinds() {
-  static const std::vector<std::string> k{"scalar",   "euler",    "residuals", "ingest", "inversions", "periodogram",
-                                          "indices",  "products", "applied",   "failures", "status"};
+  static const std::vector<std::string> k{"scalar",      "scalar_curve", "euler",    "euler_curve", "residuals",
+                                          "ingest",      "inversions",   "periodogram", "indices",  "products",
+                                          "applied",     "failures",     "status"};
   return k;
 }
 
 json history_json(store::Store& s, const std::string& kind, const std::string& from, const std::string& to) {
   json j = json::array();
-  if (kind == "scalar") {
-    for (const auto& rec : s.scalar_days(from, to))
+  if (kind == "scalar" || kind == "scalar_curve") {
+    // scalar_curve: the B-spline curve at 12:00 UTC of each day, in the daily records' layout.
+    for (const auto& rec : kind == "scalar" ? s.scalar_days(from, to) : s.scalar_spline_days(from, to))
       j.push_back(exported(rec.record, {"rms_nT", "robust_sigma_nT", "offsets_nT", "sensitivities", "nonorthogonality_deg",
                                         "sigma", "correlation"}));
-  } else if (kind == "euler") {
-    for (const auto& r : s.euler_segments(from, to))
+  } else if (kind == "euler" || kind == "euler_curve") {
+    // euler_curve: the Euler curve at the middle of each segment, in the segments' layout.
+    for (const auto& r : kind == "euler" ? s.euler_segments(from, to) : s.euler_spline_segments(from, to))
       j.push_back(exported(r.record, {"euler_deg", "sigma_arcsec", "sigma_correlated_arcsec", "correlation_time_samples",
                                       "robust_sigma_nT", "rms_fgm_nT", "external_nT"}));
   } else if (kind == "residuals") {

@@ -265,7 +265,8 @@ Dashboard::Dashboard(Options o) : o_(std::move(o)), server_(std::make_unique<htt
     }
   });
   for (const char* kind :
-       {"scalar", "euler", "ingest", "products", "applied", "failures", "residuals", "inversions", "periodogram"}) {
+       {"scalar", "scalar_curve", "euler", "euler_curve", "ingest", "products", "applied", "failures", "residuals", "inversions",
+        "periodogram"}) {
     const std::string k = kind;
     sv.Get("/api/" + k, [db, k, unavailable](const httplib::Request& req, httplib::Response& res) {
       static const std::regex date(R"(\d{4}-\d{2}-\d{2})");

@@ -56,7 +56,7 @@ const char* page_html() {
 <div class="scroll"><table id="ingest-table"><thead></thead><tbody></tbody></table></div>
 </section>
 <section><h2>Scalar calibration, daily parameters</h2>
-<p class="caption">Deviation of each parameter from its mean over the days shown (the mean in the legend). Days whose fit is not usable are gaps.</p>
+<p class="caption">Deviation of each parameter from its mean over the days shown (the mean in the legend). Days whose fit is not usable are gaps. Dashed: the B-spline curve at 12:00 UTC of each day.</p>
 <div class="charts">
 <div><div class="caption">offsets b [nT]</div><div class="chart" id="chart-b"></div></div>
 <div><div class="caption">sensitivities S [ppm]</div><div class="chart" id="chart-S"></div></div>
@@ -64,7 +64,7 @@ const char* page_html() {
 <div><div class="caption">daily mean temperatures [°C]</div><div class="chart" id="chart-T"></div></div>
 </div></section>
 <section><h2>Euler angles (3-2-3, star tracker → FGM) per segment</h2>
-<p class="caption">Deviation from the mean [arcsec] with ±1σ bars; the local time of the ascending node drives the ~52-day period.</p>
+<p class="caption">Deviation from the mean [arcsec] with ±1σ bands; dashed: the Euler curve at each segment's middle; the local time of the ascending node drives the ~52-day period.</p>
 <div class="charts">
 <div><div class="caption">α, β, γ [arcsec]</div><div class="chart" id="chart-euler"></div></div>
 <div><div class="caption">magnetic local time of the ascending node [h]</div><div class="chart" id="chart-mlt"></div></div>
@@ -142,25 +142,48 @@ function draw(id, data, labels, extra) {
   el.dataset.rows = String(charts[id].numRows());
 }
 
-function scalarCharts(days) {
+// Rows of two series on one time axis (the daily points and the curve's), by time.
+function merged(a, b, width) {
+  const at = new Map();
+  for (const r of a) at.set(+r[0], [r[0]].concat(r.slice(1), Array(width).fill(null)));
+  for (const r of b) {
+    const row = at.get(+r[0]) || [r[0]].concat(Array(width).fill(null), Array(width).fill(null));
+    for (let k = 0; k < width; ++k) row[1 + width + k] = r[1 + k];
+    at.set(+r[0], row);
+  }
+  return Array.from(at.values()).sort((x, y) => x[0] - y[0]);
+}
+
+function scalarCharts(days, curve) {
   const groups = [["b", "offsets_nT", 1, "nT"], ["S", "sensitivities", 1e6, "ppm"], ["u", "nonorthogonality_deg", 3600, "arcsec"]];
   for (const [g, key, scale, unit] of groups) {
     const means = [0, 1, 2].map(k => mean(days.map(d => d.usable && d[key] ? d[key][k] : null)));
-    const data = days.map(d => [dayDate(d.date)].concat([0, 1, 2].map(k =>
+    const rowsOf = ds => ds.map(d => [dayDate(d.date)].concat([0, 1, 2].map(k =>
         d.usable && d[key] ? (d[key][k] - means[k]) * scale : null)));
     const fmt = g === "S" ? (m => m.toFixed(8)) : g === "b" ? (m => m.toFixed(3) + " nT") : (m => m.toFixed(5) + "°");
-    draw("chart-" + g, data, ["date"].concat([0, 1, 2].map(k => g + (k + 1) + " (" + fmt(means[k]) + ")")), {ylabel: unit});
+    const labels = [0, 1, 2].map(k => g + (k + 1) + " (" + fmt(means[k]) + ")");
+    // The daily fits as points and lines, the curve (12:00 UTC of each day) dashed, same colours.
+    const curveLabels = [0, 1, 2].map(k => g + (k + 1) + " curve");
+    const series = {};
+    for (const l of curveLabels) series[l] = {strokePattern: [6, 3], drawPoints: false, strokeWidth: 1.2};
+    draw("chart-" + g, merged(rowsOf(days), rowsOf(curve), 3), ["date"].concat(labels, curveLabels),
+         {ylabel: unit, series: series, colors: colours.concat(colours)});
   }
   const t = days.map(d => [dayDate(d.date), d.mean_temperature_sensor_degC ?? null, d.mean_temperature_electronics_degC ?? null]);
   draw("chart-T", t, ["date", "sensor", "electronics"], {ylabel: "°C"});
 }
 
-function eulerCharts(segs) {
+function eulerCharts(segs, curve) {
   const means = [0, 1, 2].map(k => mean(segs.map(s => s.usable && s.euler_deg ? s.euler_deg[k] : null)));
-  const data = segs.map(s => [midDate(s.start_utc, s.end_utc)].concat([0, 1, 2].map(k =>
+  const rowsOf = ss => ss.map(s => [midDate(s.start_utc, s.end_utc)].concat([0, 1, 2].map(k =>
       s.usable && s.euler_deg ? [(s.euler_deg[k] - means[k]) * 3600, (s.sigma_correlated_arcsec || s.sigma_arcsec)[k]] : [null, null])));
-  draw("chart-euler", data, ["time", "α (" + means[0].toFixed(6) + "°)", "β (" + means[1].toFixed(6) + "°)",
-       "γ (" + means[2].toFixed(6) + "°)"], {errorBars: true, sigma: 1, ylabel: "arcsec"});
+  // The segments with their σ bands, the curve at each segment's middle dashed with its own.
+  const curveLabels = ["α curve", "β curve", "γ curve"];
+  const series = {};
+  for (const l of curveLabels) series[l] = {strokePattern: [6, 3], drawPoints: false, strokeWidth: 1.2};
+  draw("chart-euler", merged(rowsOf(segs), rowsOf(curve), 3), ["time", "α (" + means[0].toFixed(6) + "°)", "β (" + means[1].toFixed(6) + "°)",
+       "γ (" + means[2].toFixed(6) + "°)"].concat(curveLabels),
+       {errorBars: true, sigma: 1, ylabel: "arcsec", series: series, colors: colours.concat(colours)});
   const m = segs.map(s => [midDate(s.start_utc, s.end_utc), s.ascending_node_mlt_h ?? null]);
   draw("chart-mlt", m, ["time", "MLT of ascending node"], {ylabel: "h", valueRange: [0, 24], colors: ["#555555"],
        strokeWidth: 0, pointSize: 3});
@@ -262,14 +285,16 @@ function failuresTable(fs) {
 async function refresh() {
   const banner = document.getElementById("banner");
   try {
-    const [st, scalar, euler, ingest, products, failures, applied] = await Promise.all(
-        ["/api/status", "/api/scalar", "/api/euler", "/api/ingest", "/api/products", "/api/failures", "/api/applied"].map(get));
+    const [st, scalar, euler, ingest, products, failures, applied, scalarCurve, eulerCurve] = await Promise.all(
+        ["/api/status", "/api/scalar", "/api/euler", "/api/ingest", "/api/products", "/api/failures", "/api/applied",
+         "/api/scalar_curve", "/api/euler_curve"].map(get));
     // A damaged record comes as {unreadable: why}: named in the banner, left out of the charts and tables.
     const readable = rows => rows.filter(r => !("unreadable" in r));
     const bad = st.unreadable_records || [];
     banner.textContent = bad.length ? "Records that cannot be read (shown without them): " + bad.join("; ") : "";
     banner.hidden = bad.length === 0;
-    statusTable(st); ingestTable(readable(ingest)); scalarCharts(readable(scalar)); eulerCharts(readable(euler));
+    statusTable(st); ingestTable(readable(ingest)); scalarCharts(readable(scalar), readable(scalarCurve));
+    eulerCharts(readable(euler), readable(eulerCurve));
     productsTable(readable(products)); appliedTable(applied); failuresTable(failures);
     document.getElementById("updated").textContent = "updated " + new Date().toISOString().slice(0, 19).replace("T", " ") + " UTC";
     document.body.dataset.ready = "true";
