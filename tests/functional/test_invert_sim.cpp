@@ -17,6 +17,7 @@
 #include "fgmcal/geomag/field_model.hpp"
 #include "fgmcal/geomag/io.hpp"
 #include "../support/process.hpp"
+#include "../support/files.hpp"
 #include "../support/sim.hpp"
 
 namespace fs = std::filesystem;
@@ -314,4 +315,9 @@ TEST_F(InvertSim, ReportDrawsTheStoredInversion) {
     EXPECT_EQ(t["inversions"][0]["euler_deg"][k].get<double>(), out_["euler_deg"][k].get<double>());
     EXPECT_EQ(t["inversions"][0]["sigma_arcsec"][k].get<double>(), out_["sigma_arcsec"][k].get<double>());
   }
+  // The inversion is named by the days its data cover, as `history inversions` names it.
+  const std::string html = test::read_file(out / "report.html");
+  const std::string tag = "sim-30d " + out_["data_period"]["first"].get<std::string>() + " to " +
+                          out_["data_period"]["last"].get<std::string>();
+  EXPECT_NE(html.find(tag), std::string::npos) << tag;
 }

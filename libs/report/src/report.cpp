@@ -505,7 +505,12 @@ ReportResult write_report(store::Store& st, const fs::path& out, const ReportOpt
     int idx = 0;
     for (const auto& inv : inversions) {
       const json& r = inv.report;
-      const std::string tag = inv.name + " " + inv.period_start + "–" + inv.period_end;
+      // Named by the days its data cover (inclusive), else by the period it was configured for.
+      const json dp = r.value("data_period", json::object());
+      const std::string tag = inv.name + " " +
+                              (dp.value("first", std::string()).empty()
+                                   ? inv.period_start + "–" + inv.period_end + " (configured, end exclusive)"
+                                   : dp.value("first", std::string()) + " to " + dp.value("last", std::string()));
       json row = {{"name", inv.name}, {"period_start", inv.period_start}, {"period_end", inv.period_end}, {"euler_deg", inv.euler_deg},
                   {"sigma_arcsec", inv.sigma_arcsec}, {"sigma_correlated_arcsec", r.value("sigma_correlated_arcsec", json())},
                   {"n_data", r.value("n_data", json())}, {"converged", inv.converged}};
