@@ -365,25 +365,21 @@ DayColumns compute_day(const DayInputs& in, double t_from, double t_to) {
         if (q) {
           const Vec3 bn = nec_crf * (rotation::dcm_from_quaternion(*q).transpose() * (*r_et * b));
           for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = bn[k];
-        } else {
-          // No attitude (bit 0): B_NEC, q_NEC_CRF and Att_error are FILLVAL (ICD §7.2).
-          fb = (fb | kNoAttitude) & ~kAttitudeInterpolated;
-          for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = kFillDouble;
-          for (int k = 0; k < 4; ++k) c.q_nec_crf[4 * row + k] = kFillDouble;
-          c.att_error_mdeg[row] = kFillDouble;
         }
       } else {
         // No position (bit 5): what needs it cannot be computed; bit 0 says nothing of it.
         fb |= kNoPosition;
         c.latitude_deg[row] = c.longitude_deg[row] = c.radius_m[row] = c.mlt_h[row] = kFillDouble;
-        for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = c.b_nec_model[3 * row + k] = kFillDouble;
+        for (int k = 0; k < 3; ++k) c.b_nec_model[3 * row + k] = kFillDouble;
+      }
+      // B_NEC needs both; q_NEC_CRF the position, and FILLVAL with bit 0 too (ICD §7.2).
+      if (!r || !q) {
+        for (int k = 0; k < 3; ++k) c.b_nec[3 * row + k] = kFillDouble;
         for (int k = 0; k < 4; ++k) c.q_nec_crf[4 * row + k] = kFillDouble;
-        if (!q) {
-          fb = (fb | kNoAttitude) & ~kAttitudeInterpolated;
-          c.att_error_mdeg[row] = kFillDouble;
-        } else if (gr->attitude_gap_s > kAttitudeGapInterpolatedS + eps) {
-          fb |= kAttitudeInterpolated;
-        }
+      }
+      if (!q) {  // no attitude (bit 0): Att_error is FILLVAL
+        fb = (fb | kNoAttitude) & ~kAttitudeInterpolated;
+        c.att_error_mdeg[row] = kFillDouble;
       }
 
       // F: the CDSM magnitude at the time of validity, as the scalar calibration pairs it
